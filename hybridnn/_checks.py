@@ -1,0 +1,67 @@
+"""Input checks shared by the public API (never ``assert``: it vanishes under -O)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from .exceptions import ConfigurationError, ShapeError
+
+
+def vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
+    """Return ``value`` as a finite float vector of length ``size``.
+
+    Raises:
+        ShapeError: if the shape is not ``(size,)`` or an entry is not finite.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0 and size == 1:
+        arr = arr.reshape(1)
+    if arr.shape != (size,):
+        raise ShapeError(f"expected {name} of shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ShapeError(f"{name} has non-finite entries: {arr}")
+    return arr
+
+
+def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float, checking that it is finite and positive.
+
+    Raises:
+        ConfigurationError: if it is negative, zero (unless allowed) or not finite.
+    """
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ConfigurationError(f"{name} must be a number, got {value!r}") from exc
+    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ConfigurationError(f"{name} must be finite and {bound}, got {value!r}")
+    return x
+
+
+def gain_matrix(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
+    """A symmetric positive definite ``size x size`` gain from a scalar, a diagonal or a matrix.
+
+    Raises:
+        ConfigurationError: if it is not positive definite.
+        ShapeError: if its shape fits none of the three forms.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        mat = positive(float(arr), name) * np.eye(size)
+    elif arr.shape == (size,):
+        mat = np.diag(arr)
+    elif arr.shape == (size, size):
+        mat = arr.copy()
+    else:
+        raise ShapeError(
+            f"expected {name} as a scalar, shape ({size},) or ({size}, {size}), got {arr.shape}"
+        )
+    if not np.all(np.isfinite(mat)) or not np.allclose(mat, mat.T):
+        raise ConfigurationError(f"{name} must be finite and symmetric, got {value!r}")
+    if np.linalg.eigvalsh(mat).min() <= 0:
+        raise ConfigurationError(f"{name} must be positive definite, got {value!r}")
+    return mat

@@ -1,0 +1,72 @@
+"""Errors raised by hybridnn.
+
+Every error derives from :class:`HybridNNError`, so a caller can catch one type.
+Subclasses carry the offending value and, where there is a finite set of valid
+choices, list them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class HybridNNError(Exception):
+    """Base class of every error hybridnn raises on purpose."""
+
+
+class RobotLoadError(HybridNNError):
+    """A robot description could not be found or parsed."""
+
+
+class UnknownRobotError(RobotLoadError, KeyError):
+    """An example-robot-data name that does not exist."""
+
+    def __init__(self, name: str, valid: Iterable[str]) -> None:
+        self.name = name
+        self.valid = sorted(valid)
+        super().__init__(
+            f"unknown example-robot-data robot {name!r}; valid names: {', '.join(self.valid)}"
+        )
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0])
+
+
+class InvalidFrameError(HybridNNError, KeyError):
+    """A frame name the model does not have."""
+
+    def __init__(self, frame: str, valid: Iterable[str]) -> None:
+        self.frame = frame
+        self.valid = list(valid)
+        super().__init__(f"no frame {frame!r} in the model; frames: {', '.join(self.valid)}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class InvalidJointError(HybridNNError, KeyError):
+    """A joint name the model does not have."""
+
+    def __init__(self, joint: str, valid: Iterable[str]) -> None:
+        self.joint = joint
+        self.valid = list(valid)
+        super().__init__(f"no joint {joint!r} in the model; joints: {', '.join(self.valid)}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class ShapeError(HybridNNError, ValueError):
+    """An array argument of the wrong shape."""
+
+
+class ConfigurationError(HybridNNError, ValueError):
+    """A setting outside what is allowed (a negative gain, a zero stiffness, ...)."""
+
+
+class ScenarioError(ConfigurationError):
+    """A scenario file with a bad key, type or value."""
+
+
+class SimulationDiverged(HybridNNError):
+    """A closed-loop run left the safe envelope (NaN, torque or weights too large)."""

@@ -1,0 +1,472 @@
+"""One arm: a Pinocchio model, its end-effector frame and task rows.
+
+:class:`RobotModel` answers, for a state ``(q, q')``, everything the controller of
+Kumar et al. (2011) needs of the arm (Eq. 1-4): the inertia matrix ``M``, the
+Coriolis matrix ``C`` (the paper's ``V_m``), gravity ``G``, the task Jacobian
+``J``, its time derivative ``J'`` and the task pose ``x``. All of it comes from
+Pinocchio's own algorithms, evaluated once per state by :meth:`RobotModel.terms`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import tempfile
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from ._checks import vector
+from .exceptions import (
+    ConfigurationError,
+    InvalidFrameError,
+    InvalidJointError,
+    RobotLoadError,
+    UnknownRobotError,
+)
+
+log = logging.getLogger(__name__)
+
+Task = Literal["planar", "position", "pose"]
+#: Task dimension ``m`` of each task: planar (x, y), 3-D position, 6-D pose.
+TASK_DIMS: dict[str, int] = {"planar": 2, "position": 3, "pose": 6}
+
+
+@dataclass(frozen=True)
+class RobotSource:
+    """Where a model came from, enough to build it again (for viewers and saved runs).
+
+    Attributes:
+        kind: ``"urdf"`` (a file path), ``"xml"`` (URDF text) or ``"example-robot-data"``.
+        value: The path, the URDF text or the example-robot-data name.
+        package_dirs: Folders searched for ``package://`` mesh paths.
+    """
+
+    kind: Literal["urdf", "xml", "example-robot-data"]
+    value: str
+    package_dirs: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class RobotTerms:
+    """The arm's model at one state ``(q, q')`` (Eq. 1-4).
+
+    Attributes:
+        q: Joint configuration, shape ``(nq,)``.
+        v: Joint velocity ``q'``, shape ``(nv,)``.
+        M: Inertia matrix, ``(nv, nv)``, symmetric positive definite (Property 1).
+        C: Coriolis matrix ``V_m`` with ``M' - 2 C`` skew-symmetric (Property 2).
+        G: Generalised gravity ``G(q)``, ``(nv,)``.
+        J: Task Jacobian, ``(m, nv)``: linear rows (world-aligned) then angular rows.
+        Jdot: Its time derivative ``J'``, ``(m, nv)``.
+        position: Tool point in the world frame [m], ``(3,)``.
+        rotation: Tool orientation in the world frame, ``(3, 3)``.
+        x: Translational task coordinates [m]: ``(2,)`` planar, else ``(3,)``.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    M: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    J: np.ndarray
+    Jdot: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    x: np.ndarray
+
+    @property
+    def xdot(self) -> np.ndarray:
+        """Task velocity ``x' = J q'`` (Eq. 4), linear rows then angular rows."""
+        return self.J @ self.v
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[list[str]]:
+    """Capture what C++ code writes to file descriptor 2 (the URDF parser reports there)."""
+    out: list[str] = []
+    try:
+        fd = os.dup(2)
+    except OSError:  # no real stderr (embedded interpreters): capture nothing
+        yield out
+        return
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield out
+        finally:
+            os.dup2(fd, 2)
+            os.close(fd)
+            tmp.seek(0)
+            out.append(tmp.read().decode(errors="replace").strip())
+
+
+def _parse_urdf(kind: str, value: str, label: str) -> pin.Model:
+    with _captured_stderr() as err:
+        try:
+            model = (
+                pin.buildModelFromUrdf(value) if kind == "urdf" else pin.buildModelFromXML(value)
+            )
+        except (ValueError, RuntimeError) as exc:
+            failure: Exception | None = exc
+        else:
+            failure = None
+    if failure is not None:
+        detail = "; ".join(s for s in (*err, str(failure)) if s)
+        raise RobotLoadError(f"cannot parse URDF {label}: {detail}") from failure
+    return model
+
+
+def _erd_robots() -> dict[str, Any]:
+    from example_robot_data.robots_loader import ROBOTS
+
+    return dict(ROBOTS)
+
+
+class RobotModel:
+    """An arm for the hybrid force/position controller.
+
+    Build one with :meth:`from_urdf`, :meth:`from_urdf_string` or
+    :meth:`from_example_robot_data`. Each instance owns its ``pin.Data``: use one
+    instance per thread.
+
+    Attributes:
+        model: The (reduced, if joints are locked) Pinocchio model.
+        frame: Name of the end-effector frame.
+        task: ``"planar"``, ``"position"`` or ``"pose"``.
+        m: Task dimension.
+        nq: Configuration size.
+        nv: Number of joints (velocity size), the paper's ``n``.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        frame: str,
+        task: Task = "position",
+        *,
+        gravity: npt.ArrayLike | None = None,
+        locked_joints: Sequence[str] = (),
+        locked_configuration: npt.ArrayLike | None = None,
+        source: RobotSource | None = None,
+    ) -> None:
+        """Wrap a Pinocchio model.
+
+        Args:
+            model: The full Pinocchio model (before locking joints).
+            frame: End-effector frame name.
+            task: Task rows: ``"planar"`` (world x, y), ``"position"`` or ``"pose"``.
+            gravity: Gravity vector [m/s^2]; Pinocchio's default (0, 0, -9.81) if omitted.
+            locked_joints: Joint names to lock (e.g. a gripper's fingers).
+            locked_configuration: Full-model configuration the locked joints keep;
+                the neutral configuration if omitted.
+            source: Where the model came from (kept for viewers and saved runs).
+
+        Raises:
+            ConfigurationError: for an unknown task.
+            InvalidFrameError: for an unknown frame (lists the frames).
+            InvalidJointError: for an unknown locked joint (lists the joints).
+        """
+        if task not in TASK_DIMS:
+            raise ConfigurationError(f"unknown task {task!r}; valid tasks: {', '.join(TASK_DIMS)}")
+        self.source = source
+        self.locked_joints = tuple(locked_joints)
+        self.full_model = model
+        if self.locked_joints:
+            joint_names = list(model.names)[1:]
+            ids = []
+            for name in self.locked_joints:
+                if not model.existJointName(name):
+                    raise InvalidJointError(name, joint_names)
+                ids.append(model.getJointId(name))
+            q_ref = (
+                pin.neutral(model)
+                if locked_configuration is None
+                else vector(locked_configuration, model.nq, "locked_configuration")
+            )
+            self.locked_configuration = q_ref
+            model = pin.buildReducedModel(model, ids, q_ref)
+        else:
+            self.locked_configuration = pin.neutral(model)
+        if gravity is not None:
+            model.gravity = pin.Motion(np.r_[vector(gravity, 3, "gravity"), 0.0, 0.0, 0.0])
+        if not model.existFrame(frame):
+            raise InvalidFrameError(frame, [f.name for f in model.frames])
+        self.model = model
+        self.data = model.createData()
+        self.frame = frame
+        self.frame_id = model.getFrameId(frame)
+        self.task: Task = task
+        self.m = TASK_DIMS[task]
+        self.nq = model.nq
+        self.nv = model.nv
+        #: A sensible start configuration (example-robot-data's reference posture, else neutral).
+        self.reference_configuration = pin.neutral(model)
+        self._rows = np.array([0, 1]) if task == "planar" else np.arange(self.m)
+        self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    # ------------------------------------------------------------------ builders
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike[str],
+        frame: str,
+        task: Task = "position",
+        *,
+        package_dirs: Sequence[str] = (),
+        **kwargs: Any,
+    ) -> RobotModel:
+        """Load a URDF file.
+
+        Raises:
+            RobotLoadError: if the file is missing or does not parse (with the parser's detail).
+        """
+        p = Path(path).expanduser()
+        if not p.is_file():
+            raise RobotLoadError(f"URDF file not found: {p}")
+        model = _parse_urdf("urdf", str(p), str(p))
+        dirs = tuple(package_dirs) or (str(p.parent),)
+        src = RobotSource("urdf", str(p.resolve()), dirs)
+        return cls(model, frame, task, source=src, **kwargs)
+
+    @classmethod
+    def from_urdf_string(
+        cls,
+        xml: str,
+        frame: str,
+        task: Task = "position",
+        *,
+        package_dirs: Sequence[str] = (),
+        **kwargs: Any,
+    ) -> RobotModel:
+        """Load URDF text.
+
+        Raises:
+            RobotLoadError: if the text does not parse (with the parser's detail).
+        """
+        if not isinstance(xml, str) or not xml.strip():
+            raise RobotLoadError("URDF text is empty")
+        model = _parse_urdf("xml", xml, "string")
+        return cls(
+            model, frame, task, source=RobotSource("xml", xml, tuple(package_dirs)), **kwargs
+        )
+
+    @classmethod
+    def from_example_robot_data(
+        cls, name: str, frame: str | None = None, task: Task = "position", **kwargs: Any
+    ) -> RobotModel:
+        """Load an arm shipped by example-robot-data (``panda``, ``ur5``, ``xarm7``, ...).
+
+        Args:
+            name: The example-robot-data name.
+            frame: End-effector frame; the loader's last frame if omitted.
+            task: Task rows.
+            **kwargs: Passed to :class:`RobotModel`.
+
+        Raises:
+            UnknownRobotError: for a name example-robot-data does not have (lists them).
+        """
+        robots = _erd_robots()
+        if name not in robots:
+            raise UnknownRobotError(name, robots)
+        loader = robots[name]()
+        urdf_path = loader.df_path
+        # Meshes are "package://example-robot-data/robots/...": the package folder's parent.
+        package_dirs = (str(Path(loader.model_path).resolve().parent.parent),)
+        model = _parse_urdf("urdf", urdf_path, urdf_path)
+        if frame is None:
+            frame = model.frames[len(model.frames) - 1].name
+        src = RobotSource("example-robot-data", name, package_dirs)
+        robot = cls(model, frame, task, source=src, **kwargs)
+        q0 = np.asarray(loader.robot.q0, dtype=float)
+        if q0.shape == (model.nq,):
+            robot.reference_configuration = robot.reduce_configuration(q0)
+        return robot
+
+    def spec(self) -> dict[str, Any]:
+        """A JSON-able description from which :meth:`from_spec` rebuilds this arm."""
+        if self.source is None:
+            raise ConfigurationError("this RobotModel was built from a pin.Model: no source")
+        return {
+            "kind": self.source.kind,
+            "value": self.source.value,
+            "package_dirs": list(self.source.package_dirs),
+            "frame": self.frame,
+            "task": self.task,
+            "gravity": self.gravity.tolist(),
+            "locked_joints": list(self.locked_joints),
+            "locked_configuration": self.locked_configuration.tolist(),
+        }
+
+    @classmethod
+    def from_spec(cls, spec: dict[str, Any]) -> RobotModel:
+        """Rebuild an arm from :meth:`spec`."""
+        kw = {
+            "gravity": spec["gravity"],
+            "locked_joints": spec.get("locked_joints", ()),
+            "locked_configuration": spec.get("locked_configuration"),
+        }
+        kind = spec["kind"]
+        if kind == "urdf":
+            return cls.from_urdf(
+                spec["value"], spec["frame"], spec["task"], package_dirs=spec["package_dirs"], **kw
+            )
+        if kind == "xml":
+            return cls.from_urdf_string(
+                spec["value"], spec["frame"], spec["task"], package_dirs=spec["package_dirs"], **kw
+            )
+        if kind == "example-robot-data":
+            return cls.from_example_robot_data(spec["value"], spec["frame"], spec["task"], **kw)
+        raise RobotLoadError(f"unknown robot source kind {kind!r}")
+
+    def urdf_text(self) -> str:
+        """The URDF text this arm was built from."""
+        if self.source is None:
+            raise ConfigurationError("this RobotModel was built from a pin.Model: no URDF")
+        if self.source.kind == "xml":
+            return self.source.value
+        if self.source.kind == "urdf":
+            return Path(self.source.value).read_text()
+        return Path(_erd_robots()[self.source.value]().df_path).read_text()
+
+    def with_urdf(self, xml: str) -> RobotModel:
+        """The same frame, task, gravity and locked joints on another URDF text."""
+        dirs = self.source.package_dirs if self.source else ()
+        return RobotModel.from_urdf_string(
+            xml,
+            self.frame,
+            self.task,
+            package_dirs=dirs,
+            gravity=self.gravity,
+            locked_joints=self.locked_joints,
+            locked_configuration=self.locked_configuration,
+        )
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def gravity(self) -> np.ndarray:
+        """Gravity vector [m/s^2]."""
+        return np.array(self.model.gravity.linear)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the (unlocked) joints."""
+        return list(self.model.names)[1:]
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of all frames."""
+        return [f.name for f in self.model.frames]
+
+    @property
+    def lower_limits(self) -> np.ndarray:
+        """Joint position lower limits [rad or m]."""
+        return np.array(self.model.lowerPositionLimit)
+
+    @property
+    def upper_limits(self) -> np.ndarray:
+        """Joint position upper limits [rad or m]."""
+        return np.array(self.model.upperPositionLimit)
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Joint effort limits from the URDF [N m or N]."""
+        return np.array(self.model.effortLimit)
+
+    def reduce_configuration(self, q_full: npt.ArrayLike) -> np.ndarray:
+        """The entries of a full-model configuration that belong to the unlocked joints."""
+        q_full = vector(q_full, self.full_model.nq, "q_full")
+        q = pin.neutral(self.model)
+        for jid in range(1, self.model.njoints):
+            name = self.model.names[jid]
+            full = self.full_model.joints[self.full_model.getJointId(name)]
+            red = self.model.joints[jid]
+            q[red.idx_q : red.idx_q + red.nq] = q_full[full.idx_q : full.idx_q + full.nq]
+        return q
+
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration."""
+        return pin.neutral(self.model)
+
+    def check_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(q, v)`` as arrays of the right shapes.
+
+        Raises:
+            ShapeError: for a wrong shape or a non-finite entry.
+        """
+        return vector(q, self.nq, "q"), vector(v, self.nv, "v")
+
+    def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms:
+        """M, C, G, J, J' and the tool pose at ``(q, q')``, each computed once.
+
+        Raises:
+            ShapeError: for a wrong shape of ``q`` or ``v``.
+        """
+        q, v = self.check_state(q, v)
+        return self._terms(q, v)
+
+    def _terms(self, q: np.ndarray, v: np.ndarray) -> RobotTerms:
+        model, data, fid, rows = self.model, self.data, self.frame_id, self._rows
+        # One kinematic pass gives joint placements, Jacobians and their time variation.
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacement(model, data, fid)
+        J6 = pin.getFrameJacobian(model, data, fid, self._ref)
+        dJ6 = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        G = pin.computeGeneralizedGravity(model, data, q).copy()
+        oMf = data.oMf[fid]
+        position = oMf.translation.copy()
+        return RobotTerms(
+            q=q,
+            v=v,
+            M=M,
+            C=C,
+            G=G,
+            J=J6[rows].copy(),
+            Jdot=dJ6[rows].copy(),
+            position=position,
+            rotation=oMf.rotation.copy(),
+            x=position[:2].copy() if self.task == "planar" else position,
+        )
+
+    def kinematics(self, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tool position ``(3,)``, rotation ``(3, 3)`` and task Jacobian ``(m, nv)`` at ``q``."""
+        q = vector(q, self.nq, "q")
+        return self._kinematics(q)
+
+    def _kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        J6 = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, self._ref)
+        oMf = self.data.oMf[self.frame_id]
+        return oMf.translation.copy(), oMf.rotation.copy(), J6[self._rows].copy()
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Joint accelerations ``q''`` for torques ``tau`` (Pinocchio's ABA), no checks."""
+        return pin.aba(self.model, self.data, q, v, tau).copy()
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``q (+) dq`` on the configuration manifold (plain sum for revolute joints)."""
+        return pin.integrate(self.model, q, dq)
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """The tangent vector from ``q0`` to ``q1``."""
+        return pin.difference(self.model, q0, q1)
+
+    def __repr__(self) -> str:
+        src = f"{self.source.kind}:{Path(self.source.value).name}" if self.source else "pin.Model"
+        if self.source and self.source.kind == "xml":
+            src = "xml"
+        return (
+            f"RobotModel({src}, frame={self.frame!r}, task={self.task!r}, "
+            f"nq={self.nq}, nv={self.nv}, m={self.m})"
+        )
+
+
+__all__ = ["TASK_DIMS", "RobotModel", "RobotSource", "RobotTerms", "Task"]

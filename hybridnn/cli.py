@@ -1,0 +1,78 @@
+"""The ``hybridnn`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from collections.abc import Sequence
+
+from .exceptions import HybridNNError
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .paper import CASES
+    from .reproduce import reproduce, summary_table
+
+    t0 = time.perf_counter()
+    rows = reproduce(
+        args.out,
+        args.case or list(CASES),
+        jobs=args.jobs,
+        progress=not args.quiet,
+        duration=args.duration,
+        dt=args.dt,
+        mode=args.mode,
+        start_offset=args.start_offset,
+    )
+    print(summary_table(rows))
+    print(f"wrote {args.out}/ (summary.md, figures, one folder per case) "
+          f"in {time.perf_counter() - t0:.1f} s")
+    return 0 if all(r["status"] == "ok" for r in rows) else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    from .paper import CASES, DURATION
+
+    parser = argparse.ArgumentParser(
+        prog="hybridnn",
+        description="Neural-network hybrid force/position control (Kumar et al., IJPEM 2011).",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    rep = sub.add_parser("reproduce", help="reproduce the paper's simulations (Figs. 3-14)")
+    rep.add_argument("--case", action="append", choices=list(CASES), help="a case (repeatable); all by default")
+    rep.add_argument("--out", default="out/paper", help="output folder (default: out/paper)")
+    rep.add_argument("--duration", type=float, default=DURATION, help="simulated time [s]")
+    rep.add_argument("--dt", type=float, default=1e-3, help="integration step [s]")
+    rep.add_argument("--mode", choices=["continuous", "sampled"], default="continuous",
+                     help="controller inside each integration stage (paper) or sampled")
+    rep.add_argument("--start-offset", type=float, default=0.0,
+                     help="start this far off the wall [m]")
+    rep.add_argument("--jobs", type=int, default=None, help="worker processes")
+    rep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    rep.set_defaults(func=_reproduce)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, run, turn library errors into one clear line and exit code 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args))
+    except HybridNNError as exc:
+        print(f"hybridnn: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hybridnn: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

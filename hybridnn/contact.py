@@ -1,0 +1,114 @@
+"""Compliant contact surfaces (Eq. 5-6).
+
+A plane through ``point`` with unit ``normal`` pointing *into* the surface (the
+direction in which the tool pushes). The tool's penetration is
+``d = normal . (p - point)`` and the surface answers with the unilateral force
+``F = stiffness * max(d, 0)``: nothing while the tool is in free space. The
+controller sees the paper's ``K = stiffness * [normal^T, 0]`` (``p = 1`` force
+direction) and ``Fbar = [normal; 0] F`` in task coordinates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ._checks import positive
+from .exceptions import ConfigurationError, ShapeError
+from .robot import TASK_DIMS
+
+
+def _vec3(value: npt.ArrayLike, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float).ravel()
+    if arr.shape == (2,):
+        arr = np.r_[arr, 0.0]
+    if arr.shape != (3,):
+        raise ShapeError(f"expected {name} of shape (2,) or (3,), got {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigurationError(f"{name} must be finite, got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True)
+class PlaneSurface:
+    """A compliant plane (Eq. 5): ``F = stiffness * max(normal . (p - point), 0)``.
+
+    Attributes:
+        point: A point of the undeformed surface [m] (2-vectors get z = 0).
+        normal: Direction the tool pushes into the surface; normalised on creation.
+        stiffness: Surface stiffness ``kappa`` [N/m], > 0.
+        p: Number of controlled force directions (always 1 for a plane).
+    """
+
+    point: np.ndarray
+    normal: np.ndarray
+    stiffness: float
+    p: int = field(default=1, init=False)
+
+    def __init__(self, point: npt.ArrayLike, normal: npt.ArrayLike, stiffness: float) -> None:
+        """Check and store the plane.
+
+        Raises:
+            ConfigurationError: for a zero or non-finite normal or a non-positive stiffness.
+            ShapeError: for a point or normal that is not a 2- or 3-vector.
+        """
+        n = _vec3(normal, "normal")
+        length = float(np.linalg.norm(n))
+        if length < 1e-12:
+            raise ConfigurationError(f"normal must be non-zero, got {normal!r}")
+        object.__setattr__(self, "point", _vec3(point, "point"))
+        object.__setattr__(self, "normal", n / length)
+        object.__setattr__(self, "stiffness", positive(stiffness, "stiffness"))
+        object.__setattr__(self, "p", 1)
+
+    def penetration(self, position: np.ndarray) -> float:
+        """Signed depth of the tool point below the surface [m] (negative: free space)."""
+        return float(self.normal @ (position - self.point))
+
+    def force(self, position: np.ndarray) -> float:
+        """Contact force magnitude [N], zero out of contact (Eq. 5, unilateral)."""
+        return self.stiffness * max(self.penetration(position), 0.0)
+
+    def force_rate(self, position: np.ndarray, velocity: np.ndarray) -> float:
+        """Time derivative of :meth:`force` [N/s] for a tool velocity [m/s]."""
+        if self.penetration(position) <= 0.0:
+            return 0.0
+        return self.stiffness * float(self.normal @ velocity)
+
+    def task_normal(self, task: str) -> np.ndarray:
+        """The normal in task coordinates: ``(m,)``, zero in orientation rows.
+
+        Raises:
+            ConfigurationError: for a planar task whose normal leaves the x-y plane.
+        """
+        m = TASK_DIMS[task]
+        if task == "planar":
+            if abs(self.normal[2]) > 1e-9:
+                raise ConfigurationError(
+                    f"a planar task needs a normal in the x-y plane, got {self.normal.tolist()}"
+                )
+            return self.normal[:2].copy()
+        out = np.zeros(m)
+        out[:3] = self.normal
+        return out
+
+    def K(self, task: str) -> np.ndarray:
+        """The paper's ``K`` (Eq. 6): ``(1, m)``, so that ``F = K (x - x_e)`` in contact."""
+        return self.stiffness * self.task_normal(task)[None, :]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able description."""
+        return {
+            "type": "plane",
+            "point": self.point.tolist(),
+            "normal": self.normal.tolist(),
+            "stiffness": self.stiffness,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> PlaneSurface:
+        """Inverse of :meth:`to_dict`."""
+        return cls(d["point"], d["normal"], d["stiffness"])

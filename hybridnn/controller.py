@@ -1,0 +1,273 @@
+"""The hybrid force/position controller of Sec. 4 (Eq. 24-28, 38).
+
+``tau = tau_e + h_hat(y) - Kd r`` (Eq. 28) with the filtered error
+``r = q' - qr'`` (Eq. 49) and ``tau_e = J^T Fbar`` (Eq. 2). ``h_hat`` estimates the
+robot function ``h = M qr'' + C qr' + G`` (Eq. 27) by one of four compensators:
+
+- ``"known"``: the controller's own model of the arm;
+- ``"nominal"``: a nominal model with wrong parameters (the paper's "incorrect dynamics");
+  the kinematics ``x`` and ``J`` stay the controller's (true) ones;
+- ``"nn"``: the network of Eq. (23) alone, tuned online by Eq. (38);
+- ``"nominal-nn"``: the nominal model plus the network.
+
+The controller knows nothing of the plant: :meth:`HybridController.update` takes the
+time, the measured ``q``, ``q'`` and contact force, and returns the torques, so it can
+drive the built-in simulation, another simulator or a real arm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from ._checks import gain_matrix, positive, vector
+from .contact import PlaneSurface
+from .decomposition import Damping, force_projectors, reference_motion, task_projection
+from .exceptions import ConfigurationError, ShapeError
+from .network import Network
+from .references import Profile
+from .robot import RobotModel, RobotTerms
+from .task import orientation_error
+
+Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
+COMPENSATORS: tuple[str, ...] = ("known", "nominal", "nn", "nominal-nn")
+
+
+class DynamicsModel(Protocol):
+    """Anything that gives ``M, C, G`` at a state: a :class:`RobotModel` or a closed form."""
+
+    def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms: ...
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """What one control step computed.
+
+    Attributes:
+        tau: Joint torques (Eq. 28) [N m].
+        r: Filtered error ``q' - qr'`` (Eq. 49) [rad/s].
+        qr_dot: Reference joint velocity ``qr'`` [rad/s].
+        qr_ddot: Its derivative ``qr''`` [rad/s^2].
+        h_hat: The compensator's estimate of ``h`` [N m].
+        force_desired: ``Fd`` [N], ``(p,)``.
+        x: Translational task position [m].
+        x_desired: Translational desired position [m].
+        condition: Condition number of ``J``.
+        damping: Damping of the pseudo-inverse.
+        dW: Output-weight rate of Eq. (38), or None without a network.
+        dV: Input-weight rate of Eq. (38), or None without a network.
+    """
+
+    tau: np.ndarray
+    r: np.ndarray
+    qr_dot: np.ndarray
+    qr_ddot: np.ndarray
+    h_hat: np.ndarray
+    force_desired: np.ndarray
+    x: np.ndarray
+    x_desired: np.ndarray
+    condition: float
+    damping: float
+    dW: np.ndarray | None = None
+    dV: np.ndarray | None = None
+
+
+class HybridController:
+    """Neural-network hybrid force/position controller (Kumar et al. 2011, Eq. 28)."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        surface: PlaneSurface,
+        force_ref: Profile,
+        motion_ref: Profile,
+        *,
+        compensator: Compensator = "nn",
+        nominal: DynamicsModel | None = None,
+        network: Network | None = None,
+        lam: float = 100.0,
+        kd: npt.ArrayLike = 200.0,
+        period: float = 1e-3,
+        orientation: npt.ArrayLike | None = None,
+        posture_gain: float = 0.0,
+        rest_posture: npt.ArrayLike | None = None,
+        damping: Damping | None = None,
+    ) -> None:
+        """Set up the controller.
+
+        Args:
+            robot: The controller's model of the arm: kinematics (``x``, ``J``, ``J'``)
+                always, dynamics too with ``compensator="known"``.
+            surface: The surface as the controller knows it (Assumption 2: known K).
+            force_ref: Desired force profile ``t -> (Fd, Fd', Fd'')`` [N].
+            motion_ref: Desired translational task trajectory ``t -> (xd, xd', xd'')`` [m].
+            compensator: ``"known"``, ``"nominal"``, ``"nn"`` or ``"nominal-nn"``.
+            nominal: Nominal dynamics for ``"nominal"`` and ``"nominal-nn"``.
+            network: The network for ``"nn"`` and ``"nominal-nn"``; one with the paper's
+                defaults (5 hidden units, Fw = Gv = 100 I, zero weights) if omitted.
+            lam: ``lambda`` of Eq. (25) [1/s], > 0.
+            kd: ``Kd`` of Eq. (28): scalar, diagonal or SPD matrix [N m s/rad].
+            period: Control period [s]; :meth:`update` advances the weights by it.
+            orientation: Desired tool rotation ``(3, 3)`` for a pose task.
+            posture_gain: ``k`` of the null-space posture velocity
+                ``qd' = -k (q - q_rest)`` [1/s] (redundant arms).
+            rest_posture: ``q_rest``; the robot's reference configuration if omitted.
+            damping: Damping of ``J+`` near singularities.
+
+        Raises:
+            ConfigurationError: for an unknown compensator, a missing nominal model,
+                non-positive gains, a task with fewer rows than force directions.
+        """
+        if compensator not in COMPENSATORS:
+            raise ConfigurationError(
+                f"unknown compensator {compensator!r}; valid: {', '.join(COMPENSATORS)}"
+            )
+        if compensator in ("nominal", "nominal-nn") and nominal is None:
+            raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
+        self.robot = robot
+        self.surface = surface
+        self.force_ref = force_ref
+        self.motion_ref = motion_ref
+        self.compensator: Compensator = compensator
+        self.nominal = nominal
+        self.lam = positive(lam, "lambda")
+        self.Kd = gain_matrix(kd, robot.nv, "kd")
+        self.period = positive(period, "period")
+        self.posture_gain = positive(posture_gain, "posture_gain", allow_zero=True)
+        self.rest_posture = (
+            robot.reference_configuration.copy()
+            if rest_posture is None
+            else vector(rest_posture, robot.nq, "rest_posture")
+        )
+        self.damping = damping or Damping()
+        p = surface.p
+        self.K = surface.K(robot.task)
+        self.Kp, self.Km = force_projectors(self.K)
+        self.force_direction = surface.task_normal(robot.task)
+        self._pose = robot.task == "pose"
+        if self._pose:
+            if orientation is None:
+                raise ConfigurationError("a pose task needs the desired orientation (3x3)")
+            Rd = np.asarray(orientation, dtype=float)
+            if Rd.shape != (3, 3) or not np.allclose(Rd.T @ Rd, np.eye(3), atol=1e-6):
+                raise ShapeError(f"orientation must be a (3, 3) rotation matrix, got {Rd!r}")
+            self.orientation: np.ndarray | None = Rd
+        else:
+            self.orientation = None
+        self.uses_network = compensator in ("nn", "nominal-nn")
+        if self.uses_network:
+            n_in = 2 * robot.nv + robot.nq + p
+            self.network: Network | None = network or Network(n_in, robot.nv)
+            if self.network.n_inputs != n_in or self.network.n_outputs != robot.nv:
+                raise ShapeError(
+                    f"network must have {n_in} inputs and {robot.nv} outputs, got "
+                    f"{self.network.n_inputs} and {self.network.n_outputs}"
+                )
+        else:
+            self.network = None
+        self._nx = 2 if robot.task == "planar" else 3
+
+    # ------------------------------------------------------------------ steps
+    def reset(self) -> None:
+        """Back to the initial network weights."""
+        if self.network is not None:
+            self.network.reset()
+
+    def update(
+        self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike
+    ) -> ControlOutput:
+        """One control step: the torques, then the weights advanced by one period.
+
+        Args:
+            t: Time [s].
+            q: Measured configuration ``(nq,)``.
+            v: Measured joint velocity ``(nv,)``.
+            force: Measured contact force along the normal [N], ``(p,)`` or a scalar.
+
+        Raises:
+            ShapeError: for inputs of the wrong shape or with NaN.
+        """
+        out = self.evaluate(t, q, v, force)
+        if self.network is not None and out.dW is not None and out.dV is not None:
+            self.network.advance(out.dW, out.dV, self.period)
+        return out
+
+    def evaluate(
+        self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike
+    ) -> ControlOutput:
+        """The torques and weight rates at the current weights (no weight change).
+
+        Raises:
+            ShapeError: for inputs of the wrong shape or with NaN.
+        """
+        q, v = self.robot.check_state(q, v)
+        F = vector(force, self.surface.p, "force")
+        return self._evaluate(float(t), q, v, F)
+
+    def _evaluate(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
+        robot, lam = self.robot, self.lam
+        terms = robot._terms(q, v)
+        J, Jdot = terms.J, terms.Jdot
+        xdot = J @ v
+        nx = self._nx
+
+        # Eq. (25)-(26) and their derivatives; F' = K J q' while in contact (Assumption 2).
+        fd = self.force_ref(t)
+        F_dot = self.K @ xdot if F[0] > 0.0 else np.zeros_like(F)
+        vf = fd.rate - lam * (F - fd.value)
+        vf_dot = fd.accel - lam * (F_dot - fd.rate)
+        xd = self.motion_ref(t)
+        vx = np.zeros(robot.m)
+        vx_dot = np.zeros(robot.m)
+        vx[:nx] = xd.rate - lam * (terms.x - xd.value)
+        vx_dot[:nx] = xd.accel - lam * (xdot[:nx] - xd.rate)
+        if self.orientation is not None:
+            e_R, D = orientation_error(terms.rotation, self.orientation)
+            vx[3:] = -lam * e_R
+            vx_dot[3:] = -lam * (D @ xdot[3:])
+
+        proj = task_projection(J, Jdot, self.damping)
+        if self.posture_gain > 0.0:
+            qd_dot = -self.posture_gain * robot.difference(self.rest_posture, q)
+            qd_ddot = -self.posture_gain * v
+        else:
+            qd_dot = qd_ddot = np.zeros(robot.nv)
+        qr_dot, qr_ddot = reference_motion(
+            proj, self.Kp, self.Km, vf, vf_dot, vx, vx_dot, qd_dot, qd_ddot
+        )
+        r = v - qr_dot  # Eq. (49)
+
+        # h_hat: the estimate of h = M qr'' + C qr' + G (Eq. 27).
+        h_hat = np.zeros(robot.nv)
+        if self.compensator == "known":
+            h_hat += terms.M @ qr_ddot + terms.C @ qr_dot + terms.G
+        elif self.compensator in ("nominal", "nominal-nn"):
+            assert self.nominal is not None  # checked in __init__
+            nom = self.nominal.terms(q, v)
+            h_hat += nom.M @ qr_ddot + nom.C @ qr_dot + nom.G
+        dW = dV = None
+        if self.network is not None:
+            y = np.concatenate((r, F, q, v))  # y = [r, F, q, q'] (Sec. 4)
+            net = self.network._forward(y)
+            h_hat += net.output
+            dW, dV = self.network.rates(net, r)  # Eq. (38)
+
+        tau_e = J.T @ (self.force_direction * F[0])  # Eq. (2)
+        tau = tau_e + h_hat - self.Kd @ r  # Eq. (28)
+        return ControlOutput(
+            tau=tau,
+            r=r,
+            qr_dot=qr_dot,
+            qr_ddot=qr_ddot,
+            h_hat=h_hat,
+            force_desired=fd.value,
+            x=terms.x,
+            x_desired=xd.value,
+            condition=proj.condition,
+            damping=proj.damping,
+            dW=dW,
+            dV=dV,
+        )

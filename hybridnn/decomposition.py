@@ -1,0 +1,139 @@
+"""The decomposition of Sec. 2.2 and the reference motion of Sec. 4.
+
+- :func:`task_projection`: ``J+ = J^T (J J^T)^-1`` (Eq. 9), ``J- = I - J+ J`` (Eq. 11)
+  and their exact time derivatives; damped near singularities.
+- :func:`force_projectors`: ``K+ = K^T (K K^T)^-1`` (Eq. 10), ``K- = I - K+ K`` (Eq. 12).
+- :func:`reference_motion`: ``qr' = J+ (K+ v_f + K- v_x) + J- qd'`` (Eq. 24 with 48-49)
+  and its exact derivative ``qr''``; the filtered error is ``r = q' - qr'`` (Eq. 49).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import positive
+
+
+@dataclass(frozen=True)
+class TaskProjection:
+    """``J+``, ``J-`` and their time derivatives at one state.
+
+    Attributes:
+        Jp: ``J+``, ``(n, m)``.
+        Jm: ``J-``, ``(n, n)``, projector onto the null space of ``J`` (zero if n = m).
+        Jp_dot: ``d(J+)/dt``, ``(n, m)``.
+        Jm_dot: ``d(J-)/dt``, ``(n, n)``.
+        condition: Condition number of ``J`` (ratio of extreme singular values).
+        damping: Damping ``mu`` used in ``(J J^T + mu^2 I)^-1`` (0 when well conditioned).
+    """
+
+    Jp: np.ndarray
+    Jm: np.ndarray
+    Jp_dot: np.ndarray
+    Jm_dot: np.ndarray
+    condition: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Damped least squares near singularities (Nakamura and Hanafusa; Chiaverini).
+
+    With ``s`` the smallest singular value of ``J``, the damping is
+    ``mu^2 = max_damping^2 (1 - (s / threshold)^2)`` below ``threshold`` and zero above
+    it, so the undamped Eq. (9) holds wherever ``J`` is well conditioned. ``d(mu)/dt``
+    is neglected in ``d(J+)/dt``: it is zero away from singularities.
+
+    Attributes:
+        threshold: Smallest singular value [m/rad] below which damping starts.
+        max_damping: ``mu`` at a singularity.
+    """
+
+    threshold: float = 0.02
+    max_damping: float = 0.02
+
+    def __post_init__(self) -> None:
+        positive(self.threshold, "damping threshold", allow_zero=True)
+        positive(self.max_damping, "max_damping", allow_zero=True)
+
+    def mu2(self, smallest_singular_value: float) -> float:
+        """The squared damping for a given smallest singular value."""
+        s = smallest_singular_value
+        if s >= self.threshold or self.threshold == 0.0:
+            return 0.0
+        return self.max_damping**2 * (1.0 - (s / self.threshold) ** 2)
+
+
+def task_projection(J: np.ndarray, Jdot: np.ndarray, damping: Damping | None = None) -> TaskProjection:
+    """``J+``, ``J-`` (Eq. 9, 11) and their time derivatives.
+
+    ``d(J+)/dt = J'^T A - J^T A (J' J^T + J J'^T) A`` with ``A = (J J^T + mu^2 I)^-1``,
+    and ``d(J-)/dt = -(d(J+)/dt J + J+ J')``.
+
+    Args:
+        J: Task Jacobian ``(m, n)``, ``m <= n``.
+        Jdot: Its time derivative.
+        damping: Damping rule; the default :class:`Damping` if omitted.
+    """
+    damping = damping or _DEFAULT_DAMPING
+    JJt = J @ J.T
+    eig = np.linalg.eigvalsh(JJt)
+    smin = float(np.sqrt(max(eig[0], 0.0)))
+    smax = float(np.sqrt(max(eig[-1], 0.0)))
+    mu2 = damping.mu2(smin)
+    m, n = J.shape
+    A = np.linalg.inv(JJt + mu2 * np.eye(m)) if mu2 else np.linalg.inv(JJt)
+    Jp = J.T @ A
+    Jp_dot = Jdot.T @ A - Jp @ (Jdot @ J.T + J @ Jdot.T) @ A
+    Jm = np.eye(n) - Jp @ J
+    Jm_dot = -(Jp_dot @ J + Jp @ Jdot)
+    condition = smax / smin if smin > 0 else float("inf")
+    return TaskProjection(Jp, Jm, Jp_dot, Jm_dot, condition, float(np.sqrt(mu2)))
+
+
+_DEFAULT_DAMPING = Damping()
+
+
+def force_projectors(K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``K+ = K^T (K K^T)^-1`` (Eq. 10) and ``K- = I - K+ K`` (Eq. 12) for a full-rank K."""
+    Kp = K.T @ np.linalg.inv(K @ K.T)
+    return Kp, np.eye(K.shape[1]) - Kp @ K
+
+
+def reference_motion(
+    proj: TaskProjection,
+    Kp: np.ndarray,
+    Km: np.ndarray,
+    vf: np.ndarray,
+    vf_dot: np.ndarray,
+    vx: np.ndarray,
+    vx_dot: np.ndarray,
+    qd_dot: np.ndarray,
+    qd_ddot: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The reference joint velocity ``qr'`` (Eq. 24, 49) and its exact derivative ``qr''``.
+
+    ``qr' = J+ u + J- qd'`` with ``u = K+ v_f + K- v_x``, and
+    ``qr'' = d(J+)/dt u + J+ u' + d(J-)/dt qd' + J- qd''`` (K constant).
+
+    Args:
+        proj: ``J+``, ``J-`` and their derivatives.
+        Kp: ``K+``, ``(m, p)``.
+        Km: ``K-``, ``(m, m)``.
+        vf: ``v_f = Fd' - lambda (F - Fd)`` (Eq. 25), ``(p,)``.
+        vf_dot: Its derivative ``Fd'' - lambda (F' - Fd')``.
+        vx: ``v_x = xd' - lambda (x - xd)`` (Eq. 25), ``(m,)``.
+        vx_dot: Its derivative ``xd'' - lambda (x' - xd')``.
+        qd_dot: Desired null-space joint velocity ``qd'``, ``(n,)``.
+        qd_ddot: Its derivative.
+
+    Returns:
+        ``(qr', qr'')``, each ``(n,)``.
+    """
+    u = Kp @ vf + Km @ vx
+    du = Kp @ vf_dot + Km @ vx_dot
+    qr_dot = proj.Jp @ u + proj.Jm @ qd_dot
+    qr_ddot = proj.Jp_dot @ u + proj.Jp @ du + proj.Jm_dot @ qd_dot + proj.Jm @ qd_ddot
+    return qr_dot, qr_ddot

@@ -1,0 +1,67 @@
+"""Numbers that summarise a run: force and position errors, torque peak, weight growth."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .trajectory import Trajectory
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+
+def position_error(traj: Trajectory) -> np.ndarray:
+    """``|K- (x - xd)|`` per sample [m]: the error in the surface's tangent directions."""
+    n = np.asarray(traj.meta["surface"]["normal"], dtype=float)[: traj.x.shape[1]]
+    e = traj.x - traj.x_desired
+    return np.linalg.norm(e - np.outer(e @ n, n), axis=1)
+
+
+def force_error(traj: Trajectory) -> np.ndarray:
+    """``|F - Fd|`` per sample [N]."""
+    return np.linalg.norm(traj.force - traj.force_desired, axis=1)
+
+
+def compute_metrics(
+    traj: Trajectory, window_start: float | None = None, transient: float = 1.0
+) -> dict[str, Any]:
+    """The metrics of ``metrics.json``.
+
+    Args:
+        traj: A run.
+        window_start: Start of the RMS window [s]; the last two thirds of the run if omitted.
+        transient: Time after which ``force_error_max`` is taken [s].
+
+    Returns:
+        ``status``, ``reason``, ``duration``, ``force_error_final``/``_rms``/``_max`` [N],
+        ``position_error_final``/``_rms`` [m], ``torque_peak`` [N m],
+        ``weight_norm_max`` (None without a network), ``condition_max``,
+        ``damping_max``, ``wall_time`` [s].
+    """
+    duration = float(traj.meta.get("duration", traj.t[-1] if len(traj) else 0.0))
+    start = duration / 3 if window_start is None else window_start
+    fe, pe = force_error(traj), position_error(traj)
+    win = traj.t >= start
+    after = traj.t >= transient
+    w = np.fmax(traj.weight_norm_W, traj.weight_norm_V)
+    has_net = bool(np.any(np.isfinite(w)))
+    return {
+        "case": traj.meta.get("case"),
+        "status": traj.meta.get("status", "ok"),
+        "reason": traj.meta.get("reason", ""),
+        "duration": duration,
+        "simulated": float(traj.t[-1]) if len(traj) else 0.0,
+        "force_error_final": float(fe[-1]) if len(fe) else None,
+        "force_error_rms": _rms(fe[win]),
+        "force_error_max": float(fe[after].max()) if after.any() else None,
+        "position_error_final": float(pe[-1]) if len(pe) else None,
+        "position_error_rms": _rms(pe[win]),
+        "torque_peak": float(np.abs(traj.tau).max()) if len(traj) else None,
+        "weight_norm_max": float(np.nanmax(w)) if has_net else None,
+        "condition_max": float(traj.condition.max()) if len(traj) else None,
+        "damping_max": float(traj.damping.max()) if len(traj) else None,
+        "wall_time": traj.meta.get("wall_time"),
+    }

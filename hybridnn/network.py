@@ -1,0 +1,139 @@
+"""The two-layer sigmoid network of Sec. 3 and its online tuning law (Eq. 38).
+
+``h_hat = W^T sigma(V^T y)`` (Eq. 21, 23) with both layers bias-augmented:
+``y_aug = [1, y]`` and ``sigma_aug = [1, sigmoid(V^T y_aug)]``. ``V`` is
+``(n_in + 1, N)``, ``W`` is ``(N + 1, n_out)``.
+
+Tuning (Eq. 38), with the sign that makes ``L' = -r^T Kd r`` (Eq. 45) for
+``r = q' - qr'``: ``W' = -Fw sigma_aug r^T`` and ``V' = -Gv y_aug (sigma'^T W r)^T``,
+``sigma'`` being the ``(N + 1, N)`` Jacobian of ``sigma_aug`` (first row zero).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from ._checks import gain_matrix, positive, vector
+from .exceptions import ConfigurationError, ShapeError
+
+
+def sigmoid(z: np.ndarray) -> np.ndarray:
+    """``1 / (1 + exp(-z))`` (Eq. 20), overflow-safe."""
+    return 0.5 * (1.0 + np.tanh(0.5 * z))
+
+
+class NetworkOutput(NamedTuple):
+    """One forward pass: the output and what the tuning law needs of it."""
+
+    output: np.ndarray
+    y_aug: np.ndarray
+    hidden: np.ndarray  # sigmoid(V^T y_aug), (N,)
+    sigma_aug: np.ndarray  # [1, hidden], (N + 1,)
+
+
+class Network:
+    """Two-layer sigmoid network tuned online by Eq. (38).
+
+    Attributes:
+        W: Output weights ``(N + 1, n_out)``.
+        V: Input weights ``(n_in + 1, N)``.
+        Fw: Output learning rate ``(N + 1, N + 1)``.
+        Gv: Input learning rate ``(n_in + 1, n_in + 1)``.
+    """
+
+    def __init__(
+        self,
+        n_inputs: int,
+        n_outputs: int,
+        hidden: int = 5,
+        Fw: npt.ArrayLike = 100.0,
+        Gv: npt.ArrayLike = 100.0,
+        *,
+        init_scale: float = 0.0,
+        seed: int | None = 0,
+    ) -> None:
+        """Create the network with zero output weights.
+
+        Args:
+            n_inputs: Size of ``y`` (without the bias).
+            n_outputs: Size of the output (the number of joints).
+            hidden: Number of hidden units ``N``.
+            Fw: Output learning rate: a scalar, a diagonal or an SPD matrix.
+            Gv: Input learning rate, same forms.
+            init_scale: Standard deviation of the initial input weights ``V``;
+                0 (the paper's choice) starts every weight at zero.
+            seed: Seed of the initial weights.
+
+        Raises:
+            ConfigurationError: for non-positive sizes or learning rates.
+        """
+        for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs), ("hidden", hidden)):
+            if int(value) != value or value < 1:
+                raise ConfigurationError(f"{name} must be a positive integer, got {value!r}")
+        self.n_inputs, self.n_outputs, self.hidden = int(n_inputs), int(n_outputs), int(hidden)
+        self.Fw = gain_matrix(Fw, self.hidden + 1, "Fw")
+        self.Gv = gain_matrix(Gv, self.n_inputs + 1, "Gv")
+        self.init_scale = positive(init_scale, "init_scale", allow_zero=True)
+        self.seed = seed
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial weights (zero ``W``; zero or seeded random ``V``)."""
+        rng = np.random.default_rng(self.seed)
+        self.W = np.zeros((self.hidden + 1, self.n_outputs))
+        self.V = self.init_scale * rng.standard_normal((self.n_inputs + 1, self.hidden))
+
+    def set_weights(self, W: npt.ArrayLike, V: npt.ArrayLike) -> None:
+        """Replace the weights (checked shapes).
+
+        Raises:
+            ShapeError: for weights of the wrong shapes.
+        """
+        W, V = np.asarray(W, dtype=float), np.asarray(V, dtype=float)
+        if W.shape != self.W.shape or V.shape != self.V.shape:
+            raise ShapeError(
+                f"expected W {self.W.shape} and V {self.V.shape}, got {W.shape} and {V.shape}"
+            )
+        self.W, self.V = W.copy(), V.copy()
+
+    def forward(self, y: npt.ArrayLike) -> NetworkOutput:
+        """``W^T sigma(V^T y)`` (Eq. 21) with bias-augmented input and hidden layer."""
+        y = vector(y, self.n_inputs, "y")
+        return self._forward(y)
+
+    def _forward(self, y: np.ndarray) -> NetworkOutput:
+        y_aug = np.concatenate(([1.0], y))
+        hidden = sigmoid(self.V.T @ y_aug)
+        sigma_aug = np.concatenate(([1.0], hidden))
+        return NetworkOutput(self.W.T @ sigma_aug, y_aug, hidden, sigma_aug)
+
+    @staticmethod
+    def hidden_jacobian(hidden: np.ndarray) -> np.ndarray:
+        """``sigma'``: the ``(N + 1, N)`` Jacobian of ``sigma_aug`` w.r.t. ``V^T y_aug``."""
+        return np.vstack([np.zeros(hidden.size), np.diag(hidden * (1.0 - hidden))])
+
+    def rates(self, out: NetworkOutput, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Weight rates ``(W', V')`` of the tuning law, Eq. (38).
+
+        Args:
+            out: The forward pass at the current input.
+            r: Filtered error ``r = q' - qr'`` (Eq. 49), ``(n_out,)``.
+        """
+        dW = -self.Fw @ np.outer(out.sigma_aug, r)
+        # sigma'^T W r without forming sigma': the first (bias) row of sigma' is zero.
+        back = out.hidden * (1.0 - out.hidden) * (self.W[1:] @ r)
+        dV = -self.Gv @ np.outer(out.y_aug, back)
+        return dW, dV
+
+    def advance(self, dW: np.ndarray, dV: np.ndarray, dt: float) -> None:
+        """Explicit Euler step of the weights over ``dt`` [s]."""
+        self.W += dt * dW
+        self.V += dt * dV
+
+    @property
+    def norms(self) -> tuple[float, float]:
+        """Frobenius norms ``(|W|, |V|)``."""
+        return float(np.linalg.norm(self.W)), float(np.linalg.norm(self.V))

@@ -1,0 +1,146 @@
+"""Figures of a run: force tracking, task-space tracking, joints, torques, weights.
+
+Every function writes one PNG and returns its path. Error panels use a log scale so
+that both a 10 N transient and a 1e-9 N steady state can be read.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .metrics import force_error, position_error  # noqa: E402
+from .trajectory import Trajectory  # noqa: E402
+
+_FLOOR = 1e-14  # errors below this are drawn at this level on log axes
+
+
+def _save(fig: plt.Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _log_error(ax: plt.Axes, t: np.ndarray, err: np.ndarray, label: str, **kw: object) -> None:
+    ax.semilogy(t, np.maximum(err, _FLOOR), label=label, **kw)
+    ax.grid(True, which="major", alpha=0.4)
+
+
+def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
+    """Measured and desired force, and the force error on a log scale."""
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    a.plot(traj.t, traj.force[:, 0], label="F (measured)", lw=1.6)
+    a.plot(traj.t, traj.force_desired[:, 0], "--", label="$F_d$ (desired)", lw=1.4)
+    a.set_ylabel("force [N]")
+    a.legend(loc="best")
+    a.grid(True, alpha=0.4)
+    lo, hi = np.percentile(np.r_[traj.force[:, 0], traj.force_desired[:, 0]], [1, 99])
+    pad = max(2.0, 0.15 * (hi - lo))
+    a.set_ylim(min(lo, 0) - pad, hi + pad)
+    _log_error(b, traj.t, force_error(traj), "$|F - F_d|$", color="C3")
+    b.set_ylabel("force error [N]")
+    b.set_xlabel("time [s]")
+    b.legend(loc="best")
+    a.set_title(f"Force tracking, {title}" if title else "Force tracking")
+    return _save(fig, path)
+
+
+def plot_position(traj: Trajectory, path: str | Path, title: str = "") -> Path:
+    """Task coordinates against their desired values, and the error along the surface."""
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    names = ["$x_1$", "$x_2$", "$x_3$"]
+    for i in range(traj.x.shape[1]):
+        a.plot(traj.t, traj.x[:, i], color=f"C{i}", lw=1.6, label=f"{names[i]}")
+        a.plot(traj.t, traj.x_desired[:, i], "--", color=f"C{i}", lw=1.2, label=f"{names[i]}d")
+    a.set_ylabel("tool position [m]")
+    a.legend(loc="best", ncol=2)
+    a.grid(True, alpha=0.4)
+    _log_error(b, traj.t, position_error(traj), "$|K^-(x - x_d)|$", color="C3")
+    b.set_ylabel("error along surface [m]")
+    b.set_xlabel("time [s]")
+    b.legend(loc="best")
+    a.set_title(f"End-effector trajectory, {title}" if title else "End-effector trajectory")
+    return _save(fig, path)
+
+
+def _per_joint(traj: Trajectory, data: np.ndarray, ylabel: str, head: str, path: str | Path) -> Path:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i in range(data.shape[1]):
+        ax.plot(traj.t, data[:, i], lw=1.4, label=f"joint {i + 1}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.4)
+    ax.legend(loc="best", ncol=min(4, data.shape[1]))
+    ax.set_title(head)
+    return _save(fig, path)
+
+
+def plot_joints(traj: Trajectory, path: str | Path, title: str = "") -> Path:
+    """Joint trajectories."""
+    head = f"Joint trajectories, {title}" if title else "Joint trajectories"
+    return _per_joint(traj, traj.q, "joint position [rad]", head, path)
+
+
+def plot_joint_velocities(traj: Trajectory, path: str | Path, title: str = "") -> Path:
+    """Joint velocities (the first 0.5 s of transients can dwarf the rest: symlog axis)."""
+    head = f"Joint velocities, {title}" if title else "Joint velocities"
+    out = _per_joint(traj, traj.v, "joint velocity [rad/s]", head, path)
+    return out
+
+
+def plot_torques(traj: Trajectory, path: str | Path, title: str = "") -> Path:
+    """Commanded joint torques."""
+    head = f"Joint torques, {title}" if title else "Joint torques"
+    return _per_joint(traj, traj.tau, "torque [N m]", head, path)
+
+
+def plot_error_overlay(
+    runs: Mapping[str, Trajectory], path: str | Path, title: str = "Force error, all cases"
+) -> Path:
+    """Force and position errors of several runs on shared log axes."""
+    fig, (a, b) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, (name, traj) in enumerate(runs.items()):
+        _log_error(a, traj.t, force_error(traj), name, color=f"C{i}", lw=1.2)
+        _log_error(b, traj.t, position_error(traj), name, color=f"C{i}", lw=1.2)
+    a.set_ylabel("$|F - F_d|$ [N]")
+    b.set_ylabel("$|K^-(x - x_d)|$ [m]")
+    b.set_xlabel("time [s]")
+    a.legend(loc="upper right", ncol=3, fontsize=8)
+    a.set_title(title)
+    return _save(fig, path)
+
+
+def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
+    """Frobenius norms of the network weights over time."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, (name, traj) in enumerate(runs.items()):
+        if np.all(np.isnan(traj.weight_norm_W)):
+            continue
+        ax.plot(traj.t, traj.weight_norm_W, color=f"C{i}", label=f"|W| {name}")
+        ax.plot(traj.t, traj.weight_norm_V, "--", color=f"C{i}", label=f"|V| {name}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("Frobenius norm")
+    ax.grid(True, alpha=0.4)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title("Network weights")
+    return _save(fig, path)
+
+
+def standard_figures(traj: Trajectory, out_dir: str | Path, title: str = "") -> Sequence[Path]:
+    """Force, position along the surface, joints and torques of one run."""
+    out = Path(out_dir)
+    return [
+        plot_force(traj, out / "force.png", title),
+        plot_position(traj, out / "position.png", title),
+        plot_joints(traj, out / "joints.png", title),
+        plot_torques(traj, out / "torques.png", title),
+    ]

@@ -1,0 +1,134 @@
+"""``hybridnn reproduce``: the paper's six cases, their metrics, figures and summary table."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from . import plots
+from .metrics import compute_metrics
+from .paper import CASES, run_case
+from .trajectory import Trajectory, atomic_write_text
+
+#: The paper's figures: file name, case, plot function (Figs. 3-14).
+FIGURES: list[tuple[str, str, Callable[..., Path]]] = [
+    ("fig03_force_known.png", "known", plots.plot_force),
+    ("fig04_position_known.png", "known", plots.plot_position),
+    ("fig05_joint_velocities_known.png", "known", plots.plot_joint_velocities),
+    ("fig06_joints_known.png", "known", plots.plot_joints),
+    ("fig07_force_incorrect.png", "incorrect", plots.plot_force),
+    ("fig08_position_incorrect.png", "incorrect", plots.plot_position),
+    ("fig09_force_nn.png", "nn", plots.plot_force),
+    ("fig10_position_nn.png", "nn", plots.plot_position),
+    ("fig11_joints_nn.png", "nn", plots.plot_joints),
+    ("fig12_joint_velocities_nn.png", "nn", plots.plot_joint_velocities),
+    ("fig13_varying_force_known.png", "varying-known", plots.plot_force),
+    ("fig14_varying_force_nn.png", "varying-nn", plots.plot_force),
+    ("extra_force_nominal-nn.png", "nominal-nn", plots.plot_force),
+    ("extra_position_nominal-nn.png", "nominal-nn", plots.plot_position),
+]
+
+SUMMARY_COLUMNS = [
+    ("case", "case", "{}"),
+    ("status", "status", "{}"),
+    ("force_error_rms", "force err RMS [N]", "{:.3g}"),
+    ("force_error_final", "force err final [N]", "{:.3g}"),
+    ("force_error_max", "force err max t>1s [N]", "{:.3g}"),
+    ("position_error_rms", "pos err RMS [m]", "{:.3g}"),
+    ("torque_peak", "torque peak [N m]", "{:.1f}"),
+    ("weight_norm_max", "max weight norm", "{:.3g}"),
+    ("wall_time", "wall [s]", "{:.2f}"),
+]
+
+
+def write_run(traj: Trajectory, out_dir: Path) -> dict[str, Any]:
+    """Write ``trajectory.npz`` and ``metrics.json`` of a run; return the metrics."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    traj.save(out_dir / "trajectory.npz")
+    metrics = compute_metrics(traj)
+    atomic_write_text(out_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    return metrics
+
+
+def _one_case(name: str, out: str, settings: dict[str, Any]) -> dict[str, Any]:
+    traj = run_case(name, **settings)
+    metrics = write_run(traj, Path(out) / name)
+    for fname, case, plot in FIGURES:
+        if case == name:
+            plot(traj, Path(out) / fname, CASES[name].title)
+    return metrics
+
+
+def summary_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of the metrics of several runs."""
+    head = "| " + " | ".join(h for _, h, _ in SUMMARY_COLUMNS) + " |"
+    sep = "|" + "|".join("---" for _ in SUMMARY_COLUMNS) + "|"
+    lines = [head, sep]
+    for row in rows:
+        cells = []
+        for key, _, fmt in SUMMARY_COLUMNS:
+            value = row.get(key)
+            cells.append("-" if value is None else fmt.format(value))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def reproduce(
+    out: str | Path = "out",
+    cases: Sequence[str] | None = None,
+    *,
+    jobs: int | None = None,
+    executor: Executor | None = None,
+    progress: bool = True,
+    **settings: Any,
+) -> list[dict[str, Any]]:
+    """Run the paper's cases, write their files and figures, return their metrics.
+
+    Args:
+        out: Output folder.
+        cases: Case names (all of :data:`~hybridnn.paper.CASES` if omitted).
+        jobs: Worker processes (default: the number of CPUs, at most the case count).
+        executor: Any ``concurrent.futures.Executor`` to run the cases on instead.
+        progress: Show a progress bar over the cases.
+        **settings: Passed to :func:`~hybridnn.paper.run_case` (``duration``, ``dt``,
+            ``mode``, ``start_offset``).
+    """
+    names = list(cases or CASES)
+    for name in names:
+        if name not in CASES:
+            from .exceptions import ConfigurationError
+
+            raise ConfigurationError(f"unknown case {name!r}; valid: {', '.join(CASES)}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = jobs or min(len(names), os.cpu_count() or 1)
+    results: dict[str, dict[str, Any]] = {}
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(names), desc="paper cases", unit="case", disable=not progress)
+    if executor is None and jobs == 1:
+        for name in names:
+            results[name] = _one_case(name, str(out), settings)
+            bar.update()
+    else:
+        pool = executor or ProcessPoolExecutor(max_workers=jobs)
+        try:
+            futures = {pool.submit(_one_case, n, str(out), settings): n for n in names}
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                bar.update()
+        finally:
+            if executor is None:
+                pool.shutdown()
+    bar.close()
+    rows = [results[n] for n in names]
+    runs = {n: Trajectory.load(out / n / "trajectory.npz") for n in names}
+    plots.plot_error_overlay(runs, out / "summary_errors.png", "Force and position errors, paper cases")
+    if any(r["weight_norm_max"] is not None for r in rows):
+        plots.plot_weights(runs, out / "summary_weights.png")
+    atomic_write_text(out / "summary.md", summary_table(rows))
+    return rows

@@ -27,8 +27,10 @@ def _reproduce(args: argparse.Namespace) -> int:
         start_offset=args.start_offset,
     )
     print(summary_table(rows))
-    print(f"wrote {args.out}/ (summary.md, figures, one folder per case) "
-          f"in {time.perf_counter() - t0:.1f} s")
+    print(
+        f"wrote {args.out}/ (summary.md, figures, one folder per case) "
+        f"in {time.perf_counter() - t0:.1f} s"
+    )
     return 0 if all(r["status"] == "ok" for r in rows) else 1
 
 
@@ -44,14 +46,21 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     rep = sub.add_parser("reproduce", help="reproduce the paper's simulations (Figs. 3-14)")
-    rep.add_argument("--case", action="append", choices=list(CASES), help="a case (repeatable); all by default")
+    rep.add_argument(
+        "--case", action="append", choices=list(CASES), help="a case (repeatable); all by default"
+    )
     rep.add_argument("--out", default="out/paper", help="output folder (default: out/paper)")
     rep.add_argument("--duration", type=float, default=DURATION, help="simulated time [s]")
     rep.add_argument("--dt", type=float, default=1e-3, help="integration step [s]")
-    rep.add_argument("--mode", choices=["continuous", "sampled"], default="continuous",
-                     help="controller inside each integration stage (paper) or sampled")
-    rep.add_argument("--start-offset", type=float, default=0.0,
-                     help="start this far off the wall [m]")
+    rep.add_argument(
+        "--mode",
+        choices=["continuous", "sampled"],
+        default="continuous",
+        help="controller inside each integration stage (paper) or sampled",
+    )
+    rep.add_argument(
+        "--start-offset", type=float, default=0.0, help="start this far off the wall [m]"
+    )
     rep.add_argument("--jobs", type=int, default=None, help="worker processes")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     rep.set_defaults(func=_reproduce)
@@ -62,8 +71,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, turn library errors into one clear line and exit code 2."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
     try:
         return int(args.func(args))
     except HybridNNError as exc:

@@ -66,7 +66,9 @@ class Damping:
         return self.max_damping**2 * (1.0 - (s / self.threshold) ** 2)
 
 
-def task_projection(J: np.ndarray, Jdot: np.ndarray, damping: Damping | None = None) -> TaskProjection:
+def task_projection(
+    J: np.ndarray, Jdot: np.ndarray, damping: Damping | None = None
+) -> TaskProjection:
     """``J+``, ``J-`` (Eq. 9, 11) and their time derivatives.
 
     ``d(J+)/dt = J'^T A - J^T A (J' J^T + J J'^T) A`` with ``A = (J J^T + mu^2 I)^-1``,

@@ -72,7 +72,9 @@ def plot_position(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def _per_joint(traj: Trajectory, data: np.ndarray, ylabel: str, head: str, path: str | Path) -> Path:
+def _per_joint(
+    traj: Trajectory, data: np.ndarray, ylabel: str, head: str, path: str | Path
+) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4))
     for i in range(data.shape[1]):
         ax.plot(traj.t, data[:, i], lw=1.4, label=f"joint {i + 1}")

@@ -127,7 +127,9 @@ def reproduce(
     bar.close()
     rows = [results[n] for n in names]
     runs = {n: Trajectory.load(out / n / "trajectory.npz") for n in names}
-    plots.plot_error_overlay(runs, out / "summary_errors.png", "Force and position errors, paper cases")
+    plots.plot_error_overlay(
+        runs, out / "summary_errors.png", "Force and position errors, paper cases"
+    )
     if any(r["weight_norm_max"] is not None for r in rows):
         plots.plot_weights(runs, out / "summary_weights.png")
     atomic_write_text(out / "summary.md", summary_table(rows))

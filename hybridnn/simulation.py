@@ -54,7 +54,9 @@ class Plant:
         position = r.data.oMf[r.frame_id].translation.copy()
         return self.surface.force(position), position, J
 
-    def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, float]:
+    def acceleration(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, float]:
         """``q''`` under torques ``tau`` and the contact force, and that force [N]."""
         F, _, J = self.contact(q)
         tau_e = J.T @ (self.surface.normal * F)  # Eq. (2), the surface pushes back
@@ -121,7 +123,11 @@ def simulate(
     dt = positive(dt, "dt")
     if mode not in ("sampled", "continuous"):
         raise ConfigurationError(f"unknown mode {mode!r}; valid: sampled, continuous")
-    period = dt if control_period is None or mode == "continuous" else positive(control_period, "control_period")
+    period = (
+        dt
+        if control_period is None or mode == "continuous"
+        else positive(control_period, "control_period")
+    )
     substeps = round(period / dt)
     if substeps < 1 or not math.isclose(substeps * dt, period, rel_tol=1e-9):
         raise ConfigurationError(
@@ -193,9 +199,7 @@ def _progress(steps: int, enabled: bool, meta: dict[str, Any] | None) -> Any:
     return tqdm(total=steps, desc=str(label), unit="step", leave=False)
 
 
-def _check(
-    q: np.ndarray, v: np.ndarray, out: ControlOutput, net: Any, limits: SafetyLimits
-) -> str:
+def _check(q: np.ndarray, v: np.ndarray, out: ControlOutput, net: Any, limits: SafetyLimits) -> str:
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.isfinite(out.tau))):
         return "NaN in the state or the torques"
     if np.abs(out.tau).max() > limits.max_torque:

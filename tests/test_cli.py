@@ -1,0 +1,62 @@
+"""The command line: reproduce writes metrics, trajectories, figures and a summary."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from hybridnn.cli import main
+
+METRIC_KEYS = {
+    "case",
+    "status",
+    "duration",
+    "force_error_final",
+    "force_error_rms",
+    "force_error_max",
+    "position_error_final",
+    "position_error_rms",
+    "torque_peak",
+    "weight_norm_max",
+    "wall_time",
+}
+
+
+def test_reproduce_writes_files(tmp_path, capsys) -> None:
+    """Two short cases give metrics.json with every key, trajectories, figures and summary."""
+    code = main(
+        [
+            "reproduce",
+            "--case",
+            "known",
+            "--case",
+            "nn",
+            "--duration",
+            "0.5",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+            "--jobs",
+            "1",
+        ]
+    )
+    assert code == 0
+    for case in ("known", "nn"):
+        metrics = json.loads((tmp_path / case / "metrics.json").read_text())
+        assert METRIC_KEYS <= set(metrics)
+        assert metrics["case"] == case and metrics["status"] == "ok"
+        assert (tmp_path / case / "trajectory.npz").stat().st_size > 1000
+    assert metrics["weight_norm_max"] > 0
+    for fig in ("fig03_force_known.png", "fig09_force_nn.png", "fig12_joint_velocities_nn.png"):
+        assert (tmp_path / fig).stat().st_size > 10_000
+    assert "| known | ok |" in (tmp_path / "summary.md").read_text()
+    assert "| nn | ok |" in capsys.readouterr().out
+
+
+def test_unknown_case_exits_2(tmp_path, capsys) -> None:
+    """An unknown case is refused by the parser with the valid choices."""
+    with pytest.raises(SystemExit) as info:
+        main(["reproduce", "--case", "bogus", "--out", str(tmp_path)])
+    assert info.value.code == 2
+    assert "invalid choice: 'bogus'" in capsys.readouterr().err

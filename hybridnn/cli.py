@@ -34,6 +34,25 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0 if all(r["status"] == "ok" for r in rows) else 1
 
 
+def _run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .plots import standard_figures
+    from .reproduce import summary_table, write_run
+    from .scenarios import load_scenario, run_scenario
+
+    scenario = load_scenario(args.scenario, args.set)
+    out = Path(args.out or Path("out") / Path(args.scenario).stem)
+    traj = run_scenario(scenario, duration=args.duration, progress=not args.quiet)
+    metrics = write_run(traj, out, window_start=scenario[""]["settle"])
+    standard_figures(traj, out, traj.meta.get("title", ""))
+    print(summary_table([metrics]))
+    if metrics["status"] != "ok":
+        print(f"hybridnn: run failed: {metrics['reason']}", file=sys.stderr)
+    print(f"wrote {out}/ (metrics.json, trajectory.npz, force/position/joints/torques.png)")
+    return 0 if metrics["status"] == "ok" else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     from .paper import CASES, DURATION
@@ -64,6 +83,20 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--jobs", type=int, default=None, help="worker processes")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     rep.set_defaults(func=_reproduce)
+
+    run = sub.add_parser("run", help="run a scenario file (any arm, any plane)")
+    run.add_argument("scenario", help="scenario TOML file")
+    run.add_argument("--out", default=None, help="output folder (default: out/<scenario name>)")
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a scenario key (repeatable), e.g. controller.compensator=nn",
+    )
+    run.add_argument("--duration", type=float, default=None, help="override the duration [s]")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run)
     return parser
 
 

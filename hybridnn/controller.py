@@ -57,6 +57,7 @@ class ControlOutput:
         x_desired: Translational desired position [m].
         condition: Condition number of ``J``.
         damping: Damping of the pseudo-inverse.
+        nullspace_error: ``|J- (q' - qd')|`` [rad/s], zero for a non-redundant arm.
         dW: Output-weight rate of Eq. (38), or None without a network.
         dV: Input-weight rate of Eq. (38), or None without a network.
     """
@@ -71,6 +72,7 @@ class ControlOutput:
     x_desired: np.ndarray
     condition: float
     damping: float
+    nullspace_error: float = 0.0
     dW: np.ndarray | None = None
     dV: np.ndarray | None = None
 
@@ -268,6 +270,7 @@ class HybridController:
             x_desired=xd.value,
             condition=proj.condition,
             damping=proj.damping,
+            nullspace_error=float(np.linalg.norm(proj.Jm @ (v - qd_dot))),
             dW=dW,
             dV=dV,
         )

@@ -88,3 +88,141 @@ class ExponentialApproach:
         e = math.exp(-self.rate * t)
         d = self.target - self.start
         return Reference(self.start + d * (1 - e), d * self.rate * e, -d * self.rate**2 * e)
+
+
+def _ramped(t: float, rate: float, ramp: float) -> tuple[float, float, float]:
+    """``s = rate (t - ramp (1 - exp(-t / ramp)))``: starts at rest, reaches ``rate``."""
+    if ramp <= 0.0:
+        return rate * t, rate, 0.0
+    e = math.exp(-t / ramp)
+    return rate * (t - ramp * (1.0 - e)), rate * (1.0 - e), rate / ramp * e
+
+
+@dataclass(frozen=True)
+class Hold:
+    """Stay at ``point``."""
+
+    point: np.ndarray
+
+    def __init__(self, point: npt.ArrayLike) -> None:
+        object.__setattr__(self, "point", np.asarray(point, dtype=float))
+
+    def __call__(self, t: float) -> Reference:
+        z = np.zeros_like(self.point)
+        return Reference(self.point.copy(), z, z.copy())
+
+
+@dataclass(frozen=True)
+class Line:
+    """Slide from ``start`` along ``direction`` at ``speed``, starting from rest.
+
+    The speed ramps up as ``1 - exp(-t / ramp)`` so that the desired acceleration is
+    finite at ``t = 0``. :meth:`to_point` makes a line that stops at an end point.
+
+    Attributes:
+        start: Start point [m].
+        direction: Unit direction.
+        speed: Speed [m/s].
+        ramp: Time constant of the start [s].
+        duration: If set, a minimum-jerk move of length ``speed * duration`` ending at
+            rest at ``t = duration`` [s].
+    """
+
+    start: np.ndarray
+    direction: np.ndarray
+    speed: float
+    ramp: float = 0.2
+    duration: float | None = None
+
+    def __init__(
+        self,
+        start: npt.ArrayLike,
+        direction: npt.ArrayLike,
+        speed: float,
+        ramp: float = 0.2,
+        duration: float | None = None,
+    ) -> None:
+        d = np.asarray(direction, dtype=float)
+        norm = float(np.linalg.norm(d))
+        if norm < 1e-12:
+            from .exceptions import ConfigurationError
+
+            raise ConfigurationError(f"line direction must be non-zero, got {direction!r}")
+        object.__setattr__(self, "start", np.asarray(start, dtype=float))
+        object.__setattr__(self, "direction", d / norm)
+        object.__setattr__(self, "speed", positive(speed, "speed", allow_zero=True))
+        object.__setattr__(self, "ramp", positive(ramp, "ramp", allow_zero=True))
+        object.__setattr__(
+            self, "duration", None if duration is None else positive(duration, "time")
+        )
+
+    @classmethod
+    def to_point(cls, start: npt.ArrayLike, end: npt.ArrayLike, time: float) -> Line:
+        """A minimum-jerk move from ``start`` to ``end`` in ``time`` seconds."""
+        start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+        time = positive(time, "time")
+        return cls(start, end - start, float(np.linalg.norm(end - start)) / time, 0.0, time)
+
+    def __call__(self, t: float) -> Reference:
+        if self.duration is None:
+            s, ds, dds = _ramped(t, self.speed, self.ramp)
+        else:
+            T, L = self.duration, self.speed * self.duration
+            u = min(max(t / T, 0.0), 1.0)
+            s = L * (10 * u**3 - 15 * u**4 + 6 * u**5)
+            ds = L / T * (30 * u**2 - 60 * u**3 + 30 * u**4) if u < 1 else 0.0
+            dds = L / T**2 * (60 * u - 180 * u**2 + 120 * u**3) if u < 1 else 0.0
+        d = self.direction
+        return Reference(self.start + s * d, ds * d, dds * d)
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A circle in the plane spanned by ``axis1`` and ``axis2`` around ``center``.
+
+    It starts at ``center + radius * axis1`` at rest and speeds up to one turn per
+    ``period`` with the time constant ``ramp``.
+
+    Attributes:
+        center: Centre [m].
+        radius: Radius [m].
+        period: Time of one turn at full speed [s].
+        axis1: First in-plane unit axis (toward the start point).
+        axis2: Second in-plane unit axis (direction of motion at the start).
+        ramp: Time constant of the start [s].
+    """
+
+    center: np.ndarray
+    radius: float
+    period: float
+    axis1: np.ndarray
+    axis2: np.ndarray
+    ramp: float = 0.2
+
+    def __init__(
+        self,
+        center: npt.ArrayLike,
+        radius: float,
+        period: float,
+        axis1: npt.ArrayLike,
+        axis2: npt.ArrayLike,
+        ramp: float = 0.2,
+    ) -> None:
+        object.__setattr__(self, "center", np.asarray(center, dtype=float))
+        object.__setattr__(self, "radius", positive(radius, "radius"))
+        object.__setattr__(self, "period", positive(period, "period"))
+        object.__setattr__(self, "axis1", np.asarray(axis1, dtype=float))
+        object.__setattr__(self, "axis2", np.asarray(axis2, dtype=float))
+        object.__setattr__(self, "ramp", positive(ramp, "ramp", allow_zero=True))
+
+    def __call__(self, t: float) -> Reference:
+        phi, dphi, ddphi = _ramped(t, 2 * math.pi / self.period, self.ramp)
+        c, s = math.cos(phi), math.sin(phi)
+        radial = c * self.axis1 + s * self.axis2
+        tangent = -s * self.axis1 + c * self.axis2
+        R = self.radius
+        return Reference(
+            self.center + R * radial,
+            R * dphi * tangent,
+            R * ddphi * tangent - R * dphi**2 * radial,
+        )

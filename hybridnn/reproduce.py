@@ -45,11 +45,11 @@ SUMMARY_COLUMNS = [
 ]
 
 
-def write_run(traj: Trajectory, out_dir: Path) -> dict[str, Any]:
+def write_run(traj: Trajectory, out_dir: Path, window_start: float | None = None) -> dict[str, Any]:
     """Write ``trajectory.npz`` and ``metrics.json`` of a run; return the metrics."""
     out_dir.mkdir(parents=True, exist_ok=True)
     traj.save(out_dir / "trajectory.npz")
-    metrics = compute_metrics(traj)
+    metrics = compute_metrics(traj, window_start=window_start)
     atomic_write_text(out_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     return metrics
 

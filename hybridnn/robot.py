@@ -348,6 +348,14 @@ class RobotModel:
             locked_configuration=self.locked_configuration,
         )
 
+    def copy(self) -> RobotModel:
+        """The same arm with its own ``pin.Data`` (for a controller beside a plant)."""
+        new = object.__new__(RobotModel)
+        new.__dict__.update(self.__dict__)
+        new.data = self.model.createData()
+        new.reference_configuration = self.reference_configuration.copy()
+        return new
+
     # ------------------------------------------------------------------ queries
     @property
     def gravity(self) -> np.ndarray:

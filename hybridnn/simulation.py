@@ -294,6 +294,7 @@ class _Log:
             "weight_norm_V": np.full(steps, np.nan),
             "condition": np.zeros(steps),
             "damping": np.zeros(steps),
+            "nullspace_error": np.zeros(steps),
         }
 
     def record(
@@ -320,6 +321,7 @@ class _Log:
         a["r"][k] = out.r
         a["condition"][k] = out.condition
         a["damping"][k] = out.damping
+        a["nullspace_error"][k] = out.nullspace_error
         if ctrl.network is not None:
             a["weight_norm_W"][k], a["weight_norm_V"][k] = ctrl.network.norms
 

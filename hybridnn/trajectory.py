@@ -28,6 +28,7 @@ _ARRAYS = (
     "weight_norm_V",
     "condition",
     "damping",
+    "nullspace_error",
 )
 
 
@@ -50,6 +51,7 @@ class Trajectory:
         weight_norm_V: ``|V|_F`` (NaN without a network), ``(N,)``.
         condition: Condition number of ``J``, ``(N,)``.
         damping: Damping of ``J+``, ``(N,)``.
+        nullspace_error: ``|J- (q' - qd')|`` [rad/s], ``(N,)``.
         meta: JSON-able settings: robot spec, surface, case, status, reason, ...
     """
 
@@ -67,6 +69,7 @@ class Trajectory:
     weight_norm_V: np.ndarray
     condition: np.ndarray
     damping: np.ndarray
+    nullspace_error: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:

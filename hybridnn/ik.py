@@ -1,0 +1,167 @@
+"""Inverse kinematics for the start configuration: put the tool on the surface.
+
+Damped least squares (Levenberg-Marquardt) on the Pinocchio model, for the tool
+position and, for a pose task, the tool orientation; a null-space pull toward the
+middle of the joint range keeps the solution away from joint limits. Several seeds
+are tried (the reference posture first, then seeded random ones); the first
+solution within tolerance and with a margin to every joint limit wins.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from ._checks import vector
+from .exceptions import HybridNNError
+from .robot import RobotModel
+
+log = logging.getLogger(__name__)
+
+
+class UnreachableStartError(HybridNNError):
+    """No configuration puts the tool at the requested start pose."""
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """A solved start configuration.
+
+    Attributes:
+        q: Configuration ``(nq,)``.
+        position_error: Remaining tool position error [m].
+        orientation_error: Remaining orientation error [rad] (0 without a target rotation).
+        limit_margin: Smallest distance to a joint limit, as a fraction of that joint's range.
+        iterations: Iterations of the successful seed.
+    """
+
+    q: np.ndarray
+    position_error: float
+    orientation_error: float
+    limit_margin: float
+    iterations: int
+
+
+def _limited(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finite lower/upper limits of the one-dof joints, as (mask, lower, upper) on q."""
+    lo, hi = robot.lower_limits, robot.upper_limits
+    mask = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e3) & (hi > lo)
+    return mask, lo, hi
+
+
+def limit_margin(robot: RobotModel, q: np.ndarray) -> float:
+    """Smallest distance of ``q`` to a joint limit as a fraction of the joint range."""
+    mask, lo, hi = _limited(robot)
+    if not mask.any():
+        return 0.5
+    span = hi[mask] - lo[mask]
+    return float(np.min(np.minimum(q[mask] - lo[mask], hi[mask] - q[mask]) / span))
+
+
+def solve_start(
+    robot: RobotModel,
+    position: npt.ArrayLike,
+    rotation: npt.ArrayLike | None = None,
+    *,
+    seed_configuration: npt.ArrayLike | None = None,
+    tolerance: float = 1e-6,
+    min_margin: float = 0.02,
+    seeds: int = 20,
+    max_iterations: int = 300,
+    rng_seed: int = 0,
+) -> IKResult:
+    """A configuration whose tool point is at ``position`` (and tool rotation ``rotation``).
+
+    Args:
+        robot: The arm.
+        position: Target tool position in the world [m] (a 2-vector for planar arms).
+        rotation: Target tool rotation ``(3, 3)``, or None for position only.
+        seed_configuration: First seed; the robot's reference configuration if omitted.
+        tolerance: Position [m] and orientation [rad] tolerance.
+        min_margin: Required distance to every joint limit, as a fraction of its range.
+        seeds: Number of seeds to try.
+        max_iterations: Iterations per seed.
+        rng_seed: Seed of the random seeds.
+
+    Raises:
+        UnreachableStartError: if no seed converges with the required margin; the
+            message gives the best residual found.
+    """
+    target = np.asarray(position, dtype=float).ravel()
+    if target.shape == (2,):
+        target = np.r_[target, 0.0]
+    target = vector(target, 3, "position")
+    R_target = None if rotation is None else np.asarray(rotation, dtype=float)
+    model, data, fid = robot.model, robot.model.createData(), robot.frame_id
+    mask, lo, hi = _limited(robot)
+    mid = np.where(mask, 0.5 * (lo + hi), 0.0)
+    span = np.where(mask, hi - lo, 1.0)
+    rng = np.random.default_rng(rng_seed)
+    first = (
+        robot.reference_configuration
+        if seed_configuration is None
+        else vector(seed_configuration, robot.nq, "seed_configuration")
+    )
+    planar = robot.task == "planar"
+
+    def residual(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        oMf = data.oMf[fid]
+        err_p = oMf.translation - target
+        if R_target is not None:
+            return np.r_[err_p, pin.log3(oMf.rotation @ R_target.T)], J6
+        if planar:
+            return err_p[:2], J6[:2]
+        return err_p, J6[:3]
+
+    best: tuple[float, np.ndarray] | None = None
+    for attempt in range(seeds):
+        if attempt == 0:
+            q = first.copy()
+        else:
+            q = robot.integrate(first, rng.uniform(-1.2, 1.2, robot.nv))
+            q = np.where(mask, np.clip(q, lo + 0.1 * span, hi - 0.1 * span), q)
+        it = 0
+        while it < max_iterations:
+            err, J = residual(q)
+            if np.linalg.norm(err) < tolerance:
+                break
+            it += 1
+            # Levenberg-Marquardt step; far from the target the pull toward mid-range
+            # (inside the null space) keeps the solution away from the joint limits,
+            # near it pure Gauss-Newton steps polish the residual.
+            lam = 1e-10 + 1e-2 * float(err @ err)
+            Jp = J.T @ np.linalg.inv(J @ J.T + lam * np.eye(J.shape[0]))
+            dq = -Jp @ err
+            if robot.nq == robot.nv and np.linalg.norm(err) > 1e-4:
+                pull = -0.1 * np.where(mask, (q - mid) / span**2, 0.0)
+                dq += (np.eye(robot.nv) - Jp @ J) @ pull
+            step = np.linalg.norm(dq)
+            if step > 0.3:
+                dq *= 0.3 / step
+            q = robot.integrate(q, dq)
+            q = np.where(mask, np.clip(q, lo, hi), q)
+        pin.framesForwardKinematics(model, data, q)
+        oMf = data.oMf[fid]
+        e_p = float(np.linalg.norm(oMf.translation - target))
+        e_r = (
+            0.0 if R_target is None else float(np.linalg.norm(pin.log3(oMf.rotation @ R_target.T)))
+        )
+        margin = limit_margin(robot, q)
+        score = e_p + e_r
+        if best is None or score < best[0]:
+            best = (score, q.copy())
+        if e_p < tolerance and e_r < tolerance and margin >= min_margin:
+            log.info("start found from seed %d after %d iterations", attempt, it)
+            return IKResult(q, e_p, e_r, margin, it)
+    assert best is not None
+    what = "position" if R_target is None else "pose (position and tool axis)"
+    raise UnreachableStartError(
+        f"cannot put {robot.frame!r} at the start {what} {target.round(4).tolist()} "
+        f"with {min_margin:.0%} margin to the joint limits: best residual {best[0]:.3g} "
+        f"after {seeds} seeds; move the surface or the path start, or give [robot] q0"
+    )

@@ -1,0 +1,548 @@
+"""Scenario files: any arm, any plane, any path, in TOML.
+
+A scenario names the arm (an example-robot-data name or a URDF path), the surface, the
+desired force and motion, and the controller; :func:`load_scenario` reads and checks
+it, :func:`build_scenario` turns it into a plant, a controller and a start
+configuration, :func:`run_scenario` simulates it. Every key is listed in
+:data:`SCHEMA` with its type, default and meaning; the README shows them all.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .contact import PlaneSurface
+from .controller import COMPENSATORS, HybridController
+from .decomposition import Damping
+from .exceptions import ScenarioError
+from .ik import solve_start
+from .network import Network
+from .references import Circle, ExponentialApproach, Hold, Line, Profile, Sinusoid
+from .robot import TASK_DIMS, RobotModel
+from .robots import perturbed, robots_dir
+from .simulation import Plant, simulate
+from .task import tool_axis_rotation
+from .trajectory import Trajectory
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+NUM = (int, float)
+VEC = "vector"
+_REQUIRED = object()
+
+#: section -> key -> (type, default, meaning). ``_REQUIRED`` marks required keys.
+SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
+    "": {
+        "duration": (NUM, _REQUIRED, "simulated time [s]"),
+        "name": (str, "", "a label for the run"),
+        "settle": (NUM, 1.0, "RMS and max errors in metrics.json are taken after this time [s]"),
+    },
+    "simulation": {
+        "dt": (NUM, 1e-3, "integration step [s]"),
+        "mode": (str, "continuous", '"continuous" (controller in every RK4 stage) or "sampled"'),
+        "control_period": (NUM, None, 'control period in "sampled" mode [s] (default: dt)'),
+    },
+    "robot": {
+        "name": (str, None, "example-robot-data arm (panda, ur5, xarm7, z1, kinova, ...)"),
+        "urdf": (
+            str,
+            None,
+            "URDF path, relative to the scenario file; or 'two_link_planar', "
+            "'three_link_planar' for the shipped arms",
+        ),
+        "frame": (str, _REQUIRED, "end-effector frame"),
+        "task": (str, "position", '"planar", "position" or "pose"'),
+        "locked_joints": (list, [], "joints locked at their neutral (or reference) value"),
+        "q0": (VEC, None, "start configuration; found by inverse kinematics if omitted"),
+        "ik_seed": (
+            VEC,
+            None,
+            "first guess for that inverse kinematics (default: the arm's reference posture)",
+        ),
+        "gravity": (VEC, None, "gravity [m/s^2]; (0, 0, -9.81) or (0, -9.8, 0) for planar arms"),
+    },
+    "surface": {
+        "type": (str, "plane", 'only "plane"'),
+        "point": (VEC, _REQUIRED, "a point of the undeformed surface [m]"),
+        "normal": (VEC, _REQUIRED, "direction the tool pushes into the surface (normalised)"),
+        "stiffness": (NUM, _REQUIRED, "surface stiffness [N/m]"),
+    },
+    "force": {
+        "desired": (NUM, _REQUIRED, "mean desired force [N]"),
+        "amplitude": (NUM, 0.0, "Fd = desired + amplitude sin(omega t + phase) [N]"),
+        "omega": (NUM, 1.0, "angular frequency of the force profile [rad/s]"),
+        "phase": (NUM, 0.0, "phase of the force profile [rad]"),
+    },
+    "motion": {
+        "type": (str, "hold", '"hold", "line", "circle" or "exponential"'),
+        "start": (
+            VEC,
+            None,
+            "path start on the surface [m]; default: the reference "
+            "posture's tool point projected on the surface",
+        ),
+        "direction": (VEC, None, "line: direction (projected on the surface)"),
+        "speed": (NUM, None, "line: speed [m/s]"),
+        "end": (VEC, None, "line: end point (with time) [m]"),
+        "time": (NUM, None, "line: time to reach end [s]"),
+        "center": (VEC, None, "circle: centre [m] (default: start - radius * axis)"),
+        "radius": (NUM, None, "circle: radius [m]"),
+        "period": (NUM, None, "circle: time of one turn [s]"),
+        "axis": (
+            VEC,
+            None,
+            "circle: in-plane direction from centre to start (default: "
+            "world x projected on the surface)",
+        ),
+        "target": (VEC, None, "exponential: point approached [m]"),
+        "rate": (NUM, 1.0, "exponential: inverse time constant [1/s]"),
+        "ramp": (NUM, 0.2, "line and circle: time constant of the smooth start [s]"),
+    },
+    "controller": {
+        "lambda": (NUM, 100.0, "lambda of Eq. (25) [1/s]"),
+        "kd": ((int, float, list), 200.0, "Kd of Eq. (28): scalar or one value per joint"),
+        "kd_inertia": (
+            NUM,
+            None,
+            "if set, Kd = kd_inertia * M(q0) [1/s]: the same decay "
+            "rate of r for light and heavy joints (overrides kd)",
+        ),
+        "compensator": (str, "nn", '"known", "nominal", "nn" or "nominal-nn"'),
+        "mass_scale": (NUM, 1.0, "nominal model: all masses and inertias times this"),
+        "link_scales": (dict, {}, "nominal model: per-link mass factors"),
+        "damping_threshold": (NUM, 0.02, "smallest singular value of J below which J+ is damped"),
+        "max_damping": (NUM, 0.02, "damping at a singularity"),
+    },
+    "network": {
+        "hidden": (int, 5, "hidden units"),
+        "fw": (NUM, 100.0, "output-layer learning rate Fw"),
+        "gv": (NUM, 100.0, "input-layer learning rate Gv"),
+        "init_scale": (NUM, 0.0, "std of the initial input weights (0: all zero, the paper)"),
+        "seed": (int, 0, "seed of the initial weights"),
+    },
+    "nullspace": {
+        "gain": (NUM, 0.0, "posture gain k of qd' = -k (q - q_rest) [1/s]"),
+        "rest": (VEC, None, "rest posture (default: the start configuration)"),
+    },
+}
+
+
+@dataclass
+class Scenario:
+    """A checked scenario: one dict per section, with the defaults filled in.
+
+    Attributes:
+        sections: Section name (``""`` for top-level keys) -> key -> value.
+        path: The file it came from (None for a dict).
+    """
+
+    sections: dict[str, dict[str, Any]]
+    path: Path | None = None
+    base_dir: Path = field(default_factory=Path.cwd)
+
+    def __getitem__(self, section: str) -> dict[str, Any]:
+        return self.sections[section]
+
+    @property
+    def duration(self) -> float:
+        """Simulated time [s]."""
+        return float(self.sections[""]["duration"])
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able copy (the top-level keys at the top)."""
+        out: dict[str, Any] = dict(self.sections[""])
+        out.update({k: dict(v) for k, v in self.sections.items() if k})
+        return out
+
+
+def _where(source: str, section: str, key: str) -> str:
+    return f"{source}: [{section}] {key}" if section else f"{source}: {key}"
+
+
+def _check_value(source: str, section: str, key: str, value: Any, kind: Any) -> Any:
+    where = _where(source, section, key)
+    if kind is VEC:
+        if not isinstance(value, list) or not all(
+            isinstance(v, NUM) and not isinstance(v, bool) for v in value
+        ):
+            raise ScenarioError(f"{where} = {value!r}: expected a list of numbers")
+        if not all(math.isfinite(v) for v in value):
+            raise ScenarioError(f"{where} = {value!r}: entries must be finite")
+        return [float(v) for v in value]
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        names = " or ".join(k.__name__ for k in kinds)
+        raise ScenarioError(f"{where} = {value!r}: expected {names}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ScenarioError(f"{where} = {value!r}: must be finite")
+    return value
+
+
+def parse_scenario(
+    data: Mapping[str, Any], source: str = "scenario", base_dir: Path | None = None
+) -> Scenario:
+    """Check a scenario given as a dict (the parsed TOML) and fill in the defaults.
+
+    Raises:
+        ScenarioError: naming the file, the key, its value and what is allowed.
+    """
+    sections: dict[str, dict[str, Any]] = {name: {} for name in SCHEMA}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            if key not in SCHEMA or key == "":
+                allowed = ", ".join(f"[{s}]" for s in SCHEMA if s)
+                raise ScenarioError(f"{source}: unknown section [{key}]; sections: {allowed}")
+            spec = SCHEMA[key]
+            for sub, subval in value.items():
+                if sub not in spec:
+                    raise ScenarioError(
+                        f"{_where(source, key, sub)} = {subval!r}: unknown key; "
+                        f"allowed: {', '.join(spec)}"
+                    )
+                sections[key][sub] = _check_value(source, key, sub, subval, spec[sub][0])
+        else:
+            spec = SCHEMA[""]
+            if key not in spec:
+                allowed = ", ".join(spec) + ", " + ", ".join(f"[{s}]" for s in SCHEMA if s)
+                raise ScenarioError(f"{source}: {key} = {value!r}: unknown key; allowed: {allowed}")
+            sections[""][key] = _check_value(source, "", key, value, spec[key][0])
+    for name, spec in SCHEMA.items():
+        for key, (_, default, _) in spec.items():
+            if key in sections[name]:
+                continue
+            if default is _REQUIRED:
+                if name in ("force", "surface", "robot", "") or sections[name]:
+                    raise ScenarioError(f"{_where(source, name, key)} is required")
+                continue
+            sections[name][key] = default
+    _check_semantics(sections, source)
+    return Scenario(sections, None, base_dir or Path.cwd())
+
+
+def _check_semantics(s: dict[str, dict[str, Any]], source: str) -> None:
+    def fail(section: str, key: str, msg: str) -> None:
+        raise ScenarioError(f"{_where(source, section, key)} = {s[section].get(key)!r}: {msg}")
+
+    if s[""]["duration"] <= 0:
+        fail("", "duration", "must be > 0")
+    r = s["robot"]
+    if (r["name"] is None) == (r["urdf"] is None):
+        raise ScenarioError(f"{source}: [robot] needs exactly one of name or urdf")
+    if r["task"] not in TASK_DIMS:
+        fail("robot", "task", f"allowed: {', '.join(TASK_DIMS)}")
+    if s["surface"]["type"] != "plane":
+        fail("surface", "type", 'allowed: "plane"')
+    if s["surface"]["stiffness"] <= 0:
+        fail("surface", "stiffness", "must be > 0")
+    n = s["surface"]["normal"]
+    if len(n) not in (2, 3) or float(np.linalg.norm(n)) < 1e-12:
+        fail("surface", "normal", "must be a non-zero 2- or 3-vector")
+    if len(s["surface"]["point"]) not in (2, 3):
+        fail("surface", "point", "must be a 2- or 3-vector")
+    c = s["controller"]
+    if c["compensator"] not in COMPENSATORS:
+        fail("controller", "compensator", f"allowed: {', '.join(COMPENSATORS)}")
+    for key in ("lambda", "mass_scale"):
+        if c[key] <= 0:
+            fail("controller", key, "must be > 0")
+    kd = c["kd"]
+    if (isinstance(kd, list) and any(not isinstance(v, NUM) or v <= 0 for v in kd)) or (
+        not isinstance(kd, list) and kd <= 0
+    ):
+        fail("controller", "kd", "must be > 0 (a number or one number per joint)")
+    for key in ("damping_threshold", "max_damping"):
+        if c[key] < 0:
+            fail("controller", key, "must be >= 0")
+    m = s["motion"]
+    kinds = ("hold", "line", "circle", "exponential")
+    if m["type"] not in kinds:
+        fail("motion", "type", f"allowed: {', '.join(kinds)}")
+    if m["type"] == "line":
+        by_speed = m["direction"] is not None and m["speed"] is not None
+        by_end = m["end"] is not None and m["time"] is not None
+        if by_speed == by_end:
+            raise ScenarioError(
+                f"{source}: [motion] a line needs direction and speed, or end and time"
+            )
+    if m["type"] == "circle" and (m["radius"] is None or m["period"] is None):
+        raise ScenarioError(f"{source}: [motion] a circle needs radius and period")
+    if m["type"] == "exponential" and m["target"] is None:
+        raise ScenarioError(f"{source}: [motion] an exponential approach needs target")
+    for key in ("speed", "time", "radius", "period", "rate"):
+        if m[key] is not None and m[key] <= 0 and not (key == "speed" and m[key] == 0):
+            fail("motion", key, "must be > 0")
+    net = s["network"]
+    if net["hidden"] < 1:
+        fail("network", "hidden", "must be >= 1")
+    for key in ("fw", "gv"):
+        if net[key] <= 0:
+            fail("network", key, "must be > 0")
+    if net["init_scale"] < 0:
+        fail("network", "init_scale", "must be >= 0")
+    if s["nullspace"]["gain"] < 0:
+        fail("nullspace", "gain", "must be >= 0")
+    sim = s["simulation"]
+    if sim["mode"] not in ("continuous", "sampled"):
+        fail("simulation", "mode", 'allowed: "continuous", "sampled"')
+    if sim["dt"] <= 0:
+        fail("simulation", "dt", "must be > 0")
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """``"section.key=value"`` (value in TOML syntax, else a string) as a triple.
+
+    Raises:
+        ScenarioError: if the text is not of that form.
+    """
+    name, sep, raw = text.partition("=")
+    if not sep or not name.strip():
+        raise ScenarioError(f"override {text!r}: expected SECTION.KEY=VALUE or KEY=VALUE")
+    section, _, key = name.strip().rpartition(".")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return section, key, value
+
+
+def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Read and check a scenario file, with ``section.key=value`` overrides applied first.
+
+    Raises:
+        ScenarioError: for a missing file, a TOML syntax error, or a bad key or value.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"scenario file not found: {path}")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a text file: {exc}") from exc
+    for text in overrides or []:
+        section, key, value = parse_override(text)
+        if section:
+            table = data.setdefault(section, {})
+            if not isinstance(table, dict):
+                raise ScenarioError(f"override {text!r}: {section} is not a section")
+            table[key] = value
+        else:
+            data[key] = value
+    scenario = parse_scenario(data, str(path), path.resolve().parent)
+    scenario.path = path
+    return scenario
+
+
+# ---------------------------------------------------------------------- building
+SHIPPED = {"two_link_planar", "three_link_planar"}
+
+
+def scenario_robot(scenario: Scenario) -> RobotModel:
+    """The arm a scenario names."""
+    r = scenario["robot"]
+    kw: dict[str, Any] = {"locked_joints": r["locked_joints"]}
+    if r["gravity"] is not None:
+        kw["gravity"] = r["gravity"]
+    if r["name"] is not None:
+        return RobotModel.from_example_robot_data(r["name"], r["frame"], r["task"], **kw)
+    urdf = r["urdf"]
+    if urdf in SHIPPED:
+        path = robots_dir() / f"{urdf}.urdf"
+        kw.setdefault("gravity", (0.0, -9.8, 0.0))
+    else:
+        path = (scenario.base_dir / urdf).resolve()
+    return RobotModel.from_urdf(path, r["frame"], r["task"], **kw)
+
+
+def _tangent_axes(normal: np.ndarray, hint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    R = tool_axis_rotation(normal, hint)
+    return R[:, 0], R[:, 1]
+
+
+def _project(point: np.ndarray, surface: PlaneSurface) -> np.ndarray:
+    return point - surface.penetration(point) * surface.normal
+
+
+def motion_profile(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface, nx: int) -> Profile:
+    """The desired path of a [motion] section, in the first ``nx`` world coordinates."""
+    n = surface.normal
+
+    def tangent(v: list[float] | None) -> np.ndarray | None:
+        if v is None:
+            return None
+        a = np.asarray(v + [0.0] * (3 - len(v)), dtype=float)
+        a = a - (a @ n) * n
+        if np.linalg.norm(a) < 1e-12:
+            raise ScenarioError(f"[motion] direction {v} is along the surface normal")
+        return a / np.linalg.norm(a)
+
+    def point(v: list[float]) -> np.ndarray:
+        return _project(np.asarray(v + [0.0] * (3 - len(v)), dtype=float), surface)
+
+    kind = m["type"]
+    if kind == "hold":
+        prof: Profile = Hold(start)
+    elif kind == "line":
+        if m["direction"] is not None:
+            prof = Line(start, tangent(m["direction"]), m["speed"], m["ramp"])
+        else:
+            prof = Line.to_point(start, point(m["end"]), m["time"])
+    elif kind == "circle":
+        a1 = tangent(m["axis"])
+        a1, a2 = _tangent_axes(n, a1 if a1 is not None else np.array([1.0, 0.0, 0.0]))
+        center = start - m["radius"] * a1 if m["center"] is None else point(m["center"])
+        if m["center"] is not None:
+            d = start - center
+            if np.linalg.norm(d) > 1e-9:
+                a1, a2 = _tangent_axes(n, d)
+        prof = Circle(center, m["radius"], m["period"], a1, a2, m["ramp"])
+    else:
+        prof = ExponentialApproach(start, point(m["target"]), m["rate"])
+    if nx == 3:
+        return prof
+    return _Planar(prof)
+
+
+@dataclass(frozen=True)
+class _Planar:
+    """The x-y rows of a 3-D profile (for planar tasks)."""
+
+    inner: Profile
+
+    def __call__(self, t: float) -> Any:
+        ref = self.inner(t)
+        return type(ref)(ref.value[:2], ref.rate[:2], ref.accel[:2])
+
+
+@dataclass
+class BuiltScenario:
+    """What :func:`build_scenario` makes: the plant, the controller, the start."""
+
+    plant: Plant
+    controller: HybridController
+    q0: np.ndarray
+    scenario: Scenario
+
+
+def build_scenario(scenario: Scenario) -> BuiltScenario:
+    """The plant, the controller and the start configuration of a scenario.
+
+    Raises:
+        HybridNNError: for an arm that does not load, an unreachable start, or
+            settings the controller refuses; the message names the scenario file.
+    """
+    robot = scenario_robot(scenario)
+    s = scenario.sections
+    surf = s["surface"]
+    surface = PlaneSurface(surf["point"], surf["normal"], surf["stiffness"])
+    nx = 2 if robot.task == "planar" else 3
+    if robot.task == "planar":
+        surface.task_normal("planar")  # refuses a normal out of the x-y plane
+
+    # Start of the path and the start configuration.
+    m = s["motion"]
+    ref_pos, ref_rot, _ = robot.kinematics(robot.reference_configuration)
+    if m["start"] is not None:
+        start = _project(np.asarray(m["start"] + [0.0] * (3 - len(m["start"])), float), surface)
+    else:
+        start = _project(ref_pos, surface)
+    Rd = tool_axis_rotation(surface.normal, ref_rot[:, 0]) if robot.task == "pose" else None
+    if s["robot"]["q0"] is not None:
+        from ._checks import vector
+
+        q0 = vector(s["robot"]["q0"], robot.nq, "[robot] q0")
+        if Rd is not None:
+            Rd = tool_axis_rotation(surface.normal, robot.kinematics(q0)[1][:, 0])
+    else:
+        seed = s["robot"]["ik_seed"]
+        q0 = solve_start(robot, start if nx == 3 else start[:2], Rd, seed_configuration=seed).q
+    motion = motion_profile(m, start, surface, nx)
+
+    f = s["force"]
+    force = Sinusoid(f["desired"], f["amplitude"], f["omega"], f["phase"])
+    c = s["controller"]
+    nominal = None
+    if c["compensator"] in ("nominal", "nominal-nn"):
+        nominal = perturbed(robot, c["mass_scale"], c["link_scales"] or None)
+    network = None
+    if c["compensator"] in ("nn", "nominal-nn"):
+        net = s["network"]
+        network = Network(
+            2 * robot.nv + robot.nq + surface.p,
+            robot.nv,
+            net["hidden"],
+            net["fw"],
+            net["gv"],
+            init_scale=net["init_scale"],
+            seed=net["seed"],
+        )
+    sim = s["simulation"]
+    period = (
+        sim["control_period"] if sim["mode"] == "sampled" and sim["control_period"] else sim["dt"]
+    )
+    ns = s["nullspace"]
+    kd = c["kd"]
+    if c["kd_inertia"] is not None:
+        if c["kd_inertia"] <= 0:
+            raise ScenarioError(f"[controller] kd_inertia = {c['kd_inertia']!r}: must be > 0")
+        kd = c["kd_inertia"] * robot.terms(q0, np.zeros(robot.nv)).M
+    ctrl = HybridController(
+        robot.copy(),
+        surface,
+        force,
+        motion,
+        compensator=c["compensator"],
+        nominal=nominal,
+        network=network,
+        lam=c["lambda"],
+        kd=kd,
+        period=period,
+        orientation=Rd,
+        posture_gain=ns["gain"],
+        rest_posture=ns["rest"] if ns["rest"] is not None else q0,
+        damping=Damping(c["damping_threshold"], c["max_damping"]),
+    )
+    return BuiltScenario(Plant(robot, surface), ctrl, q0, scenario)
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    duration: float | None = None,
+    progress: bool = False,
+    callback: Any = None,
+    built: BuiltScenario | None = None,
+) -> Trajectory:
+    """Build and simulate a scenario (``duration`` overrides the file's)."""
+    b = built or build_scenario(scenario)
+    sim = scenario["simulation"]
+    meta = {
+        "case": scenario[""]["name"] or (scenario.path.stem if scenario.path else "scenario"),
+        "scenario": scenario.to_dict(),
+        "title": scenario[""]["name"] or (scenario.path.stem if scenario.path else ""),
+    }
+    if b.controller.orientation is not None:
+        meta["orientation"] = b.controller.orientation.tolist()
+    return simulate(
+        b.plant,
+        b.controller,
+        duration or scenario.duration,
+        b.q0,
+        dt=sim["dt"],
+        control_period=sim["control_period"],
+        mode=sim["mode"],
+        progress=progress,
+        callback=callback,
+        meta=meta,
+    )

@@ -1,0 +1,265 @@
+"""Scenario files, the IK start, redundant arms, pose tasks and the examples."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridnn import ScenarioError
+from hybridnn.contact import PlaneSurface
+from hybridnn.ik import UnreachableStartError, solve_start
+from hybridnn.metrics import compute_metrics
+from hybridnn.scenarios import SCHEMA, build_scenario, load_scenario, parse_scenario, run_scenario
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+FULL = """
+name = "full"
+duration = 0.2
+settle = 0.1
+[simulation]
+dt = 0.001
+mode = "sampled"
+control_period = 0.002
+[robot]
+urdf = "three_link_planar"
+frame = "tool"
+task = "planar"
+locked_joints = []
+q0 = [0.7, -1.0, -1.05]
+ik_seed = [0.7, -1.0, -1.05]
+gravity = [0.0, -9.8, 0.0]
+[surface]
+type = "plane"
+point = [0.61, 0.0]
+normal = [2.0, 0.0]
+stiffness = 1e4
+[force]
+desired = 20.0
+amplitude = -10.0
+omega = 1.0
+phase = 0.0
+[motion]
+type = "line"
+start = [0.61, -0.1]
+direction = [0.0, 1.0]
+speed = 0.1
+ramp = 0.2
+[controller]
+lambda = 100.0
+kd = [100.0, 100.0, 100.0]
+compensator = "nominal-nn"
+mass_scale = 0.8
+link_scales = { link1 = 1.1 }
+damping_threshold = 0.02
+max_damping = 0.02
+[network]
+hidden = 4
+fw = 50.0
+gv = 20.0
+init_scale = 0.01
+seed = 3
+[nullspace]
+gain = 1.0
+rest = [0.7, -1.0, -1.05]
+"""
+
+
+def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_every_key_is_honoured(tmp_path) -> None:
+    """A scenario using every documented key loads, builds and runs (sampled, 2 ms)."""
+    scenario = load_scenario(_write(tmp_path, FULL))
+    for section, keys in SCHEMA.items():
+        assert set(scenario[section]) == set(keys)
+    built = build_scenario(scenario)
+    ctrl = built.controller
+    assert ctrl.period == 0.002 and ctrl.network is not None and ctrl.network.hidden == 4
+    np.testing.assert_allclose(ctrl.surface.normal, [1.0, 0.0, 0.0])  # normalised
+    np.testing.assert_allclose(np.diag(ctrl.Kd), 100.0)
+    assert ctrl.force_ref(np.pi / 2).value[0] == pytest.approx(10.0)  # 20 - 10 sin(t)
+    traj = run_scenario(scenario, built=built)
+    assert traj.meta["status"] == "ok" and traj.meta["control_period"] == 0.002
+    assert len(traj) == 100
+
+
+@pytest.mark.parametrize(
+    ("patch", "message"),
+    [
+        (
+            ("[force]", "[force]\nwanted = 3"),
+            r"\[force\] wanted = 3: unknown key; allowed: desired",
+        ),
+        (('task = "planar"', 'task = "joint"'), r"\[robot\] task = 'joint': allowed: planar"),
+        (("stiffness = 1e4", "stiffness = -1.0"), r"\[surface\] stiffness = -1.0: must be > 0"),
+        (("stiffness = 1e4", 'stiffness = "hard"'), r"stiffness = 'hard': expected int or float"),
+        (("normal = [2.0, 0.0]", "normal = [0.0, 0.0]"), r"\[surface\] normal .* non-zero"),
+        (('compensator = "nominal-nn"', 'compensator = "pid"'), r"compensator = 'pid': allowed"),
+        (("kd = [100.0, 100.0, 100.0]", "kd = -5"), r"\[controller\] kd = -5: must be > 0"),
+        (("lambda = 100.0", "lambda = 0.0"), r"\[controller\] lambda = 0.0: must be > 0"),
+        (("[nullspace]", "[posture]"), r"unknown section \[posture\]; sections: \[simulation\]"),
+        (("desired = 20.0", ""), r"\[force\] desired is required"),
+        (("speed = 0.1", ""), r"a line needs direction and speed, or end and time"),
+        (("duration = 0.2", "duration = -1"), r"duration = -1: must be > 0"),
+        (("q0 = [0.7, -1.0, -1.05]", "q0 = [0.7, nan, 1]"), r"q0 = .*: entries must be finite"),
+    ],
+)
+def test_bad_scenarios_name_key_value_and_allowed(tmp_path, patch, message) -> None:
+    """Each bad key or value gives a ScenarioError naming the file, key, value and rule."""
+    old, new = patch
+    assert old in FULL
+    path = _write(tmp_path, FULL.replace(old, new, 1))
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
+
+
+def test_toml_syntax_error_and_missing_file(tmp_path) -> None:
+    """Broken TOML and a missing file are ScenarioErrors with the path."""
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(_write(tmp_path, "duration = = 3"))
+    with pytest.raises(ScenarioError, match="scenario file not found"):
+        load_scenario(tmp_path / "none.toml")
+
+
+def test_overrides(tmp_path) -> None:
+    """--set style overrides are applied before the checks."""
+    path = _write(tmp_path, FULL)
+    s = load_scenario(path, ["controller.compensator='known'", "duration=0.5"])
+    assert s["controller"]["compensator"] == "known" and s.duration == 0.5
+    with pytest.raises(ScenarioError, match="compensator = 'x': allowed"):
+        load_scenario(path, ["controller.compensator=x"])
+
+
+def test_ik_start_lands_on_surface_with_tool_axis_along_normal() -> None:
+    """Without q0, the panda's tool starts on the table with its z axis along the normal."""
+    scenario = load_scenario(EXAMPLES / "panda_table_circle.toml")
+    built = build_scenario(scenario)
+    robot = built.plant.robot
+    pos, rot, _ = robot.kinematics(built.q0)
+    surface = built.plant.surface
+    assert abs(surface.penetration(pos)) < 1e-6
+    assert rot[:, 2] @ surface.normal == pytest.approx(1.0, abs=1e-6)
+    lo, hi = robot.lower_limits, robot.upper_limits
+    assert np.all(built.q0 > lo + 0.01 * (hi - lo)) and np.all(built.q0 < hi - 0.01 * (hi - lo))
+
+
+def test_unreachable_start(three_link) -> None:
+    """A start beyond the arm's reach raises UnreachableStartError with the best residual."""
+    with pytest.raises(UnreachableStartError, match="cannot put 'tool' at the start position"):
+        solve_start(three_link, [2.0, 0.0], seeds=3)
+
+
+def test_unreachable_surface_in_scenario(tmp_path) -> None:
+    """A scenario whose start is out of reach fails at build time with the reason."""
+    text = FULL.replace("q0 = [0.7, -1.0, -1.05]\n", "").replace(
+        "start = [0.61, -0.1]", "start = [3.0, 0.0]"
+    )
+    text = text.replace("point = [0.61, 0.0]", "point = [3.0, 0.0]")
+    with pytest.raises(UnreachableStartError, match="best residual"):
+        build_scenario(load_scenario(_write(tmp_path, text)))
+
+
+def test_nullspace_motion_does_not_disturb_force_or_position(tmp_path) -> None:
+    """A posture pull moves the joints, not the task errors, and J-(q' - qd') -> 0."""
+    base = (
+        FULL.replace('compensator = "nominal-nn"', 'compensator = "known"')
+        .replace('mode = "sampled"', 'mode = "continuous"')
+        .replace("duration = 0.2", "duration = 3.0")
+    )
+    runs = {}
+    for gain in (0.0, 5.0):
+        text = base.replace("gain = 1.0", f"gain = {gain}").replace(
+            "rest = [0.7, -1.0, -1.05]", "rest = [0.9, -1.2, -0.8]"
+        )
+        s = load_scenario(_write(tmp_path, text, f"g{gain}.toml"))
+        runs[gain] = run_scenario(s)
+    a, b = runs[0.0], runs[5.0]
+    assert np.abs(a.q[-1] - b.q[-1]).max() > 0.05  # the posture term moved the joints
+    late = a.t > 1.0  # after the transient of r(0), which J- qd'(0) changes
+    np.testing.assert_allclose(a.force[late], b.force[late], atol=1e-6)
+    np.testing.assert_allclose(a.x[late], b.x[late], atol=1e-8)
+    fa, fb = compute_metrics(a, window_start=1.0), compute_metrics(b, window_start=1.0)
+    assert fa["force_error_rms"] < 1e-5 and fb["force_error_rms"] < 1e-5
+    assert abs(fa["position_error_rms"] - fb["position_error_rms"]) < 1e-8
+    assert b.nullspace_error[-1] < 1e-6 < b.nullspace_error[10]
+
+
+def test_orientation_error_rate_against_finite_differences() -> None:
+    """d/dt log3(R Rd^T) = Jlog3(E) E^T omega along a ur5 joint path."""
+    from hybridnn import RobotModel
+    from hybridnn.task import orientation_error, tool_axis_rotation
+
+    ur5 = RobotModel.from_example_robot_data("ur5", "tool0", "pose")
+    Rd = tool_axis_rotation([0.3, 0.0, -1.0])
+    q0 = np.array([-0.4, -1.5, 1.8, -2.1, -1.4, 1.1])
+    v = np.array([0.3, -0.2, 0.4, 0.5, -0.3, 0.6])
+    h = 1e-6
+    _, R, J = ur5.kinematics(q0)
+    e0, D = orientation_error(R, Rd)
+    ep = orientation_error(ur5.kinematics(q0 + h * v)[1], Rd)[0]
+    em = orientation_error(ur5.kinematics(q0 - h * v)[1], Rd)[0]
+    np.testing.assert_allclose(D @ (J[3:] @ v), (ep - em) / (2 * h), atol=1e-7)
+    assert np.linalg.norm(e0) > 0.1  # far from zero error: Jlog3 is not the identity here
+
+
+def test_pose_qr_ddot_against_finite_differences() -> None:
+    """qr'' of a ur5 pose task (orientation rows included) equals central differences."""
+    from hybridnn import RobotModel
+    from hybridnn.controller import HybridController
+    from hybridnn.references import Line, constant
+    from hybridnn.task import tool_axis_rotation
+
+    ur5 = RobotModel.from_example_robot_data("ur5", "tool0", "pose")
+    q0 = np.array([-0.4, -1.5, 1.8, -2.1, -1.4, 1.1])
+    v0 = np.array([0.3, -0.2, 0.4, 0.5, -0.3, 0.6])
+    normal = np.array([0.3, 0.0, -1.0]) / np.linalg.norm([0.3, 0.0, -1.0])
+    surface = PlaneSurface(ur5.kinematics(q0)[0] - 0.002 * normal, normal, 1e4)  # in contact
+    ctrl = HybridController(
+        ur5,
+        surface,
+        constant(10.0),
+        Line([0.5, 0, 0.35], [0, 1, 0], 0.1),
+        compensator="known",
+        orientation=tool_axis_rotation([0, 0.2, -1]),
+    )
+
+    def out(s: float):
+        q = q0 + s * v0
+        return ctrl.evaluate(0.5 + s, q, v0, [surface.force(ur5.kinematics(q)[0])])
+
+    h = 1e-6
+    mid, plus, minus = out(0.0), out(h), out(-h)
+    assert np.abs(mid.qr_dot).max() > 0.1
+    np.testing.assert_allclose(
+        mid.qr_ddot, (plus.qr_dot - minus.qr_dot) / (2 * h), rtol=1e-5, atol=1e-5
+    )
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.toml")))
+def test_examples_run(name: str) -> None:
+    """Each example scenario builds and runs 0.3 s without failing, pressing on its surface."""
+    scenario = load_scenario(EXAMPLES / f"{name}.toml")
+    traj = run_scenario(scenario, duration=0.3)
+    m = compute_metrics(traj, window_start=0.2)
+    assert m["status"] == "ok", m["reason"]
+    assert traj.force[-1, 0] > 1.0
+
+
+def test_parse_scenario_dict() -> None:
+    """A scenario can come from a dict (the parsed TOML) as well as a file."""
+    s = parse_scenario(
+        {
+            "duration": 1.0,
+            "robot": {"urdf": "two_link_planar", "frame": "tool", "task": "planar"},
+            "surface": {"point": [0.61, 0], "normal": [1, 0], "stiffness": 1e4},
+            "force": {"desired": 20.0},
+        }
+    )
+    assert s["controller"]["compensator"] == "nn" and s["motion"]["type"] == "hold"

@@ -546,3 +546,27 @@ def run_scenario(
         callback=callback,
         meta=meta,
     )
+
+
+def schema_markdown() -> str:
+    """The key reference of the README, generated from :data:`SCHEMA`."""
+    lines = ["| section | key | type | default | meaning |", "|---|---|---|---|---|"]
+    for section, keys in SCHEMA.items():
+        for key, (kind, default, meaning) in keys.items():
+            tname = {
+                VEC: "list of numbers",
+                NUM: "number",
+                dict: "table",
+                list: "list of strings",
+                str: "string",
+                int: "integer",
+            }.get(kind, "number or list of numbers")
+            if default is _REQUIRED:
+                dflt = "**required**"
+            elif default is None:
+                dflt = "-"
+            else:
+                dflt = f"`{default!r}`".replace("'", '"')
+            sec = f"[{section}]" if section else "(top level)"
+            lines.append(f"| {sec} | `{key}` | {tname} | {dflt} | {meaning.replace('|', '/')} |")
+    return "\n".join(lines) + "\n"

@@ -60,3 +60,39 @@ def test_unknown_case_exits_2(tmp_path, capsys) -> None:
         main(["reproduce", "--case", "bogus", "--out", str(tmp_path)])
     assert info.value.code == 2
     assert "invalid choice: 'bogus'" in capsys.readouterr().err
+
+
+def test_run_scenario_writes_files(tmp_path, capsys) -> None:
+    """hybridnn run writes metrics.json, trajectory.npz and the four figures."""
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parent.parent / "examples" / "three_link_wall.toml"
+    code = main(
+        [
+            "run",
+            str(example),
+            "--out",
+            str(tmp_path),
+            "--duration",
+            "0.5",
+            "-q",
+            "--set",
+            "controller.compensator='nn'",
+        ]
+    )
+    assert code == 0
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert METRIC_KEYS <= set(metrics) and metrics["weight_norm_max"] > 0
+    for fig in ("force.png", "position.png", "joints.png", "torques.png"):
+        assert (tmp_path / fig).stat().st_size > 10_000
+
+
+def test_run_bad_scenario_is_one_clean_line(tmp_path, capsys) -> None:
+    """A bad scenario exits 2 with one 'hybridnn: error:' line and no traceback."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text("duration = 1\n[robot]\nname = 'pandaa'\nframe = 'x'\n")
+    code = main(["run", str(bad), "--out", str(tmp_path / "o"), "-q"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "Traceback" not in err
+    assert err.startswith("hybridnn: error:")

@@ -263,3 +263,11 @@ def test_parse_scenario_dict() -> None:
         }
     )
     assert s["controller"]["compensator"] == "nn" and s["motion"]["type"] == "hold"
+
+
+def test_readme_documents_every_key() -> None:
+    """The README's key table is the one generated from SCHEMA (docs match the code)."""
+    from hybridnn.scenarios import schema_markdown
+
+    readme = (EXAMPLES.parent / "README.md").read_text()
+    assert schema_markdown() in readme

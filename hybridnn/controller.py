@@ -42,7 +42,7 @@ class DynamicsModel(Protocol):
     def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms: ...
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlOutput:
     """What one control step computed.
 

@@ -16,7 +16,7 @@ import numpy as np
 from ._checks import positive
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class TaskProjection:
     """``J+``, ``J-`` and their time derivatives at one state.
 
@@ -80,19 +80,31 @@ def task_projection(
         damping: Damping rule; the default :class:`Damping` if omitted.
     """
     damping = damping or _DEFAULT_DAMPING
-    JJt = J @ J.T
-    eig = np.linalg.eigvalsh(JJt)
+    # One symmetric eigendecomposition gives the conditioning and A = (J J^T + mu^2 I)^-1.
+    eig, vec = np.linalg.eigh(J @ J.T)
     smin = float(np.sqrt(max(eig[0], 0.0)))
     smax = float(np.sqrt(max(eig[-1], 0.0)))
     mu2 = damping.mu2(smin)
-    m, n = J.shape
-    A = np.linalg.inv(JJt + mu2 * np.eye(m)) if mu2 else np.linalg.inv(JJt)
-    Jp = J.T @ A
-    Jp_dot = Jdot.T @ A - Jp @ (Jdot @ J.T + J @ Jdot.T) @ A
-    Jm = np.eye(n) - Jp @ J
+    A = (vec / (eig + mu2)) @ vec.T
+    Jp = J.T @ A  # Eq. (9)
+    JdJt = Jdot @ J.T
+    Jp_dot = Jdot.T @ A - Jp @ (JdJt + JdJt.T) @ A
+    Jm = _eye(J.shape[1]) - Jp @ J  # Eq. (11)
     Jm_dot = -(Jp_dot @ J + Jp @ Jdot)
     condition = smax / smin if smin > 0 else float("inf")
     return TaskProjection(Jp, Jm, Jp_dot, Jm_dot, condition, float(np.sqrt(mu2)))
+
+
+_EYES: dict[int, np.ndarray] = {}
+
+
+def _eye(n: int) -> np.ndarray:
+    """A cached read-only identity."""
+    if n not in _EYES:
+        eye = np.eye(n)
+        eye.flags.writeable = False
+        _EYES[n] = eye
+    return _EYES[n]
 
 
 _DEFAULT_DAMPING = Damping()

@@ -210,6 +210,7 @@ class RobotModel:
         self.reference_configuration = pin.neutral(model)
         self._rows = np.array([0, 1]) if task == "planar" else np.arange(self.m)
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._lower = np.tril(np.ones((self.nv, self.nv), dtype=bool), -1)
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -426,8 +427,8 @@ class RobotModel:
         pin.updateFramePlacement(model, data, fid)
         J6 = pin.getFrameJacobian(model, data, fid, self._ref)
         dJ6 = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)
-        M = pin.crba(model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        M = pin.crba(model, data, q).copy()
+        M[self._lower] = M.T[self._lower]  # crba fills the upper triangle only
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         G = pin.computeGeneralizedGravity(model, data, q).copy()
         oMf = data.oMf[fid]

@@ -11,21 +11,35 @@ from collections.abc import Sequence
 from .exceptions import HybridNNError
 
 
+def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from .viewer import LiveViewer
+
+    viewer = LiveViewer(fps=args.fps, open_browser=args.open)
+    print(f"meshcat viewer: {viewer.url}", flush=True)
+    return viewer
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .paper import CASES
     from .reproduce import reproduce, summary_table
 
     t0 = time.perf_counter()
-    rows = reproduce(
-        args.out,
-        args.case or list(CASES),
-        jobs=args.jobs,
-        progress=not args.quiet,
-        duration=args.duration,
-        dt=args.dt,
-        mode=args.mode,
-        start_offset=args.start_offset,
-    )
+    viewer = _live_viewer(args) if args.view else None
+    try:
+        rows = reproduce(
+            args.out,
+            args.case or list(CASES),
+            jobs=1 if viewer else args.jobs,
+            progress=not args.quiet,
+            viewer=viewer,
+            duration=args.duration,
+            dt=args.dt,
+            mode=args.mode,
+            start_offset=args.start_offset,
+        )
+    finally:
+        if viewer is not None:
+            viewer.close()
     print(summary_table(rows))
     print(
         f"wrote {args.out}/ (summary.md, figures, one folder per case) "
@@ -39,11 +53,31 @@ def _run(args: argparse.Namespace) -> int:
 
     from .plots import standard_figures
     from .reproduce import summary_table, write_run
-    from .scenarios import load_scenario, run_scenario
+    from .scenarios import build_scenario, load_scenario, run_scenario
 
     scenario = load_scenario(args.scenario, args.set)
     out = Path(args.out or Path("out") / Path(args.scenario).stem)
-    traj = run_scenario(scenario, duration=args.duration, progress=not args.quiet)
+    built = build_scenario(scenario)
+    viewer = _live_viewer(args) if args.view else None
+    try:
+        callback = None
+        if viewer is not None:
+            from .viewer import scene_for
+
+            duration = args.duration or scenario.duration
+            callback = viewer.simulation_callback(
+                scene_for(built.plant, built.controller, duration)
+            )
+        traj = run_scenario(
+            scenario,
+            duration=args.duration,
+            progress=not args.quiet,
+            built=built,
+            callback=callback,
+        )
+    finally:
+        if viewer is not None:
+            viewer.close()
     metrics = write_run(traj, out, window_start=scenario[""]["settle"])
     standard_figures(traj, out, traj.meta.get("title", ""))
     print(summary_table([metrics]))
@@ -51,6 +85,45 @@ def _run(args: argparse.Namespace) -> int:
         print(f"hybridnn: run failed: {metrics['reason']}", file=sys.stderr)
     print(f"wrote {out}/ (metrics.json, trajectory.npz, force/position/joints/torques.png)")
     return 0 if metrics["status"] == "ok" else 1
+
+
+def _view(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .exceptions import HybridNNError
+    from .trajectory import Trajectory
+    from .viewer import export_html
+
+    src = Path(args.run)
+    path = src / "trajectory.npz" if src.is_dir() else src
+    if not path.is_file():
+        raise HybridNNError(f"no trajectory at {path} (give a run folder or a .npz file)")
+    traj = Trajectory.load(path)
+    if args.speed <= 0:
+        raise HybridNNError(f"--speed must be > 0, got {args.speed}")
+    if args.html:
+        out = export_html(traj, args.html, speed=args.speed)
+        print(f"wrote {out} (self-contained; open it in a browser, add #t=SECONDS to pause there)")
+        return 0
+    viewer = _live_viewer(args)
+    try:
+        while True:
+            viewer.replay(traj, speed=args.speed)
+            if args.once:
+                break
+            print("replayed; replaying again (Ctrl-C to stop)", flush=True)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.close()
+    return 0
+
+
+def _add_view_options(p: argparse.ArgumentParser, live_flag: bool) -> None:
+    if live_flag:
+        p.add_argument("--view", action="store_true", help="show the run live in meshcat")
+    p.add_argument("--fps", type=float, default=30.0, help="viewer frames per wall second")
+    p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--jobs", type=int, default=None, help="worker processes")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_view_options(rep, True)
     rep.set_defaults(func=_reproduce)
 
     run = sub.add_parser("run", help="run a scenario file (any arm, any plane)")
@@ -96,7 +170,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--duration", type=float, default=None, help="override the duration [s]")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_view_options(run, True)
     run.set_defaults(func=_run)
+
+    view = sub.add_parser("view", help="replay a run in meshcat, or export it as an HTML page")
+    view.add_argument("run", help="a run folder (with trajectory.npz) or a trajectory .npz file")
+    view.add_argument("--html", default=None, help="write a self-contained HTML replay instead")
+    view.add_argument("--speed", type=float, default=1.0, help="replay speed factor")
+    view.add_argument("--once", action="store_true", help="replay once and exit")
+    _add_view_options(view, False)
+    view.set_defaults(func=_view)
     return parser
 
 

@@ -54,7 +54,16 @@ def write_run(traj: Trajectory, out_dir: Path, window_start: float | None = None
     return metrics
 
 
-def _one_case(name: str, out: str, settings: dict[str, Any]) -> dict[str, Any]:
+def _one_case(name: str, out: str, settings: dict[str, Any], viewer: Any = None) -> dict[str, Any]:
+    if viewer is not None:
+        from .paper import build_case
+        from .viewer import scene_for
+
+        plant, ctrl, _ = build_case(name, start_offset=settings.get("start_offset", 0.0))
+        duration = settings.get("duration", 15.0)
+        settings = dict(
+            settings, callback=viewer.simulation_callback(scene_for(plant, ctrl, duration))
+        )
     traj = run_case(name, **settings)
     metrics = write_run(traj, Path(out) / name)
     for fname, case, plot in FIGURES:
@@ -84,6 +93,7 @@ def reproduce(
     jobs: int | None = None,
     executor: Executor | None = None,
     progress: bool = True,
+    viewer: Any = None,
     **settings: Any,
 ) -> list[dict[str, Any]]:
     """Run the paper's cases, write their files and figures, return their metrics.
@@ -94,6 +104,8 @@ def reproduce(
         jobs: Worker processes (default: the number of CPUs, at most the case count).
         executor: Any ``concurrent.futures.Executor`` to run the cases on instead.
         progress: Show a progress bar over the cases.
+        viewer: A :class:`~hybridnn.viewer.LiveViewer` to show each case live (runs
+            the cases one after the other in this process).
         **settings: Passed to :func:`~hybridnn.paper.run_case` (``duration``, ``dt``,
             ``mode``, ``start_offset``).
     """
@@ -110,9 +122,9 @@ def reproduce(
     from tqdm import tqdm
 
     bar = tqdm(total=len(names), desc="paper cases", unit="case", disable=not progress)
-    if executor is None and jobs == 1:
+    if viewer is not None or (executor is None and jobs == 1):
         for name in names:
-            results[name] = _one_case(name, str(out), settings)
+            results[name] = _one_case(name, str(out), settings, viewer)
             bar.update()
     else:
         pool = executor or ProcessPoolExecutor(max_workers=jobs)

@@ -1,0 +1,146 @@
+"""The meshcat viewer: offline HTML export rendered in headless Chromium, live view."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridnn.cli import main
+from hybridnn.paper import build_case, run_case
+from hybridnn.simulation import simulate
+from hybridnn.trajectory import Trajectory
+from hybridnn.viewer import LiveViewer, RunScene, export_html, scene_for
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> tuple[Trajectory, Path]:
+    traj = run_case("known", duration=2.0, mode="sampled")
+    path = tmp_path_factory.mktemp("view") / "trajectory.npz"
+    traj.save(path)
+    return traj, path
+
+
+def test_export_is_self_contained_and_deterministic(short_run, tmp_path) -> None:
+    """The page inlines meshcat's JavaScript, loads nothing from the network, and is stable."""
+    traj, _ = short_run
+    a = export_html(traj, tmp_path / "a.html").read_text()
+    b = export_html(Trajectory.load(short_run[1]), tmp_path / "b.html").read_text()
+    assert a == b
+    assert "MeshCat.Viewer" in a and len(a) > 500_000
+    head, rest = a.split("<script>", 1)
+    _, markup = rest.split("</script>", 1)  # drop the inlined meshcat library itself
+    assert "src=" not in head + markup and "fetch(" not in markup  # nothing loaded at run time
+
+
+def test_scene_has_robot_surface_path_and_arrow(short_run) -> None:
+    """The scene holds the arm's visuals, the surface slab, the desired path and the arrow."""
+    traj, _ = short_run
+    scene = RunScene.from_trajectory(traj)
+    assert len(scene.nodes) >= 5  # base, two bars, two masses
+    T, length = scene.arrow(traj.position[-1], float(traj.force[-1, 0]))
+    assert length == pytest.approx(0.2, rel=1e-3)  # 20 N at 0.01 m/N
+    np.testing.assert_allclose(T[:3, 1], [1.0, 0.0, 0.0], atol=1e-12)  # along the normal
+    placements = scene.placements(traj.q[0])
+    tip = [T for node, T, _ in placements if node.endswith("link2_1")][0]  # mass sphere
+    np.testing.assert_allclose(tip[:3, 3], traj.position[0], atol=1e-9)
+
+
+def _screenshot(html: Path, t: float, out: Path) -> np.ndarray:
+    from matplotlib.image import imread
+
+    with tempfile.TemporaryDirectory() as profile:
+        cmd = [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--enable-unsafe-swiftshader",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--no-first-run",
+            "--disable-sync",
+            f"--user-data-dir={profile}",
+            f"--screenshot={out}",
+            "--window-size=1024,768",
+            "--virtual-time-budget=5000",
+            f"file://{html}#t={t}",
+        ]
+        subprocess.run(cmd, check=True, capture_output=True, timeout=180)
+    return imread(out)[:, :, :3]
+
+
+def _orange(img: np.ndarray) -> np.ndarray:
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > 0.75) & (g > 0.3) & (g < 0.7) & (b < 0.3)
+
+
+def _blue(img: np.ndarray) -> np.ndarray:
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (b > r + 0.2) & (b > g + 0.05)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (.ci/run installs it)")
+def test_html_replay_renders_in_chromium(short_run, tmp_path) -> None:
+    """Headless Chromium draws the arm and the surface; two replay times differ."""
+    traj, _ = short_run
+    html = export_html(traj, tmp_path / "run.html")
+    early = _screenshot(html, 0.1, tmp_path / "early.png")
+    late = _screenshot(html, 1.9, tmp_path / "late.png")
+    assert early.shape == (768, 1024, 3)
+    for img in (early, late):
+        assert _orange(img).sum() > 200, "arm (orange masses) not drawn"
+        assert _blue(img).sum() > 5000, "surface (translucent blue slab) not drawn"
+    moved = np.abs(early - late).max(axis=2) > 0.1
+    assert moved.sum() > 500, "the arm did not move between the two replay times"
+    ys_early = np.nonzero(_orange(early))[0].mean()
+    ys_late = np.nonzero(_orange(late))[0].mean()
+    assert abs(ys_early - ys_late) > 5  # the tip slid up the wall: the masses moved on screen
+
+
+def test_live_view_does_not_change_the_run_and_cleans_up() -> None:
+    """A run drawn live gives the same numbers as without the view; the server stops."""
+    plant, ctrl, q0 = build_case("nn")
+    ref = simulate(plant, ctrl, 0.3, q0, mode="sampled")
+    with LiveViewer(fps=1000.0) as viewer:
+        callback = viewer.simulation_callback(scene_for(plant, ctrl, 0.3))
+        seen = simulate(plant, ctrl, 0.3, q0, mode="sampled", callback=callback)
+        proc = viewer.server.proc
+        assert viewer.frames > 10
+        assert viewer.url.startswith("http://127.0.0.1:")
+    assert proc.poll() is not None  # the server process is gone
+    np.testing.assert_array_equal(ref.force, seen.force)
+    np.testing.assert_array_equal(ref.q, seen.q)
+
+
+def test_cli_view_html(short_run, tmp_path, capsys) -> None:
+    """hybridnn view RUN --html FILE writes the page; a missing run is a clean error."""
+    _, path = short_run
+    assert main(["view", str(path.parent), "--html", str(tmp_path / "p.html")]) == 0
+    assert (tmp_path / "p.html").stat().st_size > 500_000
+    assert main(["view", str(tmp_path / "nothing")]) == 2
+    assert "no trajectory at" in capsys.readouterr().err
+
+
+def test_no_meshcat_server_left() -> None:
+    """No meshcat server process started by these tests is still running."""
+    out = subprocess.run(
+        ["pgrep", "-f", "meshcat.servers.zmqserver"], capture_output=True, text=True
+    )
+    mine = [p for p in out.stdout.split() if p and _is_child_of(int(p), os.getpid())]
+    assert mine == []
+
+
+def _is_child_of(pid: int, parent: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text().split()
+    except OSError:
+        return False
+    return int(stat[3]) == parent

@@ -58,6 +58,7 @@ class ControlOutput:
         condition: Condition number of ``J``.
         damping: Damping of the pseudo-inverse.
         nullspace_error: ``|J- (q' - qd')|`` [rad/s], zero for a non-redundant arm.
+        saturated: Whether a torque hit its limit (the weights then do not learn).
         dW: Output-weight rate of Eq. (38), or None without a network.
         dV: Input-weight rate of Eq. (38), or None without a network.
     """
@@ -73,6 +74,7 @@ class ControlOutput:
     condition: float
     damping: float
     nullspace_error: float = 0.0
+    saturated: bool = False
     dW: np.ndarray | None = None
     dV: np.ndarray | None = None
 
@@ -97,6 +99,8 @@ class HybridController:
         posture_gain: float = 0.0,
         rest_posture: npt.ArrayLike | None = None,
         damping: Damping | None = None,
+        torque_limit: npt.ArrayLike | None = None,
+        force_filter: float | None = None,
     ) -> None:
         """Set up the controller.
 
@@ -118,6 +122,11 @@ class HybridController:
                 ``qd' = -k (q - q_rest)`` [1/s] (redundant arms).
             rest_posture: ``q_rest``; the robot's reference configuration if omitted.
             damping: Damping of ``J+`` near singularities.
+            torque_limit: Saturation of the command [N m], a scalar or one per joint;
+                while a torque saturates, the network does not learn (anti-windup).
+            force_filter: Cutoff of a first-order low-pass filter on the measured force
+                [Hz], applied by :meth:`update` (None: no filter). The force rate needs
+                no filter: it is ``K J q'`` (Assumption 2), not a derivative of the sensor.
 
         Raises:
             ConfigurationError: for an unknown compensator, a missing nominal model,
@@ -171,12 +180,21 @@ class HybridController:
         else:
             self.network = None
         self._nx = 2 if robot.task == "planar" else 3
+        self.torque_limit: np.ndarray | None = None
+        if torque_limit is not None:
+            lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (robot.nv,)).copy()
+            if np.any(~np.isfinite(lim)) or np.any(lim <= 0):
+                raise ConfigurationError(f"torque_limit must be > 0, got {torque_limit!r}")
+            self.torque_limit = lim
+        self.force_filter = None if force_filter is None else positive(force_filter, "force_filter")
+        self._filtered: np.ndarray | None = None
 
     # ------------------------------------------------------------------ steps
     def reset(self) -> None:
-        """Back to the initial network weights."""
+        """Back to the initial network weights and an empty force filter."""
         if self.network is not None:
             self.network.reset()
+        self._filtered = None
 
     def update(
         self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike
@@ -192,6 +210,13 @@ class HybridController:
         Raises:
             ShapeError: for inputs of the wrong shape or with NaN.
         """
+        if self.force_filter is not None:
+            F = vector(force, self.surface.p, "force")
+            if self._filtered is None:
+                self._filtered = F.copy()
+            alpha = 1.0 - np.exp(-2.0 * np.pi * self.force_filter * self.period)
+            self._filtered = self._filtered + alpha * (F - self._filtered)
+            force = self._filtered
         out = self.evaluate(t, q, v, force)
         if self.network is not None and out.dW is not None and out.dV is not None:
             self.network.advance(out.dW, out.dV, self.period)
@@ -259,6 +284,12 @@ class HybridController:
 
         tau_e = J.T @ (self.force_direction * F[0])  # Eq. (2)
         tau = tau_e + h_hat - self.Kd @ r  # Eq. (28)
+        saturated = False
+        if self.torque_limit is not None and np.any(np.abs(tau) > self.torque_limit):
+            tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+            saturated = True
+            if dW is not None and dV is not None:  # anti-windup: no learning from r now
+                dW, dV = np.zeros_like(dW), np.zeros_like(dV)
         return ControlOutput(
             tau=tau,
             r=r,
@@ -271,6 +302,7 @@ class HybridController:
             condition=proj.condition,
             damping=proj.damping,
             nullspace_error=float(np.linalg.norm(proj.Jm @ (v - qd_dot))),
+            saturated=saturated,
             dW=dW,
             dV=dV,
         )

@@ -7,6 +7,15 @@
 Tuning (Eq. 38), with the sign that makes ``L' = -r^T Kd r`` (Eq. 45) for
 ``r = q' - qr'``: ``W' = -Fw sigma_aug r^T`` and ``V' = -Gv y_aug (sigma'^T W r)^T``,
 ``sigma'`` being the ``(N + 1, N)`` Jacobian of ``sigma_aug`` (first row zero).
+
+The paper's law has no term that pulls the weights back when the disturbance ``w`` of
+Eq. (36) is not zero. Robust options (Lewis, Jagannathan and Yesildirek, "Neural
+Network Control of Robot Manipulators and Nonlinear Systems", 1999):
+
+- ``law="sigma"`` (sigma-modification): ``W' = -Fw (sigma r^T + kappa W)``, same for V;
+- ``law="e"`` (e-modification): ``W' = -Fw (sigma r^T + kappa |r| W)``, same for V;
+- ``max_norm``: after each step, a weight matrix whose Frobenius norm exceeds the bound
+  is scaled back onto it (projection onto a ball).
 """
 
 from __future__ import annotations
@@ -18,6 +27,9 @@ import numpy.typing as npt
 
 from ._checks import gain_matrix, positive, vector
 from .exceptions import ConfigurationError, ShapeError
+
+#: Tuning laws: the paper's Eq. (38), sigma-modification, e-modification.
+LAWS = ("paper", "sigma", "e")
 
 
 def sigmoid(z: np.ndarray) -> np.ndarray:
@@ -54,6 +66,9 @@ class Network:
         *,
         init_scale: float = 0.0,
         seed: int | None = 0,
+        law: str = "paper",
+        kappa: float = 0.0,
+        max_norm: float | None = None,
     ) -> None:
         """Create the network with zero output weights.
 
@@ -66,10 +81,18 @@ class Network:
             init_scale: Standard deviation of the initial input weights ``V``;
                 0 (the paper's choice) starts every weight at zero.
             seed: Seed of the initial weights.
+            law: ``"paper"`` (Eq. 38), ``"sigma"`` or ``"e"`` modification.
+            kappa: Leakage gain of the sigma- or e-modification.
+            max_norm: Bound on each weight matrix's Frobenius norm (None: no bound).
 
         Raises:
-            ConfigurationError: for non-positive sizes or learning rates.
+            ConfigurationError: for non-positive sizes or learning rates, an unknown law.
         """
+        if law not in LAWS:
+            raise ConfigurationError(f"unknown tuning law {law!r}; valid: {', '.join(LAWS)}")
+        self.law = law
+        self.kappa = positive(kappa, "kappa", allow_zero=True)
+        self.max_norm = None if max_norm is None else positive(max_norm, "max_norm")
         for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs), ("hidden", hidden)):
             if int(value) != value or value < 1:
                 raise ConfigurationError(f"{name} must be a positive integer, got {value!r}")
@@ -122,16 +145,30 @@ class Network:
             out: The forward pass at the current input.
             r: Filtered error ``r = q' - qr'`` (Eq. 49), ``(n_out,)``.
         """
-        dW = -self.Fw @ np.outer(out.sigma_aug, r)
+        gW = np.outer(out.sigma_aug, r)
         # sigma'^T W r without forming sigma': the first (bias) row of sigma' is zero.
         back = out.hidden * (1.0 - out.hidden) * (self.W[1:] @ r)
-        dV = -self.Gv @ np.outer(out.y_aug, back)
-        return dW, dV
+        gV = np.outer(out.y_aug, back)
+        if self.law != "paper" and self.kappa > 0.0:
+            k = self.kappa * (float(np.linalg.norm(r)) if self.law == "e" else 1.0)
+            gW = gW + k * self.W
+            gV = gV + k * self.V
+        return -self.Fw @ gW, -self.Gv @ gV
 
     def advance(self, dW: np.ndarray, dV: np.ndarray, dt: float) -> None:
-        """Explicit Euler step of the weights over ``dt`` [s]."""
+        """Explicit Euler step of the weights over ``dt`` [s], then the norm bound."""
         self.W += dt * dW
         self.V += dt * dV
+        self.project()
+
+    def project(self) -> None:
+        """Scale a weight matrix back onto the ball ``|.|_F <= max_norm`` (if set)."""
+        if self.max_norm is None:
+            return
+        for M in (self.W, self.V):
+            norm = float(np.linalg.norm(M))
+            if norm > self.max_norm:
+                M *= self.max_norm / norm
 
     @property
     def norms(self) -> tuple[float, float]:

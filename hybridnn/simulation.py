@@ -29,6 +29,7 @@ from ._checks import positive, vector
 from .contact import PlaneSurface
 from .controller import ControlOutput, HybridController
 from .exceptions import ConfigurationError
+from .faults import NO_FAULTS, Faults
 from .robot import RobotModel
 from .trajectory import Trajectory
 
@@ -40,26 +41,56 @@ StepCallback = Callable[[int, float, np.ndarray, np.ndarray, float, ControlOutpu
 
 
 class Plant:
-    """The true arm in contact with a compliant surface."""
+    """The true arm in contact with a compliant surface, with optional faults.
 
-    def __init__(self, robot: RobotModel, surface: PlaneSurface) -> None:
+    Args:
+        robot: The true arm.
+        surface: The true surface.
+        faults: Contact loss, a finite surface, a payload (see :mod:`hybridnn.faults`).
+    """
+
+    def __init__(
+        self, robot: RobotModel, surface: PlaneSurface, faults: Faults = NO_FAULTS
+    ) -> None:
         self.robot = robot
         self.surface = surface
+        self.faults = faults
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._payload: pin.Model | None = None
+        if faults.payload_mass > 0.0:
+            # The same arm with a point mass at the tool: its own model and data.
+            model = robot.model.copy()
+            frame = model.frames[robot.frame_id]
+            parent = frame.parentJoint if hasattr(frame, "parentJoint") else frame.parent
+            model.inertias[parent] = model.inertias[parent] + pin.Inertia(
+                faults.payload_mass, frame.placement.translation, np.zeros((3, 3))
+            )
+            self._payload = model
+            self._payload_data = model.createData()
 
-    def contact(self, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """Force [N], tool position [m] and linear tool Jacobian ``(3, nv)`` at ``q``."""
+    def contact(self, q: np.ndarray, t: float = 0.0) -> tuple[float, np.ndarray, np.ndarray]:
+        """Force [N], tool position [m] and linear tool Jacobian ``(3, nv)`` at ``q``, ``t``."""
         r = self.robot
         J = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)[:3]
         position = r.data.oMf[r.frame_id].translation.copy()
-        return self.surface.force(position), position, J
+        s = self.surface
+        depth = s.penetration(position) - self.faults.surface_offset(t)
+        half = self.faults.surface_half_size
+        if half is not None:
+            along = position - s.point - (s.normal @ (position - s.point)) * s.normal
+            if np.abs(along).max() > half:  # off the edge of the square surface
+                depth = 0.0
+        return s.stiffness * max(depth, 0.0), position, J
 
     def acceleration(
-        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float = 0.0
     ) -> tuple[np.ndarray, float]:
-        """``q''`` under torques ``tau`` and the contact force, and that force [N]."""
-        F, _, J = self.contact(q)
+        """``q''`` under torques ``tau`` and the contact force at time ``t``, and that force."""
+        F, _, J = self.contact(q, t)
         tau_e = J.T @ (self.surface.normal * F)  # Eq. (2), the surface pushes back
+        if self._payload is not None and t >= self.faults.payload_time:
+            qdd = pin.aba(self._payload, self._payload_data, q, v, tau - tau_e).copy()
+            return qdd, F
         return self.robot.forward_dynamics(q, v, tau - tau_e), F
 
 
@@ -136,6 +167,8 @@ def simulate(
     q = vector(q0, robot.nq, "q0")
     v = np.zeros(robot.nv) if v0 is None else vector(v0, robot.nv, "v0")
     limits = limits or SafetyLimits()
+    if mode == "continuous" and controller.force_filter is not None:
+        raise ConfigurationError("a force filter needs mode='sampled' (it runs once per period)")
     controller.reset()
     if mode == "sampled" and not math.isclose(controller.period, period, rel_tol=1e-9):
         raise ConfigurationError(
@@ -149,30 +182,39 @@ def simulate(
     wall = time.perf_counter()
     bar = _progress(steps, progress, meta)
     tick = max(1, steps // 100)
-    for k in range(steps):
-        t = k * period
-        F, position, _ = plant.contact(q)
-        if mode == "sampled":
-            out = controller.update(t, q, v, np.array([F]))
-            log_.record(k, t, q, v, position, F, out, controller)
-            for i in range(substeps):
-                q, v = _rk4(plant, q, v, out.tau, t + i * dt, dt)
-        else:
-            q_prev, v_prev = q, v
-            out, q, v = _rk4_closed_loop(plant, controller, q, v, t, dt, F)
-            log_.record(k, t, q_prev, v_prev, position, F, out, controller)
-        if callback is not None:
-            callback(k, t, q, v, F, out)
-        bad = _check(q, v, out, net, limits)
-        if bad:
-            status, reason = "failed", f"t = {t:.4f} s: {bad}"
-            log.warning("run stopped: %s", reason)
-            steps = k + 1
-            break
-        if bar is not None and (k + 1) % tick == 0:
-            bar.update(tick)
-    if bar is not None:
-        bar.close()
+    sensor = plant.faults.sensor()
+    k = -1
+    try:
+        for k in range(steps):
+            t = k * period
+            F, position, _ = plant.contact(q, t)
+            measured = sensor(F)
+            if mode == "sampled":
+                out = controller.update(t, q, v, np.array([measured]))
+                log_.record(k, t, q, v, position, F, measured, out, controller)
+                for i in range(substeps):
+                    q, v = _rk4(plant, q, v, out.tau, t + i * dt, dt)
+            else:
+                q_prev, v_prev = q, v
+                out, q, v = _rk4_closed_loop(plant, controller, q, v, t, dt, measured - F)
+                log_.record(k, t, q_prev, v_prev, position, F, measured, out, controller)
+            if callback is not None:
+                callback(k, t, q, v, F, out)
+            bad = _check(q, v, out, net, limits)
+            if bad:
+                status, reason = "failed", f"t = {t:.4f} s: {bad}"
+                log.warning("run stopped: %s", reason)
+                steps = k + 1
+                break
+            if bar is not None and (k + 1) % tick == 0:
+                bar.update(tick)
+    except KeyboardInterrupt:
+        # Keep what was simulated: the caller writes it and reports the interruption.
+        status, reason = "failed", f"interrupted at t = {max(k, 0) * period:.4f} s"
+        steps = max(k, 0)
+    finally:
+        if bar is not None:
+            bar.close()
     traj = log_.trajectory(steps)
     traj.meta.update(meta or {})
     traj.meta.update(
@@ -218,13 +260,13 @@ def _rk4(
 ) -> tuple[np.ndarray, np.ndarray]:
     """One RK4 step of the plant under a constant torque."""
     integ = plant.robot.integrate
-    a1, _ = plant.acceleration(q, v, tau)
+    a1, _ = plant.acceleration(q, v, tau, t)
     v2 = v + 0.5 * h * a1
-    a2, _ = plant.acceleration(integ(q, 0.5 * h * v), v2, tau)
+    a2, _ = plant.acceleration(integ(q, 0.5 * h * v), v2, tau, t + 0.5 * h)
     v3 = v + 0.5 * h * a2
-    a3, _ = plant.acceleration(integ(q, 0.5 * h * v2), v3, tau)
+    a3, _ = plant.acceleration(integ(q, 0.5 * h * v2), v3, tau, t + 0.5 * h)
     v4 = v + h * a3
-    a4, _ = plant.acceleration(integ(q, h * v3), v4, tau)
+    a4, _ = plant.acceleration(integ(q, h * v3), v4, tau, t + h)
     q_next = integ(q, h / 6 * (v + 2 * v2 + 2 * v3 + v4))
     return q_next, v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
 
@@ -236,23 +278,26 @@ def _rk4_closed_loop(
     v: np.ndarray,
     t: float,
     h: float,
-    F0: float,
+    sensor_error: float,
 ) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
-    """One RK4 step of plant, controller and weights together (the paper's continuous time)."""
+    """One RK4 step of plant, controller and weights together (the paper's continuous time).
+
+    The controller sees the plant's force at each stage plus ``sensor_error`` (noise and
+    bias drawn once per step).
+    """
     integ = plant.robot.integrate
     net = ctrl.network
     W0, V0 = (net.W.copy(), net.V.copy()) if net is not None else (None, None)
 
-    def stage(ts: float, qs: np.ndarray, vs: np.ndarray, W: Any, V: Any, F: float | None):
+    def stage(ts: float, qs: np.ndarray, vs: np.ndarray, W: Any, V: Any):
         if net is not None:
             net.W, net.V = W, V
-        if F is None:
-            F = plant.contact(qs)[0]
+        F = plant.contact(qs, ts)[0] + sensor_error
         out = ctrl._evaluate(ts, qs, vs, np.array([F]))
-        a, _ = plant.acceleration(qs, vs, out.tau)
+        a, _ = plant.acceleration(qs, vs, out.tau, ts)
         return out, a
 
-    out1, a1 = stage(t, q, v, W0, V0, F0)
+    out1, a1 = stage(t, q, v, W0, V0)
 
     def w(step: float, out: ControlOutput) -> tuple[Any, Any]:
         if net is None or out.dW is None or out.dV is None:
@@ -260,15 +305,16 @@ def _rk4_closed_loop(
         return W0 + step * out.dW, V0 + step * out.dV
 
     v2 = v + 0.5 * h * a1
-    out2, a2 = stage(t + 0.5 * h, integ(q, 0.5 * h * v), v2, *w(0.5 * h, out1), None)
+    out2, a2 = stage(t + 0.5 * h, integ(q, 0.5 * h * v), v2, *w(0.5 * h, out1))
     v3 = v + 0.5 * h * a2
-    out3, a3 = stage(t + 0.5 * h, integ(q, 0.5 * h * v2), v3, *w(0.5 * h, out2), None)
+    out3, a3 = stage(t + 0.5 * h, integ(q, 0.5 * h * v2), v3, *w(0.5 * h, out2))
     v4 = v + h * a3
-    out4, a4 = stage(t + h, integ(q, h * v3), v4, *w(h, out3), None)
+    out4, a4 = stage(t + h, integ(q, h * v3), v4, *w(h, out3))
     if net is not None:
         outs = (out1, out2, out3, out4)
         net.W = W0 + h / 6 * (outs[0].dW + 2 * outs[1].dW + 2 * outs[2].dW + outs[3].dW)
         net.V = V0 + h / 6 * (outs[0].dV + 2 * outs[1].dV + 2 * outs[2].dV + outs[3].dV)
+        net.project()
     q_next = integ(q, h / 6 * (v + 2 * v2 + 2 * v3 + v4))
     return out1, q_next, v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
 
@@ -295,6 +341,7 @@ class _Log:
             "condition": np.zeros(steps),
             "damping": np.zeros(steps),
             "nullspace_error": np.zeros(steps),
+            "force_measured": np.zeros((steps, p)),
         }
 
     def record(
@@ -305,10 +352,12 @@ class _Log:
         v: np.ndarray,
         position: np.ndarray,
         F: float,
+        measured: float,
         out: ControlOutput,
         ctrl: HybridController,
     ) -> None:
         a = self.arrays
+        a["force_measured"][k] = measured
         a["t"][k] = t
         a["q"][k] = q
         a["v"][k] = v

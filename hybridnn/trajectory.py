@@ -29,6 +29,7 @@ _ARRAYS = (
     "condition",
     "damping",
     "nullspace_error",
+    "force_measured",
 )
 
 
@@ -43,7 +44,7 @@ class Trajectory:
         x: Translational task position ``(N, 2 or 3)`` [m].
         x_desired: Its desired value [m].
         position: Tool point in the world ``(N, 3)`` [m].
-        force: Measured contact force ``(N, p)`` [N].
+        force: True contact force ``(N, p)`` [N].
         force_desired: Desired force ``(N, p)`` [N].
         tau: Commanded torques ``(N, nv)`` [N m].
         r: Filtered error ``(N, nv)`` [rad/s].
@@ -52,6 +53,7 @@ class Trajectory:
         condition: Condition number of ``J``, ``(N,)``.
         damping: Damping of ``J+``, ``(N,)``.
         nullspace_error: ``|J- (q' - qd')|`` [rad/s], ``(N,)``.
+        force_measured: The force the controller was given (with sensor faults) [N].
         meta: JSON-able settings: robot spec, surface, case, status, reason, ...
     """
 
@@ -70,6 +72,7 @@ class Trajectory:
     condition: np.ndarray
     damping: np.ndarray
     nullspace_error: np.ndarray
+    force_measured: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:

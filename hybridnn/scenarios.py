@@ -22,12 +22,13 @@ from .contact import PlaneSurface
 from .controller import COMPENSATORS, HybridController
 from .decomposition import Damping
 from .exceptions import ScenarioError
+from .faults import Faults
 from .ik import solve_start
 from .network import Network
 from .references import Circle, ExponentialApproach, Hold, Line, Profile, Sinusoid
 from .robot import TASK_DIMS, RobotModel
 from .robots import perturbed, robots_dir
-from .simulation import Plant, simulate
+from .simulation import Plant, SafetyLimits, simulate
 from .task import tool_axis_rotation
 from .trajectory import Trajectory
 
@@ -51,6 +52,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "dt": (NUM, 1e-3, "integration step [s]"),
         "mode": (str, "continuous", '"continuous" (controller in every RK4 stage) or "sampled"'),
         "control_period": (NUM, None, 'control period in "sampled" mode [s] (default: dt)'),
+        "max_torque": (NUM, 1e5, "a run whose torque exceeds this stops as failed [N m]"),
+        "max_weight_norm": (NUM, 1e6, "a run whose network weights exceed this stops as failed"),
     },
     "robot": {
         "name": (str, None, "example-robot-data arm (panda, ur5, xarm7, z1, kinova, ...)"),
@@ -122,6 +125,19 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "link_scales": (dict, {}, "nominal model: per-link mass factors"),
         "damping_threshold": (NUM, 0.02, "smallest singular value of J below which J+ is damped"),
         "max_damping": (NUM, 0.02, "damping at a singularity"),
+        "torque_limit": (
+            (int, float, list, str),
+            None,
+            "saturate the torques: a number, one "
+            'per joint, or "urdf" for the URDF effort limits [N m]',
+        ),
+        "force_filter": (NUM, None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'),
+        "stiffness_scale": (
+            NUM,
+            1.0,
+            "the controller's surface stiffness is the true one "
+            "times this (Assumption 2 broken when != 1)",
+        ),
     },
     "network": {
         "hidden": (int, 5, "hidden units"),
@@ -129,6 +145,25 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "gv": (NUM, 100.0, "input-layer learning rate Gv"),
         "init_scale": (NUM, 0.0, "std of the initial input weights (0: all zero, the paper)"),
         "seed": (int, 0, "seed of the initial weights"),
+        "law": (str, "paper", '"paper" (Eq. 38), "sigma" or "e" (sigma- or e-modification)'),
+        "kappa": (NUM, 0.0, "leakage gain of the sigma- or e-modification"),
+        "max_norm": (NUM, None, "bound on each weight matrix's Frobenius norm (projection)"),
+    },
+    "faults": {
+        "start_offset": (NUM, 0.0, "start this far off the surface (free-space approach) [m]"),
+        "force_noise": (NUM, 0.0, "std of white noise on the measured force [N]"),
+        "force_bias": (NUM, 0.0, "constant offset of the measured force [N]"),
+        "seed": (int, 0, "seed of the sensor noise"),
+        "step_time": (NUM, None, "the surface steps away at this time [s]"),
+        "step_duration": (NUM, 0.0, "... for this long [s]"),
+        "step_distance": (NUM, 0.0, "... by this distance along its normal [m]"),
+        "surface_half_size": (
+            NUM,
+            None,
+            "half side of a square surface around its point [m]; no contact off its edge",
+        ),
+        "payload_mass": (NUM, 0.0, "point mass added at the tool [kg]"),
+        "payload_time": (NUM, 0.0, "... at this time [s]"),
     },
     "nullspace": {
         "gain": (NUM, 0.0, "posture gain k of qd' = -k (q - q_rest) [1/s]"),
@@ -291,6 +326,39 @@ def _check_semantics(s: dict[str, dict[str, Any]], source: str) -> None:
         fail("network", "init_scale", "must be >= 0")
     if s["nullspace"]["gain"] < 0:
         fail("nullspace", "gain", "must be >= 0")
+    if net["law"] not in ("paper", "sigma", "e"):
+        fail("network", "law", 'allowed: "paper", "sigma", "e"')
+    if net["kappa"] < 0:
+        fail("network", "kappa", "must be >= 0")
+    if net["max_norm"] is not None and net["max_norm"] <= 0:
+        fail("network", "max_norm", "must be > 0")
+    lim = c["torque_limit"]
+    if isinstance(lim, str) and lim != "urdf":
+        fail("controller", "torque_limit", 'a number, a list of numbers, or "urdf"')
+    if isinstance(lim, list) and any(not isinstance(x, NUM) or x <= 0 for x in lim):
+        fail("controller", "torque_limit", "every entry must be a number > 0")
+    if isinstance(lim, NUM) and lim <= 0:
+        fail("controller", "torque_limit", "must be > 0")
+    if c["force_filter"] is not None and c["force_filter"] <= 0:
+        fail("controller", "force_filter", "must be > 0")
+    if c["stiffness_scale"] <= 0:
+        fail("controller", "stiffness_scale", "must be > 0")
+    f = s["faults"]
+    for key in (
+        "start_offset",
+        "force_noise",
+        "step_duration",
+        "step_distance",
+        "payload_mass",
+        "payload_time",
+    ):
+        if f[key] < 0:
+            fail("faults", key, "must be >= 0")
+    if f["surface_half_size"] is not None and f["surface_half_size"] <= 0:
+        fail("faults", "surface_half_size", "must be > 0")
+    for key in ("max_torque", "max_weight_norm"):
+        if s["simulation"][key] <= 0:
+            fail("simulation", key, "must be > 0")
     sim = s["simulation"]
     if sim["mode"] not in ("continuous", "sampled"):
         fail("simulation", "mode", 'allowed: "continuous", "sampled"')
@@ -466,7 +534,8 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
             Rd = tool_axis_rotation(surface.normal, robot.kinematics(q0)[1][:, 0])
     else:
         seed = s["robot"]["ik_seed"]
-        q0 = solve_start(robot, start if nx == 3 else start[:2], Rd, seed_configuration=seed).q
+        tool = start - s["faults"]["start_offset"] * surface.normal  # on the arm's side
+        q0 = solve_start(robot, tool if nx == 3 else tool[:2], Rd, seed_configuration=seed).q
     motion = motion_profile(m, start, surface, nx)
 
     f = s["force"]
@@ -486,6 +555,9 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
             net["gv"],
             init_scale=net["init_scale"],
             seed=net["seed"],
+            law=net["law"],
+            kappa=net["kappa"],
+            max_norm=net["max_norm"],
         )
     sim = s["simulation"]
     period = (
@@ -497,9 +569,15 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         if c["kd_inertia"] <= 0:
             raise ScenarioError(f"[controller] kd_inertia = {c['kd_inertia']!r}: must be > 0")
         kd = c["kd_inertia"] * robot.terms(q0, np.zeros(robot.nv)).M
+    known_surface = PlaneSurface(
+        surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
+    )
+    limit = c["torque_limit"]
+    if limit == "urdf":
+        limit = robot.effort_limits
     ctrl = HybridController(
         robot.copy(),
-        surface,
+        known_surface,
         force,
         motion,
         compensator=c["compensator"],
@@ -512,8 +590,22 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         posture_gain=ns["gain"],
         rest_posture=ns["rest"] if ns["rest"] is not None else q0,
         damping=Damping(c["damping_threshold"], c["max_damping"]),
+        torque_limit=limit,
+        force_filter=c["force_filter"],
     )
-    return BuiltScenario(Plant(robot, surface), ctrl, q0, scenario)
+    f = s["faults"]
+    faults = Faults(
+        force_noise=f["force_noise"],
+        force_bias=f["force_bias"],
+        seed=f["seed"],
+        step_time=f["step_time"],
+        step_duration=f["step_duration"],
+        step_distance=f["step_distance"],
+        surface_half_size=f["surface_half_size"],
+        payload_mass=f["payload_mass"],
+        payload_time=f["payload_time"],
+    )
+    return BuiltScenario(Plant(robot, surface, faults), ctrl, q0, scenario)
 
 
 def run_scenario(
@@ -545,6 +637,7 @@ def run_scenario(
         progress=progress,
         callback=callback,
         meta=meta,
+        limits=SafetyLimits(max_torque=sim["max_torque"], max_weight_norm=sim["max_weight_norm"]),
     )
 
 

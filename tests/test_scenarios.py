@@ -23,6 +23,8 @@ settle = 0.1
 dt = 0.001
 mode = "sampled"
 control_period = 0.002
+max_torque = 1e5
+max_weight_norm = 1e6
 [robot]
 urdf = "three_link_planar"
 frame = "tool"
@@ -55,12 +57,29 @@ mass_scale = 0.8
 link_scales = { link1 = 1.1 }
 damping_threshold = 0.02
 max_damping = 0.02
+torque_limit = 500.0
+force_filter = 100.0
+stiffness_scale = 1.0
 [network]
 hidden = 4
 fw = 50.0
 gv = 20.0
 init_scale = 0.01
 seed = 3
+law = "e"
+kappa = 0.001
+max_norm = 1000.0
+[faults]
+start_offset = 0.0
+force_noise = 0.01
+force_bias = 0.0
+seed = 1
+step_time = 5.0
+step_duration = 0.1
+step_distance = 0.002
+surface_half_size = 2.0
+payload_mass = 0.0
+payload_time = 0.0
 [nullspace]
 gain = 1.0
 rest = [0.7, -1.0, -1.05]
@@ -87,6 +106,9 @@ def test_every_key_is_honoured(tmp_path) -> None:
     traj = run_scenario(scenario, built=built)
     assert traj.meta["status"] == "ok" and traj.meta["control_period"] == 0.002
     assert len(traj) == 100
+    assert ctrl.network.law == "e" and ctrl.torque_limit is not None and ctrl.force_filter == 100
+    noise = traj.force_measured[:, 0] - traj.force[:, 0]
+    assert 0.005 < noise.std() < 0.02  # force_noise = 0.01 N
 
 
 @pytest.mark.parametrize(
@@ -169,7 +191,9 @@ def test_unreachable_surface_in_scenario(tmp_path) -> None:
 def test_nullspace_motion_does_not_disturb_force_or_position(tmp_path) -> None:
     """A posture pull moves the joints, not the task errors, and J-(q' - qd') -> 0."""
     base = (
-        FULL.replace('compensator = "nominal-nn"', 'compensator = "known"')
+        FULL.replace("force_noise = 0.01", "force_noise = 0.0")
+        .replace("force_filter = 100.0\n", "")
+        .replace('compensator = "nominal-nn"', 'compensator = "known"')
         .replace('mode = "sampled"', 'mode = "continuous"')
         .replace("duration = 0.2", "duration = 3.0")
     )

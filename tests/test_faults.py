@@ -1,0 +1,167 @@
+"""Faults the controller must survive: contact loss, noise, saturation, model errors."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from hybridnn.cli import main
+from hybridnn.metrics import compute_metrics, force_error
+from hybridnn.scenarios import parse_scenario, run_scenario
+
+BASE = {
+    "duration": 4.0,
+    "robot": {"urdf": "two_link_planar", "frame": "tool", "task": "planar"},
+    "surface": {"point": [0.61, 0.0], "normal": [1.0, 0.0], "stiffness": 1e4},
+    "force": {"desired": 20.0},
+    "motion": {"type": "line", "start": [0.61, 0.0], "direction": [0.0, 1.0], "speed": 0.05},
+    "controller": {"compensator": "known", "lambda": 100.0, "kd": 200.0},
+}
+
+
+def _run(**sections):
+    data = copy.deepcopy(BASE)
+    for name, values in sections.items():
+        if isinstance(values, dict):
+            data.setdefault(name, {}).update(values)
+        else:
+            data[name] = values
+    traj = run_scenario(parse_scenario(data, "test"))
+    return traj, compute_metrics(traj, window_start=data.get("settle", 1.0))
+
+
+def test_free_space_approach_and_surface_step() -> None:
+    """From 1 cm off, through a 3 mm step-away of the surface: contact is lost and found again."""
+    traj, m = _run(
+        faults={
+            "start_offset": 0.01,
+            "step_time": 2.0,
+            "step_duration": 0.3,
+            "step_distance": 0.003,
+        }
+    )
+    assert m["status"] == "ok"
+    assert traj.force[0, 0] == 0.0  # free space at the start
+    during = (traj.t > 2.0) & (traj.t < 2.3)
+    assert np.any(traj.force[during, 0] == 0.0)  # contact lost when the surface stepped away
+    assert force_error(traj)[-1] < 1e-3  # settled again after re-contact
+    assert m["torque_peak"] < 1000.0
+
+
+def test_path_leaving_the_edge() -> None:
+    """A path that slides off a finite surface loses contact without blowing up."""
+    traj, m = _run(duration=3.0, faults={"surface_half_size": 0.1})
+    assert m["status"] == "ok"
+    off = traj.position[:, 1] > 0.1 + 1e-3
+    assert off.any() and np.all(traj.force[off, 0] == 0.0)
+    assert np.abs(traj.tau[off]).max() < 500.0  # off the edge: bounded (start peak excluded)
+    # with no force it moves along the normal at lambda Fd / kappa = 0.2 m/s, no faster
+    assert np.abs(traj.v[off]).max() < 2.0
+
+
+def test_noise_bias_and_filter() -> None:
+    """Sensor bias shifts the true force by -bias; a 20 Hz filter cuts high-frequency jitter."""
+    sim = {"mode": "sampled", "dt": 1e-3}
+    raw, m_raw = _run(simulation=sim, faults={"force_noise": 1.0, "force_bias": 0.5})
+    filt, m_filt = _run(
+        simulation=sim,
+        faults={"force_noise": 1.0, "force_bias": 0.5},
+        controller={"force_filter": 20.0},
+    )
+    late = raw.t > 1.0
+    offset = float(np.mean(raw.force[late, 0] - raw.force_desired[late, 0]))
+    assert offset == pytest.approx(-0.5, abs=0.05)
+    jitter_raw = np.std(np.diff(raw.force[late, 0]))
+    jitter_filt = np.std(np.diff(filt.force[late, 0]))
+    assert jitter_filt < 0.75 * jitter_raw  # step-to-step jitter of the true force
+    # the loop (lambda = 100/s) already low-passes the noise: the filter's lag costs a little
+    spread_raw = np.std(raw.force[late, 0] - raw.force_desired[late, 0])
+    spread_filt = np.std(filt.force[late, 0] - filt.force_desired[late, 0])
+    assert spread_filt < 1.1 * spread_raw
+    assert m_raw["status"] == m_filt["status"] == "ok"
+
+
+def test_torque_limit_with_network() -> None:
+    """Torques saturate at the limit; the network pauses learning there and ends as unlimited."""
+    # 165 N m: above the 158 N m the steady state needs, below the 189 N m transient peak.
+    traj, m = _run(duration=6.0, controller={"compensator": "nn", "torque_limit": 165.0})
+    free, m_free = _run(duration=6.0, controller={"compensator": "nn"})
+    assert m["status"] == "ok"
+    assert np.abs(traj.tau).max() <= 165.0 + 1e-9
+    assert m_free["torque_peak"] > 180.0  # the limit did bite
+    assert np.any(np.abs(traj.tau) >= 165.0 - 1e-9)
+    assert m["weight_norm_max"] < 1.1 * m_free["weight_norm_max"]  # no wind-up
+    assert force_error(traj)[-1] == pytest.approx(force_error(free)[-1], rel=0.05)
+
+
+def test_singular_pose_keeps_torques_bounded() -> None:
+    """Into the workspace edge: damping engages, torques stay bounded, condition is recorded."""
+    traj, m = _run(
+        duration=7.0,
+        motion={"type": "line", "start": [0.61, 0.3], "direction": [0.0, 1.0], "speed": 0.05},
+    )
+    assert m["status"] == "ok"
+    assert m["condition_max"] > 1e3 and m["damping_max"] > 0.0
+    assert m["torque_peak"] < 1000.0
+
+
+def test_payload_added_mid_run() -> None:
+    """A 3 kg payload at t = 2 s disturbs the force; the nominal + network controller recovers."""
+    ctrl = {"compensator": "nominal-nn"}
+    traj, m = _run(
+        duration=6.0,
+        controller=ctrl,
+        faults={"payload_mass": 3.0, "payload_time": 2.0},
+        network={"fw": 1000.0},
+    )
+    err = force_error(traj)
+    before, after = (
+        err[(traj.t > 1.5) & (traj.t < 2.0)].max(),
+        err[(traj.t > 2.0) & (traj.t < 3)].max(),
+    )
+    assert after > 10 * before  # the payload was felt
+    assert err[-1] < 0.05 and m["status"] == "ok"
+
+
+def test_stiffness_known_wrong_by_two() -> None:
+    """With the controller's stiffness 2x the true one (Assumption 2 broken) it still converges."""
+    traj, m = _run(controller={"stiffness_scale": 2.0})
+    assert m["status"] == "ok"
+    assert force_error(traj)[-1] < 1e-3
+
+
+@pytest.mark.parametrize("scale", [0.7, 1.3])
+def test_mass_error_thirty_percent(scale: float) -> None:
+    """Masses 30 % off in the nominal model: model + network stays within 0.05 N."""
+    traj, m = _run(
+        controller={"compensator": "nominal-nn", "mass_scale": scale}, network={"fw": 1000.0}
+    )
+    assert m["status"] == "ok" and m["force_error_rms"] < 0.05
+
+
+def test_divergence_writes_failed_metrics(tmp_path, capsys) -> None:
+    """A run beyond its safety limit exits 1 and still writes its trajectory and metrics."""
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parent.parent / "examples" / "three_link_wall.toml"
+    code = main(
+        [
+            "run",
+            str(example),
+            "--out",
+            str(tmp_path),
+            "-q",
+            "--duration",
+            "1",
+            "--set",
+            "simulation.max_torque=20",
+        ]
+    )
+    assert code == 1
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["status"] == "failed" and "torque" in metrics["reason"]
+    assert (tmp_path / "trajectory.npz").is_file()
+    assert "run failed" in capsys.readouterr().err

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -119,6 +120,25 @@ def _view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import Perturbation, summary_markdown, sweep
+
+    summary = sweep(
+        args.scenario,
+        args.runs,
+        Perturbation.parse(args.perturb),
+        args.out,
+        overrides=args.set,
+        duration=args.duration,
+        workers=args.workers,
+        tolerance=args.tolerance,
+        progress=not args.quiet,
+    )
+    print(summary_markdown(summary))
+    print(f"wrote {args.out}/ (runs.jsonl, summary.json, summary.md, sweep.png)")
+    return 0
+
+
 def _add_view_options(p: argparse.ArgumentParser, live_flag: bool) -> None:
     if live_flag:
         p.add_argument("--view", action="store_true", help="show the run live in meshcat")
@@ -172,6 +192,33 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_view_options(run, True)
     run.set_defaults(func=_run)
+
+    sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep of a scenario")
+    sw.add_argument("scenario", help="scenario TOML file")
+    sw.add_argument("--runs", type=int, default=100, help="number of seeded runs")
+    sw.add_argument(
+        "--perturb",
+        default="mass=0.3,stiffness=2,noise=0.1",
+        help="NAME=VALUE,...: mass (+-fraction), stiffness (factor), noise [N], start [m]",
+    )
+    sw.add_argument("--out", default="out/sweep", help="output folder (resumes what it has)")
+    sw.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes")
+    sw.add_argument("--duration", type=float, default=None, help="override the duration [s]")
+    sw.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.01,
+        help="force error RMS within this fraction of Fd counts as reached",
+    )
+    sw.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a scenario key for every run (repeatable)",
+    )
+    sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(func=_sweep)
 
     view = sub.add_parser("view", help="replay a run in meshcat, or export it as an HTML page")
     view.add_argument("run", help="a run folder (with trajectory.npz) or a trajectory .npz file")

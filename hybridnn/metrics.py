@@ -43,6 +43,8 @@ def compute_metrics(
     """
     duration = float(traj.meta.get("duration", traj.t[-1] if len(traj) else 0.0))
     start = duration / 3 if window_start is None else window_start
+    if len(traj) and start >= traj.t[-1]:  # a run shorter than the settling time
+        start = float(traj.t[-1]) / 3
     fe, pe = force_error(traj), position_error(traj)
     win = traj.t >= start
     after = traj.t >= transient
@@ -53,6 +55,7 @@ def compute_metrics(
         "status": traj.meta.get("status", "ok"),
         "reason": traj.meta.get("reason", ""),
         "duration": duration,
+        "window_start": start,
         "simulated": float(traj.t[-1]) if len(traj) else 0.0,
         "force_error_final": float(fe[-1]) if len(fe) else None,
         "force_error_rms": _rms(fe[win]),

@@ -194,6 +194,8 @@ class RobotModel:
             model = pin.buildReducedModel(model, ids, q_ref)
         else:
             self.locked_configuration = pin.neutral(model)
+        if model.nv == 0:
+            raise RobotLoadError("the model has no movable joints (nv = 0): nothing to control")
         if gravity is not None:
             model.gravity = pin.Motion(np.r_[vector(gravity, 3, "gravity"), 0.0, 0.0, 0.0])
         if not model.existFrame(frame):

@@ -216,8 +216,17 @@ def _check_value(source: str, section: str, key: str, value: Any, kind: Any) -> 
         return [float(v) for v in value]
     kinds = kind if isinstance(kind, tuple) else (kind,)
     if isinstance(value, bool) or not isinstance(value, kinds):
-        names = " or ".join(k.__name__ for k in kinds)
-        raise ScenarioError(f"{where} = {value!r}: expected {names}")
+        names = {
+            int: "a number",
+            float: "a number",
+            str: "a string",
+            list: "a list",
+            dict: "a table",
+        }
+        wanted = " or ".join(dict.fromkeys(names.get(k, k.__name__) for k in kinds))
+        if kinds == (int,):
+            wanted = "an integer"
+        raise ScenarioError(f"{where} = {value!r}: expected {wanted}")
     if isinstance(value, float) and not math.isfinite(value):
         raise ScenarioError(f"{where} = {value!r}: must be finite")
     return value

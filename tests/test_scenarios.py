@@ -120,7 +120,7 @@ def test_every_key_is_honoured(tmp_path) -> None:
         ),
         (('task = "planar"', 'task = "joint"'), r"\[robot\] task = 'joint': allowed: planar"),
         (("stiffness = 1e4", "stiffness = -1.0"), r"\[surface\] stiffness = -1.0: must be > 0"),
-        (("stiffness = 1e4", 'stiffness = "hard"'), r"stiffness = 'hard': expected int or float"),
+        (("stiffness = 1e4", 'stiffness = "hard"'), r"stiffness = 'hard': expected a number"),
         (("normal = [2.0, 0.0]", "normal = [0.0, 0.0]"), r"\[surface\] normal .* non-zero"),
         (('compensator = "nominal-nn"', 'compensator = "pid"'), r"compensator = 'pid': allowed"),
         (("kd = [100.0, 100.0, 100.0]", "kd = -5"), r"\[controller\] kd = -5: must be > 0"),

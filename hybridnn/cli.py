@@ -139,6 +139,25 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from .compare import CONTROLLERS, compare, compare_table
+    from .scenarios import load_scenario
+
+    names = args.controllers.split(",") if args.controllers else list(CONTROLLERS)
+    for name in names:
+        if name not in CONTROLLERS:
+            from .exceptions import ConfigurationError
+
+            raise ConfigurationError(
+                f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}"
+            )
+    scenario = load_scenario(args.scenario, args.set)
+    rows = compare(scenario, names, args.out)
+    print(compare_table(rows))
+    print(f"wrote {args.out}/ (compare.md, compare.json, compare.png)")
+    return 0 if all(r["status"] == "ok" for r in rows) else 1
+
+
 def _add_view_options(p: argparse.ArgumentParser, live_flag: bool) -> None:
     if live_flag:
         p.add_argument("--view", action="store_true", help="show the run live in meshcat")
@@ -219,6 +238,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sw.set_defaults(func=_sweep)
+
+    cmp_ = sub.add_parser(
+        "compare", help="the paper's controller beside Raibert-Craig and impedance"
+    )
+    cmp_.add_argument("scenario", help="scenario TOML file")
+    cmp_.add_argument(
+        "--controllers",
+        default=None,
+        help="comma-separated: hybridnn, hybridnn-continuous, raibert-craig, impedance",
+    )
+    cmp_.add_argument("--out", default="out/compare", help="output folder")
+    cmp_.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a scenario key (repeatable)",
+    )
+    cmp_.set_defaults(func=_compare)
 
     view = sub.add_parser("view", help="replay a run in meshcat, or export it as an HTML page")
     view.add_argument("run", help="a run folder (with trajectory.npz) or a trajectory .npz file")

@@ -123,6 +123,12 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "compensator": (str, "nn", '"known", "nominal", "nn" or "nominal-nn"'),
         "mass_scale": (NUM, 1.0, "nominal model: all masses and inertias times this"),
         "link_scales": (dict, {}, "nominal model: per-link mass factors"),
+        "nominal_urdf": (
+            str,
+            None,
+            "nominal model from another URDF (relative path, or "
+            "'two_link_planar_incorrect' for the paper's wrong model)",
+        ),
         "damping_threshold": (NUM, 0.02, "smallest singular value of J below which J+ is damped"),
         "max_damping": (NUM, 0.02, "damping at a singularity"),
         "torque_limit": (
@@ -442,6 +448,24 @@ def scenario_robot(scenario: Scenario) -> RobotModel:
     return RobotModel.from_urdf(path, r["frame"], r["task"], **kw)
 
 
+def scenario_nominal(scenario: Scenario, robot: RobotModel) -> RobotModel:
+    """The nominal model of a scenario: another URDF, or the arm with scaled masses."""
+    c = scenario["controller"]
+    path = c["nominal_urdf"]
+    if path is not None:
+        file = (
+            robots_dir() / f"{path}.urdf" if path in SHIPPED_NOMINAL else scenario.base_dir / path
+        )
+        if not file.is_file():
+            raise ScenarioError(f"[controller] nominal_urdf = {path!r}: no such file {file}")
+        base = robot.with_urdf(file.read_text())
+        return perturbed(base, c["mass_scale"], c["link_scales"] or None)
+    return perturbed(robot, c["mass_scale"], c["link_scales"] or None)
+
+
+SHIPPED_NOMINAL = {"two_link_planar_incorrect"}
+
+
 def _tangent_axes(normal: np.ndarray, hint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     R = tool_axis_rotation(normal, hint)
     return R[:, 0], R[:, 1]
@@ -552,7 +576,7 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
     c = s["controller"]
     nominal = None
     if c["compensator"] in ("nominal", "nominal-nn"):
-        nominal = perturbed(robot, c["mass_scale"], c["link_scales"] or None)
+        nominal = scenario_nominal(scenario, robot)
     network = None
     if c["compensator"] in ("nn", "nominal-nn"):
         net = s["network"]

@@ -71,3 +71,11 @@ def test_planar_chain_sizes() -> None:
     np.testing.assert_allclose(r.terms(np.zeros(5), np.zeros(5)).x, [0.9, 0.0], atol=1e-12)
     with pytest.raises(ConfigurationError):
         planar_chain_urdf([1.0], [1.0, 2.0])
+
+
+def test_shipped_incorrect_model_equals_builder() -> None:
+    """The shipped incorrect-dynamics URDF is the builder's output with the paper's numbers."""
+    from hybridnn.robots import PAPER_INCORRECT_LENGTHS, PAPER_INCORRECT_MASSES
+
+    text = two_link_planar_urdf(*PAPER_INCORRECT_MASSES, *PAPER_INCORRECT_LENGTHS)
+    assert (robots_dir() / "two_link_planar_incorrect.urdf").read_text() == text

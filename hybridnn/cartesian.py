@@ -1,0 +1,122 @@
+"""What the classic Cartesian controllers share: task state, task inertia, orientation PD.
+
+Used by :mod:`hybridnn.raibert_craig` and :mod:`hybridnn.impedance`; both command
+``tau = J^T f + G_nominal(q)`` with a task-space force ``f`` and gravity from a
+nominal model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ._checks import positive, vector
+from .contact import PlaneSurface
+from .controller import ControlOutput, DynamicsModel
+from .references import Profile
+from .robot import RobotModel
+from .task import orientation_error
+
+
+@dataclass(frozen=True)
+class CartesianGains:
+    """Gains from a natural frequency and a damping ratio on the task-space inertia.
+
+    ``Kp = omega^2 Lambda`` and ``Kd = 2 zeta omega Lambda`` with
+    ``Lambda = (J M^-1 J^T)^-1`` at the start configuration, so the same numbers suit a
+    heavy and a light arm.
+
+    Attributes:
+        omega: Natural frequency of the position loop [rad/s].
+        zeta: Damping ratio.
+    """
+
+    omega: float = 20.0
+    zeta: float = 1.0
+
+    def matrices(self, robot: RobotModel, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(Kp, Kd)`` of shape ``(m, m)`` at ``q0``."""
+        positive(self.omega, "omega")
+        positive(self.zeta, "zeta")
+        t = robot.terms(q0, np.zeros(robot.nv))
+        Lam = np.linalg.inv(t.J @ np.linalg.solve(t.M, t.J.T))
+        Lam = 0.5 * (Lam + Lam.T)
+        return self.omega**2 * Lam, 2 * self.zeta * self.omega * Lam
+
+
+class CartesianBase:
+    """Shared state of a Cartesian controller (no network, sampled use only)."""
+
+    compensator = "baseline"
+    network = None
+    force_filter = None
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        surface: PlaneSurface,
+        force_ref: Profile,
+        motion_ref: Profile,
+        nominal: DynamicsModel,
+        q0: npt.ArrayLike,
+        *,
+        gains: CartesianGains | None = None,
+        period: float = 1e-3,
+        orientation: npt.ArrayLike | None = None,
+    ) -> None:
+        self.robot = robot
+        self.surface = surface
+        self.force_ref = force_ref
+        self.motion_ref = motion_ref
+        self.nominal = nominal
+        self.period = positive(period, "period")
+        self.q0 = vector(q0, robot.nq, "q0")
+        self.gains = gains or CartesianGains()
+        self.Kp, self.Kd = self.gains.matrices(robot, self.q0)
+        self.n = surface.task_normal(robot.task)  # (m,), zero in orientation rows
+        self.S = np.outer(self.n, self.n)  # selection of the force direction
+        self.P = np.eye(robot.m) - self.S  # the motion directions
+        self.orientation = None if orientation is None else np.asarray(orientation, float)
+        self._nx = 2 if robot.task == "planar" else 3
+
+    def reset(self) -> None:
+        """Clear the controller's internal state."""
+
+    def _state(self, t: float, q: np.ndarray, v: np.ndarray):
+        terms = self.robot._terms(q, v)
+        xdot = terms.J @ v
+        nx = self._nx
+        xd = self.motion_ref(t)
+        e = np.zeros(self.robot.m)  # x - xd, with the SO(3) log error in orientation rows
+        ed = np.zeros(self.robot.m)
+        e[:nx] = terms.x - xd.value
+        ed[:nx] = xdot[:nx] - xd.rate
+        if self.orientation is not None:
+            e[3:] = orientation_error(terms.rotation, self.orientation)[0]
+            ed[3:] = xdot[3:]
+        return terms, xd, e, ed
+
+    def _output(self, terms, tau: np.ndarray, fd: np.ndarray, xd) -> ControlOutput:
+        z = np.zeros(self.robot.nv)
+        return ControlOutput(
+            tau=tau,
+            r=z,
+            qr_dot=z,
+            qr_ddot=z,
+            h_hat=z,
+            force_desired=fd,
+            x=terms.x,
+            x_desired=xd.value,
+            condition=float(np.linalg.cond(terms.J)),
+            damping=0.0,
+        )
+
+    def update(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike):
+        """One control step (see the subclass)."""
+        q, v = self.robot.check_state(q, v)
+        return self._step(float(t), q, v, vector(force, 1, "force"))
+
+    def _step(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
+        raise NotImplementedError

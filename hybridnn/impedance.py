@@ -1,0 +1,56 @@
+"""Impedance control (Hogan, 1985) with the paper's interface.
+
+N. Hogan, "Impedance Control: An Approach to Manipulation", ASME J. Dynamic Systems,
+Measurement and Control 107(1), 1985.
+
+A Cartesian spring-damper pulls the tool toward a set point ``x0`` placed behind the
+surface so that, with the known surface stiffness ``kappa`` (the paper's Assumption 2),
+the steady force is the desired one: along the normal the spring ``k`` and the surface
+are in series, so ``x0 = xd (tangent) + n (n . x_e + Fd / kappa + Fd / k)``. Gravity is
+compensated with the nominal model:
+
+``f = -Kp (x - x0) - Kd (x' - x0')`` (orientation rows: log error), with ``Kp`` along
+the normal replaced by ``k``; ``tau = J^T f + G_nominal(q)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import positive
+from .cartesian import CartesianBase
+from .controller import ControlOutput
+
+
+class ImpedanceController(CartesianBase):
+    """Hogan's impedance controller toward a set point behind the surface.
+
+    Extra arg (keyword): ``normal_stiffness`` ``k`` [N/m] of the spring along the normal
+    (default 1e4 N/m, the best of a grid search on the paper's case with omega = 20 rad/s):
+    lower is gentler on impact and slower to reach the force.
+    """
+
+    compensator = "impedance"
+
+    def __init__(self, *args, normal_stiffness: float = 1e4, **kwargs) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(*args, **kwargs)
+        self.k = positive(normal_stiffness, "normal_stiffness")
+        self.Kp = self.P @ self.Kp @ self.P + self.k * self.S
+
+    def _step(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
+        terms, xd, e, ed = self._state(t, q, v)
+        fd = self.force_ref(t)
+        s = self.surface
+        nx = self._nx
+        # The set point's depth along the normal: surface + Fd/kappa + Fd/k (springs in series).
+        depth = fd.value[0] * (1.0 / s.stiffness + 1.0 / self.k)
+        depth_rate = fd.rate[0] * (1.0 / s.stiffness + 1.0 / self.k)
+        n3 = self.n[:nx]
+        plane = float(n3 @ s.point[:nx])
+        e0 = e.copy()
+        e0[:nx] -= n3 * (plane + depth - float(n3 @ xd.value))
+        ed0 = ed.copy()
+        ed0[:nx] -= n3 * (depth_rate - float(n3 @ xd.rate))
+        f = -(self.Kp @ e0) - self.Kd @ ed0
+        G = self.nominal.terms(q, v).G
+        return self._output(terms, terms.J.T @ f + G, fd.value, xd)

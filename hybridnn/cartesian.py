@@ -75,6 +75,10 @@ class CartesianBase:
         self.q0 = vector(q0, robot.nq, "q0")
         self.gains = gains or CartesianGains()
         self.Kp, self.Kd = self.gains.matrices(robot, self.q0)
+        # Joint damping in the null space of J (redundant arms): without it the
+        # self-motion is undamped under J^T f control.
+        M0 = robot.terms(self.q0, np.zeros(robot.nv)).M
+        self.D_null = 2.0 * self.gains.zeta * self.gains.omega * np.diag(np.diag(M0))
         self.n = surface.task_normal(robot.task)  # (m,), zero in orientation rows
         self.S = np.outer(self.n, self.n)  # selection of the force direction
         self.P = np.eye(robot.m) - self.S  # the motion directions
@@ -97,6 +101,14 @@ class CartesianBase:
             e[3:] = orientation_error(terms.rotation, self.orientation)[0]
             ed[3:] = xdot[3:]
         return terms, xd, e, ed
+
+    def _null_damping(self, terms, v: np.ndarray) -> np.ndarray:
+        """``N^T (-D v)`` with ``N = I - J+ J``: damps the self-motion, leaves the task alone."""
+        if self.robot.nv == self.robot.m:
+            return np.zeros(self.robot.nv)
+        J = terms.J
+        N = np.eye(self.robot.nv) - np.linalg.pinv(J) @ J
+        return N.T @ (-self.D_null @ v)
 
     def _output(self, terms, tau: np.ndarray, fd: np.ndarray, xd) -> ControlOutput:
         z = np.zeros(self.robot.nv)

@@ -17,6 +17,7 @@ drive the built-in simulation, another simulator or a real arm.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
@@ -234,6 +235,13 @@ class HybridController:
         F = vector(force, self.surface.p, "force")
         return self._evaluate(float(t), q, v, F)
 
+    def _nullspace_error(self, Jm: np.ndarray, v: np.ndarray, qd_dot: np.ndarray | None) -> float:
+        """``|J- (q' - qd')|`` (zero without redundancy)."""
+        if self.robot.nv == self.robot.m:
+            return 0.0
+        w = Jm @ (v if qd_dot is None else v - qd_dot)
+        return math.sqrt(float(w @ w))
+
     def _evaluate(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
         robot, lam = self.robot, self.lam
         terms = robot._terms(q, v)
@@ -261,7 +269,7 @@ class HybridController:
             qd_dot = -self.posture_gain * robot.difference(self.rest_posture, q)
             qd_ddot = -self.posture_gain * v
         else:
-            qd_dot = qd_ddot = np.zeros(robot.nv)
+            qd_dot = qd_ddot = None  # no null-space objective: the J- terms vanish
         qr_dot, qr_ddot = reference_motion(
             proj, self.Kp, self.Km, vf, vf_dot, vx, vx_dot, qd_dot, qd_ddot
         )
@@ -301,7 +309,7 @@ class HybridController:
             x_desired=xd.value,
             condition=proj.condition,
             damping=proj.damping,
-            nullspace_error=float(np.linalg.norm(proj.Jm @ (v - qd_dot))),
+            nullspace_error=self._nullspace_error(proj.Jm, v, qd_dot),
             saturated=saturated,
             dW=dW,
             dV=dV,

@@ -9,9 +9,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dsyev as _dsyev
 
 from ._checks import positive
 
@@ -80,22 +82,40 @@ def task_projection(
         damping: Damping rule; the default :class:`Damping` if omitted.
     """
     damping = damping or _DEFAULT_DAMPING
-    # One symmetric eigendecomposition gives the conditioning and A = (J J^T + mu^2 I)^-1.
-    eig, vec = np.linalg.eigh(J @ J.T)
-    smin = float(np.sqrt(max(eig[0], 0.0)))
-    smax = float(np.sqrt(max(eig[-1], 0.0)))
+    m, n = J.shape
+    # One symmetric eigendecomposition (LAPACK dsyev, called directly: numpy's wrapper
+    # costs more than the 6x6 problem) gives the conditioning and A = (J J^T + mu^2 I)^-1.
+    eig, vec, info = _dsyev(J @ J.T)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"eigendecomposition of J J^T failed (info {info})")
+    smin = math.sqrt(max(eig[0], 0.0))
+    smax = math.sqrt(max(eig[-1], 0.0))
     mu2 = damping.mu2(smin)
     A = (vec / (eig + mu2)) @ vec.T
     Jp = J.T @ A  # Eq. (9)
     JdJt = Jdot @ J.T
     Jp_dot = Jdot.T @ A - Jp @ (JdJt + JdJt.T) @ A
-    Jm = _eye(J.shape[1]) - Jp @ J  # Eq. (11)
-    Jm_dot = -(Jp_dot @ J + Jp @ Jdot)
+    if m == n and mu2 == 0.0:
+        # Square, undamped: J+ = J^-1, so J- = I - J^-1 J and its rate vanish.
+        Jm = Jm_dot = _zeros(n)
+    else:
+        Jm = _eye(n) - Jp @ J  # Eq. (11)
+        Jm_dot = -(Jp_dot @ J + Jp @ Jdot)
     condition = smax / smin if smin > 0 else float("inf")
-    return TaskProjection(Jp, Jm, Jp_dot, Jm_dot, condition, float(np.sqrt(mu2)))
+    return TaskProjection(Jp, Jm, Jp_dot, Jm_dot, condition, math.sqrt(mu2))
 
 
 _EYES: dict[int, np.ndarray] = {}
+_ZEROS: dict[int, np.ndarray] = {}
+
+
+def _zeros(n: int) -> np.ndarray:
+    """A cached read-only ``n x n`` zero matrix."""
+    if n not in _ZEROS:
+        z = np.zeros((n, n))
+        z.flags.writeable = False
+        _ZEROS[n] = z
+    return _ZEROS[n]
 
 
 def _eye(n: int) -> np.ndarray:
@@ -124,8 +144,8 @@ def reference_motion(
     vf_dot: np.ndarray,
     vx: np.ndarray,
     vx_dot: np.ndarray,
-    qd_dot: np.ndarray,
-    qd_ddot: np.ndarray,
+    qd_dot: np.ndarray | None,
+    qd_ddot: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The reference joint velocity ``qr'`` (Eq. 24, 49) and its exact derivative ``qr''``.
 
@@ -140,14 +160,17 @@ def reference_motion(
         vf_dot: Its derivative ``Fd'' - lambda (F' - Fd')``.
         vx: ``v_x = xd' - lambda (x - xd)`` (Eq. 25), ``(m,)``.
         vx_dot: Its derivative ``xd'' - lambda (x' - xd')``.
-        qd_dot: Desired null-space joint velocity ``qd'``, ``(n,)``.
-        qd_ddot: Its derivative.
+        qd_dot: Desired null-space joint velocity ``qd'``, ``(n,)``; None for zero.
+        qd_ddot: Its derivative; None for zero.
 
     Returns:
         ``(qr', qr'')``, each ``(n,)``.
     """
     u = Kp @ vf + Km @ vx
     du = Kp @ vf_dot + Km @ vx_dot
-    qr_dot = proj.Jp @ u + proj.Jm @ qd_dot
-    qr_ddot = proj.Jp_dot @ u + proj.Jp @ du + proj.Jm_dot @ qd_dot + proj.Jm @ qd_ddot
+    qr_dot = proj.Jp @ u
+    qr_ddot = proj.Jp_dot @ u + proj.Jp @ du
+    if qd_dot is not None and qd_ddot is not None:
+        qr_dot = qr_dot + proj.Jm @ qd_dot
+        qr_ddot = qr_ddot + proj.Jm_dot @ qd_dot + proj.Jm @ qd_ddot
     return qr_dot, qr_ddot

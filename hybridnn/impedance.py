@@ -10,7 +10,7 @@ are in series, so ``x0 = xd (tangent) + n (n . x_e + Fd / kappa + Fd / k)``. Gra
 compensated with the nominal model:
 
 ``f = -Kp (x - x0) - Kd (x' - x0')`` (orientation rows: log error), with ``Kp`` along
-the normal replaced by ``k``; ``tau = J^T f + G_nominal(q)``.
+the normal replaced by ``k``; ``tau = J^T f + G_nominal(q)`` (plus joint damping in the null space of a redundant arm).
 """
 
 from __future__ import annotations
@@ -53,4 +53,5 @@ class ImpedanceController(CartesianBase):
         ed0[:nx] -= n3 * (depth_rate - float(n3 @ xd.rate))
         f = -(self.Kp @ e0) - self.Kd @ ed0
         G = self.nominal.terms(q, v).G
-        return self._output(terms, terms.J.T @ f + G, fd.value, xd)
+        tau = terms.J.T @ f + G + self._null_damping(terms, v)
+        return self._output(terms, tau, fd.value, xd)

@@ -9,7 +9,7 @@ the normal, PI control of the force error plus velocity damping; in the tangent 
 to torques with ``J^T``, plus gravity compensation from the nominal model:
 
 ``f = S [n (Fd + kf (Fd - F) + ki int(Fd - F) dt) - Kd x'] + P [-Kp e - Kd e']``,
-``tau = J^T f + G_nominal(q)``.
+``tau = J^T f + G_nominal(q)`` (plus joint damping in the null space of a redundant arm).
 """
 
 from __future__ import annotations
@@ -47,13 +47,15 @@ class RaibertCraigController(CartesianBase):
         fd = self.force_ref(t)
         err = float(fd.value[0] - F[0])
         # The integral also runs off contact (it then pushes the tool back to the surface);
-        # clamping its contribution to twice the desired force keeps it from winding up.
+        # clamping its contribution to 5 |Fd| + 10 N keeps it from winding up while leaving
+        # room to cancel a gravity model error along the normal.
         self._integral += err * self.period
         if self.ki > 0.0:
-            cap = (2.0 * abs(float(fd.value[0])) + 1.0) / self.ki
+            cap = (5.0 * abs(float(fd.value[0])) + 10.0) / self.ki
             self._integral = min(max(self._integral, -cap), cap)
         f_normal = fd.value[0] + self.kf * err + self.ki * self._integral
         xdot = terms.J @ v
         f = self.n * f_normal - self.S @ (self.Kd @ xdot) - self.P @ (self.Kp @ e + self.Kd @ ed)
         G = self.nominal.terms(q, v).G
-        return self._output(terms, terms.J.T @ f + G, fd.value, xd)
+        tau = terms.J.T @ f + G + self._null_damping(terms, v)
+        return self._output(terms, tau, fd.value, xd)

@@ -105,11 +105,15 @@ class Hold:
     point: np.ndarray
 
     def __init__(self, point: npt.ArrayLike) -> None:
-        object.__setattr__(self, "point", np.asarray(point, dtype=float))
+        p = np.array(point, dtype=float)
+        p.flags.writeable = False
+        z = np.zeros_like(p)
+        z.flags.writeable = False
+        object.__setattr__(self, "point", p)
+        object.__setattr__(self, "_ref", Reference(p, z, z))
 
     def __call__(self, t: float) -> Reference:
-        z = np.zeros_like(self.point)
-        return Reference(self.point.copy(), z, z.copy())
+        return self._ref  # read-only arrays: one object for every t
 
 
 @dataclass(frozen=True)

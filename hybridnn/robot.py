@@ -210,7 +210,7 @@ class RobotModel:
         self.nv = model.nv
         #: A sensible start configuration (example-robot-data's reference posture, else neutral).
         self.reference_configuration = pin.neutral(model)
-        self._rows = np.array([0, 1]) if task == "planar" else np.arange(self.m)
+        self._rows = slice(0, 2) if task == "planar" else slice(0, self.m)
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._lower = np.tril(np.ones((self.nv, self.nv), dtype=bool), -1)
 

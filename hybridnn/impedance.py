@@ -10,7 +10,8 @@ are in series, so ``x0 = xd (tangent) + n (n . x_e + Fd / kappa + Fd / k)``. Gra
 compensated with the nominal model:
 
 ``f = -Kp (x - x0) - Kd (x' - x0')`` (orientation rows: log error), with ``Kp`` along
-the normal replaced by ``k``; ``tau = J^T f + G_nominal(q)`` (plus joint damping in the null space of a redundant arm).
+the normal replaced by ``k``; ``tau = J^T f + G_nominal(q)``, plus joint damping in the
+null space of a redundant arm.
 """
 
 from __future__ import annotations

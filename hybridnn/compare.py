@@ -139,7 +139,10 @@ def plot_compare(runs: dict[str, Trajectory], path: Path, title: str) -> Path:
 
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for i, (name, traj) in enumerate(runs.items()):
-        a.semilogy(traj.t, np.maximum(force_error(traj), 1e-12), color=f"C{i}", lw=1.2, label=name)
+        label = name
+        if traj.meta.get("status") != "ok":
+            label = f"{name} (failed at t = {traj.t[-1]:.2f} s)"
+        a.semilogy(traj.t, np.maximum(force_error(traj), 1e-12), color=f"C{i}", lw=1.2, label=label)
         b.semilogy(traj.t, np.maximum(position_error(traj), 1e-12), color=f"C{i}", lw=1.2)
     a.set_ylabel("|F - Fd| [N]")
     b.set_ylabel("position error along surface [m]")

@@ -151,8 +151,6 @@ def plot_compare(runs: dict[str, Trajectory], path: Path, title: str) -> Path:
         ax.grid(True, alpha=0.4)
     a.legend(fontsize=8, loc="upper right")
     a.set_title(f"Controllers compared: {title}")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    from .plots import save_figure
+
+    return save_figure(fig, path)

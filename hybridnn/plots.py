@@ -21,7 +21,8 @@ from .trajectory import Trajectory  # noqa: E402
 _FLOOR = 1e-14  # errors below this are drawn at this level on log axes
 
 
-def _save(fig: plt.Figure, path: str | Path) -> Path:
+def save_figure(fig: plt.Figure, path: str | Path) -> Path:
+    """Lay out, write (110 dpi) and close a figure; return its path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -51,7 +52,7 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     b.set_xlabel("time [s]")
     b.legend(loc="best")
     a.set_title(f"Force tracking, {title}" if title else "Force tracking")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_position(traj: Trajectory, path: str | Path, title: str = "") -> Path:
@@ -69,7 +70,7 @@ def plot_position(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     b.set_xlabel("time [s]")
     b.legend(loc="best")
     a.set_title(f"End-effector trajectory, {title}" if title else "End-effector trajectory")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _per_joint(
@@ -83,7 +84,7 @@ def _per_joint(
     ax.grid(True, alpha=0.4)
     ax.legend(loc="best", ncol=min(4, data.shape[1]))
     ax.set_title(head)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_joints(traj: Trajectory, path: str | Path, title: str = "") -> Path:
@@ -118,7 +119,7 @@ def plot_error_overlay(
     b.set_xlabel("time [s]")
     a.legend(loc="upper right", ncol=3, fontsize=8)
     a.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
@@ -134,7 +135,7 @@ def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
     ax.grid(True, alpha=0.4)
     ax.legend(loc="best", fontsize=8)
     ax.set_title("Network weights")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def standard_figures(traj: Trajectory, out_dir: str | Path, title: str = "") -> Sequence[Path]:

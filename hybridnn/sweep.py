@@ -209,11 +209,9 @@ def plot_sweep(rows: list[dict[str, Any]], path: Path, tolerance: float) -> Path
     b.set_xlabel("position error RMS [mm]")
     b.set_ylabel("runs")
     fig.suptitle(f"{len(ok)} of {len(rows)} runs bounded")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    from .plots import save_figure
+
+    return save_figure(fig, path)
 
 
 def sweep(

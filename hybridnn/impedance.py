@@ -27,7 +27,8 @@ class ImpedanceController(CartesianBase):
     """Hogan's impedance controller toward a set point behind the surface.
 
     Extra arg (keyword): ``normal_stiffness`` ``k`` [N/m] of the spring along the normal
-    (default 1e4 N/m, the best of a grid search on the paper's case with omega = 20 rad/s):
+    (default 1e4 N/m: with omega = 20 rad/s and zeta = 1, the best of
+    ``examples/tune_baselines.py`` on the paper's case):
     lower is gentler on impact and slower to reach the force.
     """
 

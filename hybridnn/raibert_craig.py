@@ -25,8 +25,9 @@ class RaibertCraigController(CartesianBase):
     """Raibert-Craig hybrid position/force controller with the paper's interface.
 
     Extra args (keywords): ``kf`` (proportional force gain, dimensionless, default 1)
-    and ``ki`` (integral force gain [1/s], default 30). The defaults and the Cartesian
-    gains (omega = 20 rad/s, zeta = 1) are the best of a grid search on the paper's case
+    and ``ki`` (integral force gain [1/s], default 30). With the Cartesian gains
+    (omega = 20 rad/s, zeta = 1) they are the best combination of
+    ``examples/tune_baselines.py`` that also stays in contact over the paper's full 15 s
     (README, "Side by side").
     """
 

@@ -21,7 +21,8 @@ def vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
         arr = arr.reshape(1)
     if arr.shape != (size,):
         raise ShapeError(f"expected {name} of shape ({size},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    # A finite sum is the cheap common case; only then is each entry looked at.
+    if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
         raise ShapeError(f"{name} has non-finite entries: {arr}")
     return arr
 

@@ -130,5 +130,9 @@ class CartesianBase:
         q, v = self.robot.check_state(q, v)
         return self._step(float(t), q, v, vector(force, 1, "force"))
 
+    def _update(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
+        """:meth:`update` without input checks (for the built-in simulation)."""
+        return self._step(t, q, v, F)
+
     def _step(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
         raise NotImplementedError

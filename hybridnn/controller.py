@@ -211,14 +211,19 @@ class HybridController:
         Raises:
             ShapeError: for inputs of the wrong shape or with NaN.
         """
+        q, v = self.robot.check_state(q, v)
+        return self._update(float(t), q, v, vector(force, self.surface.p, "force"))
+
+    def _update(self, t: float, q: np.ndarray, v: np.ndarray, force: np.ndarray) -> ControlOutput:
+        """:meth:`update` without the input checks (for the built-in simulation)."""
         if self.force_filter is not None:
-            F = vector(force, self.surface.p, "force")
+            F = force
             if self._filtered is None:
                 self._filtered = F.copy()
             alpha = 1.0 - np.exp(-2.0 * np.pi * self.force_filter * self.period)
             self._filtered = self._filtered + alpha * (F - self._filtered)
             force = self._filtered
-        out = self.evaluate(t, q, v, force)
+        out = self._evaluate(t, q, v, force)
         if self.network is not None and out.dW is not None and out.dV is not None:
             self.network.advance(out.dW, out.dV, self.period)
         return out
@@ -235,6 +240,15 @@ class HybridController:
         F = vector(force, self.surface.p, "force")
         return self._evaluate(float(t), q, v, F)
 
+    def _nominal_h(self, q: np.ndarray, v: np.ndarray, w: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``M a + C w + G`` of the nominal model (any object with ``terms``; RNEA if a robot)."""
+        nominal = self.nominal
+        if isinstance(nominal, RobotModel):
+            return nominal._h(q, v, w, a)
+        assert nominal is not None  # checked in __init__
+        t = nominal.terms(q, v)
+        return t.M @ a + t.C @ w + t.G
+
     def _nullspace_error(self, Jm: np.ndarray, v: np.ndarray, qd_dot: np.ndarray | None) -> float:
         """``|J- (q' - qd')|`` (zero without redundancy)."""
         if self.robot.nv == self.robot.m:
@@ -244,8 +258,8 @@ class HybridController:
 
     def _evaluate(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
         robot, lam = self.robot, self.lam
-        terms = robot._terms(q, v)
-        J, Jdot = terms.J, terms.Jdot
+        J, Jdot, position, rotation = robot.task_kinematics(q, v)
+        x = position[:2] if robot.task == "planar" else position
         xdot = J @ v
         nx = self._nx
 
@@ -257,10 +271,10 @@ class HybridController:
         xd = self.motion_ref(t)
         vx = np.zeros(robot.m)
         vx_dot = np.zeros(robot.m)
-        vx[:nx] = xd.rate - lam * (terms.x - xd.value)
+        vx[:nx] = xd.rate - lam * (x - xd.value)
         vx_dot[:nx] = xd.accel - lam * (xdot[:nx] - xd.rate)
         if self.orientation is not None:
-            e_R, D = orientation_error(terms.rotation, self.orientation)
+            e_R, D = orientation_error(rotation, self.orientation)
             vx[3:] = -lam * e_R
             vx_dot[3:] = -lam * (D @ xdot[3:])
 
@@ -276,13 +290,12 @@ class HybridController:
         r = v - qr_dot  # Eq. (49)
 
         # h_hat: the estimate of h = M qr'' + C qr' + G (Eq. 27).
-        h_hat = np.zeros(robot.nv)
         if self.compensator == "known":
-            h_hat += terms.M @ qr_ddot + terms.C @ qr_dot + terms.G
+            h_hat = robot._h(q, v, qr_dot, qr_ddot)
         elif self.compensator in ("nominal", "nominal-nn"):
-            assert self.nominal is not None  # checked in __init__
-            nom = self.nominal.terms(q, v)
-            h_hat += nom.M @ qr_ddot + nom.C @ qr_dot + nom.G
+            h_hat = self._nominal_h(q, v, qr_dot, qr_ddot)
+        else:
+            h_hat = np.zeros(robot.nv)
         dW = dV = None
         if self.network is not None:
             y = np.concatenate((r, F, q, v))  # y = [r, F, q, q'] (Sec. 4)
@@ -305,7 +318,7 @@ class HybridController:
             qr_ddot=qr_ddot,
             h_hat=h_hat,
             force_desired=fd.value,
-            x=terms.x,
+            x=x,
             x_desired=xd.value,
             condition=proj.condition,
             damping=proj.damping,

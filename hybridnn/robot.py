@@ -202,6 +202,10 @@ class RobotModel:
             raise InvalidFrameError(frame, [f.name for f in model.frames])
         self.model = model
         self.data = model.createData()
+        # The same arm without gravity, for the velocity terms of :meth:`h`.
+        self._model_no_g = model.copy()
+        self._model_no_g.gravity = pin.Motion.Zero()
+        self._data_no_g = self._model_no_g.createData()
         self.frame = frame
         self.frame_id = model.getFrameId(frame)
         self.task: Task = task
@@ -213,6 +217,7 @@ class RobotModel:
         self._rows = slice(0, 2) if task == "planar" else slice(0, self.m)
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._lower = np.tril(np.ones((self.nv, self.nv), dtype=bool), -1)
+        self._zero_v = np.zeros(self.nv)
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -356,6 +361,7 @@ class RobotModel:
         new = object.__new__(RobotModel)
         new.__dict__.update(self.__dict__)
         new.data = self.model.createData()
+        new._data_no_g = self._model_no_g.createData()
         new.reference_configuration = self.reference_configuration.copy()
         return new
 
@@ -447,6 +453,41 @@ class RobotModel:
             rotation=oMf.rotation.copy(),
             x=position[:2].copy() if self.task == "planar" else position,
         )
+
+    def h(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, w: npt.ArrayLike, a: npt.ArrayLike
+    ) -> np.ndarray:
+        """``M(q) a + C(q, v) w + G(q)``: the robot function of Eq. (27) for ``w = qr'``,
+        ``a = qr''``, with two RNEA passes and no matrix formed.
+
+        Pinocchio's ``C`` is the Christoffel one, so ``C(q, v) w`` is a symmetric bilinear
+        form ``Gamma(v, w)`` and ``Gamma(v, w) = Gamma(s) - Gamma(d)`` with
+        ``s = (v + w) / 2``, ``d = (v - w) / 2`` (polarization). RNEA gives
+        ``rnea(q, s, a) = M a + Gamma(s) + G`` and, without gravity, ``Gamma(d)``.
+
+        Raises:
+            ShapeError: for a wrong shape of an argument.
+        """
+        q, v = self.check_state(q, v)
+        return self._h(q, v, vector(w, self.nv, "w"), vector(a, self.nv, "a"))
+
+    def _h(self, q: np.ndarray, v: np.ndarray, w: np.ndarray, a: np.ndarray) -> np.ndarray:
+        s, d = 0.5 * (v + w), 0.5 * (v - w)
+        out = pin.rnea(self.model, self.data, q, s, a).copy()
+        out -= pin.rnea(self._model_no_g, self._data_no_g, q, d, self._zero_v)
+        return out
+
+    def task_kinematics(
+        self, q: np.ndarray, v: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(J, J', position, rotation)`` at a state, no checks: one kinematic pass."""
+        model, data, fid = self.model, self.data, self.frame_id
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacement(model, data, fid)
+        J = pin.getFrameJacobian(model, data, fid, self._ref)[self._rows]
+        Jdot = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[self._rows]
+        oMf = data.oMf[fid]
+        return J, Jdot, oMf.translation.copy(), oMf.rotation.copy()
 
     def kinematics(self, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tool position ``(3,)``, rotation ``(3, 3)`` and task Jacobian ``(m, nv)`` at ``q``."""

@@ -190,7 +190,7 @@ def simulate(
             F, position, _ = plant.contact(q, t)
             measured = sensor(F)
             if mode == "sampled":
-                out = controller.update(t, q, v, np.array([measured]))
+                out = controller._update(t, q, v, np.array([measured]))
                 log_.record(k, t, q, v, position, F, measured, out, controller)
                 for i in range(substeps):
                     q, v = _rk4(plant, q, v, out.tau, t + i * dt, dt)
@@ -200,7 +200,7 @@ def simulate(
                 log_.record(k, t, q_prev, v_prev, position, F, measured, out, controller)
             if callback is not None:
                 callback(k, t, q, v, F, out)
-            bad = _check(q, v, out, net, limits)
+            bad = _check(q, v, out, net, log_.norms, limits)
             if bad:
                 status, reason = "failed", f"t = {t:.4f} s: {bad}"
                 log.warning("run stopped: %s", reason)
@@ -241,15 +241,24 @@ def _progress(steps: int, enabled: bool, meta: dict[str, Any] | None) -> Any:
     return tqdm(total=steps, desc=str(label), unit="step", leave=False)
 
 
-def _check(q: np.ndarray, v: np.ndarray, out: ControlOutput, net: Any, limits: SafetyLimits) -> str:
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.isfinite(out.tau))):
+def _check(
+    q: np.ndarray,
+    v: np.ndarray,
+    out: ControlOutput,
+    net: Any,
+    norms: tuple[float, float],
+    limits: SafetyLimits,
+) -> str:
+    if not math.isfinite(float(q.sum() + v.sum() + out.tau.sum())):
         return "NaN in the state or the torques"
-    if np.abs(out.tau).max() > limits.max_torque:
-        return f"torque {np.abs(out.tau).max():.3g} N m beyond {limits.max_torque:g}"
-    if np.abs(v).max() > limits.max_velocity:
-        return f"joint speed {np.abs(v).max():.3g} rad/s beyond {limits.max_velocity:g}"
+    tau_max = float(np.abs(out.tau).max())
+    if tau_max > limits.max_torque:
+        return f"torque {tau_max:.3g} N m beyond {limits.max_torque:g}"
+    v_max = float(np.abs(v).max())
+    if v_max > limits.max_velocity:
+        return f"joint speed {v_max:.3g} rad/s beyond {limits.max_velocity:g}"
     if net is not None:
-        w = max(net.norms)
+        w = max(norms)
         if not math.isfinite(w) or w > limits.max_weight_norm:
             return f"weight norm {w:.3g} beyond {limits.max_weight_norm:g}"
     return ""
@@ -325,6 +334,7 @@ class _Log:
     def __init__(self, steps: int, robot: RobotModel, ctrl: HybridController) -> None:
         nx = 2 if robot.task == "planar" else 3
         p = ctrl.surface.p
+        self.norms = (0.0, 0.0)
         self.arrays: dict[str, np.ndarray] = {
             "t": np.zeros(steps),
             "q": np.zeros((steps, robot.nq)),
@@ -372,7 +382,8 @@ class _Log:
         a["damping"][k] = out.damping
         a["nullspace_error"][k] = out.nullspace_error
         if ctrl.network is not None:
-            a["weight_norm_W"][k], a["weight_norm_V"][k] = ctrl.network.norms
+            self.norms = ctrl.network.norms
+            a["weight_norm_W"][k], a["weight_norm_V"][k] = self.norms
 
     def trajectory(self, steps: int) -> Trajectory:
         return Trajectory(**{k: v[:steps] for k, v in self.arrays.items()})

@@ -179,3 +179,18 @@ def test_unknown_task() -> None:
 
     with pytest.raises(ConfigurationError, match="planar, position, pose"):
         two_link_planar(task="orientation")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_h_by_rnea_equals_matrices(name: str) -> None:
+    """h(q, v, w, a) by two RNEA passes equals M a + C(q, v) w + G for every arm."""
+    robot = _arm(name)
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        q, v = random_state(robot, rng)
+        w, a = rng.uniform(-1, 1, robot.nv), rng.uniform(-1, 1, robot.nv)
+        t = robot.terms(q, v)
+        expected = t.M @ a + t.C @ w + t.G
+        np.testing.assert_allclose(
+            robot.h(q, v, w, a), expected, atol=1e-10 * max(1, np.abs(expected).max())
+        )

@@ -32,6 +32,12 @@ from .exceptions import ConfigurationError, ShapeError
 LAWS = ("paper", "sigma", "e")
 
 
+def _scalar_of(mat: np.ndarray) -> float | None:
+    """``c`` if ``mat == c I``, else None."""
+    c = float(mat[0, 0])
+    return c if np.array_equal(mat, c * np.eye(mat.shape[0])) else None
+
+
 def sigmoid(z: np.ndarray) -> np.ndarray:
     """``1 / (1 + exp(-z))`` (Eq. 20), overflow-safe."""
     return 0.5 * (1.0 + np.tanh(0.5 * z))
@@ -99,6 +105,9 @@ class Network:
         self.n_inputs, self.n_outputs, self.hidden = int(n_inputs), int(n_outputs), int(hidden)
         self.Fw = gain_matrix(Fw, self.hidden + 1, "Fw")
         self.Gv = gain_matrix(Gv, self.n_inputs + 1, "Gv")
+        # Isotropic rates (the paper's 100 I) multiply as scalars: same law, less work.
+        self._fw = _scalar_of(self.Fw)
+        self._gv = _scalar_of(self.Gv)
         self.init_scale = positive(init_scale, "init_scale", allow_zero=True)
         self.seed = seed
         self.reset()
@@ -153,7 +162,9 @@ class Network:
             k = self.kappa * (float(np.linalg.norm(r)) if self.law == "e" else 1.0)
             gW = gW + k * self.W
             gV = gV + k * self.V
-        return -self.Fw @ gW, -self.Gv @ gV
+        dW = -self._fw * gW if self._fw is not None else -self.Fw @ gW
+        dV = -self._gv * gV if self._gv is not None else -self.Gv @ gV
+        return dW, dV
 
     def advance(self, dW: np.ndarray, dV: np.ndarray, dt: float) -> None:
         """Explicit Euler step of the weights over ``dt`` [s], then the norm bound."""

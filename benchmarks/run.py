@@ -204,10 +204,10 @@ def main() -> None:
         surface = PlaneSurface(p[:2] - [0.001, 0.0], [1.0, 0.0], 1e4)
         ctrl = controller(robot, surface, q, "nn")
         v = np.zeros(n)
-        upd = timeit(lambda c=ctrl, q=q, v=v: c.update(0.1, q, v, [10.0]), repeat=7)
+        upd = timeit(lambda c=ctrl, q=q, v=v: c.update(0.1, q, v, [10.0]), repeat=15)
         plant = Plant(robot, surface)
         step = timeit(
-            lambda p=plant, q=q, v=v: _rk4(p, q, v, np.zeros(len(q)), 0.0, 1e-3), repeat=7
+            lambda p=plant, q=q, v=v: _rk4(p, q, v, np.zeros(len(q)), 0.0, 1e-3), repeat=15
         )
         cost.append({"n": n, "update_us": upd["median_us"], "plant_rk4_us": step["median_us"]})
     result["cost_vs_dof"] = cost

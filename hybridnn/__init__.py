@@ -6,6 +6,8 @@ Pinocchio models of any URDF.
 """
 
 from .closed_form import TwoLinkClosedForm
+from .contact import PlaneSurface
+from .controller import HybridController
 from .exceptions import (
     ConfigurationError,
     HybridNNError,
@@ -14,30 +16,42 @@ from .exceptions import (
     RobotLoadError,
     ScenarioError,
     ShapeError,
-    SimulationDiverged,
     UnknownRobotError,
 )
+from .faults import Faults
+from .network import Network
 from .robot import RobotModel, RobotTerms
 from .robots import perturb_urdf, perturbed, planar_chain, three_link_planar, two_link_planar
+from .scenarios import load_scenario, run_scenario
+from .simulation import Plant, simulate
+from .trajectory import Trajectory
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ConfigurationError",
+    "Faults",
+    "HybridController",
     "HybridNNError",
     "InvalidFrameError",
     "InvalidJointError",
+    "Network",
+    "PlaneSurface",
+    "Plant",
     "RobotLoadError",
     "RobotModel",
     "RobotTerms",
     "ScenarioError",
     "ShapeError",
-    "SimulationDiverged",
+    "Trajectory",
     "TwoLinkClosedForm",
     "UnknownRobotError",
+    "load_scenario",
     "perturb_urdf",
     "perturbed",
     "planar_chain",
+    "run_scenario",
+    "simulate",
     "three_link_planar",
     "two_link_planar",
 ]

@@ -66,7 +66,3 @@ class ConfigurationError(HybridNNError, ValueError):
 
 class ScenarioError(ConfigurationError):
     """A scenario file with a bad key, type or value."""
-
-
-class SimulationDiverged(HybridNNError):
-    """A closed-loop run left the safe envelope (NaN, torque or weights too large)."""

@@ -87,11 +87,16 @@ class Plant:
     ) -> tuple[np.ndarray, float]:
         """``q''`` under torques ``tau`` and the contact force at time ``t``, and that force."""
         F, _, J = self.contact(q, t)
+        return self.acceleration_in_contact(q, v, tau, t, F, J), F
+
+    def acceleration_in_contact(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, F: float, J: np.ndarray
+    ) -> np.ndarray:
+        """``q''`` for a contact force ``F`` [N] and linear tool Jacobian ``J`` already known."""
         tau_e = J.T @ (self.surface.normal * F)  # Eq. (2), the surface pushes back
         if self._payload is not None and t >= self.faults.payload_time:
-            qdd = pin.aba(self._payload, self._payload_data, q, v, tau - tau_e).copy()
-            return qdd, F
-        return self.robot.forward_dynamics(q, v, tau - tau_e), F
+            return pin.aba(self._payload, self._payload_data, q, v, tau - tau_e).copy()
+        return self.robot.forward_dynamics(q, v, tau - tau_e)
 
 
 @dataclass(frozen=True)
@@ -301,10 +306,9 @@ def _rk4_closed_loop(
     def stage(ts: float, qs: np.ndarray, vs: np.ndarray, W: Any, V: Any):
         if net is not None:
             net.W, net.V = W, V
-        F = plant.contact(qs, ts)[0] + sensor_error
-        out = ctrl._evaluate(ts, qs, vs, np.array([F]))
-        a, _ = plant.acceleration(qs, vs, out.tau, ts)
-        return out, a
+        F, _, J = plant.contact(qs, ts)  # one kinematic pass for the sensor and the plant
+        out = ctrl._evaluate(ts, qs, vs, np.array([F + sensor_error]))
+        return out, plant.acceleration_in_contact(qs, vs, out.tau, ts, F, J)
 
     out1, a1 = stage(t, q, v, W0, V0)
 

@@ -298,8 +298,15 @@ class HybridController:
             h_hat = np.zeros(robot.nv)
         dW = dV = None
         if self.network is not None:
-            y = np.concatenate((r, F, q, v))  # y = [r, F, q, q'] (Sec. 4)
-            net = self.network._forward(y)
+            # y = [1, r, F, q, q'] (Sec. 4, with the bias entry of Sec. 3)
+            n, p = robot.nv, F.shape[0]
+            y_aug = np.empty(1 + 2 * n + p + robot.nq)
+            y_aug[0] = 1.0
+            y_aug[1 : 1 + n] = r
+            y_aug[1 + n : 1 + n + p] = F
+            y_aug[1 + n + p : 1 + n + p + robot.nq] = q
+            y_aug[1 + n + p + robot.nq :] = v
+            net = self.network._forward_aug(y_aug)
             h_hat += net.output
             dW, dV = self.network.rates(net, r)  # Eq. (38)
 

@@ -93,12 +93,14 @@ def task_projection(
     mu2 = damping.mu2(smin)
     A = (vec / (eig + mu2)) @ vec.T
     Jp = J.T @ A  # Eq. (9)
-    JdJt = Jdot @ J.T
-    Jp_dot = Jdot.T @ A - Jp @ (JdJt + JdJt.T) @ A
     if m == n and mu2 == 0.0:
-        # Square, undamped: J+ = J^-1, so J- = I - J^-1 J and its rate vanish.
+        # Square, undamped: J+ = J^-1, d(J^-1)/dt = -J^-1 J' J^-1 (the general formula
+        # reduces to this), and J- = I - J^-1 J and its rate vanish.
+        Jp_dot = -(Jp @ Jdot @ Jp)
         Jm = Jm_dot = _zeros(n)
     else:
+        JdJt = Jdot @ J.T
+        Jp_dot = Jdot.T @ A - Jp @ (JdJt + JdJt.T) @ A
         Jm = _eye(n) - Jp @ J  # Eq. (11)
         Jm_dot = -(Jp_dot @ J + Jp @ Jdot)
     condition = smax / smin if smin > 0 else float("inf")

@@ -137,9 +137,17 @@ class Network:
         return self._forward(y)
 
     def _forward(self, y: np.ndarray) -> NetworkOutput:
-        y_aug = np.concatenate(([1.0], y))
-        hidden = sigmoid(self.V.T @ y_aug)
-        sigma_aug = np.concatenate(([1.0], hidden))
+        y_aug = np.empty(self.n_inputs + 1)
+        y_aug[0] = 1.0
+        y_aug[1:] = y
+        return self._forward_aug(y_aug)
+
+    def _forward_aug(self, y_aug: np.ndarray) -> NetworkOutput:
+        """The forward pass for an input that already carries its bias entry ``1``."""
+        sigma_aug = np.empty(self.hidden + 1)
+        sigma_aug[0] = 1.0
+        hidden = sigma_aug[1:]
+        hidden[:] = sigmoid(self.V.T @ y_aug)
         return NetworkOutput(self.W.T @ sigma_aug, y_aug, hidden, sigma_aug)
 
     @staticmethod
@@ -154,10 +162,10 @@ class Network:
             out: The forward pass at the current input.
             r: Filtered error ``r = q' - qr'`` (Eq. 49), ``(n_out,)``.
         """
-        gW = np.outer(out.sigma_aug, r)
+        gW = out.sigma_aug[:, None] * r  # sigma r^T
         # sigma'^T W r without forming sigma': the first (bias) row of sigma' is zero.
         back = out.hidden * (1.0 - out.hidden) * (self.W[1:] @ r)
-        gV = np.outer(out.y_aug, back)
+        gV = out.y_aug[:, None] * back  # y (sigma'^T W r)^T
         if self.law != "paper" and self.kappa > 0.0:
             k = self.kappa * (float(np.linalg.norm(r)) if self.law == "e" else 1.0)
             gW = gW + k * self.W

@@ -6,6 +6,7 @@ in task coordinates. Both are plain callables ``t -> Reference``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
@@ -50,6 +51,8 @@ class Sinusoid:
     phase: float = 0.0
 
     def __call__(self, t: float) -> Reference:
+        if self.amplitude == 0.0:
+            return _constant_reference(self.mean)
         a = self.omega * t + self.phase
         s, c = math.sin(a), math.cos(a)
         w = self.omega
@@ -58,6 +61,15 @@ class Sinusoid:
             np.array([self.amplitude * w * c]),
             np.array([-self.amplitude * w * w * s]),
         )
+
+
+@functools.lru_cache(maxsize=64)
+def _constant_reference(value: float) -> Reference:
+    """A read-only reference with zero rates (shared: constants are common)."""
+    arrays = [np.array([value]), np.zeros(1), np.zeros(1)]
+    for a in arrays:
+        a.flags.writeable = False
+    return Reference(*arrays)
 
 
 def constant(value: float) -> Sinusoid:

@@ -98,3 +98,17 @@ def test_qr_ddot_against_finite_differences(arm: str, request) -> None:
     minus = _qr_along_path(ctrl, robot, surface, 0.4 - h, q0, v0, a0)
     fd = (plus.qr_dot - minus.qr_dot) / (2 * h)
     np.testing.assert_allclose(mid.qr_ddot, fd, rtol=1e-5, atol=1e-5)
+
+
+def test_square_jplus_rate_against_finite_differences(two_link: RobotModel) -> None:
+    """For a square J the shortcut d(J^-1)/dt = -J^-1 J' J^-1 equals central differences."""
+    q0, v = np.array([-0.7, 1.5]), np.array([0.4, -0.9])
+    h = 1e-6
+
+    def proj(s: float):
+        t = two_link.terms(q0 + s * v, v)
+        return task_projection(t.J, t.Jdot)
+
+    p0, pp, pm = proj(0.0), proj(h), proj(-h)
+    np.testing.assert_allclose(p0.Jp_dot, (pp.Jp - pm.Jp) / (2 * h), atol=1e-6)
+    assert np.abs(p0.Jp_dot).max() > 0.1

@@ -9,3 +9,16 @@ def test_all_names_exist_and_sorted() -> None:
         assert getattr(hybridnn, name) is not None
     assert list(hybridnn.__all__) == sorted(hybridnn.__all__)
     assert hybridnn.__version__.count(".") == 2
+
+
+def test_readme_example_runs(capsys) -> None:
+    """The README's first Python example runs and prints the tool on the wall at (0.61, 0)."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
+    exec(compile(code, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    x = [float(n) for n in re.findall(r"-?\d+\.?\d*", out.strip().splitlines()[-1])]
+    assert x == [0.61, 0.0]

@@ -196,7 +196,9 @@ def plot_sweep(rows: list[dict[str, Any]], path: Path, tolerance: float) -> Path
     fe = np.array([r["force_error_rms"] for r in ok])
     pe = 1e3 * np.array([r["position_error_rms"] for r in ok])
     if fe.size:
-        bins = np.logspace(np.log10(max(fe.min(), 1e-12)), np.log10(max(fe.max(), 1e-11)), 30)
+        lo = max(fe.min(), 1e-12)
+        hi = max(fe.max(), 1.01 * lo)  # one run, or all alike: still a non-empty range
+        bins = np.logspace(np.log10(lo), np.log10(hi), 30)
         a.hist(fe, bins=bins, color="C0")
         a.set_xscale("log")
         fd = np.mean([r.get("force_desired_mean", 0) for r in ok])
@@ -205,7 +207,10 @@ def plot_sweep(rows: list[dict[str, Any]], path: Path, tolerance: float) -> Path
     a.set_xlabel("force error RMS [N]")
     a.set_ylabel("runs")
     if pe.size:
-        b.hist(pe, bins=30, color="C2")
+        lo, hi = float(pe.min()), float(pe.max())
+        if hi <= lo:  # all runs alike: a small range around the value
+            lo, hi = lo - 1e-6 * max(abs(lo), 1e-9), hi + 1e-6 * max(abs(hi), 1e-9)
+        b.hist(pe, bins=np.linspace(lo, hi, 31), color="C2")
     b.set_xlabel("position error RMS [mm]")
     b.set_ylabel("runs")
     fig.suptitle(f"{len(ok)} of {len(rows)} runs bounded")

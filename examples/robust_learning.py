@@ -37,11 +37,14 @@ VARIANTS: dict[str, dict] = {
 THRESHOLD = 0.1  # [N] a burst is the error rising back above this after t = 5 s
 
 
-def _run(item: tuple[str, dict, str]) -> tuple[str, dict]:
-    name, kw, mode = item
-    traj = run_case("nn", start_offset=0.01, mode=mode, network=Network(7, 2, **kw))
+def _run(item: tuple[str, dict, str, float]) -> tuple[str, dict]:
+    name, kw, mode, duration = item
+    traj = run_case(
+        "nn", start_offset=0.01, mode=mode, duration=duration, network=Network(7, 2, **kw)
+    )
     err = force_error(traj)
-    late = traj.t >= 5.0
+    start = min(5.0, duration / 3)
+    late = traj.t >= start
     above = err[late] > THRESHOLD
     bursts = int(np.sum(above[1:] & ~above[:-1]))
     w = traj.weight_norm_W
@@ -54,7 +57,7 @@ def _run(item: tuple[str, dict, str]) -> tuple[str, dict]:
         "rms": float(np.sqrt(np.mean(err[late] ** 2))),
         "max": float(err[late].max()),
         "bursts": bursts,
-        "w": (at(5.0), at(10.0), at(15.0)),
+        "w": (at(duration / 3), at(2 * duration / 3), at(duration)),
         "t": traj.t,
         "err": err,
         "wn": w,
@@ -66,14 +69,17 @@ def main() -> None:
     parser.add_argument("--mode", choices=["continuous", "sampled"], default="continuous")
     parser.add_argument("--out", default="out/robust_learning")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--duration", type=float, default=15.0, help="simulated time [s]")
     args = parser.parse_args()
-    items = [(name, kw, args.mode) for name, kw in VARIANTS.items()]
+    items = [(name, kw, args.mode, args.duration) for name, kw in VARIANTS.items()]
     with ProcessPoolExecutor(args.jobs) as pool:
         results = dict(pool.map(_run, items))
     lines = [
-        f"From 1 cm off the wall, network alone, {args.mode} mode, dt = 1 ms:",
+        f"From 1 cm off the wall, network alone, {args.mode} mode, dt = 1 ms, "
+        f"{args.duration:g} s (RMS from t = {min(5.0, args.duration / 3):g} s; weights at "
+        "a third, two thirds and the end):",
         "",
-        "| tuning | force err RMS [5,15] s [N] | max [N] | bursts | norm of W at 5 / 10 / 15 s |",
+        "| tuning | force err RMS [N] | max [N] | bursts | norm of W at T/3, 2T/3, T |",
         "|---|---|---|---|---|",
     ]
     for name, r in results.items():

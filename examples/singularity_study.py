@@ -37,7 +37,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/singularity", help="output folder")
     parser.add_argument("--threshold", type=float, default=0.02, help="damping threshold [m/rad]")
+    parser.add_argument("--duration", type=float, default=7.0, help="simulated time [s]")
     args = parser.parse_args()
+    SCENARIO["duration"] = args.duration
     SCENARIO["controller"]["damping_threshold"] = args.threshold
     SCENARIO["controller"]["max_damping"] = args.threshold
     traj = run_scenario(parse_scenario(SCENARIO, "singularity_study"))

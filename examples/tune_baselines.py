@@ -26,8 +26,9 @@ IMP_GRID = list(itertools.product([20.0, 30.0, 40.0], [1.0, 2.0], [1e3, 3e3, 1e4
 
 
 def _run(job: tuple) -> tuple:
-    kind, params = job
-    scenario = load_scenario(SCENARIO, ["duration=6.0", "settle=2.0"])
+    kind, params, duration = job
+    settle = min(2.0, duration / 3)
+    scenario = load_scenario(SCENARIO, [f"duration={duration}", f"settle={settle}"])
     b = build_scenario(scenario)
     h, robot = b.controller, b.plant.robot
     gains = CartesianGains(params[0], params[1])
@@ -40,13 +41,21 @@ def _run(job: tuple) -> tuple:
     ctrl = cls(
         robot.copy(), h.surface, h.force_ref, h.motion_ref, robot, b.q0, gains=gains, **extra
     )
-    traj = simulate(b.plant, ctrl, 6.0, b.q0, mode="sampled")  # type: ignore[arg-type]
-    m = compute_metrics(traj, window_start=2.0)
+    traj = simulate(b.plant, ctrl, duration, b.q0, mode="sampled")  # type: ignore[arg-type]
+    m = compute_metrics(traj, window_start=settle)
     return kind, params, m["status"], m["force_error_rms"], 1e3 * m["position_error_rms"]
 
 
 def main() -> None:
-    jobs = [("raibert-craig", p) for p in RC_GRID] + [("impedance", p) for p in IMP_GRID]
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=6.0, help="simulated time [s]")
+    parser.add_argument("--first", type=int, default=None, help="only the first N of each grid")
+    args = parser.parse_args()
+    rc, imp = RC_GRID[: args.first], IMP_GRID[: args.first]
+    jobs = [("raibert-craig", p, args.duration) for p in rc]
+    jobs += [("impedance", p, args.duration) for p in imp]
     with ProcessPoolExecutor() as pool:
         results = list(pool.map(_run, jobs))
     for kind in ("raibert-craig", "impedance"):

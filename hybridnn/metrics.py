@@ -47,7 +47,7 @@ def compute_metrics(
         start = float(traj.t[-1]) / 3
     fe, pe = force_error(traj), position_error(traj)
     win = traj.t >= start
-    after = traj.t >= transient
+    after = traj.t >= min(transient, start)  # a run shorter than the transient: its window
     w = np.fmax(traj.weight_norm_W, traj.weight_norm_V)
     has_net = bool(np.any(np.isfinite(w)))
     return {

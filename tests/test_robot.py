@@ -194,3 +194,21 @@ def test_h_by_rnea_equals_matrices(name: str) -> None:
         np.testing.assert_allclose(
             robot.h(q, v, w, a), expected, atol=1e-10 * max(1, np.abs(expected).max())
         )
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_aba_agrees_with_crba_and_nle(name: str) -> None:
+    """Pinocchio's ABA equals M^-1 (tau - C q' - G) from CRBA and the Coriolis matrix."""
+    robot = _arm(name)
+    rng = np.random.default_rng(9)
+    for _ in range(5):
+        q, v = random_state(robot, rng)
+        tau = rng.uniform(-5, 5, robot.nv)
+        t = robot.terms(q, v)
+        expected = np.linalg.solve(t.M, tau - t.C @ v - t.G)
+        np.testing.assert_allclose(
+            robot.forward_dynamics(q, v, tau),
+            expected,
+            rtol=1e-8,
+            atol=1e-8 * max(1.0, np.abs(expected).max()),
+        )

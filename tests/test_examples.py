@@ -1,0 +1,62 @@
+"""Each example script runs for a short duration and writes what it says."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _run(script: str, *args: str, cwd: Path) -> str:
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / script), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def test_singularity_study(tmp_path) -> None:
+    """The singularity study runs 1.5 s and writes its figure and table."""
+    out = _run("singularity_study.py", "--duration", "1.5", "--out", str(tmp_path), cwd=tmp_path)
+    assert "| condition of J |" in out
+    assert (tmp_path / "singularity.png").stat().st_size > 10_000
+
+
+def test_robust_learning(tmp_path) -> None:
+    """The robust-learning comparison runs 0.6 s per variant and writes its table and figure."""
+    out = _run(
+        "robust_learning.py",
+        "--duration",
+        "0.6",
+        "--mode",
+        "sampled",
+        "--jobs",
+        "1",
+        "--out",
+        str(tmp_path),
+        cwd=tmp_path,
+    )
+    assert out.count("| ") >= 8  # header, rule and six variants
+    assert (tmp_path / "robust_learning.png").stat().st_size > 10_000
+
+
+def test_any_arm_table(tmp_path) -> None:
+    """The any-arm table runs every example 0.3 s and writes table.md."""
+    out = _run("any_arm_table.py", "--duration", "0.3", "--out", str(tmp_path), cwd=tmp_path)
+    assert "failed" not in out
+    assert (tmp_path / "table.md").read_text().count("\n") >= 17
+
+
+@pytest.mark.parametrize("first", ["2"])
+def test_tune_baselines(tmp_path, first: str) -> None:
+    """The gain search runs the first combinations of each grid for 0.5 s."""
+    out = _run("tune_baselines.py", "--duration", "0.5", "--first", first, cwd=tmp_path)
+    assert "raibert-craig (omega, zeta, kf, ki)" in out and "impedance (omega, zeta, k)" in out

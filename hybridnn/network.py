@@ -16,6 +16,13 @@ Network Control of Robot Manipulators and Nonlinear Systems", 1999):
 - ``law="e"`` (e-modification): ``W' = -Fw (sigma r^T + kappa |r| W)``, same for V;
 - ``max_norm``: after each step, a weight matrix whose Frobenius norm exceeds the bound
   is scaled back onto it (projection onto a ball).
+
+An optional constant SPD output gain ``Gamma`` (``output_gain``) makes the estimate
+``h_hat = Gamma W^T sigma``; the same Lyapunov argument then gives
+``W' = -Fw sigma (Gamma r)^T`` and ``V' = -Gv y (sigma'^T W Gamma r)^T``. With
+``Gamma = M(q0)`` the learning loop runs at the same rate on light and heavy joints,
+which a sampled (1 kHz, Euler) implementation needs: without it the lightest joint sets
+the largest stable ``Fw``.
 """
 
 from __future__ import annotations
@@ -75,6 +82,7 @@ class Network:
         law: str = "paper",
         kappa: float = 0.0,
         max_norm: float | None = None,
+        output_gain: npt.ArrayLike | None = None,
     ) -> None:
         """Create the network with zero output weights.
 
@@ -90,6 +98,8 @@ class Network:
             law: ``"paper"`` (Eq. 38), ``"sigma"`` or ``"e"`` modification.
             kappa: Leakage gain of the sigma- or e-modification.
             max_norm: Bound on each weight matrix's Frobenius norm (None: no bound).
+            output_gain: Constant SPD ``Gamma`` (n_out x n_out) of ``h_hat = Gamma W^T
+                sigma``; None for the paper's ``Gamma = I``.
 
         Raises:
             ConfigurationError: for non-positive sizes or learning rates, an unknown law.
@@ -99,6 +109,9 @@ class Network:
         self.law = law
         self.kappa = positive(kappa, "kappa", allow_zero=True)
         self.max_norm = None if max_norm is None else positive(max_norm, "max_norm")
+        self.output_gain = (
+            None if output_gain is None else gain_matrix(output_gain, int(n_outputs), "output_gain")
+        )
         for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs), ("hidden", hidden)):
             if int(value) != value or value < 1:
                 raise ConfigurationError(f"{name} must be a positive integer, got {value!r}")
@@ -148,7 +161,10 @@ class Network:
         sigma_aug[0] = 1.0
         hidden = sigma_aug[1:]
         hidden[:] = sigmoid(self.V.T @ y_aug)
-        return NetworkOutput(self.W.T @ sigma_aug, y_aug, hidden, sigma_aug)
+        out = self.W.T @ sigma_aug
+        if self.output_gain is not None:
+            out = self.output_gain @ out
+        return NetworkOutput(out, y_aug, hidden, sigma_aug)
 
     @staticmethod
     def hidden_jacobian(hidden: np.ndarray) -> np.ndarray:
@@ -162,6 +178,8 @@ class Network:
             out: The forward pass at the current input.
             r: Filtered error ``r = q' - qr'`` (Eq. 49), ``(n_out,)``.
         """
+        if self.output_gain is not None:
+            r = self.output_gain @ r  # the law sees Gamma r (Gamma symmetric)
         gW = out.sigma_aug[:, None] * r  # sigma r^T
         # sigma'^T W r without forming sigma': the first (bias) row of sigma' is zero.
         back = out.hidden * (1.0 - out.hidden) * (self.W[1:] @ r)

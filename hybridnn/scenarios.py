@@ -204,6 +204,10 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
     network = None
     if c["compensator"] in ("nn", "nominal-nn"):
         net = s["network"]
+        gain = None
+        if net["output_scale"] == "inertia":
+            # The nominal model's inertia (the arm's URDF for the network alone).
+            gain = (nominal or robot).terms(q0, np.zeros(robot.nv)).M
         network = Network(
             2 * robot.nv + robot.nq + surface.p,
             robot.nv,
@@ -215,6 +219,7 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
             law=net["law"],
             kappa=net["kappa"],
             max_norm=net["max_norm"],
+            output_gain=gain,
         )
     sim = s["simulation"]
     period = (

@@ -143,6 +143,12 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "law": (str, "paper", '"paper" (Eq. 38), "sigma" or "e" (sigma- or e-modification)'),
         "kappa": (NUM, 0.0, "leakage gain of the sigma- or e-modification"),
         "max_norm": (NUM, None, "bound on each weight matrix's Frobenius norm (projection)"),
+        "output_scale": (
+            str,
+            "none",
+            '"none" (the paper) or "inertia": h_hat = M(q0) W^T sigma, '
+            "the same learning rate on light and heavy joints",
+        ),
     },
     "faults": {
         "start_offset": (NUM, 0.0, "start this far off the surface (free-space approach) [m]"),
@@ -332,6 +338,8 @@ def _check_semantics(s: dict[str, dict[str, Any]], source: str) -> None:
         fail("nullspace", "gain", "must be >= 0")
     if net["law"] not in ("paper", "sigma", "e"):
         fail("network", "law", 'allowed: "paper", "sigma", "e"')
+    if net["output_scale"] not in ("none", "inertia"):
+        fail("network", "output_scale", 'allowed: "none", "inertia"')
     if net["kappa"] < 0:
         fail("network", "kappa", "must be >= 0")
     if net["max_norm"] is not None and net["max_norm"] <= 0:

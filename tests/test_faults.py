@@ -165,3 +165,23 @@ def test_divergence_writes_failed_metrics(tmp_path, capsys) -> None:
     assert metrics["status"] == "failed" and "torque" in metrics["reason"]
     assert (tmp_path / "trajectory.npz").is_file()
     assert "run failed" in capsys.readouterr().err
+
+
+def test_inertia_scaled_output_keeps_sampled_learning_stable() -> None:
+    """Panda at 1 kHz, Fw = 1000: the paper's output layer diverges, the inertia-scaled one not."""
+    from pathlib import Path
+
+    from hybridnn.scenarios import load_scenario
+
+    example = Path(__file__).resolve().parent.parent / "examples" / "panda_table_circle.toml"
+    sets = [
+        "controller.compensator='nominal-nn'",
+        "controller.mass_scale=0.7",
+        "duration=0.5",
+        "simulation.mode='sampled'",
+    ]
+    plain = run_scenario(load_scenario(example, sets))
+    scaled = run_scenario(load_scenario(example, [*sets, "network.output_scale='inertia'"]))
+    assert plain.meta["status"] == "failed"
+    assert scaled.meta["status"] == "ok"
+    assert np.abs(scaled.tau).max() < 50.0

@@ -76,3 +76,23 @@ def test_bad_settings() -> None:
         Network(7, 2).forward(np.zeros(6))
     with pytest.raises(ShapeError, match="expected W"):
         Network(7, 2).set_weights(np.zeros((5, 2)), np.zeros((8, 5)))
+
+
+def test_output_gain_law_cancels_lyapunov_cross_terms() -> None:
+    """With h_hat = Gamma W^T sigma: tr(W~^T Fw^-1 W~') = r^T Gamma W~^T sigma (and for V)."""
+    rng = np.random.default_rng(10)
+    A = rng.normal(size=(2, 2))
+    gamma = A @ A.T + np.eye(2)
+    net = Network(7, 2, Fw=30.0, Gv=5.0, init_scale=0.3, output_gain=gamma)
+    net.W = rng.normal(size=(6, 2))
+    y, r = rng.normal(size=7), rng.normal(size=2)
+    out = net.forward(y)
+    np.testing.assert_allclose(out.output, gamma @ net.W.T @ out.sigma_aug)
+    dW, dV = net.rates(out, r)
+    W_err = rng.normal(size=(6, 2))
+    lhs = np.trace(W_err.T @ np.linalg.inv(net.Fw) @ (-dW))
+    assert lhs == pytest.approx(r @ gamma @ W_err.T @ out.sigma_aug, rel=1e-10)
+    V_err = rng.normal(size=(8, 5))
+    lhs_v = np.trace(V_err.T @ np.linalg.inv(net.Gv) @ (-dV))
+    sp = Network.hidden_jacobian(out.hidden)
+    assert lhs_v == pytest.approx(r @ gamma @ net.W.T @ sp @ V_err.T @ out.y_aug, rel=1e-10)

@@ -144,13 +144,6 @@ def _compare(args: argparse.Namespace) -> int:
     from .scenarios import load_scenario
 
     names = args.controllers.split(",") if args.controllers else list(CONTROLLERS)
-    for name in names:
-        if name not in CONTROLLERS:
-            from .exceptions import ConfigurationError
-
-            raise ConfigurationError(
-                f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}"
-            )
     scenario = load_scenario(args.scenario, args.set)
     rows = compare(scenario, names, args.out)
     print(compare_table(rows))

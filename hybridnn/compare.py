@@ -86,7 +86,16 @@ def run_controller(scenario: Scenario, name: str) -> Trajectory:
 def compare(
     scenario: Scenario, controllers: Sequence[str] = CONTROLLERS, out: str | Path = "out/compare"
 ) -> list[dict[str, Any]]:
-    """Run each controller; write ``compare.md``, ``compare.json`` and ``compare.png``."""
+    """Run each controller; write ``compare.md``, ``compare.json`` and ``compare.png``.
+
+    Raises:
+        ConfigurationError: for an unknown controller name (before anything runs).
+    """
+    for name in controllers:
+        if name not in CONTROLLERS:
+            raise ConfigurationError(
+                f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}"
+            )
     out = Path(out)
     rows, runs = [], {}
     for name in controllers:

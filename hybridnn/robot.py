@@ -429,28 +429,22 @@ class RobotModel:
         return self._terms(q, v)
 
     def _terms(self, q: np.ndarray, v: np.ndarray) -> RobotTerms:
-        model, data, fid, rows = self.model, self.data, self.frame_id, self._rows
-        # One kinematic pass gives joint placements, Jacobians and their time variation.
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        pin.updateFramePlacement(model, data, fid)
-        J6 = pin.getFrameJacobian(model, data, fid, self._ref)
-        dJ6 = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)
+        J, Jdot, position, rotation = self.task_kinematics(q, v)
+        model, data = self.model, self.data
         M = pin.crba(model, data, q).copy()
         M[self._lower] = M.T[self._lower]  # crba fills the upper triangle only
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         G = pin.computeGeneralizedGravity(model, data, q).copy()
-        oMf = data.oMf[fid]
-        position = oMf.translation.copy()
         return RobotTerms(
             q=q,
             v=v,
             M=M,
             C=C,
             G=G,
-            J=J6[rows].copy(),
-            Jdot=dJ6[rows].copy(),
+            J=J,
+            Jdot=Jdot,
             position=position,
-            rotation=oMf.rotation.copy(),
+            rotation=rotation,
             x=position[:2].copy() if self.task == "planar" else position,
         )
 

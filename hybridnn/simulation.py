@@ -192,13 +192,14 @@ def simulate(
     try:
         for k in range(steps):
             t = k * period
-            F, position, _ = plant.contact(q, t)
+            F, position, J = plant.contact(q, t)
             measured = sensor(F)
             if mode == "sampled":
                 out = controller._update(t, q, v, np.array([measured]))
                 log_.record(k, t, q, v, position, F, measured, out, controller)
                 for i in range(substeps):
-                    q, v = _rk4(plant, q, v, out.tau, t + i * dt, dt)
+                    first = (F, J) if i == 0 else None  # the step-start contact, reused
+                    q, v = _rk4(plant, q, v, out.tau, t + i * dt, dt, first)
             else:
                 q_prev, v_prev = q, v
                 out, q, v = _rk4_closed_loop(plant, controller, q, v, t, dt, measured - F)
@@ -270,11 +271,23 @@ def _check(
 
 
 def _rk4(
-    plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, h: float
+    plant: Plant,
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    t: float,
+    h: float,
+    contact: tuple[float, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One RK4 step of the plant under a constant torque."""
+    """One RK4 step of the plant under a constant torque.
+
+    ``contact``: the force and linear Jacobian at ``(q, t)`` if already known.
+    """
     integ = plant.robot.integrate
-    a1, _ = plant.acceleration(q, v, tau, t)
+    if contact is None:
+        a1, _ = plant.acceleration(q, v, tau, t)
+    else:
+        a1 = plant.acceleration_in_contact(q, v, tau, t, *contact)
     v2 = v + 0.5 * h * a1
     a2, _ = plant.acceleration(integ(q, 0.5 * h * v), v2, tau, t + 0.5 * h)
     v3 = v + 0.5 * h * a2

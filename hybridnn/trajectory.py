@@ -78,10 +78,6 @@ class Trajectory:
     def __len__(self) -> int:
         return int(self.t.shape[0])
 
-    def truncated(self, n: int) -> Trajectory:
-        """The first ``n`` samples."""
-        return Trajectory(**{k: getattr(self, k)[:n] for k in _ARRAYS}, meta=dict(self.meta))
-
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write an ``.npz`` file atomically (a temporary file, then a rename)."""
         path = Path(path)

@@ -83,10 +83,6 @@ class _RecordingWindow:
         return obj
 
 
-def _visualizer(window: Any) -> meshcat.Visualizer:
-    return meshcat.Visualizer(window=window)
-
-
 # ---------------------------------------------------------------------- scene
 def _visual_model(robot: RobotModel) -> pin.GeometryModel:
     """The robot's visual geometry (reduced like the model when joints are locked)."""
@@ -145,12 +141,24 @@ class RunScene:
         surface: The surface as in ``Trajectory.meta["surface"]``.
         path: Desired tool path, ``(N, 2 or 3)`` [m].
         trace: Tool positions ``(N, 3)`` [m] (may be empty for a live run).
+        configurations: Joint configurations the camera frames (the robot's reference
+            configuration if omitted).
     """
 
     def __init__(
-        self, robot: RobotModel, surface: dict[str, Any], path: np.ndarray, trace: np.ndarray
+        self,
+        robot: RobotModel,
+        surface: dict[str, Any],
+        path: np.ndarray,
+        trace: np.ndarray,
+        configurations: np.ndarray | None = None,
     ) -> None:
         self.robot = robot
+        self.configurations = (
+            np.atleast_2d(robot.reference_configuration)
+            if configurations is None or not len(configurations)
+            else np.asarray(configurations, dtype=float)
+        )
         self.visual = _visual_model(self.robot)
         self.visual_data = self.visual.createData()
         self.data = self.robot.model.createData()
@@ -255,13 +263,9 @@ class RunScene:
         return c - float(self.normal @ (c - self.point)) * self.normal
 
     def _joint_points(self) -> np.ndarray:
-        """Joint origins at a few instants of the trace (so the whole arm is framed)."""
-        qs = getattr(self, "traj", None)
-        configs = [self.robot.reference_configuration]
-        if qs is not None and len(qs):
-            configs = [qs.q[i] for i in np.linspace(0, len(qs) - 1, 8).astype(int)]
+        """Joint origins in the framed configurations (so the whole arm is in view)."""
         pts = []
-        for q in configs:
+        for q in self.configurations:
             pin.forwardKinematics(self.robot.model, self.data, q)
             pts.extend(np.array(M.translation) for M in self.data.oMi)
         return np.array(pts)
@@ -454,7 +458,7 @@ def export_html(traj: Trajectory, path: str | Path, *, fps: int = 30, speed: flo
     """
     scene = RunScene.from_trajectory(traj)
     window = _RecordingWindow()
-    vis = _visualizer(window)
+    vis = meshcat.Visualizer(window=window)
     scene.draw_static(vis)
     if len(traj):
         scene.show(vis, traj.q[0], traj.position[0], float(traj.force[0, 0]))

@@ -33,11 +33,11 @@ import numpy as np
 import pinocchio as pin
 
 from hybridnn import RobotModel, perturbed, planar_chain, two_link_planar
-from hybridnn.contact import PlaneSurface
-from hybridnn.controller import HybridController
-from hybridnn.paper import run_case
-from hybridnn.references import Hold, constant
-from hybridnn.simulation import Plant, _rk4, simulate
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.control.hybrid import HybridController
+from hybridnn.scenarios.paper import run_case
+from hybridnn.control.references import Hold, constant
+from hybridnn.simulation.loop import Plant, _rk4, simulate
 
 
 def timeit(fn: Callable[[], object], repeat: int = 15, min_time: float = 0.05) -> dict[str, float]:
@@ -219,7 +219,7 @@ def main() -> None:
     result["sweep"] = {"runs": runs, "runs_per_s_1": one, "runs_per_s_2": two, "speedup": two / one}
 
     if not args.quick:
-        from hybridnn.reproduce import reproduce
+        from hybridnn.studies.reproduce import reproduce
 
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()

@@ -11,12 +11,12 @@ import itertools
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from hybridnn.cartesian import CartesianGains
-from hybridnn.impedance import ImpedanceController
-from hybridnn.metrics import compute_metrics
-from hybridnn.raibert_craig import RaibertCraigController
-from hybridnn.scenarios import build_scenario, load_scenario
-from hybridnn.simulation import simulate
+from hybridnn.control.cartesian import CartesianGains
+from hybridnn.control.impedance import ImpedanceController
+from hybridnn.simulation.metrics import compute_metrics
+from hybridnn.control.raibert_craig import RaibertCraigController
+from hybridnn.scenarios.build import build_scenario, load_scenario
+from hybridnn.simulation.loop import simulate
 
 SCENARIO = Path(__file__).resolve().parent / "paper_wall.toml"
 RC_GRID = list(

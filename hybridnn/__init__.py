@@ -5,10 +5,10 @@ Hybrid Force/Position Control for Robot Manipulators", IJPEM 12(3), 2011, on
 Pinocchio models of any URDF.
 """
 
-from .closed_form import TwoLinkClosedForm
-from .contact import PlaneSurface
-from .controller import HybridController
-from .exceptions import (
+from hybridnn.model.closed_form import TwoLinkClosedForm
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.control.hybrid import HybridController
+from hybridnn.exceptions import (
     ConfigurationError,
     HybridNNError,
     InvalidFrameError,
@@ -18,13 +18,13 @@ from .exceptions import (
     ShapeError,
     UnknownRobotError,
 )
-from .faults import Faults
-from .network import Network
-from .robot import RobotModel, RobotTerms
-from .robots import perturb_urdf, perturbed, planar_chain, three_link_planar, two_link_planar
-from .scenarios import load_scenario, run_scenario
-from .simulation import Plant, simulate
-from .trajectory import Trajectory
+from hybridnn.simulation.faults import Faults
+from hybridnn.control.network import Network
+from hybridnn.model.robot import RobotModel, RobotTerms
+from hybridnn.model.arms import perturb_urdf, perturbed, planar_chain, three_link_planar, two_link_planar
+from hybridnn.scenarios.build import load_scenario, run_scenario
+from hybridnn.simulation.loop import Plant, simulate
+from hybridnn.simulation.trajectory import Trajectory
 
 __version__ = "0.1.0"
 

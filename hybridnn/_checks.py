@@ -7,7 +7,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from .exceptions import ConfigurationError, ShapeError
+from hybridnn.exceptions import ConfigurationError, ShapeError
 
 
 def vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:

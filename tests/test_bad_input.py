@@ -7,8 +7,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hybridnn import HybridNNError, RobotLoadError, RobotModel, ScenarioError
-from hybridnn.cli import main
-from hybridnn.scenarios import SCHEMA, build_scenario, parse_scenario
+from hybridnn.cli.main import main
+from hybridnn.scenarios.build import SCHEMA, build_scenario, parse_scenario
 
 VALID = {
     "duration": 0.05,

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from hybridnn.cli import main
+from hybridnn.cli.main import main
 
 METRIC_KEYS = {
     "case",

@@ -7,13 +7,13 @@ import pinocchio as pin
 import pytest
 
 from hybridnn import ConfigurationError, ShapeError
-from hybridnn.contact import PlaneSurface
-from hybridnn.controller import HybridController
-from hybridnn.metrics import compute_metrics, force_error
-from hybridnn.paper import build_case, run_case, start_configuration
-from hybridnn.references import constant
-from hybridnn.simulation import SafetyLimits, simulate
-from hybridnn.trajectory import Trajectory
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.control.hybrid import HybridController
+from hybridnn.simulation.metrics import compute_metrics, force_error
+from hybridnn.scenarios.paper import build_case, run_case, start_configuration
+from hybridnn.control.references import constant
+from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.trajectory import Trajectory
 
 
 def test_known_dynamics_converges() -> None:

@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridnn.cli import main
-from hybridnn.compare import run_controller, settling_time
-from hybridnn.impedance import ImpedanceController
-from hybridnn.metrics import force_error
-from hybridnn.raibert_craig import RaibertCraigController
-from hybridnn.scenarios import build_scenario, load_scenario
+from hybridnn.cli.main import main
+from hybridnn.studies.compare import run_controller, settling_time
+from hybridnn.control.impedance import ImpedanceController
+from hybridnn.simulation.metrics import force_error
+from hybridnn.control.raibert_craig import RaibertCraigController
+from hybridnn.scenarios.build import build_scenario, load_scenario
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -52,7 +52,7 @@ def test_impedance_set_point_gives_the_force() -> None:
 
 def test_settling_time() -> None:
     """Settling time is the last exit from the 5 % band; None if it never settles."""
-    from hybridnn.paper import run_case
+    from hybridnn.scenarios.paper import run_case
 
     traj = run_case("known", duration=1.0, mode="sampled")
     st = settling_time(traj)

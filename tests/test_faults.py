@@ -8,9 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from hybridnn.cli import main
-from hybridnn.metrics import compute_metrics, force_error
-from hybridnn.scenarios import parse_scenario, run_scenario
+from hybridnn.cli.main import main
+from hybridnn.simulation.metrics import compute_metrics, force_error
+from hybridnn.scenarios.build import parse_scenario, run_scenario
 
 BASE = {
     "duration": 4.0,
@@ -171,7 +171,7 @@ def test_inertia_scaled_output_keeps_sampled_learning_stable() -> None:
     """Panda at 1 kHz, Fw = 1000: the paper's output layer diverges, the inertia-scaled one not."""
     from pathlib import Path
 
-    from hybridnn.scenarios import load_scenario
+    from hybridnn.scenarios.build import load_scenario
 
     example = Path(__file__).resolve().parent.parent / "examples" / "panda_table_circle.toml"
     sets = [

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hybridnn import ConfigurationError, ShapeError
-from hybridnn.network import Network, sigmoid
+from hybridnn.control.network import Network, sigmoid
 
 
 def test_shapes_and_zero_start() -> None:

@@ -17,7 +17,7 @@ from hybridnn import (
     three_link_planar,
     two_link_planar,
 )
-from hybridnn.robots import robots_dir
+from hybridnn.model.arms import robots_dir
 
 
 def test_two_link_matches_closed_form(two_link: RobotModel) -> None:

@@ -7,7 +7,7 @@ import pytest
 from conftest import erd_arm
 
 from hybridnn import ConfigurationError, perturb_urdf, perturbed, planar_chain, two_link_planar
-from hybridnn.robots import (
+from hybridnn.model.arms import (
     THREE_LINK_LENGTHS,
     THREE_LINK_MASSES,
     planar_chain_urdf,
@@ -75,7 +75,7 @@ def test_planar_chain_sizes() -> None:
 
 def test_shipped_incorrect_model_equals_builder() -> None:
     """The shipped incorrect-dynamics URDF is the builder's output with the paper's numbers."""
-    from hybridnn.robots import PAPER_INCORRECT_LENGTHS, PAPER_INCORRECT_MASSES
+    from hybridnn.model.arms import PAPER_INCORRECT_LENGTHS, PAPER_INCORRECT_MASSES
 
     text = two_link_planar_urdf(*PAPER_INCORRECT_MASSES, *PAPER_INCORRECT_LENGTHS)
     assert (robots_dir() / "two_link_planar_incorrect.urdf").read_text() == text

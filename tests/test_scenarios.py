@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from hybridnn import ScenarioError
-from hybridnn.contact import PlaneSurface
-from hybridnn.ik import UnreachableStartError, solve_start
-from hybridnn.metrics import compute_metrics
-from hybridnn.scenarios import SCHEMA, build_scenario, load_scenario, parse_scenario, run_scenario
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.ik import UnreachableStartError, solve_start
+from hybridnn.simulation.metrics import compute_metrics
+from hybridnn.scenarios.build import SCHEMA, build_scenario, load_scenario, parse_scenario, run_scenario
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -218,7 +218,7 @@ def test_nullspace_motion_does_not_disturb_force_or_position(tmp_path) -> None:
 def test_orientation_error_rate_against_finite_differences() -> None:
     """d/dt log3(R Rd^T) = Jlog3(E) E^T omega along a ur5 joint path."""
     from hybridnn import RobotModel
-    from hybridnn.task import orientation_error, tool_axis_rotation
+    from hybridnn.model.rotations import orientation_error, tool_axis_rotation
 
     ur5 = RobotModel.from_example_robot_data("ur5", "tool0", "pose")
     Rd = tool_axis_rotation([0.3, 0.0, -1.0])
@@ -236,9 +236,9 @@ def test_orientation_error_rate_against_finite_differences() -> None:
 def test_pose_qr_ddot_against_finite_differences() -> None:
     """qr'' of a ur5 pose task (orientation rows included) equals central differences."""
     from hybridnn import RobotModel
-    from hybridnn.controller import HybridController
-    from hybridnn.references import Line, constant
-    from hybridnn.task import tool_axis_rotation
+    from hybridnn.control.hybrid import HybridController
+    from hybridnn.control.references import Line, constant
+    from hybridnn.model.rotations import tool_axis_rotation
 
     ur5 = RobotModel.from_example_robot_data("ur5", "tool0", "pose")
     q0 = np.array([-0.4, -1.5, 1.8, -2.1, -1.4, 1.1])
@@ -291,7 +291,7 @@ def test_parse_scenario_dict() -> None:
 
 def test_readme_documents_every_key() -> None:
     """The README's key table is the one generated from SCHEMA (docs match the code)."""
-    from hybridnn.scenarios import schema_markdown
+    from hybridnn.scenarios.build import schema_markdown
 
     readme = (EXAMPLES.parent / "README.md").read_text()
     assert schema_markdown() in readme

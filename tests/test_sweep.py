@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from hybridnn import ConfigurationError
-from hybridnn.sweep import Perturbation, summarize, sweep
+from hybridnn.studies.sweep import Perturbation, summarize, sweep
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "three_link_wall.toml"
 

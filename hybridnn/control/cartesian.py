@@ -1,6 +1,6 @@
 """What the classic Cartesian controllers share: task state, task inertia, orientation PD.
 
-Used by :mod:`hybridnn.raibert_craig` and :mod:`hybridnn.impedance`; both command
+Used by :mod:`hybridnn.control.raibert_craig` and :mod:`hybridnn.control.impedance`; both command
 ``tau = J^T f + G_nominal(q)`` with a task-space force ``f`` and gravity from a
 nominal model.
 """
@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import positive, vector
-from .contact import PlaneSurface
-from .controller import ControlOutput, DynamicsModel
-from .references import Profile
-from .robot import RobotModel
-from .task import orientation_error
+from hybridnn._checks import positive, vector
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.control.hybrid import ControlOutput, DynamicsModel
+from hybridnn.control.references import Profile
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.rotations import orientation_error
 
 
 @dataclass(frozen=True)

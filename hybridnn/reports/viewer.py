@@ -34,10 +34,10 @@ import pinocchio as pin
 import umsgpack
 from meshcat.animation import Animation
 
-from .exceptions import HybridNNError
-from .robot import RobotModel
-from .task import tool_axis_rotation
-from .trajectory import Trajectory, atomic_write_text
+from hybridnn.exceptions import HybridNNError
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.rotations import tool_axis_rotation
+from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
 
 log = logging.getLogger(__name__)
 

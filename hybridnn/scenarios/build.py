@@ -2,7 +2,7 @@
 
 A scenario names the arm (an example-robot-data name or a URDF path), the surface, the
 desired force and motion, and the controller. :func:`load_scenario` reads and checks it
-(the keys are in :data:`SCHEMA`, see :mod:`hybridnn.schema`), :func:`build_scenario`
+(the keys are in :data:`SCHEMA`, see :mod:`hybridnn.scenarios.schema`), :func:`build_scenario`
 turns it into a plant, a controller and a start configuration, :func:`run_scenario`
 simulates it.
 """
@@ -14,17 +14,17 @@ from typing import Any
 
 import numpy as np
 
-from .contact import PlaneSurface
-from .controller import HybridController
-from .decomposition import Damping
-from .exceptions import ScenarioError
-from .faults import Faults
-from .ik import solve_start
-from .network import Network
-from .references import Circle, ExponentialApproach, Hold, Line, Profile, Sinusoid
-from .robot import RobotModel
-from .robots import perturbed, robots_dir
-from .schema import (
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.control.hybrid import HybridController
+from hybridnn.control.decomposition import Damping
+from hybridnn.exceptions import ScenarioError
+from hybridnn.simulation.faults import Faults
+from hybridnn.model.ik import solve_start
+from hybridnn.control.network import Network
+from hybridnn.control.references import Circle, ExponentialApproach, Hold, Line, Profile, Sinusoid
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.arms import perturbed, robots_dir
+from hybridnn.scenarios.schema import (
     SCHEMA,
     Scenario,
     load_scenario,
@@ -32,9 +32,9 @@ from .schema import (
     parse_scenario,
     schema_markdown,
 )
-from .simulation import Plant, SafetyLimits, simulate
-from .task import tool_axis_rotation
-from .trajectory import Trajectory
+from hybridnn.simulation.loop import Plant, SafetyLimits, simulate
+from hybridnn.model.rotations import tool_axis_rotation
+from hybridnn.simulation.trajectory import Trajectory
 
 __all__ = [
     "SCHEMA",
@@ -184,7 +184,7 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         start = _project(ref_pos, surface)
     Rd = tool_axis_rotation(surface.normal, ref_rot[:, 0]) if robot.task == "pose" else None
     if s["robot"]["q0"] is not None:
-        from ._checks import vector
+        from hybridnn._checks import vector
 
         q0 = vector(s["robot"]["q0"], robot.nq, "[robot] q0")
         if Rd is not None:

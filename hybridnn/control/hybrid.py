@@ -24,14 +24,14 @@ from typing import Literal, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import gain_matrix, positive, vector
-from .contact import PlaneSurface
-from .decomposition import Damping, force_projectors, reference_motion, task_projection
-from .exceptions import ConfigurationError, ShapeError
-from .network import Network
-from .references import Profile
-from .robot import RobotModel, RobotTerms
-from .task import orientation_error
+from hybridnn._checks import gain_matrix, positive, vector
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.control.decomposition import Damping, force_projectors, reference_motion, task_projection
+from hybridnn.exceptions import ConfigurationError, ShapeError
+from hybridnn.control.network import Network
+from hybridnn.control.references import Profile
+from hybridnn.model.robot import RobotModel, RobotTerms
+from hybridnn.model.rotations import orientation_error
 
 Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
 COMPENSATORS: tuple[str, ...] = ("known", "nominal", "nn", "nominal-nn")

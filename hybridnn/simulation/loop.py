@@ -25,13 +25,13 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from ._checks import positive, vector
-from .contact import PlaneSurface
-from .controller import ControlOutput, HybridController
-from .exceptions import ConfigurationError
-from .faults import NO_FAULTS, Faults
-from .robot import RobotModel
-from .trajectory import Trajectory
+from hybridnn._checks import positive, vector
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.control.hybrid import ControlOutput, HybridController
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.simulation.faults import NO_FAULTS, Faults
+from hybridnn.model.robot import RobotModel
+from hybridnn.simulation.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +46,7 @@ class Plant:
     Args:
         robot: The true arm.
         surface: The true surface.
-        faults: Contact loss, a finite surface, a payload (see :mod:`hybridnn.faults`).
+        faults: Contact loss, a finite surface, a payload (see :mod:`hybridnn.simulation.faults`).
     """
 
     def __init__(

@@ -32,8 +32,8 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import gain_matrix, positive, vector
-from .exceptions import ConfigurationError, ShapeError
+from hybridnn._checks import gain_matrix, positive, vector
+from hybridnn.exceptions import ConfigurationError, ShapeError
 
 #: Tuning laws: the paper's Eq. (38), sigma-modification, e-modification.
 LAWS = ("paper", "sigma", "e")

@@ -25,18 +25,18 @@ from typing import Any
 
 import numpy as np
 
-from .contact import PlaneSurface
-from .controller import Compensator, HybridController
-from .exceptions import ConfigurationError
-from .references import ExponentialApproach, Sinusoid, constant
-from .robots import (
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.control.hybrid import Compensator, HybridController
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.control.references import ExponentialApproach, Sinusoid, constant
+from hybridnn.model.arms import (
     PAPER_INCORRECT_LENGTHS,
     PAPER_INCORRECT_MASSES,
     PAPER_LENGTHS,
     two_link_planar,
 )
-from .simulation import Mode, Plant, simulate
-from .trajectory import Trajectory
+from hybridnn.simulation.loop import Mode, Plant, simulate
+from hybridnn.simulation.trajectory import Trajectory
 
 WALL_X = 0.61  # [m]
 STIFFNESS = 1e4  # [N/m]

@@ -9,11 +9,11 @@ import sys
 import time
 from collections.abc import Sequence
 
-from .exceptions import HybridNNError
+from hybridnn.exceptions import HybridNNError
 
 
 def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from .viewer import LiveViewer
+    from hybridnn.reports.viewer import LiveViewer
 
     viewer = LiveViewer(fps=args.fps, open_browser=args.open)
     print(f"meshcat viewer: {viewer.url}", flush=True)
@@ -21,8 +21,8 @@ def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from .paper import CASES
-    from .reproduce import reproduce, summary_table
+    from hybridnn.scenarios.paper import CASES
+    from hybridnn.studies.reproduce import reproduce, summary_table
 
     t0 = time.perf_counter()
     viewer = _live_viewer(args) if args.view else None
@@ -52,9 +52,9 @@ def _reproduce(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .plots import standard_figures
-    from .reproduce import summary_table, write_run
-    from .scenarios import build_scenario, load_scenario, run_scenario
+    from hybridnn.reports.plots import standard_figures
+    from hybridnn.studies.reproduce import summary_table, write_run
+    from hybridnn.scenarios.build import build_scenario, load_scenario, run_scenario
 
     scenario = load_scenario(args.scenario, args.set)
     out = Path(args.out or Path("out") / Path(args.scenario).stem)
@@ -63,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         callback = None
         if viewer is not None:
-            from .viewer import scene_for
+            from hybridnn.reports.viewer import scene_for
 
             duration = args.duration or scenario.duration
             callback = viewer.simulation_callback(
@@ -91,9 +91,9 @@ def _run(args: argparse.Namespace) -> int:
 def _view(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .exceptions import HybridNNError
-    from .trajectory import Trajectory
-    from .viewer import export_html
+    from hybridnn.exceptions import HybridNNError
+    from hybridnn.simulation.trajectory import Trajectory
+    from hybridnn.reports.viewer import export_html
 
     src = Path(args.run)
     path = src / "trajectory.npz" if src.is_dir() else src
@@ -121,7 +121,7 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .sweep import Perturbation, summary_markdown, sweep
+    from hybridnn.studies.sweep import Perturbation, summary_markdown, sweep
 
     summary = sweep(
         args.scenario,
@@ -140,8 +140,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .compare import CONTROLLERS, compare, compare_table
-    from .scenarios import load_scenario
+    from hybridnn.studies.compare import CONTROLLERS, compare, compare_table
+    from hybridnn.scenarios.build import load_scenario
 
     names = args.controllers.split(",") if args.controllers else list(CONTROLLERS)
     scenario = load_scenario(args.scenario, args.set)
@@ -160,7 +160,7 @@ def _add_view_options(p: argparse.ArgumentParser, live_flag: bool) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    from .paper import CASES, DURATION
+    from hybridnn.scenarios.paper import CASES, DURATION
 
     parser = argparse.ArgumentParser(
         prog="hybridnn",

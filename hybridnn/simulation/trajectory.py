@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import HybridNNError
+from hybridnn.exceptions import HybridNNError
 
 _ARRAYS = (
     "t",

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dsyev as _dsyev
 
-from ._checks import positive
+from hybridnn._checks import positive
 
 
 @dataclass(slots=True)

@@ -14,7 +14,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import positive
+from hybridnn._checks import positive
 
 
 class Reference(NamedTuple):
@@ -161,7 +161,7 @@ class Line:
         d = np.asarray(direction, dtype=float)
         norm = float(np.linalg.norm(d))
         if norm < 1e-12:
-            from .exceptions import ConfigurationError
+            from hybridnn.exceptions import ConfigurationError
 
             raise ConfigurationError(f"line direction must be non-zero, got {direction!r}")
         object.__setattr__(self, "start", np.asarray(start, dtype=float))

@@ -16,9 +16,9 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from ._checks import vector
-from .exceptions import HybridNNError
-from .robot import RobotModel
+from hybridnn._checks import vector
+from hybridnn.exceptions import HybridNNError
+from hybridnn.model.robot import RobotModel
 
 log = logging.getLogger(__name__)
 

@@ -3,7 +3,7 @@
 :data:`SCHEMA` lists every key of a scenario file with its type, default and meaning;
 :func:`load_scenario` reads a TOML file (with ``section.key=value`` overrides),
 :func:`parse_scenario` checks a dict, and :func:`schema_markdown` renders the key table of
-the README. Building and running a scenario is :mod:`hybridnn.scenarios`.
+the README. Building and running a scenario is :mod:`hybridnn.scenarios.build`.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from .controller import COMPENSATORS
-from .exceptions import ScenarioError
-from .robot import TASK_DIMS
+from hybridnn.control.hybrid import COMPENSATORS
+from hybridnn.exceptions import ScenarioError
+from hybridnn.model.robot import TASK_DIMS
 
 if sys.version_info >= (3, 11):
     import tomllib

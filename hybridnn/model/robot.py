@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from ._checks import vector
-from .exceptions import (
+from hybridnn._checks import vector
+from hybridnn.exceptions import (
     ConfigurationError,
     InvalidFrameError,
     InvalidJointError,

@@ -20,9 +20,9 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
-from ._checks import positive
-from .exceptions import ConfigurationError, RobotLoadError
-from .robot import RobotModel, Task
+from hybridnn._checks import positive
+from hybridnn.exceptions import ConfigurationError, RobotLoadError
+from hybridnn.model.robot import RobotModel, Task
 
 #: The paper's arm (Sec. 5): masses [kg], lengths [m], gravity [m/s^2].
 PAPER_MASSES = (15.61, 11.36)
@@ -40,11 +40,11 @@ PLANAR_TOOL_FRAME = "tool"
 
 def robots_dir() -> Path:
     """The folder of shipped URDFs, in an installed package or in a checkout."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "_robots", here.parent / "robots"):
+    package = Path(__file__).resolve().parent.parent  # hybridnn/
+    for candidate in (package / "_robots", package.parent / "robots"):
         if (candidate / "two_link_planar.urdf").is_file():
             return candidate
-    raise RobotLoadError(f"shipped URDFs not found next to {here}")
+    raise RobotLoadError(f"shipped URDFs not found next to {package}")
 
 
 def _pose(xyz: Sequence[float] = (0.0, 0.0, 0.0), pitch: float = 0.0) -> np.ndarray:

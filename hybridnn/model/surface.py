@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import positive
-from .exceptions import ConfigurationError, ShapeError
-from .robot import TASK_DIMS
+from hybridnn._checks import positive
+from hybridnn.exceptions import ConfigurationError, ShapeError
+from hybridnn.model.robot import TASK_DIMS
 
 
 def _vec3(value: npt.ArrayLike, name: str) -> np.ndarray:

@@ -17,13 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ConfigurationError
-from .impedance import ImpedanceController
-from .metrics import compute_metrics, force_error, position_error
-from .raibert_craig import RaibertCraigController
-from .scenarios import Scenario, build_scenario, scenario_nominal
-from .simulation import SafetyLimits, simulate
-from .trajectory import Trajectory, atomic_write_text
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.control.impedance import ImpedanceController
+from hybridnn.simulation.metrics import compute_metrics, force_error, position_error
+from hybridnn.control.raibert_craig import RaibertCraigController
+from hybridnn.scenarios.build import Scenario, build_scenario, scenario_nominal
+from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
 
 CONTROLLERS = ("hybridnn", "hybridnn-continuous", "raibert-craig", "impedance")
 
@@ -160,6 +160,6 @@ def plot_compare(runs: dict[str, Trajectory], path: Path, title: str) -> Path:
         ax.grid(True, alpha=0.4)
     a.legend(fontsize=8, loc="upper right")
     a.set_title(f"Controllers compared: {title}")
-    from .plots import save_figure
+    from hybridnn.reports.plots import save_figure
 
     return save_figure(fig, path)

@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ConfigurationError, HybridNNError
-from .metrics import compute_metrics
-from .trajectory import atomic_write_text
+from hybridnn.exceptions import ConfigurationError, HybridNNError
+from hybridnn.simulation.metrics import compute_metrics
+from hybridnn.simulation.trajectory import atomic_write_text
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def run_one(
     scenario: str, seed: int, values: dict[str, float], overrides: list[str], duration: float | None
 ) -> dict[str, Any]:
     """Run one perturbed copy; never raises (a failure is a result with its reason)."""
-    from .scenarios import load_scenario, run_scenario
+    from hybridnn.scenarios.build import load_scenario, run_scenario
 
     sets = [
         *overrides,
@@ -214,7 +214,7 @@ def plot_sweep(rows: list[dict[str, Any]], path: Path, tolerance: float) -> Path
     b.set_xlabel("position error RMS [mm]")
     b.set_ylabel("runs")
     fig.suptitle(f"{len(ok)} of {len(rows)} runs bounded")
-    from .plots import save_figure
+    from hybridnn.reports.plots import save_figure
 
     return save_figure(fig, path)
 
@@ -244,7 +244,7 @@ def sweep(
     """
     from tqdm import tqdm
 
-    from .scenarios import load_scenario
+    from hybridnn.scenarios.build import load_scenario
 
     if runs < 1 or workers < 1:
         raise ConfigurationError(f"runs and workers must be >= 1, got {runs} and {workers}")

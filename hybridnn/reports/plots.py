@@ -15,8 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import force_error, position_error  # noqa: E402
-from .trajectory import Trajectory  # noqa: E402
+from hybridnn.simulation.metrics import force_error, position_error  # noqa: E402
+from hybridnn.simulation.trajectory import Trajectory  # noqa: E402
 
 _FLOOR = 1e-14  # errors below this are drawn at this level on log axes
 

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import positive, vector
-from .robot import RobotTerms
-from .robots import PAPER_GRAVITY, PAPER_LENGTHS, PAPER_MASSES
+from hybridnn._checks import positive, vector
+from hybridnn.model.robot import RobotTerms
+from hybridnn.model.arms import PAPER_GRAVITY, PAPER_LENGTHS, PAPER_MASSES
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from .trajectory import Trajectory
+from hybridnn.simulation.trajectory import Trajectory
 
 
 def _rms(x: np.ndarray) -> float:

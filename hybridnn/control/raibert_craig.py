@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import positive
-from .cartesian import CartesianBase
-from .controller import ControlOutput
+from hybridnn._checks import positive
+from hybridnn.control.cartesian import CartesianBase
+from hybridnn.control.hybrid import ControlOutput
 
 
 class RaibertCraigController(CartesianBase):

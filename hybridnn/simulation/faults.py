@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import positive
+from hybridnn._checks import positive
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,8 @@ from hybridnn.model.surface import PlaneSurface
 from hybridnn.control.hybrid import HybridController
 from hybridnn.scenarios.paper import run_case
 from hybridnn.control.references import Hold, constant
-from hybridnn.simulation.loop import Plant, _rk4, simulate
+from hybridnn.simulation.loop import simulate
+from hybridnn.simulation.plant import PinocchioPlant
 
 
 def timeit(fn: Callable[[], object], repeat: int = 15, min_time: float = 0.05) -> dict[str, float]:
@@ -129,7 +130,7 @@ def rtf(
 ) -> float:
     ctrl = controller(robot, surface, q, "nominal-nn")
     t0 = time.perf_counter()
-    traj = simulate(Plant(robot, surface), ctrl, seconds, q, dt=1e-3, mode=mode)  # type: ignore[arg-type]
+    traj = simulate(PinocchioPlant(robot, surface), ctrl, seconds, q, dt=1e-3, mode=mode)  # type: ignore[arg-type]
     wall = time.perf_counter() - t0
     if traj.meta["status"] != "ok":
         raise RuntimeError(f"benchmark run failed: {traj.meta['reason']}")
@@ -178,10 +179,10 @@ def main() -> None:
             t = timeit(lambda c=ctrl, q=q, v=v, F=F: c.update(0.1, q, v, F))
             t["ratio_to_floor"] = t["median_us"] / floor["median_us"]
             row[f"update_{comp}"] = t
-        plant = Plant(robot, surface)
+        plant = PinocchioPlant(robot, surface)
         tau = np.zeros(robot.nv)
         row["plant_rk4_step"] = timeit(
-            lambda p=plant, q=q, v=v, tau=tau: _rk4(p, q, v, tau, 0.0, 1e-3)
+            lambda p=plant, q=q, v=v, tau=tau: p.step(q, v, tau, 0.0, 1e-3)
         )
         seconds = 0.5 if args.quick else 2.0
         row["rtf_sampled_1kHz"] = rtf(robot, surface, q, "sampled", seconds)
@@ -205,9 +206,9 @@ def main() -> None:
         ctrl = controller(robot, surface, q, "nn")
         v = np.zeros(n)
         upd = timeit(lambda c=ctrl, q=q, v=v: c.update(0.1, q, v, [10.0]), repeat=15)
-        plant = Plant(robot, surface)
+        plant = PinocchioPlant(robot, surface)
         step = timeit(
-            lambda p=plant, q=q, v=v: _rk4(p, q, v, np.zeros(len(q)), 0.0, 1e-3), repeat=15
+            lambda p=plant, q=q, v=v: p.step(q, v, np.zeros(len(q)), 0.0, 1e-3), repeat=15
         )
         cost.append({"n": n, "update_us": upd["median_us"], "plant_rk4_us": step["median_us"]})
     result["cost_vs_dof"] = cost

@@ -47,7 +47,7 @@ def _run(item: tuple[str, dict, str, float]) -> tuple[str, dict]:
     late = traj.t >= start
     above = err[late] > THRESHOLD
     bursts = int(np.sum(above[1:] & ~above[:-1]))
-    w = traj.weight_norm_W
+    w = traj.diagnostics["weight_norm_W"]
 
     def at(t: float) -> float:
         return float(w[min(np.searchsorted(traj.t, t), len(w) - 1)])

@@ -53,20 +53,20 @@ def main() -> None:
     edges = [1, 10, 30, 100, 300, 1e3, 1e4, np.inf]
     after = traj.t > 1.0
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-        sel = after & (traj.condition >= lo) & (traj.condition < hi)
+        sel = after & (traj.diagnostics["condition"] >= lo) & (traj.diagnostics["condition"] < hi)
         if not sel.any():
             continue
         print(
             f"| {lo:g} - {hi:g} | {traj.t[sel][0]:.2f}-{traj.t[sel][-1]:.2f} | "
             f"{np.degrees(traj.q[sel, 1]).min():.1f} | {fe[sel].max():.3g} | "
-            f"{1e3 * pe[sel].max():.3g} | {traj.damping[sel].max():.3g} | "
+            f"{1e3 * pe[sel].max():.3g} | {traj.diagnostics['damping'][sel].max():.3g} | "
             f"{np.abs(traj.tau[sel]).max():.1f} |"
         )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
-    axes[0].semilogy(traj.t, traj.condition, label="condition of J")
-    axes[0].semilogy(traj.t, np.maximum(traj.damping, 1e-6), label="damping mu (floor 1e-6)")
+    axes[0].semilogy(traj.t, traj.diagnostics["condition"], label="condition of J")
+    axes[0].semilogy(traj.t, np.maximum(traj.diagnostics["damping"], 1e-6), label="damping mu (floor 1e-6)")
     axes[0].legend(loc="upper left")
     axes[1].semilogy(traj.t, np.maximum(fe, 1e-14), color="C3")
     axes[1].set_ylabel("|F - Fd| [N]")

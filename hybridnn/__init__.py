@@ -7,7 +7,10 @@ Pinocchio models of any URDF.
 
 from hybridnn.model.closed_form import TwoLinkClosedForm
 from hybridnn.model.surface import PlaneSurface
-from hybridnn.control.hybrid import HybridController
+from hybridnn.control.hybrid import HybridController, HybridOutput
+from hybridnn.control.impedance import ImpedanceController
+from hybridnn.control.interface import ControlOutput, Controller, Measurement
+from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.exceptions import (
     ConfigurationError,
     HybridNNError,
@@ -18,34 +21,46 @@ from hybridnn.exceptions import (
     ShapeError,
     UnknownRobotError,
 )
+from hybridnn.model.ik import UnreachableStartError
 from hybridnn.simulation.faults import Faults
 from hybridnn.control.network import Network
 from hybridnn.model.robot import RobotModel, RobotTerms
 from hybridnn.model.arms import perturb_urdf, perturbed, planar_chain, three_link_planar, two_link_planar
 from hybridnn.scenarios.build import load_scenario, run_scenario
-from hybridnn.simulation.loop import Plant, simulate
+from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
 from hybridnn.simulation.trajectory import Trajectory
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ConfigurationError",
+    "Contact",
+    "ControlOutput",
+    "Controller",
     "Faults",
     "HybridController",
     "HybridNNError",
+    "HybridOutput",
+    "ImpedanceController",
     "InvalidFrameError",
     "InvalidJointError",
+    "Measurement",
     "Network",
+    "PinocchioPlant",
     "PlaneSurface",
     "Plant",
+    "RaibertCraigController",
     "RobotLoadError",
     "RobotModel",
     "RobotTerms",
+    "SafetyLimits",
     "ScenarioError",
     "ShapeError",
     "Trajectory",
     "TwoLinkClosedForm",
     "UnknownRobotError",
+    "UnreachableStartError",
     "load_scenario",
     "perturb_urdf",
     "perturbed",

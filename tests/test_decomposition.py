@@ -71,7 +71,7 @@ def _qr_along_path(
     q = q0 + v0 * s + 0.5 * a0 * s * s
     v = v0 + a0 * s
     position = robot.kinematics(q)[0]
-    return ctrl.evaluate(s, q, v, [surface.force(position)])
+    return ctrl.evaluate(ctrl.measurement(s, q, v, [surface.force(position)]))
 
 
 @pytest.mark.parametrize("arm", ["two_link", "three_link"])

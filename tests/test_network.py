@@ -55,7 +55,7 @@ def test_update_reduces_output_along_r() -> None:
     net = Network(3, 2)
     y, r = np.array([0.1, -0.2, 0.3]), np.array([1.0, 0.5])
     out = net.forward(y)
-    net.advance(*net.rates(out, r), 1e-3)
+    net.advance(net.flat_rates(*net.rates(out, r)), 1e-3)
     assert net.forward(y).output @ r < 0
 
 

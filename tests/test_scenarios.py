@@ -212,7 +212,7 @@ def test_nullspace_motion_does_not_disturb_force_or_position(tmp_path) -> None:
     fa, fb = compute_metrics(a, window_start=1.0), compute_metrics(b, window_start=1.0)
     assert fa["force_error_rms"] < 1e-5 and fb["force_error_rms"] < 1e-5
     assert abs(fa["position_error_rms"] - fb["position_error_rms"]) < 1e-8
-    assert b.nullspace_error[-1] < 1e-6 < b.nullspace_error[10]
+    assert b.diagnostics["nullspace_error"][-1] < 1e-6 < b.diagnostics["nullspace_error"][10]
 
 
 def test_orientation_error_rate_against_finite_differences() -> None:
@@ -256,7 +256,7 @@ def test_pose_qr_ddot_against_finite_differences() -> None:
 
     def out(s: float):
         q = q0 + s * v0
-        return ctrl.evaluate(0.5 + s, q, v0, [surface.force(ur5.kinematics(q)[0])])
+        return ctrl.evaluate(ctrl.measurement(0.5 + s, q, v0, [surface.force(ur5.kinematics(q)[0])]))
 
     h = 1e-6
     mid, plus, minus = out(0.0), out(h), out(-h)

@@ -7,16 +7,19 @@ nominal model.
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive, vector
 from hybridnn.model.surface import PlaneSurface
-from hybridnn.control.hybrid import ControlOutput, DynamicsModel
-from hybridnn.control.references import Profile
-from hybridnn.model.robot import RobotModel
+from hybridnn.control.hybrid import DynamicsModel
+from hybridnn.control.interface import ControlOutput, Controller, Measurement
+from hybridnn.control.references import Profile, Reference
+from hybridnn.model.robot import RobotModel, RobotTerms
 from hybridnn.model.rotations import orientation_error
 
 
@@ -46,12 +49,23 @@ class CartesianGains:
         return self.omega**2 * Lam, 2 * self.zeta * self.omega * Lam
 
 
-class CartesianBase:
-    """Shared state of a Cartesian controller (no network, sampled use only)."""
+@dataclass(slots=True, kw_only=True)
+class CartesianOutput(ControlOutput):
+    """One step of a Cartesian controller: the common output and the condition of ``J``.
 
-    compensator = "baseline"
-    network = None
-    force_filter = None
+    Attributes:
+        condition: Condition number of ``J``.
+    """
+
+    condition: float
+
+    def diagnostics(self) -> dict[str, float | np.ndarray]:
+        """The condition number of ``J``."""
+        return {"condition": self.condition}
+
+
+class CartesianBase(Controller):
+    """Shared state of a Cartesian controller: task state, gains, null-space damping."""
 
     def __init__(
         self,
@@ -66,12 +80,12 @@ class CartesianBase:
         period: float = 1e-3,
         orientation: npt.ArrayLike | None = None,
     ) -> None:
+        super().__init__(robot.nq, robot.nv, surface.p, period)
         self.robot = robot
         self.surface = surface
         self.force_ref = force_ref
         self.motion_ref = motion_ref
         self.nominal = nominal
-        self.period = positive(period, "period")
         self.q0 = vector(q0, robot.nq, "q0")
         self.gains = gains or CartesianGains()
         self.Kp, self.Kd = self.gains.matrices(robot, self.q0)
@@ -85,11 +99,10 @@ class CartesianBase:
         self.orientation = None if orientation is None else np.asarray(orientation, float)
         self._nx = 2 if robot.task == "planar" else 3
 
-    def reset(self) -> None:
-        """Clear the controller's internal state."""
-
-    def _state(self, t: float, q: np.ndarray, v: np.ndarray):
-        terms = self.robot._terms(q, v)
+    def _state(
+        self, t: float, q: np.ndarray, v: np.ndarray
+    ) -> tuple[RobotTerms, Reference, np.ndarray, np.ndarray]:
+        terms = self.robot.terms(q, v, check=False)
         xdot = terms.J @ v
         nx = self._nx
         xd = self.motion_ref(t)
@@ -102,7 +115,7 @@ class CartesianBase:
             ed[3:] = xdot[3:]
         return terms, xd, e, ed
 
-    def _null_damping(self, terms, v: np.ndarray) -> np.ndarray:
+    def _null_damping(self, terms: RobotTerms, v: np.ndarray) -> np.ndarray:
         """``N^T (-D v)`` with ``N = I - J+ J``: damps the self-motion, leaves the task alone."""
         if self.robot.nv == self.robot.m:
             return np.zeros(self.robot.nv)
@@ -110,29 +123,23 @@ class CartesianBase:
         N = np.eye(self.robot.nv) - np.linalg.pinv(J) @ J
         return N.T @ (-self.D_null @ v)
 
-    def _output(self, terms, tau: np.ndarray, fd: np.ndarray, xd) -> ControlOutput:
-        z = np.zeros(self.robot.nv)
-        return ControlOutput(
+    def _output(
+        self, terms: RobotTerms, tau: np.ndarray, fd: np.ndarray, xd: Reference, **kw: Any
+    ) -> CartesianOutput:
+        return CartesianOutput(
             tau=tau,
-            r=z,
-            qr_dot=z,
-            qr_ddot=z,
-            h_hat=z,
             force_desired=fd,
             x=terms.x,
             x_desired=xd.value,
             condition=float(np.linalg.cond(terms.J)),
-            damping=0.0,
+            **kw,
         )
 
-    def update(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike):
-        """One control step (see the subclass)."""
-        q, v = self.robot.check_state(q, v)
-        return self._step(float(t), q, v, vector(force, 1, "force"))
+    def evaluate(self, measurement: Measurement) -> CartesianOutput:
+        """The command at the current state (see the subclass)."""
+        m = measurement
+        return self._command(m.t, m.q, m.v, m.force)
 
-    def _update(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
-        """:meth:`update` without input checks (for the built-in simulation)."""
-        return self._step(t, q, v, F)
-
-    def _step(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
-        raise NotImplementedError
+    @abstractmethod
+    def _command(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> CartesianOutput:
+        """The subclass's control law."""

@@ -18,7 +18,7 @@ drive the built-in simulation, another simulator or a real arm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal, Protocol
 
 import numpy as np
@@ -33,8 +33,11 @@ from hybridnn.control.references import Profile
 from hybridnn.model.robot import RobotModel, RobotTerms
 from hybridnn.model.rotations import orientation_error
 
+from hybridnn.control.interface import ControlOutput, Controller, Measurement
+
 Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
 COMPENSATORS: tuple[str, ...] = ("known", "nominal", "nn", "nominal-nn")
+_NO_STATE = np.zeros(0)
 
 
 class DynamicsModel(Protocol):
@@ -43,45 +46,48 @@ class DynamicsModel(Protocol):
     def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms: ...
 
 
-@dataclass(slots=True)
-class ControlOutput:
-    """What one control step computed.
+@dataclass(slots=True, kw_only=True)
+class HybridOutput(ControlOutput):
+    """One step of the hybrid controller: the common output and its own quantities.
 
     Attributes:
-        tau: Joint torques (Eq. 28) [N m].
         r: Filtered error ``q' - qr'`` (Eq. 49) [rad/s].
         qr_dot: Reference joint velocity ``qr'`` [rad/s].
         qr_ddot: Its derivative ``qr''`` [rad/s^2].
         h_hat: The compensator's estimate of ``h`` [N m].
-        force_desired: ``Fd`` [N], ``(p,)``.
-        x: Translational task position [m].
-        x_desired: Translational desired position [m].
         condition: Condition number of ``J``.
         damping: Damping of the pseudo-inverse.
         nullspace_error: ``|J- (q' - qd')|`` [rad/s], zero for a non-redundant arm.
-        saturated: Whether a torque hit its limit (the weights then do not learn).
         dW: Output-weight rate of Eq. (38), or None without a network.
         dV: Input-weight rate of Eq. (38), or None without a network.
     """
 
-    tau: np.ndarray
     r: np.ndarray
     qr_dot: np.ndarray
     qr_ddot: np.ndarray
     h_hat: np.ndarray
-    force_desired: np.ndarray
-    x: np.ndarray
-    x_desired: np.ndarray
     condition: float
     damping: float
     nullspace_error: float = 0.0
-    saturated: bool = False
     dW: np.ndarray | None = None
     dV: np.ndarray | None = None
 
+    def diagnostics(self) -> dict[str, float | np.ndarray]:
+        """``r``, the condition number and damping of ``J+``, the null-space error."""
+        return {
+            "r": self.r,
+            "condition": self.condition,
+            "damping": self.damping,
+            "nullspace_error": self.nullspace_error,
+        }
 
-class HybridController:
-    """Neural-network hybrid force/position controller (Kumar et al. 2011, Eq. 28)."""
+
+class HybridController(Controller):
+    """Neural-network hybrid force/position controller (Kumar et al. 2011, Eq. 28).
+
+    Its adaptive state is the network's weights (:meth:`get_state`: ``W`` then ``V``);
+    without a network it has none.
+    """
 
     def __init__(
         self,
@@ -139,15 +145,16 @@ class HybridController:
             )
         if compensator in ("nominal", "nominal-nn") and nominal is None:
             raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
+        super().__init__(robot.nq, robot.nv, surface.p, period)
         self.robot = robot
         self.surface = surface
         self.force_ref = force_ref
         self.motion_ref = motion_ref
         self.compensator: Compensator = compensator
+        self.name = compensator
         self.nominal = nominal
         self.lam = positive(lam, "lambda")
         self.Kd = gain_matrix(kd, robot.nv, "kd")
-        self.period = positive(period, "period")
         self.posture_gain = positive(posture_gain, "posture_gain", allow_zero=True)
         self.rest_posture = (
             robot.reference_configuration.copy()
@@ -188,6 +195,7 @@ class HybridController:
                 raise ConfigurationError(f"torque_limit must be > 0, got {torque_limit!r}")
             self.torque_limit = lim
         self.force_filter = None if force_filter is None else positive(force_filter, "force_filter")
+        self.sampled_only = force_filter is not None  # the filter runs once per period
         self._filtered: np.ndarray | None = None
 
     # ------------------------------------------------------------------ steps
@@ -197,54 +205,57 @@ class HybridController:
             self.network.reset()
         self._filtered = None
 
-    def update(
-        self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike
-    ) -> ControlOutput:
-        """One control step: the torques, then the weights advanced by one period.
-
-        Args:
-            t: Time [s].
-            q: Measured configuration ``(nq,)``.
-            v: Measured joint velocity ``(nv,)``.
-            force: Measured contact force along the normal [N], ``(p,)`` or a scalar.
-
-        Raises:
-            ShapeError: for inputs of the wrong shape or with NaN.
-        """
-        q, v = self.robot.check_state(q, v)
-        return self._update(float(t), q, v, vector(force, self.surface.p, "force"))
-
-    def _update(self, t: float, q: np.ndarray, v: np.ndarray, force: np.ndarray) -> ControlOutput:
-        """:meth:`update` without the input checks (for the built-in simulation)."""
+    def step(self, measurement: Measurement) -> HybridOutput:
+        """One sampled step: the force filter, the torques, the weights advanced a period."""
         if self.force_filter is not None:
-            F = force
+            F = measurement.force
             if self._filtered is None:
                 self._filtered = F.copy()
             alpha = 1.0 - np.exp(-2.0 * np.pi * self.force_filter * self.period)
             self._filtered = self._filtered + alpha * (F - self._filtered)
-            force = self._filtered
-        out = self._evaluate(t, q, v, force)
+            measurement = replace(measurement, force=self._filtered)
+        out = self.evaluate(measurement)
         if self.network is not None and out.dW is not None and out.dV is not None:
-            self.network.advance(out.dW, out.dV, self.period)
+            self.network.advance(out.state_rate, self.period)
         return out
 
-    def evaluate(
-        self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike
-    ) -> ControlOutput:
-        """The torques and weight rates at the current weights (no weight change).
+    def get_state(self) -> np.ndarray:
+        """The network's weights, ``W`` then ``V`` (empty without a network)."""
+        return self.network.get_state() if self.network is not None else super().get_state()
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Set the network's weights from :meth:`get_state`'s layout (no norm bound).
 
         Raises:
-            ShapeError: for inputs of the wrong shape or with NaN.
+            ShapeError: for a vector of the wrong size.
         """
-        q, v = self.robot.check_state(q, v)
-        F = vector(force, self.surface.p, "force")
-        return self._evaluate(float(t), q, v, F)
+        if self.network is None:
+            super().set_state(state)
+        else:
+            self.network.set_state(state)
+
+    def constrain_state(self) -> None:
+        """The network's norm bound (``max_norm``), if it has one."""
+        if self.network is not None:
+            self.network.project()
+
+    def advance(self, rate: np.ndarray, dt: float) -> None:
+        """``weights += dt * rate`` (Eq. 38 integrated by its owner), then the norm bound."""
+        if self.network is not None:
+            self.network.advance(rate, dt)
+
+    def monitor(self) -> dict[str, float]:
+        """The Frobenius norms of ``W`` and ``V`` (none without a network)."""
+        if self.network is None:
+            return {}
+        w, v = self.network.norms
+        return {"weight_norm_W": w, "weight_norm_V": v}
 
     def _nominal_h(self, q: np.ndarray, v: np.ndarray, w: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``M a + C w + G`` of the nominal model (any object with ``terms``; RNEA if a robot)."""
         nominal = self.nominal
         if isinstance(nominal, RobotModel):
-            return nominal._h(q, v, w, a)
+            return nominal.h(q, v, w, a, check=False)
         assert nominal is not None  # checked in __init__
         t = nominal.terms(q, v)
         return t.M @ a + t.C @ w + t.G
@@ -256,7 +267,9 @@ class HybridController:
         w = Jm @ (v if qd_dot is None else v - qd_dot)
         return math.sqrt(float(w @ w))
 
-    def _evaluate(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
+    def evaluate(self, measurement: Measurement) -> HybridOutput:
+        """The torques of Eq. (28) and the weight rates of Eq. (38); nothing changes."""
+        t, q, v, F = measurement.t, measurement.q, measurement.v, measurement.force
         robot, lam = self.robot, self.lam
         J, Jdot, position, rotation = robot.task_kinematics(q, v)
         x = position[:2] if robot.task == "planar" else position
@@ -291,7 +304,7 @@ class HybridController:
 
         # h_hat: the estimate of h = M qr'' + C qr' + G (Eq. 27).
         if self.compensator == "known":
-            h_hat = robot._h(q, v, qr_dot, qr_ddot)
+            h_hat = robot.h(q, v, qr_dot, qr_ddot, check=False)
         elif self.compensator in ("nominal", "nominal-nn"):
             h_hat = self._nominal_h(q, v, qr_dot, qr_ddot)
         else:
@@ -306,7 +319,7 @@ class HybridController:
             y_aug[1 + n : 1 + n + p] = F
             y_aug[1 + n + p : 1 + n + p + robot.nq] = q
             y_aug[1 + n + p + robot.nq :] = v
-            net = self.network._forward_aug(y_aug)
+            net = self.network.forward_augmented(y_aug)
             h_hat += net.output
             dW, dV = self.network.rates(net, r)  # Eq. (38)
 
@@ -318,8 +331,10 @@ class HybridController:
             saturated = True
             if dW is not None and dV is not None:  # anti-windup: no learning from r now
                 dW, dV = np.zeros_like(dW), np.zeros_like(dV)
-        return ControlOutput(
+        rate = self.network.flat_rates(dW, dV) if self.network is not None else _NO_STATE
+        return HybridOutput(
             tau=tau,
+            state_rate=rate,
             r=r,
             qr_dot=qr_dot,
             qr_ddot=qr_ddot,

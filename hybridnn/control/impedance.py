@@ -16,11 +16,12 @@ null space of a redundant arm.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from hybridnn._checks import positive
-from hybridnn.control.cartesian import CartesianBase
-from hybridnn.control.hybrid import ControlOutput
+from hybridnn.control.cartesian import CartesianBase, CartesianOutput
 
 
 class ImpedanceController(CartesianBase):
@@ -32,14 +33,15 @@ class ImpedanceController(CartesianBase):
     lower is gentler on impact and slower to reach the force.
     """
 
-    compensator = "impedance"
+    name = "impedance"
 
-    def __init__(self, *args, normal_stiffness: float = 1e4, **kwargs) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, *args: Any, normal_stiffness: float = 1e4, **kwargs: Any) -> None:
+        """See :class:`~hybridnn.control.cartesian.CartesianBase`; ``normal_stiffness`` above."""
         super().__init__(*args, **kwargs)
         self.k = positive(normal_stiffness, "normal_stiffness")
         self.Kp = self.P @ self.Kp @ self.P + self.k * self.S
 
-    def _step(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
+    def _command(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> CartesianOutput:
         terms, xd, e, ed = self._state(t, q, v)
         fd = self.force_ref(t)
         s = self.surface

@@ -153,9 +153,9 @@ class Network:
         y_aug = np.empty(self.n_inputs + 1)
         y_aug[0] = 1.0
         y_aug[1:] = y
-        return self._forward_aug(y_aug)
+        return self.forward_augmented(y_aug)
 
-    def _forward_aug(self, y_aug: np.ndarray) -> NetworkOutput:
+    def forward_augmented(self, y_aug: np.ndarray) -> NetworkOutput:
         """The forward pass for an input that already carries its bias entry ``1``."""
         sigma_aug = np.empty(self.hidden + 1)
         sigma_aug[0] = 1.0
@@ -192,10 +192,41 @@ class Network:
         dV = -self._gv * gV if self._gv is not None else -self.Gv @ gV
         return dW, dV
 
-    def advance(self, dW: np.ndarray, dV: np.ndarray, dt: float) -> None:
-        """Explicit Euler step of the weights over ``dt`` [s], then the norm bound."""
-        self.W += dt * dW
-        self.V += dt * dV
+    @property
+    def size(self) -> int:
+        """Number of weights: ``W`` then ``V`` in :meth:`get_state`."""
+        return self.W.size + self.V.size
+
+    def get_state(self) -> np.ndarray:
+        """The weights as one flat vector: ``W`` (row-major), then ``V``."""
+        return np.concatenate([self.W.ravel(), self.V.ravel()])
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Set the weights from a flat vector of :meth:`get_state`'s layout (no bound applied).
+
+        Raises:
+            ShapeError: for a vector of the wrong size.
+        """
+        state = np.asarray(state, dtype=float)
+        if state.shape != (self.size,):
+            raise ShapeError(f"expected {self.size} weights, got shape {state.shape}")
+        self.W = state[: self.W.size].reshape(self.W.shape).copy()
+        self.V = state[self.W.size :].reshape(self.V.shape).copy()
+
+    def flat_rates(self, dW: np.ndarray, dV: np.ndarray) -> np.ndarray:
+        """Weight rates in :meth:`get_state`'s layout."""
+        return np.concatenate([dW.ravel(), dV.ravel()])
+
+    def advance(self, rate: np.ndarray, dt: float) -> None:
+        """Explicit Euler step of the weights over ``dt`` [s], then the norm bound.
+
+        Args:
+            rate: Weight rates in :meth:`get_state`'s layout (:meth:`flat_rates`).
+            dt: Step [s].
+        """
+        nW = self.W.size
+        self.W += dt * rate[:nW].reshape(self.W.shape)
+        self.V += dt * rate[nW:].reshape(self.V.shape)
         self.project()
 
     def project(self) -> None:

@@ -14,49 +14,72 @@ to torques with ``J^T``, plus gravity compensation from the nominal model:
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from hybridnn._checks import positive
-from hybridnn.control.cartesian import CartesianBase
-from hybridnn.control.hybrid import ControlOutput
+from hybridnn._checks import positive, vector
+from hybridnn.control.cartesian import CartesianBase, CartesianOutput
 
 
 class RaibertCraigController(CartesianBase):
-    """Raibert-Craig hybrid position/force controller with the paper's interface.
+    """Raibert-Craig hybrid position/force controller behind the controller interface.
 
     Extra args (keywords): ``kf`` (proportional force gain, dimensionless, default 1)
     and ``ki`` (integral force gain [1/s], default 30). With the Cartesian gains
     (omega = 20 rad/s, zeta = 1) they are the best combination of
     ``examples/tune_baselines.py`` that also stays in contact over the paper's full 15 s
-    (README, "Side by side").
+    (docs, "Side by side").
+
+    Its adaptive state is the force-error integral ``int(Fd - F) dt`` [N s].
     """
 
-    compensator = "raibert-craig"
+    name = "raibert-craig"
 
-    def __init__(self, *args, kf: float = 1.0, ki: float = 30.0, **kwargs) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, *args: Any, kf: float = 1.0, ki: float = 30.0, **kwargs: Any) -> None:
+        """See :class:`~hybridnn.control.cartesian.CartesianBase`; ``kf`` and ``ki`` above."""
         super().__init__(*args, **kwargs)
         self.kf = positive(kf, "kf", allow_zero=True)
         self.ki = positive(ki, "ki", allow_zero=True)
-        self._integral = 0.0
+        self._integral = np.zeros(1)
 
     def reset(self) -> None:
         """Clear the force integrator."""
-        self._integral = 0.0
+        self._integral = np.zeros(1)
 
-    def _step(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> ControlOutput:
+    def get_state(self) -> np.ndarray:
+        """The force-error integral ``(1,)`` [N s]."""
+        return self._integral.copy()
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Set the force-error integral.
+
+        Raises:
+            ShapeError: for a vector that is not of size 1.
+        """
+        self._integral = vector(state, 1, "force integral").copy()
+
+    def monitor(self) -> dict[str, float]:
+        """The magnitude of the force integral [N s]."""
+        return {"force_integral": abs(float(self._integral[0]))}
+
+    def _command(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> CartesianOutput:
         terms, xd, e, ed = self._state(t, q, v)
         fd = self.force_ref(t)
         err = float(fd.value[0] - F[0])
         # The integral also runs off contact (it then pushes the tool back to the surface);
-        # clamping its contribution to 5 |Fd| + 10 N keeps it from winding up while leaving
-        # room to cancel a gravity model error along the normal.
-        self._integral += err * self.period
+        # its contribution is clamped to 5 |Fd| + 10 N, and it stops integrating outward at
+        # the clamp (anti-windup), leaving room to cancel a gravity model error.
+        integral = float(self._integral[0])
+        rate = err
         if self.ki > 0.0:
             cap = (5.0 * abs(float(fd.value[0])) + 10.0) / self.ki
-            self._integral = min(max(self._integral, -cap), cap)
-        f_normal = fd.value[0] + self.kf * err + self.ki * self._integral
+            if abs(integral) >= cap and integral * err > 0.0:
+                rate = 0.0
+            integral = min(max(integral, -cap), cap)
+        f_normal = fd.value[0] + self.kf * err + self.ki * integral
         xdot = terms.J @ v
         f = self.n * f_normal - self.S @ (self.Kd @ xdot) - self.P @ (self.Kp @ e + self.Kd @ ed)
         G = self.nominal.terms(q, v).G
         tau = terms.J.T @ f + G + self._null_damping(terms, v)
-        return self._output(terms, tau, fd.value, xd)
+        return self._output(terms, tau, fd.value, xd, state_rate=np.array([rate]))

@@ -1,0 +1,1 @@
+"""The model layer: arms (Pinocchio), the reference arms, surfaces, inverse kinematics."""

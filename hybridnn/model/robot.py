@@ -419,16 +419,20 @@ class RobotModel:
         """
         return vector(q, self.nq, "q"), vector(v, self.nv, "v")
 
-    def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms:
+    def terms(self, q: npt.ArrayLike, v: npt.ArrayLike, *, check: bool = True) -> RobotTerms:
         """M, C, G, J, J' and the tool pose at ``(q, q')``, each computed once.
+
+        Args:
+            q: Configuration ``(nq,)``.
+            v: Joint velocity ``(nv,)``.
+            check: Check the shapes (``False`` for arrays already checked, in inner loops).
 
         Raises:
             ShapeError: for a wrong shape of ``q`` or ``v``.
         """
-        q, v = self.check_state(q, v)
-        return self._terms(q, v)
-
-    def _terms(self, q: np.ndarray, v: np.ndarray) -> RobotTerms:
+        if check:
+            q, v = self.check_state(q, v)
+        q, v = np.asarray(q), np.asarray(v)
         J, Jdot, position, rotation = self.task_kinematics(q, v)
         model, data = self.model, self.data
         M = pin.crba(model, data, q).copy()
@@ -449,7 +453,13 @@ class RobotModel:
         )
 
     def h(
-        self, q: npt.ArrayLike, v: npt.ArrayLike, w: npt.ArrayLike, a: npt.ArrayLike
+        self,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        w: npt.ArrayLike,
+        a: npt.ArrayLike,
+        *,
+        check: bool = True,
     ) -> np.ndarray:
         """``M(q) a + C(q, v) w + G(q)``: the robot function of Eq. (27) for ``w = qr'``,
         ``a = qr''``, with two RNEA passes and no matrix formed.
@@ -459,13 +469,20 @@ class RobotModel:
         ``s = (v + w) / 2``, ``d = (v - w) / 2`` (polarization). RNEA gives
         ``rnea(q, s, a) = M a + Gamma(s) + G`` and, without gravity, ``Gamma(d)``.
 
+        Args:
+            q: Configuration ``(nq,)``.
+            v: Joint velocity ``(nv,)``.
+            w: The velocity ``C`` multiplies ``(nv,)`` (``qr'``).
+            a: The acceleration ``M`` multiplies ``(nv,)`` (``qr''``).
+            check: Check the shapes (``False`` for arrays already checked, in inner loops).
+
         Raises:
             ShapeError: for a wrong shape of an argument.
         """
-        q, v = self.check_state(q, v)
-        return self._h(q, v, vector(w, self.nv, "w"), vector(a, self.nv, "a"))
-
-    def _h(self, q: np.ndarray, v: np.ndarray, w: np.ndarray, a: np.ndarray) -> np.ndarray:
+        if check:
+            q, v = self.check_state(q, v)
+            w, a = vector(w, self.nv, "w"), vector(a, self.nv, "a")
+        q, v, w, a = np.asarray(q), np.asarray(v), np.asarray(w), np.asarray(a)
         s, d = 0.5 * (v + w), 0.5 * (v - w)
         out = pin.rnea(self.model, self.data, q, s, a).copy()
         out -= pin.rnea(self._model_no_g, self._data_no_g, q, d, self._zero_v)

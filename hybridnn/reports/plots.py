@@ -126,10 +126,11 @@ def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
     """Frobenius norms of the network weights over time."""
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, (name, traj) in enumerate(runs.items()):
-        if np.all(np.isnan(traj.weight_norm_W)):
+        d = traj.diagnostics
+        if "weight_norm_W" not in d or np.all(np.isnan(d["weight_norm_W"])):
             continue
-        ax.plot(traj.t, traj.weight_norm_W, color=f"C{i}", label=f"|W| {name}")
-        ax.plot(traj.t, traj.weight_norm_V, "--", color=f"C{i}", label=f"|V| {name}")
+        ax.plot(traj.t, d["weight_norm_W"], color=f"C{i}", label=f"|W| {name}")
+        ax.plot(traj.t, d["weight_norm_V"], "--", color=f"C{i}", label=f"|V| {name}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("Frobenius norm")
     ax.grid(True, alpha=0.4)

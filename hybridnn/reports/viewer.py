@@ -591,12 +591,12 @@ class LiveViewer:
         trace: list[np.ndarray] = []
         robot = scene.robot
 
-        def draw(k: int, t: float, q: np.ndarray, v: np.ndarray, F: float, out: Any) -> None:
+        def draw(k: int, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, out: Any) -> None:
             if time.perf_counter() - self._last < self.period:
                 return
             position = robot.kinematics(q)[0]
             trace.append(position)
-            self.show(q, position, F, force_draw=True)
+            self.show(q, position, float(F[0]), force_draw=True)
             if len(trace) % 10 == 0:
                 scene.draw_trace(self.vis, np.array(trace))
 

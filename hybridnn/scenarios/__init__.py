@@ -1,0 +1,4 @@
+"""The scenario layer: scenario files, their schema, and the paper's cases.
+
+Depends on the model, control and simulation layers.
+"""

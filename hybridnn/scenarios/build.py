@@ -32,7 +32,8 @@ from hybridnn.scenarios.schema import (
     parse_scenario,
     schema_markdown,
 )
-from hybridnn.simulation.loop import Plant, SafetyLimits, simulate
+from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.plant import PinocchioPlant
 from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -154,7 +155,7 @@ class _Planar:
 class BuiltScenario:
     """What :func:`build_scenario` makes: the plant, the controller, the start."""
 
-    plant: Plant
+    plant: PinocchioPlant
     controller: HybridController
     q0: np.ndarray
     scenario: Scenario
@@ -267,7 +268,7 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         payload_mass=f["payload_mass"],
         payload_time=f["payload_time"],
     )
-    return BuiltScenario(Plant(robot, surface, faults), ctrl, q0, scenario)
+    return BuiltScenario(PinocchioPlant(robot, surface, faults), ctrl, q0, scenario)
 
 
 def run_scenario(

@@ -35,7 +35,8 @@ from hybridnn.model.arms import (
     PAPER_LENGTHS,
     two_link_planar,
 )
-from hybridnn.simulation.loop import Mode, Plant, simulate
+from hybridnn.simulation.loop import Mode, simulate
+from hybridnn.simulation.plant import PinocchioPlant
 from hybridnn.simulation.trajectory import Trajectory
 
 WALL_X = 0.61  # [m]
@@ -93,7 +94,7 @@ def start_configuration(x: float = WALL_X, y: float = 0.0) -> np.ndarray:
 
 def build_case(
     name: str, *, start_offset: float = 0.0, period: float = 1e-3, **controller_kwargs: Any
-) -> tuple[Plant, HybridController, np.ndarray]:
+) -> tuple[PinocchioPlant, HybridController, np.ndarray]:
     """The plant, the controller and the start configuration of a paper case.
 
     Args:
@@ -121,7 +122,7 @@ def build_case(
     )
     kwargs.update(controller_kwargs)
     ctrl = HybridController(robot, wall, force, motion, **kwargs)
-    return Plant(robot, wall), ctrl, start_configuration(x0, 0.0)
+    return PinocchioPlant(robot, wall), ctrl, start_configuration(x0, 0.0)
 
 
 def run_case(

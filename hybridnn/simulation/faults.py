@@ -71,13 +71,15 @@ class ForceSensor:
     """Measured force = true force + bias + white noise (one draw per control step)."""
 
     def __init__(self, noise: float, bias: float, seed: int) -> None:
+        """Store the noise [N], the bias [N] and seed the noise."""
         self.noise, self.bias = noise, bias
         self.rng = np.random.default_rng(seed)
 
-    def __call__(self, force: float) -> float:
+    def __call__(self, force: np.ndarray) -> np.ndarray:
+        """The measured force ``(p,)`` [N] for the true one ``(p,)``."""
         if self.noise == 0.0:
             return force + self.bias
-        return force + self.bias + self.noise * float(self.rng.standard_normal())
+        return force + self.bias + self.noise * self.rng.standard_normal(force.shape)
 
 
 NO_FAULTS = Faults()

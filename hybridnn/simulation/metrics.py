@@ -13,6 +13,10 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
 
 
+def _max(x: np.ndarray | None) -> float | None:
+    return float(x.max()) if x is not None and x.size else None
+
+
 def position_error(traj: Trajectory) -> np.ndarray:
     """``|K- (x - xd)|`` per sample [m]: the error in the surface's tangent directions."""
     n = np.asarray(traj.meta["surface"]["normal"], dtype=float)[: traj.x.shape[1]]
@@ -48,7 +52,9 @@ def compute_metrics(
     fe, pe = force_error(traj), position_error(traj)
     win = traj.t >= start
     after = traj.t >= min(transient, start)  # a run shorter than the transient: its window
-    w = np.fmax(traj.weight_norm_W, traj.weight_norm_V)
+    d = traj.diagnostics
+    norms = [d[k] for k in ("weight_norm_W", "weight_norm_V") if k in d]
+    w = np.fmax(*norms) if len(norms) == 2 else np.full(len(traj), np.nan)
     has_net = bool(np.any(np.isfinite(w)))
     return {
         "case": traj.meta.get("case"),
@@ -64,7 +70,7 @@ def compute_metrics(
         "position_error_rms": _rms(pe[win]),
         "torque_peak": float(np.abs(traj.tau).max()) if len(traj) else None,
         "weight_norm_max": float(np.nanmax(w)) if has_net else None,
-        "condition_max": float(traj.condition.max()) if len(traj) else None,
-        "damping_max": float(traj.damping.max()) if len(traj) else None,
+        "condition_max": _max(d.get("condition")),
+        "damping_max": _max(d.get("damping")),
         "wall_time": traj.meta.get("wall_time"),
     }

@@ -1,0 +1,202 @@
+"""What every controller is: a measurement in, a command out, and an adaptive state.
+
+The simulator (:func:`hybridnn.simulation.simulate`), a user's own loop on another
+simulator and a real arm's 1 kHz loop all drive a controller through this interface
+alone:
+
+- :class:`Measurement`: what the controller receives at a control step;
+- :class:`ControlOutput`: what it returns (the fields every controller has, plus
+  :meth:`ControlOutput.diagnostics` for controller-specific per-step values);
+- :class:`Controller`: :meth:`~Controller.step` (sampled use: compute the command, then
+  advance the adaptive state by one control period) and, for continuous-time
+  integration, :meth:`~Controller.evaluate` (the command and the *rate* of the adaptive
+  state, nothing changed), :meth:`~Controller.get_state`, :meth:`~Controller.set_state`
+  and :meth:`~Controller.advance`. The controller owns its adaptive state (network
+  weights, a force integral): an outside integrator reads it, evaluates trial states and
+  hands the combined rate back to :meth:`~Controller.advance`, which applies the
+  state's own constraints (a norm bound, a clamp).
+
+Sign conventions (the same for every controller and plant of the package):
+
+- each contact has a unit normal that points *into* the surface: the direction in
+  which the tool pushes;
+- ``force[i]`` is the compressive contact force along normal ``i`` [N]: positive when the
+  tool presses into the surface, zero in free space (a push-only contact is never
+  negative);
+- ``wrench``, where a 6-axis sensor gives one, is the wrench the tool exerts on the
+  environment at the tool point, in world-aligned axes, force first: ``(fx, fy, fz,
+  mx, my, mz)`` [N, N m]; then ``force[i] = normal_i . wrench[:3]``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from hybridnn._checks import positive, vector
+from hybridnn.exceptions import ShapeError
+
+_EMPTY = np.zeros(0)
+
+
+@dataclass(frozen=True, slots=True)
+class Measurement:
+    """What a controller receives at one control step (see the module's sign conventions).
+
+    Attributes:
+        t: Time [s].
+        q: Measured configuration ``(nq,)``.
+        v: Measured joint velocity ``(nv,)`` [rad/s].
+        force: Compressive contact force along each force direction ``(p,)`` [N].
+        wrench: Contact wrench at the tool ``(6,)`` [N, N m], or None without a 6-axis sensor.
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    force: np.ndarray
+    wrench: np.ndarray | None = None
+
+
+@dataclass(slots=True)
+class ControlOutput:
+    """What one control step computed: the fields every controller has.
+
+    Attributes:
+        tau: Joint torques ``(nv,)`` [N m].
+        force_desired: Desired force along each force direction ``(p,)`` [N].
+        x: Translational task position [m], ``(2,)`` planar or ``(3,)``.
+        x_desired: Its desired value [m].
+        saturated: Whether a torque hit its limit.
+        state_rate: Rate of the controller's adaptive state (see
+            :meth:`Controller.get_state`), empty for a controller without one.
+    """
+
+    tau: np.ndarray
+    force_desired: np.ndarray
+    x: np.ndarray
+    x_desired: np.ndarray
+    saturated: bool = False
+    state_rate: np.ndarray = field(default_factory=lambda: _EMPTY)
+
+    def diagnostics(self) -> dict[str, float | np.ndarray]:
+        """Controller-specific per-step values that a run records (none here)."""
+        return {}
+
+
+class Controller(ABC):
+    """A torque controller for an arm in contact, driven one measurement at a time.
+
+    A subclass calls ``super().__init__`` with its sizes and period and implements
+    :meth:`evaluate`; one with an adaptive state also overrides :meth:`get_state`,
+    :meth:`set_state` (and :meth:`constrain_state` if the state has bounds).
+
+    Attributes:
+        name: A short label for runs and tables.
+        nq: Configuration size.
+        nv: Number of joints.
+        p: Number of force directions.
+        period: Control period [s]: :meth:`step` advances the adaptive state by it.
+        sampled_only: True if the controller keeps a discrete-time state (a filter) that
+            only :meth:`step` updates, so it cannot be integrated in continuous time.
+    """
+
+    name: str = "controller"
+    sampled_only: bool = False
+
+    def __init__(self, nq: int, nv: int, p: int, period: float) -> None:
+        """Store the sizes and the control period.
+
+        Raises:
+            ConfigurationError: for a non-positive period.
+        """
+        self.nq, self.nv, self.p = int(nq), int(nv), int(p)
+        self.period = positive(period, "period")
+
+    # ------------------------------------------------------------------ steps
+    @abstractmethod
+    def evaluate(self, measurement: Measurement) -> ControlOutput:
+        """The command and the adaptive state's rate at the current state; nothing changes."""
+
+    def step(self, measurement: Measurement) -> ControlOutput:
+        """One sampled control step: :meth:`evaluate`, then the state advanced by a period."""
+        out = self.evaluate(measurement)
+        if out.state_rate.size:
+            self.advance(out.state_rate, self.period)
+        return out
+
+    def update(
+        self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike
+    ) -> ControlOutput:
+        """:meth:`step` from plain arrays, checked (the entry point for a user's own loop).
+
+        Args:
+            t: Time [s].
+            q: Measured configuration ``(nq,)``.
+            v: Measured joint velocity ``(nv,)``.
+            force: Measured compressive contact force ``(p,)`` [N] (a scalar if ``p = 1``).
+
+        Raises:
+            ShapeError: for inputs of the wrong shape or with NaN.
+        """
+        return self.step(self.measurement(t, q, v, force))
+
+    def measurement(
+        self,
+        t: float,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        force: npt.ArrayLike,
+        wrench: npt.ArrayLike | None = None,
+    ) -> Measurement:
+        """A checked :class:`Measurement` of this controller's sizes.
+
+        Raises:
+            ShapeError: for inputs of the wrong shape, with NaN, or a non-finite time.
+        """
+        t = float(t)
+        if not math.isfinite(t):
+            raise ShapeError(f"time must be finite, got {t!r}")
+        w = None if wrench is None else vector(wrench, 6, "wrench")
+        return Measurement(
+            t,
+            vector(q, self.nq, "q"),
+            vector(v, self.nv, "v"),
+            vector(force, self.p, "force"),
+            w,
+        )
+
+    def reset(self) -> None:
+        """Back to the initial adaptive state (nothing to do without one)."""
+
+    # ------------------------------------------------------------------ adaptive state
+    def get_state(self) -> np.ndarray:
+        """A copy of the adaptive state as a flat vector (empty without one)."""
+        return _EMPTY
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Replace the adaptive state by a flat vector of :meth:`get_state`'s size.
+
+        No constraint is applied: an integrator sets trial states with it.
+
+        Raises:
+            ShapeError: for a vector of the wrong size.
+        """
+        if np.asarray(state).size:
+            raise ShapeError(f"{self.name} has no adaptive state, got {np.size(state)} values")
+
+    def constrain_state(self) -> None:
+        """Apply the adaptive state's own constraints (bounds, clamps) after a step."""
+
+    def advance(self, rate: np.ndarray, dt: float) -> None:
+        """The owner's integration step: ``state += dt * rate``, then the constraints."""
+        self.set_state(self.get_state() + dt * rate)
+        self.constrain_state()
+
+    def monitor(self) -> dict[str, float]:
+        """Norms of the adaptive state, recorded each step and bounded by the run's limits."""
+        return {}

@@ -1,0 +1,186 @@
+"""What a plant is, and the built-in one: the true arm pressing a compliant surface.
+
+:class:`Plant` is the interface the simulator drives: the contact (force and tool point)
+at a configuration, the joint accelerations under a torque (the state's derivative, for
+continuous-time integration), one step of its own integrator (for sampled control), and
+its force sensor. The state ``(q, q')`` is the simulator's; a plant is a function of it.
+
+:class:`PinocchioPlant` integrates ``M q'' + C q' + G = tau - J^T Fbar`` (Eq. 1-2) with
+Pinocchio's forward dynamics (ABA) and classical fourth-order Runge-Kutta, against a
+unilateral compliant plane (Eq. 5), with the faults of :mod:`hybridnn.simulation.faults`.
+Force signs follow :mod:`hybridnn.control.interface`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.simulation.faults import NO_FAULTS, Faults
+
+#: A force sensor: true compressive force ``(p,)`` -> measured force ``(p,)`` [N].
+Sensor = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True, slots=True)
+class Contact:
+    """The contact at one configuration and time.
+
+    Attributes:
+        force: True compressive force along each force direction ``(p,)`` [N].
+        position: Tool point in the world ``(3,)`` [m].
+        jacobian: Linear tool Jacobian ``(3, nv)``, if the plant computed it (reused by
+            :meth:`Plant.acceleration` at the same state).
+    """
+
+    force: np.ndarray
+    position: np.ndarray
+    jacobian: np.ndarray | None = None
+
+
+class Plant(ABC):
+    """A simulated arm in contact, seen by the simulator through these methods only.
+
+    Attributes:
+        robot: The arm's model (sizes, configuration manifold; the viewer's visuals).
+        p: Number of force directions.
+    """
+
+    robot: RobotModel
+    p: int = 1
+
+    @abstractmethod
+    def contact(self, q: np.ndarray, t: float) -> Contact:
+        """The true contact at configuration ``q`` and time ``t`` [s]."""
+
+    @abstractmethod
+    def acceleration(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, contact: Contact
+    ) -> np.ndarray:
+        """Joint accelerations ``q''`` under torques ``tau`` with ``contact`` at ``(q, t)``."""
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``q (+) dq`` on the configuration manifold."""
+        return self.robot.integrate(q, dq)
+
+    def step(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        t: float,
+        dt: float,
+        contact: Contact | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One step of ``dt`` [s] under a constant torque (classical RK4 by default).
+
+        Args:
+            q: Configuration at ``t``.
+            v: Joint velocity at ``t``.
+            tau: Torques held over the step [N m].
+            t: Time at the start of the step [s].
+            dt: Step [s].
+            contact: :meth:`contact` at ``(q, t)`` if already known.
+
+        Returns:
+            ``(q, v)`` at ``t + dt``.
+        """
+        integ = self.integrate
+
+        def accel(qs: np.ndarray, vs: np.ndarray, ts: float) -> np.ndarray:
+            return self.acceleration(qs, vs, tau, ts, self.contact(qs, ts))
+
+        c1 = contact if contact is not None else self.contact(q, t)
+        a1 = self.acceleration(q, v, tau, t, c1)
+        v2 = v + 0.5 * dt * a1
+        a2 = accel(integ(q, 0.5 * dt * v), v2, t + 0.5 * dt)
+        v3 = v + 0.5 * dt * a2
+        a3 = accel(integ(q, 0.5 * dt * v2), v3, t + 0.5 * dt)
+        v4 = v + dt * a3
+        a4 = accel(integ(q, dt * v3), v4, t + dt)
+        q_next = integ(q, dt / 6 * (v + 2 * v2 + 2 * v3 + v4))
+        return q_next, v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+
+    def sensor(self) -> Sensor:
+        """A fresh force sensor for one run (a perfect one by default)."""
+        return _perfect
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-able description stored with a run (the surface, for viewers and metrics)."""
+        return {}
+
+
+def _perfect(force: np.ndarray) -> np.ndarray:
+    return force
+
+
+class PinocchioPlant(Plant):
+    """The true arm (Pinocchio, ABA) in contact with a compliant plane, with optional faults.
+
+    Args:
+        robot: The true arm.
+        surface: The true surface.
+        faults: Contact loss, a finite surface, a payload, sensor noise and bias.
+    """
+
+    def __init__(
+        self, robot: RobotModel, surface: PlaneSurface, faults: Faults = NO_FAULTS
+    ) -> None:
+        self.robot = robot
+        self.surface = surface
+        self.faults = faults
+        self.p = surface.p
+        self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._payload: pin.Model | None = None
+        if faults.payload_mass > 0.0:
+            # The same arm with a point mass at the tool: its own model and data.
+            model = robot.model.copy()
+            frame = model.frames[robot.frame_id]
+            parent = frame.parentJoint if hasattr(frame, "parentJoint") else frame.parent
+            model.inertias[parent] = model.inertias[parent] + pin.Inertia(
+                faults.payload_mass, frame.placement.translation, np.zeros((3, 3))
+            )
+            self._payload = model
+            self._payload_data = model.createData()
+
+    def contact(self, q: np.ndarray, t: float) -> Contact:
+        """Force, tool point and linear tool Jacobian: one kinematic pass."""
+        r = self.robot
+        J = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)[:3]
+        position = r.data.oMf[r.frame_id].translation.copy()
+        s = self.surface
+        depth = s.penetration(position) - self.faults.surface_offset(t)
+        half = self.faults.surface_half_size
+        if half is not None:
+            along = position - s.point - (s.normal @ (position - s.point)) * s.normal
+            if np.abs(along).max() > half:  # off the edge of the square surface
+                depth = 0.0
+        return Contact(np.array([s.stiffness * max(depth, 0.0)]), position, J)
+
+    def acceleration(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, contact: Contact
+    ) -> np.ndarray:
+        """``q''`` from ABA with the surface's reaction ``J^T (n F)`` (Eq. 2)."""
+        J = contact.jacobian
+        if J is None:
+            J = self.contact(q, t).jacobian
+        assert J is not None  # this plant's contacts always carry it
+        tau_e = J.T @ (self.surface.normal * contact.force[0])  # the surface pushes back
+        if self._payload is not None and t >= self.faults.payload_time:
+            return pin.aba(self._payload, self._payload_data, q, v, tau - tau_e).copy()
+        return self.robot.forward_dynamics(q, v, tau - tau_e)
+
+    def sensor(self) -> Sensor:
+        """The faults' force sensor (noise and bias), freshly seeded."""
+        return self.faults.sensor()
+
+    def describe(self) -> dict[str, Any]:
+        """The surface."""
+        return {"surface": self.surface.to_dict()}

@@ -95,7 +95,6 @@ def simulate(
             controller that differ from the plant's.
         ShapeError: for a wrong shape of ``q0`` or ``v0``.
     """
-    robot = plant.robot
     duration = positive(duration, "duration")
     dt = positive(dt, "dt")
     if mode not in MODES:
@@ -111,13 +110,13 @@ def simulate(
             f"control_period must be a multiple of dt, got {control_period!r} and {dt!r}"
         )
     sizes = (controller.nq, controller.nv, controller.p)
-    if sizes != (robot.nq, robot.nv, plant.p):
+    if sizes != (plant.nq, plant.nv, plant.p):
         raise ConfigurationError(
             f"controller sizes (nq, nv, p) = {sizes} differ from the plant's "
-            f"{(robot.nq, robot.nv, plant.p)}"
+            f"{(plant.nq, plant.nv, plant.p)}"
         )
-    q = vector(q0, robot.nq, "q0")
-    v = np.zeros(robot.nv) if v0 is None else vector(v0, robot.nv, "v0")
+    q = vector(q0, plant.nq, "q0")
+    v = np.zeros(plant.nv) if v0 is None else vector(v0, plant.nv, "v0")
     limits = limits or SafetyLimits()
     if mode == "continuous" and controller.sampled_only:
         raise ConfigurationError(
@@ -172,7 +171,7 @@ def simulate(
     finally:
         if bar is not None:
             bar.close()
-    traj = log_.trajectory(steps, robot.nq, robot.nv, plant.p)
+    traj = log_.trajectory(steps, plant.nq, plant.nv, plant.p)
     traj.meta.update(meta or {})
     traj.meta.update(plant.describe())
     traj.meta.update(
@@ -183,7 +182,6 @@ def simulate(
         control_period=period,
         mode=mode,
         compensator=controller.name,
-        robot=robot.spec() if robot.source is not None else None,
         wall_time=time.perf_counter() - wall,
     )
     return traj

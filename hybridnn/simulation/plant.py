@@ -48,12 +48,18 @@ class Contact:
 class Plant(ABC):
     """A simulated arm in contact, seen by the simulator through these methods only.
 
+    A subclass sets the sizes and implements :meth:`contact` and :meth:`acceleration`;
+    it may override :meth:`step` with its own integrator, :meth:`integrate` for joints
+    whose configuration is not a plain vector, :meth:`sensor` and :meth:`describe`.
+
     Attributes:
-        robot: The arm's model (sizes, configuration manifold; the viewer's visuals).
+        nq: Configuration size.
+        nv: Number of joints.
         p: Number of force directions.
     """
 
-    robot: RobotModel
+    nq: int
+    nv: int
     p: int = 1
 
     @abstractmethod
@@ -67,8 +73,8 @@ class Plant(ABC):
         """Joint accelerations ``q''`` under torques ``tau`` with ``contact`` at ``(q, t)``."""
 
     def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """``q (+) dq`` on the configuration manifold."""
-        return self.robot.integrate(q, dq)
+        """``q (+) dq`` on the configuration manifold (a plain sum by default)."""
+        return q + dq
 
     def step(
         self,
@@ -113,7 +119,8 @@ class Plant(ABC):
         return _perfect
 
     def describe(self) -> dict[str, Any]:
-        """JSON-able description stored with a run (the surface, for viewers and metrics)."""
+        """JSON-able description stored with a run: ``robot`` (a :meth:`RobotModel.spec`)
+        and ``surface`` where the plant has them, for viewers and metrics."""
         return {}
 
 
@@ -136,7 +143,7 @@ class PinocchioPlant(Plant):
         self.robot = robot
         self.surface = surface
         self.faults = faults
-        self.p = surface.p
+        self.nq, self.nv, self.p = robot.nq, robot.nv, surface.p
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._payload: pin.Model | None = None
         if faults.payload_mass > 0.0:
@@ -177,10 +184,15 @@ class PinocchioPlant(Plant):
             return pin.aba(self._payload, self._payload_data, q, v, tau - tau_e).copy()
         return self.robot.forward_dynamics(q, v, tau - tau_e)
 
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``q (+) dq`` on the arm's configuration manifold (Pinocchio)."""
+        return self.robot.integrate(q, dq)
+
     def sensor(self) -> Sensor:
         """The faults' force sensor (noise and bias), freshly seeded."""
         return self.faults.sensor()
 
     def describe(self) -> dict[str, Any]:
-        """The surface."""
-        return {"surface": self.surface.to_dict()}
+        """The arm's spec (if it has a source) and the surface."""
+        robot = self.robot.spec() if self.robot.source is not None else None
+        return {"robot": robot, "surface": self.surface.to_dict()}

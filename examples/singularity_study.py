@@ -66,7 +66,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
     axes[0].semilogy(traj.t, traj.diagnostics["condition"], label="condition of J")
-    axes[0].semilogy(traj.t, np.maximum(traj.diagnostics["damping"], 1e-6), label="damping mu (floor 1e-6)")
+    axes[0].semilogy(
+        traj.t, np.maximum(traj.diagnostics["damping"], 1e-6), label="damping mu (floor 1e-6)"
+    )
     axes[0].legend(loc="upper left")
     axes[1].semilogy(traj.t, np.maximum(fe, 1e-14), color="C3")
     axes[1].set_ylabel("|F - Fd| [N]")

@@ -5,11 +5,10 @@ Hybrid Force/Position Control for Robot Manipulators", IJPEM 12(3), 2011, on
 Pinocchio models of any URDF.
 """
 
-from hybridnn.model.closed_form import TwoLinkClosedForm
-from hybridnn.model.surface import PlaneSurface
 from hybridnn.control.hybrid import HybridController, HybridOutput
 from hybridnn.control.impedance import ImpedanceController
-from hybridnn.control.interface import ControlOutput, Controller, Measurement
+from hybridnn.control.interface import Controller, ControlOutput, Measurement
+from hybridnn.control.network import Network
 from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.exceptions import (
     ConfigurationError,
@@ -21,12 +20,20 @@ from hybridnn.exceptions import (
     ShapeError,
     UnknownRobotError,
 )
+from hybridnn.model.arms import (
+    perturb_urdf,
+    perturbed,
+    planar_chain,
+    three_link_planar,
+    two_link_planar,
+)
+from hybridnn.model.closed_form import TwoLinkClosedForm
 from hybridnn.model.ik import UnreachableStartError
-from hybridnn.simulation.faults import Faults
-from hybridnn.control.network import Network
-from hybridnn.model.robot import RobotModel, RobotTerms
-from hybridnn.model.arms import perturb_urdf, perturbed, planar_chain, three_link_planar, two_link_planar
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.terms import RobotTerms
 from hybridnn.scenarios.build import load_scenario, run_scenario
+from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
 from hybridnn.simulation.trajectory import Trajectory

@@ -99,7 +99,9 @@ def test_trajectory_round_trip(tmp_path) -> None:
     path = traj.save(tmp_path / "run.npz")
     back = Trajectory.load(path)
     np.testing.assert_array_equal(back.force, traj.force)
-    np.testing.assert_array_equal(back.diagnostics["weight_norm_W"], traj.diagnostics["weight_norm_W"])
+    np.testing.assert_array_equal(
+        back.diagnostics["weight_norm_W"], traj.diagnostics["weight_norm_W"]
+    )
     assert set(back.diagnostics) == set(traj.diagnostics) >= {"r", "condition", "weight_norm_V"}
     assert back.meta["case"] == "nn" and back.meta["robot"]["frame"] == "tool"
 

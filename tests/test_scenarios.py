@@ -11,7 +11,13 @@ from hybridnn import ScenarioError
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.model.ik import UnreachableStartError, solve_start
 from hybridnn.simulation.metrics import compute_metrics
-from hybridnn.scenarios.build import SCHEMA, build_scenario, load_scenario, parse_scenario, run_scenario
+from hybridnn.scenarios.build import (
+    SCHEMA,
+    build_scenario,
+    load_scenario,
+    parse_scenario,
+    run_scenario,
+)
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -256,7 +262,9 @@ def test_pose_qr_ddot_against_finite_differences() -> None:
 
     def out(s: float):
         q = q0 + s * v0
-        return ctrl.evaluate(ctrl.measurement(0.5 + s, q, v0, [surface.force(ur5.kinematics(q)[0])]))
+        return ctrl.evaluate(
+            ctrl.measurement(0.5 + s, q, v0, [surface.force(ur5.kinematics(q)[0])])
+        )
 
     h = 1e-6
     mid, plus, minus = out(0.0), out(h), out(-h)

@@ -53,8 +53,8 @@ def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from hybridnn.reports.plots import standard_figures
-    from hybridnn.studies.reproduce import summary_table, write_run
     from hybridnn.scenarios.build import build_scenario, load_scenario, run_scenario
+    from hybridnn.studies.reproduce import summary_table, write_run
 
     scenario = load_scenario(args.scenario, args.set)
     out = Path(args.out or Path("out") / Path(args.scenario).stem)
@@ -92,8 +92,8 @@ def _view(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from hybridnn.exceptions import HybridNNError
-    from hybridnn.simulation.trajectory import Trajectory
     from hybridnn.reports.viewer import export_html
+    from hybridnn.simulation.trajectory import Trajectory
 
     src = Path(args.run)
     path = src / "trajectory.npz" if src.is_dir() else src
@@ -140,8 +140,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from hybridnn.studies.compare import CONTROLLERS, compare, compare_table
     from hybridnn.scenarios.build import load_scenario
+    from hybridnn.studies.compare import CONTROLLERS, compare, compare_table
 
     names = args.controllers.split(",") if args.controllers else list(CONTROLLERS)
     scenario = load_scenario(args.scenario, args.set)

@@ -15,12 +15,13 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive, vector
-from hybridnn.model.surface import PlaneSurface
 from hybridnn.control.hybrid import DynamicsModel
-from hybridnn.control.interface import ControlOutput, Controller, Measurement
+from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.references import Profile, Reference
-from hybridnn.model.robot import RobotModel, RobotTerms
+from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import orientation_error
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.terms import RobotTerms
 
 
 @dataclass(frozen=True)

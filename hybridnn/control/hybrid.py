@@ -25,15 +25,20 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import gain_matrix, positive, vector
-from hybridnn.model.surface import PlaneSurface
-from hybridnn.control.decomposition import Damping, force_projectors, reference_motion, task_projection
-from hybridnn.exceptions import ConfigurationError, ShapeError
+from hybridnn.control.decomposition import (
+    Damping,
+    force_projectors,
+    reference_motion,
+    task_projection,
+)
+from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.network import Network
 from hybridnn.control.references import Profile
-from hybridnn.model.robot import RobotModel, RobotTerms
+from hybridnn.exceptions import ConfigurationError, ShapeError
+from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import orientation_error
-
-from hybridnn.control.interface import ControlOutput, Controller, Measurement
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.terms import RobotTerms
 
 Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
 COMPENSATORS: tuple[str, ...] = ("known", "nominal", "nn", "nominal-nn")

@@ -170,7 +170,7 @@ class Controller(ABC):
             w,
         )
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - optional hook, a no-op without adaptive state
         """Back to the initial adaptive state (nothing to do without one)."""
 
     # ------------------------------------------------------------------ adaptive state
@@ -189,7 +189,7 @@ class Controller(ABC):
         if np.asarray(state).size:
             raise ShapeError(f"{self.name} has no adaptive state, got {np.size(state)} values")
 
-    def constrain_state(self) -> None:
+    def constrain_state(self) -> None:  # noqa: B027 - optional hook
         """Apply the adaptive state's own constraints (bounds, clamps) after a step."""
 
     def advance(self, rate: np.ndarray, dt: float) -> None:

@@ -22,7 +22,8 @@ from lxml import etree
 
 from hybridnn._checks import positive
 from hybridnn.exceptions import ConfigurationError, RobotLoadError
-from hybridnn.model.robot import RobotModel, Task
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.terms import Task
 
 #: The paper's arm (Sec. 5): masses [kg], lengths [m], gravity [m/s^2].
 PAPER_MASSES = (15.61, 11.36)

@@ -13,8 +13,8 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive, vector
-from hybridnn.model.robot import RobotTerms
 from hybridnn.model.arms import PAPER_GRAVITY, PAPER_LENGTHS, PAPER_MASSES
+from hybridnn.model.terms import RobotTerms
 
 
 @dataclass(frozen=True)

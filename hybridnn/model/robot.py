@@ -9,14 +9,10 @@ Pinocchio's own algorithms, evaluated once per state by :meth:`RobotModel.terms`
 
 from __future__ import annotations
 
-import contextlib
-import logging
 import os
-import tempfile
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -26,107 +22,16 @@ from hybridnn._checks import vector
 from hybridnn.exceptions import (
     ConfigurationError,
     InvalidFrameError,
-    InvalidJointError,
     RobotLoadError,
-    UnknownRobotError,
 )
-
-log = logging.getLogger(__name__)
-
-Task = Literal["planar", "position", "pose"]
-#: Task dimension ``m`` of each task: planar (x, y), 3-D position, 6-D pose.
-TASK_DIMS: dict[str, int] = {"planar": 2, "position": 3, "pose": 6}
-
-
-@dataclass(frozen=True)
-class RobotSource:
-    """Where a model came from, enough to build it again (for viewers and saved runs).
-
-    Attributes:
-        kind: ``"urdf"`` (a file path), ``"xml"`` (URDF text) or ``"example-robot-data"``.
-        value: The path, the URDF text or the example-robot-data name.
-        package_dirs: Folders searched for ``package://`` mesh paths.
-    """
-
-    kind: Literal["urdf", "xml", "example-robot-data"]
-    value: str
-    package_dirs: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class RobotTerms:
-    """The arm's model at one state ``(q, q')`` (Eq. 1-4).
-
-    Attributes:
-        q: Joint configuration, shape ``(nq,)``.
-        v: Joint velocity ``q'``, shape ``(nv,)``.
-        M: Inertia matrix, ``(nv, nv)``, symmetric positive definite (Property 1).
-        C: Coriolis matrix ``V_m`` with ``M' - 2 C`` skew-symmetric (Property 2).
-        G: Generalised gravity ``G(q)``, ``(nv,)``.
-        J: Task Jacobian, ``(m, nv)``: linear rows (world-aligned) then angular rows.
-        Jdot: Its time derivative ``J'``, ``(m, nv)``.
-        position: Tool point in the world frame [m], ``(3,)``.
-        rotation: Tool orientation in the world frame, ``(3, 3)``.
-        x: Translational task coordinates [m]: ``(2,)`` planar, else ``(3,)``.
-    """
-
-    q: np.ndarray
-    v: np.ndarray
-    M: np.ndarray
-    C: np.ndarray
-    G: np.ndarray
-    J: np.ndarray
-    Jdot: np.ndarray
-    position: np.ndarray
-    rotation: np.ndarray
-    x: np.ndarray
-
-    @property
-    def xdot(self) -> np.ndarray:
-        """Task velocity ``x' = J q'`` (Eq. 4), linear rows then angular rows."""
-        return self.J @ self.v
-
-
-@contextlib.contextmanager
-def _captured_stderr() -> Iterator[list[str]]:
-    """Capture what C++ code writes to file descriptor 2 (the URDF parser reports there)."""
-    out: list[str] = []
-    try:
-        fd = os.dup(2)
-    except OSError:  # no real stderr (embedded interpreters): capture nothing
-        yield out
-        return
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        os.dup2(tmp.fileno(), 2)
-        try:
-            yield out
-        finally:
-            os.dup2(fd, 2)
-            os.close(fd)
-            tmp.seek(0)
-            out.append(tmp.read().decode(errors="replace").strip())
-
-
-def _parse_urdf(kind: str, value: str, label: str) -> pin.Model:
-    with _captured_stderr() as err:
-        try:
-            model = (
-                pin.buildModelFromUrdf(value) if kind == "urdf" else pin.buildModelFromXML(value)
-            )
-        except (ValueError, RuntimeError) as exc:
-            failure: Exception | None = exc
-        else:
-            failure = None
-    if failure is not None:
-        detail = "; ".join(s for s in (*err, str(failure)) if s)
-        raise RobotLoadError(f"cannot parse URDF {label}: {detail}") from failure
-    return model
-
-
-def _erd_robots() -> dict[str, Any]:
-    from example_robot_data.robots_loader import ROBOTS
-
-    return dict(ROBOTS)
+from hybridnn.model.terms import TASK_DIMS, RobotTerms, Task
+from hybridnn.model.urdf import (
+    LoadedURDF,
+    RobotSource,
+    load_urdf,
+    lock_joints,
+    reduce_configuration,
+)
 
 
 class RobotModel:
@@ -178,22 +83,9 @@ class RobotModel:
         self.source = source
         self.locked_joints = tuple(locked_joints)
         self.full_model = model
-        if self.locked_joints:
-            joint_names = list(model.names)[1:]
-            ids = []
-            for name in self.locked_joints:
-                if not model.existJointName(name):
-                    raise InvalidJointError(name, joint_names)
-                ids.append(model.getJointId(name))
-            q_ref = (
-                pin.neutral(model)
-                if locked_configuration is None
-                else vector(locked_configuration, model.nq, "locked_configuration")
-            )
-            self.locked_configuration = q_ref
-            model = pin.buildReducedModel(model, ids, q_ref)
-        else:
-            self.locked_configuration = pin.neutral(model)
+        model, self.locked_configuration = lock_joints(
+            model, self.locked_joints, locked_configuration
+        )
         if model.nv == 0:
             raise RobotLoadError("the model has no movable joints (nv = 0): nothing to control")
         if gravity is not None:
@@ -221,6 +113,18 @@ class RobotModel:
 
     # ------------------------------------------------------------------ builders
     @classmethod
+    def from_loaded(
+        cls, loaded: LoadedURDF, frame: str | None, task: Task = "position", **kwargs: Any
+    ) -> RobotModel:
+        """Wrap a parsed URDF (frame: its last frame if None); see :class:`RobotModel`."""
+        model = loaded.model
+        frame = model.frames[len(model.frames) - 1].name if frame is None else frame
+        robot = cls(model, frame, task, source=loaded.source, **kwargs)
+        if loaded.reference is not None and loaded.reference.shape == (model.nq,):
+            robot.reference_configuration = robot.reduce_configuration(loaded.reference)
+        return robot
+
+    @classmethod
     def from_urdf(
         cls,
         path: str | os.PathLike[str],
@@ -230,18 +134,14 @@ class RobotModel:
         package_dirs: Sequence[str] = (),
         **kwargs: Any,
     ) -> RobotModel:
-        """Load a URDF file.
+        """Load a URDF file (meshes found in ``package_dirs``, else beside the file).
 
         Raises:
             RobotLoadError: if the file is missing or does not parse (with the parser's detail).
         """
-        p = Path(path).expanduser()
-        if not p.is_file():
-            raise RobotLoadError(f"URDF file not found: {p}")
-        model = _parse_urdf("urdf", str(p), str(p))
-        dirs = tuple(package_dirs) or (str(p.parent),)
-        src = RobotSource("urdf", str(p.resolve()), dirs)
-        return cls(model, frame, task, source=src, **kwargs)
+        return cls.from_loaded(
+            load_urdf("urdf", os.fspath(path), package_dirs), frame, task, **kwargs
+        )
 
     @classmethod
     def from_urdf_string(
@@ -256,20 +156,17 @@ class RobotModel:
         """Load URDF text.
 
         Raises:
-            RobotLoadError: if the text does not parse (with the parser's detail).
+            RobotLoadError: if the text is empty or does not parse (with the parser's detail).
         """
-        if not isinstance(xml, str) or not xml.strip():
-            raise RobotLoadError("URDF text is empty")
-        model = _parse_urdf("xml", xml, "string")
-        return cls(
-            model, frame, task, source=RobotSource("xml", xml, tuple(package_dirs)), **kwargs
-        )
+        return cls.from_loaded(load_urdf("xml", xml, package_dirs), frame, task, **kwargs)
 
     @classmethod
     def from_example_robot_data(
         cls, name: str, frame: str | None = None, task: Task = "position", **kwargs: Any
     ) -> RobotModel:
         """Load an arm shipped by example-robot-data (``panda``, ``ur5``, ``xarm7``, ...).
+
+        Its reference posture becomes :attr:`reference_configuration`.
 
         Args:
             name: The example-robot-data name.
@@ -280,22 +177,7 @@ class RobotModel:
         Raises:
             UnknownRobotError: for a name example-robot-data does not have (lists them).
         """
-        robots = _erd_robots()
-        if name not in robots:
-            raise UnknownRobotError(name, robots)
-        loader = robots[name]()
-        urdf_path = loader.df_path
-        # Meshes are "package://example-robot-data/robots/...": the package folder's parent.
-        package_dirs = (str(Path(loader.model_path).resolve().parent.parent),)
-        model = _parse_urdf("urdf", urdf_path, urdf_path)
-        if frame is None:
-            frame = model.frames[len(model.frames) - 1].name
-        src = RobotSource("example-robot-data", name, package_dirs)
-        robot = cls(model, frame, task, source=src, **kwargs)
-        q0 = np.asarray(loader.robot.q0, dtype=float)
-        if q0.shape == (model.nq,):
-            robot.reference_configuration = robot.reduce_configuration(q0)
-        return robot
+        return cls.from_loaded(load_urdf("example-robot-data", name), frame, task, **kwargs)
 
     def spec(self) -> dict[str, Any]:
         """A JSON-able description from which :meth:`from_spec` rebuilds this arm."""
@@ -314,34 +196,26 @@ class RobotModel:
 
     @classmethod
     def from_spec(cls, spec: dict[str, Any]) -> RobotModel:
-        """Rebuild an arm from :meth:`spec`."""
-        kw = {
-            "gravity": spec["gravity"],
-            "locked_joints": spec.get("locked_joints", ()),
-            "locked_configuration": spec.get("locked_configuration"),
-        }
-        kind = spec["kind"]
-        if kind == "urdf":
-            return cls.from_urdf(
-                spec["value"], spec["frame"], spec["task"], package_dirs=spec["package_dirs"], **kw
-            )
-        if kind == "xml":
-            return cls.from_urdf_string(
-                spec["value"], spec["frame"], spec["task"], package_dirs=spec["package_dirs"], **kw
-            )
-        if kind == "example-robot-data":
-            return cls.from_example_robot_data(spec["value"], spec["frame"], spec["task"], **kw)
-        raise RobotLoadError(f"unknown robot source kind {kind!r}")
+        """Rebuild an arm from :meth:`spec`.
+
+        Raises:
+            RobotLoadError: if its source is gone or of an unknown kind.
+        """
+        loaded = load_urdf(spec["kind"], spec["value"], spec.get("package_dirs", ()))
+        return cls.from_loaded(
+            loaded,
+            spec["frame"],
+            spec["task"],
+            gravity=spec["gravity"],
+            locked_joints=spec.get("locked_joints", ()),
+            locked_configuration=spec.get("locked_configuration"),
+        )
 
     def urdf_text(self) -> str:
         """The URDF text this arm was built from."""
         if self.source is None:
             raise ConfigurationError("this RobotModel was built from a pin.Model: no URDF")
-        if self.source.kind == "xml":
-            return self.source.value
-        if self.source.kind == "urdf":
-            return Path(self.source.value).read_text()
-        return Path(_erd_robots()[self.source.value]().df_path).read_text()
+        return self.source.urdf_text()
 
     def with_urdf(self, xml: str) -> RobotModel:
         """The same frame, task, gravity and locked joints on another URDF text."""
@@ -398,14 +272,7 @@ class RobotModel:
 
     def reduce_configuration(self, q_full: npt.ArrayLike) -> np.ndarray:
         """The entries of a full-model configuration that belong to the unlocked joints."""
-        q_full = vector(q_full, self.full_model.nq, "q_full")
-        q = pin.neutral(self.model)
-        for jid in range(1, self.model.njoints):
-            name = self.model.names[jid]
-            full = self.full_model.joints[self.full_model.getJointId(name)]
-            red = self.model.joints[jid]
-            q[red.idx_q : red.idx_q + red.nq] = q_full[full.idx_q : full.idx_q + full.nq]
-        return q
+        return reduce_configuration(self.full_model, self.model, q_full)
 
     def neutral(self) -> np.ndarray:
         """The neutral configuration."""
@@ -502,11 +369,9 @@ class RobotModel:
 
     def kinematics(self, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tool position ``(3,)``, rotation ``(3, 3)`` and task Jacobian ``(m, nv)`` at ``q``."""
-        q = vector(q, self.nq, "q")
-        return self._kinematics(q)
-
-    def _kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        J6 = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, self._ref)
+        J6 = pin.computeFrameJacobian(
+            self.model, self.data, vector(q, self.nq, "q"), self.frame_id, self._ref
+        )
         oMf = self.data.oMf[self.frame_id]
         return oMf.translation.copy(), oMf.rotation.copy(), J6[self._rows].copy()
 
@@ -532,4 +397,4 @@ class RobotModel:
         )
 
 
-__all__ = ["TASK_DIMS", "RobotModel", "RobotSource", "RobotTerms", "Task"]
+__all__ = ["RobotModel"]

@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from hybridnn._checks import positive
 from hybridnn.exceptions import ConfigurationError, ShapeError
-from hybridnn.model.robot import TASK_DIMS
+from hybridnn.model.terms import TASK_DIMS
 
 
 def _vec3(value: npt.ArrayLike, name: str) -> np.ndarray:
@@ -71,12 +71,6 @@ class PlaneSurface:
     def force(self, position: np.ndarray) -> float:
         """Contact force magnitude [N], zero out of contact (Eq. 5, unilateral)."""
         return self.stiffness * max(self.penetration(position), 0.0)
-
-    def force_rate(self, position: np.ndarray, velocity: np.ndarray) -> float:
-        """Time derivative of :meth:`force` [N/s] for a tool velocity [m/s]."""
-        if self.penetration(position) <= 0.0:
-            return 0.0
-        return self.stiffness * float(self.normal @ velocity)
 
     def task_normal(self, task: str) -> np.ndarray:
         """The normal in task coordinates: ``(m,)``, zero in orientation rows.

@@ -14,16 +14,16 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn.model.surface import PlaneSurface
-from hybridnn.control.hybrid import HybridController
 from hybridnn.control.decomposition import Damping
-from hybridnn.exceptions import ScenarioError
-from hybridnn.simulation.faults import Faults
-from hybridnn.model.ik import solve_start
+from hybridnn.control.hybrid import HybridController
 from hybridnn.control.network import Network
 from hybridnn.control.references import Circle, ExponentialApproach, Hold, Line, Profile, Sinusoid
-from hybridnn.model.robot import RobotModel
+from hybridnn.exceptions import ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
+from hybridnn.model.ik import solve_start
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.rotations import tool_axis_rotation
+from hybridnn.model.surface import PlaneSurface
 from hybridnn.scenarios.schema import (
     SCHEMA,
     Scenario,
@@ -32,9 +32,9 @@ from hybridnn.scenarios.schema import (
     parse_scenario,
     schema_markdown,
 )
+from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import PinocchioPlant
-from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.simulation.trajectory import Trajectory
 
 __all__ = [

@@ -25,16 +25,16 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn.model.surface import PlaneSurface
 from hybridnn.control.hybrid import Compensator, HybridController
-from hybridnn.exceptions import ConfigurationError
 from hybridnn.control.references import ExponentialApproach, Sinusoid, constant
+from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.arms import (
     PAPER_INCORRECT_LENGTHS,
     PAPER_INCORRECT_MASSES,
     PAPER_LENGTHS,
     two_link_planar,
 )
+from hybridnn.model.surface import PlaneSurface
 from hybridnn.simulation.loop import Mode, simulate
 from hybridnn.simulation.plant import PinocchioPlant
 from hybridnn.simulation.trajectory import Trajectory

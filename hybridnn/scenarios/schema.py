@@ -19,7 +19,7 @@ import numpy as np
 
 from hybridnn.control.hybrid import COMPENSATORS
 from hybridnn.exceptions import ScenarioError
-from hybridnn.model.robot import TASK_DIMS
+from hybridnn.model.terms import TASK_DIMS
 
 if sys.version_info >= (3, 11):
     import tomllib

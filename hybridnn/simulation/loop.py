@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive, vector
-from hybridnn.control.interface import ControlOutput, Controller, Measurement
+from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.simulation.plant import Contact, Plant
 from hybridnn.simulation.trajectory import Trajectory
@@ -274,8 +274,15 @@ class _Log:
         self.arrays: dict[str, np.ndarray] = {}
         self.diagnostics: dict[str, np.ndarray] = {}
 
-    def _allocate(self, q: np.ndarray, v: np.ndarray, contact: Contact, out: ControlOutput,
-                  diag: dict[str, Any], monitored: dict[str, float]) -> None:
+    def _allocate(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        contact: Contact,
+        out: ControlOutput,
+        diag: dict[str, Any],
+        monitored: dict[str, float],
+    ) -> None:
         n = self.steps
 
         def rows(x: Any, dtype: type = float) -> np.ndarray:

@@ -17,12 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn.exceptions import ConfigurationError
 from hybridnn.control.impedance import ImpedanceController
-from hybridnn.simulation.metrics import compute_metrics, force_error, position_error
 from hybridnn.control.raibert_craig import RaibertCraigController
+from hybridnn.exceptions import ConfigurationError
 from hybridnn.scenarios.build import Scenario, build_scenario, scenario_nominal
 from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.metrics import compute_metrics, force_error, position_error
 from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
 
 CONTROLLERS = ("hybridnn", "hybridnn-continuous", "raibert-craig", "impedance")

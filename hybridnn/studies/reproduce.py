@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from hybridnn.reports import plots
-from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.scenarios.paper import CASES, run_case
+from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
 
 #: The paper's figures: file name, case, plot function (Figs. 3-14).
@@ -56,8 +56,8 @@ def write_run(traj: Trajectory, out_dir: Path, window_start: float | None = None
 
 def _one_case(name: str, out: str, settings: dict[str, Any], viewer: Any = None) -> dict[str, Any]:
     if viewer is not None:
-        from hybridnn.scenarios.paper import build_case
         from hybridnn.reports.viewer import scene_for
+        from hybridnn.scenarios.paper import build_case
 
         plant, ctrl, _ = build_case(name, start_offset=settings.get("start_offset", 0.0))
         duration = settings.get("duration", 15.0)

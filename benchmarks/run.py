@@ -33,10 +33,10 @@ import numpy as np
 import pinocchio as pin
 
 from hybridnn import RobotModel, perturbed, planar_chain, two_link_planar
-from hybridnn.model.surface import PlaneSurface
 from hybridnn.control.hybrid import HybridController
-from hybridnn.scenarios.paper import run_case
 from hybridnn.control.references import Hold, constant
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.scenarios.paper import run_case
 from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.plant import PinocchioPlant
 

@@ -19,8 +19,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hybridnn.simulation.metrics import force_error, position_error  # noqa: E402
 from hybridnn.scenarios.build import parse_scenario, run_scenario  # noqa: E402
+from hybridnn.simulation.metrics import force_error, position_error  # noqa: E402
 
 SCENARIO = {
     "name": "singularity_study",

@@ -13,10 +13,10 @@ from pathlib import Path
 
 from hybridnn.control.cartesian import CartesianGains
 from hybridnn.control.impedance import ImpedanceController
-from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.scenarios.build import build_scenario, load_scenario
 from hybridnn.simulation.loop import simulate
+from hybridnn.simulation.metrics import compute_metrics
 
 SCENARIO = Path(__file__).resolve().parent / "paper_wall.toml"
 RC_GRID = list(

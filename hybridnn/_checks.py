@@ -20,10 +20,10 @@ def vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
     if arr.ndim == 0 and size == 1:
         arr = arr.reshape(1)
     if arr.shape != (size,):
-        raise ShapeError(f"expected {name} of shape ({size},), got {arr.shape}")
+        raise ShapeError(f"expected {name} of shape ({size},), got {arr.shape}", param=name)
     # A finite sum is the cheap common case; only then is each entry looked at.
     if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
-        raise ShapeError(f"{name} has non-finite entries: {arr}")
+        raise ShapeError(f"{name} has non-finite entries: {arr}", param=name)
     return arr
 
 
@@ -36,10 +36,10 @@ def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError) as exc:
-        raise ConfigurationError(f"{name} must be a number, got {value!r}") from exc
+        raise ConfigurationError(f"{name} must be a number, got {value!r}", param=name) from exc
     if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise ConfigurationError(f"{name} must be finite and {bound}, got {value!r}")
+        raise ConfigurationError(f"{name} must be finite and {bound}, got {value!r}", param=name)
     return x
 
 
@@ -59,10 +59,11 @@ def gain_matrix(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
         mat = arr.copy()
     else:
         raise ShapeError(
-            f"expected {name} as a scalar, shape ({size},) or ({size}, {size}), got {arr.shape}"
+            f"expected {name} as a scalar, shape ({size},) or ({size}, {size}), got {arr.shape}",
+            param=name,
         )
     if not np.all(np.isfinite(mat)) or not np.allclose(mat, mat.T):
-        raise ConfigurationError(f"{name} must be finite and symmetric, got {value!r}")
+        raise ConfigurationError(f"{name} must be finite and symmetric, got {value!r}", param=name)
     if np.linalg.eigvalsh(mat).min() <= 0:
-        raise ConfigurationError(f"{name} must be positive definite, got {value!r}")
+        raise ConfigurationError(f"{name} must be positive definite, got {value!r}", param=name)
     return mat

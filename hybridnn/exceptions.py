@@ -56,12 +56,22 @@ class InvalidJointError(HybridNNError, KeyError):
         return str(self.args[0])
 
 
-class ShapeError(HybridNNError, ValueError):
-    """An array argument of the wrong shape."""
-
-
 class ConfigurationError(HybridNNError, ValueError):
-    """A setting outside what is allowed (a negative gain, a zero stiffness, ...)."""
+    """A setting outside what is allowed (a negative gain, a zero stiffness, ...).
+
+    Attributes:
+        param: The name of the offending parameter, where one is to blame (a scenario
+            names its key from it).
+    """
+
+    def __init__(self, message: str, *, param: str | None = None) -> None:
+        """Store the message and the parameter's name."""
+        super().__init__(message)
+        self.param = param
+
+
+class ShapeError(ConfigurationError):
+    """An array argument of the wrong shape or with non-finite entries."""
 
 
 class ScenarioError(ConfigurationError):

@@ -7,12 +7,12 @@ import pinocchio as pin
 import pytest
 
 from hybridnn import ConfigurationError, ShapeError
-from hybridnn.model.surface import PlaneSurface
 from hybridnn.control.hybrid import HybridController
-from hybridnn.simulation.metrics import compute_metrics, force_error
-from hybridnn.scenarios.paper import build_case, run_case, start_configuration
 from hybridnn.control.references import constant
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.scenarios.paper import build_case, run_case, start_configuration
 from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.metrics import compute_metrics, force_error
 from hybridnn.simulation.trajectory import Trajectory
 
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from hybridnn.cli.main import main
-from hybridnn.studies.compare import run_controller, settling_time
 from hybridnn.control.impedance import ImpedanceController
-from hybridnn.simulation.metrics import force_error
 from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.scenarios.build import build_scenario, load_scenario
+from hybridnn.simulation.metrics import force_error
+from hybridnn.studies.compare import run_controller, settling_time
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from hybridnn import RobotModel
-from hybridnn.model.surface import PlaneSurface
-from hybridnn.control.hybrid import HybridController
 from hybridnn.control.decomposition import Damping, force_projectors, task_projection
+from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import ExponentialApproach, Sinusoid
+from hybridnn.model.surface import PlaneSurface
 
 
 def test_projector_identities(three_link: RobotModel) -> None:

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from hybridnn.cli.main import main
-from hybridnn.simulation.metrics import compute_metrics, force_error
 from hybridnn.scenarios.build import parse_scenario, run_scenario
+from hybridnn.simulation.metrics import compute_metrics, force_error
 
 BASE = {
     "duration": 4.0,

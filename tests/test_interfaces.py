@@ -8,8 +8,8 @@ import pytest
 from hybridnn import (
     ConfigurationError,
     Contact,
-    ControlOutput,
     Controller,
+    ControlOutput,
     ImpedanceController,
     Measurement,
     Plant,

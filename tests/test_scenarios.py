@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from hybridnn import ScenarioError
-from hybridnn.model.surface import PlaneSurface
 from hybridnn.model.ik import UnreachableStartError, solve_start
-from hybridnn.simulation.metrics import compute_metrics
+from hybridnn.model.surface import PlaneSurface
 from hybridnn.scenarios.build import (
     SCHEMA,
     build_scenario,
@@ -18,6 +17,7 @@ from hybridnn.scenarios.build import (
     parse_scenario,
     run_scenario,
 )
+from hybridnn.simulation.metrics import compute_metrics
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -125,16 +125,25 @@ def test_every_key_is_honoured(tmp_path) -> None:
             r"\[force\] wanted = 3: unknown key; allowed: desired",
         ),
         (('task = "planar"', 'task = "joint"'), r"\[robot\] task = 'joint': allowed: planar"),
-        (("stiffness = 1e4", "stiffness = -1.0"), r"\[surface\] stiffness = -1.0: must be > 0"),
+        (
+            ("stiffness = 1e4", "stiffness = -1.0"),
+            r"\[surface\] stiffness = -1.0: must be finite and > 0",
+        ),
         (("stiffness = 1e4", 'stiffness = "hard"'), r"stiffness = 'hard': expected a number"),
         (("normal = [2.0, 0.0]", "normal = [0.0, 0.0]"), r"\[surface\] normal .* non-zero"),
         (('compensator = "nominal-nn"', 'compensator = "pid"'), r"compensator = 'pid': allowed"),
-        (("kd = [100.0, 100.0, 100.0]", "kd = -5"), r"\[controller\] kd = -5: must be > 0"),
-        (("lambda = 100.0", "lambda = 0.0"), r"\[controller\] lambda = 0.0: must be > 0"),
+        (
+            ("kd = [100.0, 100.0, 100.0]", "kd = -5"),
+            r"\[controller\] kd = -5: must be finite and > 0",
+        ),
+        (
+            ("lambda = 100.0", "lambda = 0.0"),
+            r"\[controller\] lambda = 0.0: must be finite and > 0",
+        ),
         (("[nullspace]", "[posture]"), r"unknown section \[posture\]; sections: \[simulation\]"),
         (("desired = 20.0", ""), r"\[force\] desired is required"),
         (("speed = 0.1", ""), r"a line needs direction and speed, or end and time"),
-        (("duration = 0.2", "duration = -1"), r"duration = -1: must be > 0"),
+        (("duration = 0.2", "duration = -1"), r"duration = -1: must be finite and > 0"),
         (("q0 = [0.7, -1.0, -1.05]", "q0 = [0.7, nan, 1]"), r"q0 = .*: entries must be finite"),
     ],
 )
@@ -144,7 +153,7 @@ def test_bad_scenarios_name_key_value_and_allowed(tmp_path, patch, message) -> N
     assert old in FULL
     path = _write(tmp_path, FULL.replace(old, new, 1))
     with pytest.raises(ScenarioError, match=message) as info:
-        load_scenario(path)
+        build_scenario(load_scenario(path))  # value ranges: checked by the constructors
     assert str(path) in str(info.value)
 
 
@@ -297,9 +306,54 @@ def test_parse_scenario_dict() -> None:
     assert s["controller"]["compensator"] == "nn" and s["motion"]["type"] == "hold"
 
 
-def test_readme_documents_every_key() -> None:
-    """The README's key table is the one generated from SCHEMA (docs match the code)."""
+def test_docs_document_every_key() -> None:
+    """The docs' key table is the one generated from SCHEMA (docs match the code)."""
     from hybridnn.scenarios.build import schema_markdown
 
-    readme = (EXAMPLES.parent / "README.md").read_text()
-    assert schema_markdown() in readme
+    page = (EXAMPLES.parent / "docs" / "scenario-keys.md").read_text()
+    assert schema_markdown() in page
+
+
+def test_set_option_is_named_in_errors(tmp_path) -> None:
+    """A bad value given with --set names the option, not the file."""
+    path = _write(tmp_path, FULL)
+    with pytest.raises(ScenarioError, match=r"^--set controller.lambda=-1: \[controller\] lambda"):
+        build_scenario(load_scenario(path, ["controller.lambda=-1"]))
+    with pytest.raises(
+        ScenarioError, match=r"^--set network.law=x: \[network\] law = 'x': allowed"
+    ):
+        load_scenario(path, ["network.law=x"])
+    with pytest.raises(ScenarioError, match=r"\[controller\] lambda = 0.0"):  # from the file
+        build_scenario(
+            load_scenario(_write(tmp_path, FULL.replace("lambda = 100.0", "lambda = 0.0")))
+        )
+
+
+def test_defaults_are_the_constructors() -> None:
+    """Scenario defaults that a constructor also has are that constructor's (one source)."""
+    import inspect
+
+    from hybridnn.control.hybrid import HybridController
+    from hybridnn.control.network import LAWS, Network
+    from hybridnn.simulation.loop import MODES, simulate
+
+    ctrl = inspect.signature(HybridController).parameters
+    net = inspect.signature(Network).parameters
+    assert SCHEMA["controller"]["lambda"].default == ctrl["lam"].default
+    assert SCHEMA["controller"]["kd"].default == ctrl["kd"].default
+    assert SCHEMA["network"]["fw"].default == net["Fw"].default
+    assert SCHEMA["network"]["hidden"].default == net["hidden"].default
+    assert (
+        SCHEMA["simulation"]["dt"].default == inspect.signature(simulate).parameters["dt"].default
+    )
+    assert SCHEMA["network"]["law"].choices == LAWS
+    assert SCHEMA["simulation"]["mode"].choices == MODES
+
+
+def test_python_api_refuses_wrong_argument_types(tmp_path) -> None:
+    """load_scenario refuses a string of overrides and a non-path, with the library's error."""
+    path = _write(tmp_path, FULL)
+    with pytest.raises(ScenarioError, match="overrides must be a list of strings"):
+        load_scenario(path, "controller.kd=5")  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match="scenario path must be a str or Path"):
+        load_scenario(3)  # type: ignore[arg-type]

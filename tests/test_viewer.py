@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from hybridnn.cli.main import main
+from hybridnn.reports.viewer import LiveViewer, RunScene, export_html, scene_for
 from hybridnn.scenarios.paper import build_case, run_case
 from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.trajectory import Trajectory
-from hybridnn.reports.viewer import LiveViewer, RunScene, export_html, scene_for
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 

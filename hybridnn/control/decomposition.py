@@ -57,7 +57,7 @@ class Damping:
     max_damping: float = 0.02
 
     def __post_init__(self) -> None:
-        positive(self.threshold, "damping threshold", allow_zero=True)
+        positive(self.threshold, "threshold", allow_zero=True)
         positive(self.max_damping, "max_damping", allow_zero=True)
 
     def mu2(self, smallest_singular_value: float) -> float:

@@ -197,7 +197,9 @@ class HybridController(Controller):
         if torque_limit is not None:
             lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (robot.nv,)).copy()
             if np.any(~np.isfinite(lim)) or np.any(lim <= 0):
-                raise ConfigurationError(f"torque_limit must be > 0, got {torque_limit!r}")
+                raise ConfigurationError(
+                    f"torque_limit must be > 0, got {torque_limit!r}", param="torque_limit"
+                )
             self.torque_limit = lim
         self.force_filter = None if force_filter is None else positive(force_filter, "force_filter")
         self.sampled_only = force_filter is not None  # the filter runs once per period

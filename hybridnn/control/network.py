@@ -114,7 +114,9 @@ class Network:
         )
         for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs), ("hidden", hidden)):
             if int(value) != value or value < 1:
-                raise ConfigurationError(f"{name} must be a positive integer, got {value!r}")
+                raise ConfigurationError(
+                    f"{name} must be a positive integer, got {value!r}", param=name
+                )
         self.n_inputs, self.n_outputs, self.hidden = int(n_inputs), int(n_outputs), int(hidden)
         self.Fw = gain_matrix(Fw, self.hidden + 1, "Fw")
         self.Gv = gain_matrix(Gv, self.n_inputs + 1, "Gv")

@@ -26,9 +26,11 @@ def _vec3(value: npt.ArrayLike, name: str) -> np.ndarray:
     if arr.shape == (2,):
         arr = np.r_[arr, 0.0]
     if arr.shape != (3,):
-        raise ShapeError(f"expected {name} of shape (2,) or (3,), got {np.shape(value)}")
+        raise ShapeError(
+            f"expected {name} of shape (2,) or (3,), got {np.shape(value)}", param=name
+        )
     if not np.all(np.isfinite(arr)):
-        raise ConfigurationError(f"{name} must be finite, got {value!r}")
+        raise ConfigurationError(f"{name} must be finite, got {value!r}", param=name)
     return arr
 
 
@@ -58,7 +60,7 @@ class PlaneSurface:
         n = _vec3(normal, "normal")
         length = float(np.linalg.norm(n))
         if length < 1e-12:
-            raise ConfigurationError(f"normal must be non-zero, got {normal!r}")
+            raise ConfigurationError(f"normal must be non-zero, got {normal!r}", param="normal")
         object.__setattr__(self, "point", _vec3(point, "point"))
         object.__setattr__(self, "normal", n / length)
         object.__setattr__(self, "stiffness", positive(stiffness, "stiffness"))

@@ -14,11 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from hybridnn._checks import positive, vector
 from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.network import Network
 from hybridnn.control.references import Circle, ExponentialApproach, Hold, Line, Profile, Sinusoid
-from hybridnn.exceptions import ScenarioError
+from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
 from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
@@ -27,10 +28,12 @@ from hybridnn.model.surface import PlaneSurface
 from hybridnn.scenarios.schema import (
     SCHEMA,
     Scenario,
+    blame,
     load_scenario,
     parse_override,
     parse_scenario,
     schema_markdown,
+    section_kwargs,
 )
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
@@ -159,24 +162,112 @@ class BuiltScenario:
     controller: HybridController
     q0: np.ndarray
     scenario: Scenario
+    limits: SafetyLimits
 
 
 def build_scenario(scenario: Scenario) -> BuiltScenario:
     """The plant, the controller and the start configuration of a scenario.
 
-    Raises:
-        HybridNNError: for an arm that does not load, an unreachable start, or
-            settings the controller refuses; the message names the scenario file.
-    """
-    robot = scenario_robot(scenario)
-    s = scenario.sections
-    surf = s["surface"]
-    surface = PlaneSurface(surf["point"], surf["normal"], surf["stiffness"])
-    nx = 2 if robot.task == "planar" else 3
-    if robot.task == "planar":
-        surface.task_normal("planar")  # refuses a normal out of the x-y plane
+    Every value is checked by the constructor it feeds; an error names the file (or the
+    ``--set`` option), the section and the key.
 
-    # Start of the path and the start configuration.
+    Raises:
+        ScenarioError: for a value a constructor refuses, an arm that does not load, or
+            an unreachable start.
+    """
+    s = scenario.sections
+    with blame(scenario, "", "simulation"):
+        positive(scenario.duration, "duration")
+        positive(s["simulation"]["dt"], "dt")
+        limits = SafetyLimits(**section_kwargs(scenario, "simulation", exclude=_LOOP_KEYS))
+    with blame(scenario, "robot"):
+        robot = scenario_robot(scenario)
+    with blame(scenario, "surface"):
+        surface = PlaneSurface(
+            s["surface"]["point"], s["surface"]["normal"], s["surface"]["stiffness"]
+        )
+        nx = 2 if robot.task == "planar" else 3
+        if robot.task == "planar":
+            surface.task_normal("planar")  # refuses a normal out of the x-y plane
+    with blame(scenario, "faults"):
+        positive(s["faults"]["start_offset"], "start_offset", allow_zero=True)
+        faults = Faults(**section_kwargs(scenario, "faults", exclude=("start_offset",)))
+    with blame(scenario, "robot", "motion", "faults"):
+        q0, start, Rd = _start(scenario, robot, surface, nx)
+    with blame(scenario, "motion"):
+        motion = motion_profile(s["motion"], start, surface, nx)
+    with blame(scenario, "force"):
+        force = Sinusoid(**section_kwargs(scenario, "force"))
+    c = s["controller"]
+    with blame(scenario, "controller"):
+        positive(c["mass_scale"], "mass_scale")
+        positive(c["stiffness_scale"], "stiffness_scale")
+        nominal = None
+        if c["compensator"] in ("nominal", "nominal-nn"):
+            nominal = scenario_nominal(scenario, robot)
+        kd = c["kd"]
+        if c["kd_inertia"] is not None:
+            kd = positive(c["kd_inertia"], "kd_inertia") * robot.terms(q0, np.zeros(robot.nv)).M
+        limit = c["torque_limit"]
+        if isinstance(limit, str):
+            if limit != "urdf":
+                raise ConfigurationError(
+                    f'{limit!r}: a number, a list of numbers, or "urdf"', param="torque_limit"
+                )
+            limit = robot.effort_limits
+        known_surface = PlaneSurface(
+            surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
+        )
+    network = None
+    if c["compensator"] in ("nn", "nominal-nn"):
+        with blame(scenario, "network"):
+            # The nominal model's inertia (the arm's URDF for the network alone).
+            gain = None
+            if s["network"]["output_scale"] == "inertia":
+                gain = (nominal or robot).terms(q0, np.zeros(robot.nv)).M
+            n_in = 2 * robot.nv + robot.nq + surface.p
+            kwargs = section_kwargs(scenario, "network", exclude=("output_scale",))
+            network = Network(n_in, robot.nv, output_gain=gain, **kwargs)
+    sim = s["simulation"]
+    period = (
+        sim["control_period"] if sim["mode"] == "sampled" and sim["control_period"] else sim["dt"]
+    )
+    ns = s["nullspace"]
+    with blame(scenario, "controller", "nullspace", "simulation"):
+        ctrl = HybridController(
+            robot.copy(),
+            known_surface,
+            force,
+            motion,
+            compensator=c["compensator"],
+            nominal=nominal,
+            network=network,
+            lam=c["lambda"],
+            kd=kd,
+            period=period,
+            orientation=Rd,
+            posture_gain=ns["gain"],
+            rest_posture=ns["rest"] if ns["rest"] is not None else q0,
+            damping=Damping(**section_kwargs(scenario, "controller", exclude=_NOT_DAMPING)),
+            torque_limit=limit,
+            force_filter=c["force_filter"],
+        )
+    return BuiltScenario(PinocchioPlant(robot, surface, faults), ctrl, q0, scenario, limits)
+
+
+#: [simulation] keys that are not safety limits.
+_LOOP_KEYS = ("dt", "mode", "control_period")
+#: [controller] keys other than the damping of J+.
+_NOT_DAMPING = tuple(
+    k for k in SCHEMA["controller"] if k not in ("damping_threshold", "max_damping")
+)
+
+
+def _start(
+    scenario: Scenario, robot: RobotModel, surface: PlaneSurface, nx: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The start configuration, the path's start point and the desired tool rotation."""
+    s = scenario.sections
     m = s["motion"]
     ref_pos, ref_rot, _ = robot.kinematics(robot.reference_configuration)
     if m["start"] is not None:
@@ -185,90 +276,14 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         start = _project(ref_pos, surface)
     Rd = tool_axis_rotation(surface.normal, ref_rot[:, 0]) if robot.task == "pose" else None
     if s["robot"]["q0"] is not None:
-        from hybridnn._checks import vector
-
-        q0 = vector(s["robot"]["q0"], robot.nq, "[robot] q0")
+        q0 = vector(s["robot"]["q0"], robot.nq, "q0")
         if Rd is not None:
             Rd = tool_axis_rotation(surface.normal, robot.kinematics(q0)[1][:, 0])
     else:
         seed = s["robot"]["ik_seed"]
         tool = start - s["faults"]["start_offset"] * surface.normal  # on the arm's side
         q0 = solve_start(robot, tool if nx == 3 else tool[:2], Rd, seed_configuration=seed).q
-    motion = motion_profile(m, start, surface, nx)
-
-    f = s["force"]
-    force = Sinusoid(f["desired"], f["amplitude"], f["omega"], f["phase"])
-    c = s["controller"]
-    nominal = None
-    if c["compensator"] in ("nominal", "nominal-nn"):
-        nominal = scenario_nominal(scenario, robot)
-    network = None
-    if c["compensator"] in ("nn", "nominal-nn"):
-        net = s["network"]
-        gain = None
-        if net["output_scale"] == "inertia":
-            # The nominal model's inertia (the arm's URDF for the network alone).
-            gain = (nominal or robot).terms(q0, np.zeros(robot.nv)).M
-        network = Network(
-            2 * robot.nv + robot.nq + surface.p,
-            robot.nv,
-            net["hidden"],
-            net["fw"],
-            net["gv"],
-            init_scale=net["init_scale"],
-            seed=net["seed"],
-            law=net["law"],
-            kappa=net["kappa"],
-            max_norm=net["max_norm"],
-            output_gain=gain,
-        )
-    sim = s["simulation"]
-    period = (
-        sim["control_period"] if sim["mode"] == "sampled" and sim["control_period"] else sim["dt"]
-    )
-    ns = s["nullspace"]
-    kd = c["kd"]
-    if c["kd_inertia"] is not None:
-        if c["kd_inertia"] <= 0:
-            raise ScenarioError(f"[controller] kd_inertia = {c['kd_inertia']!r}: must be > 0")
-        kd = c["kd_inertia"] * robot.terms(q0, np.zeros(robot.nv)).M
-    known_surface = PlaneSurface(
-        surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
-    )
-    limit = c["torque_limit"]
-    if limit == "urdf":
-        limit = robot.effort_limits
-    ctrl = HybridController(
-        robot.copy(),
-        known_surface,
-        force,
-        motion,
-        compensator=c["compensator"],
-        nominal=nominal,
-        network=network,
-        lam=c["lambda"],
-        kd=kd,
-        period=period,
-        orientation=Rd,
-        posture_gain=ns["gain"],
-        rest_posture=ns["rest"] if ns["rest"] is not None else q0,
-        damping=Damping(c["damping_threshold"], c["max_damping"]),
-        torque_limit=limit,
-        force_filter=c["force_filter"],
-    )
-    f = s["faults"]
-    faults = Faults(
-        force_noise=f["force_noise"],
-        force_bias=f["force_bias"],
-        seed=f["seed"],
-        step_time=f["step_time"],
-        step_duration=f["step_duration"],
-        step_distance=f["step_distance"],
-        surface_half_size=f["surface_half_size"],
-        payload_mass=f["payload_mass"],
-        payload_time=f["payload_time"],
-    )
-    return BuiltScenario(PinocchioPlant(robot, surface, faults), ctrl, q0, scenario)
+    return q0, start, Rd
 
 
 def run_scenario(
@@ -300,5 +315,5 @@ def run_scenario(
         progress=progress,
         callback=callback,
         meta=meta,
-        limits=SafetyLimits(max_torque=sim["max_torque"], max_weight_norm=sim["max_weight_norm"]),
+        limits=b.limits,
     )

@@ -1,176 +1,111 @@
-"""Scenario files: the keys, their types and meanings, and the checks on load.
+"""Scenario files: the key table derived from :mod:`hybridnn.scenarios.config`, and loading.
 
-:data:`SCHEMA` lists every key of a scenario file with its type, default and meaning;
-:func:`load_scenario` reads a TOML file (with ``section.key=value`` overrides),
-:func:`parse_scenario` checks a dict, and :func:`schema_markdown` renders the key table of
-the README. Building and running a scenario is :mod:`hybridnn.scenarios.build`.
+:data:`SCHEMA` lists every key with its types, default, meaning and choices, derived from
+the configuration classes; :func:`load_scenario` reads a TOML file (with ``--set``-style
+``section.key=value`` overrides), :func:`parse_scenario` checks a dict (types, names,
+required keys, keys that go together), :func:`schema_markdown` renders the docs' key
+table, and :func:`blame` turns a constructor's error during building into one that names
+the file (or the ``--set`` option), the section and the key.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+import types
+import typing
+from collections.abc import Iterator, Mapping
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from hybridnn.control.hybrid import COMPENSATORS
-from hybridnn.exceptions import ScenarioError
-from hybridnn.model.terms import TASK_DIMS
+from hybridnn.exceptions import ConfigurationError, ScenarioError
+from hybridnn.scenarios.config import REQUIRED_SECTIONS, SECTIONS
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-NUM = (int, float)
-VEC = "vector"
-_REQUIRED = object()
-
-#: section -> key -> (type, default, meaning). ``_REQUIRED`` marks required keys.
-SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
-    "": {
-        "duration": (NUM, _REQUIRED, "simulated time [s]"),
-        "name": (str, "", "a label for the run"),
-        "settle": (NUM, 1.0, "RMS and max errors in metrics.json are taken after this time [s]"),
-    },
-    "simulation": {
-        "dt": (NUM, 1e-3, "integration step [s]"),
-        "mode": (str, "continuous", '"continuous" (controller in every RK4 stage) or "sampled"'),
-        "control_period": (NUM, None, 'control period in "sampled" mode [s] (default: dt)'),
-        "max_torque": (NUM, 1e5, "a run whose torque exceeds this stops as failed [N m]"),
-        "max_weight_norm": (NUM, 1e6, "a run whose network weights exceed this stops as failed"),
-    },
-    "robot": {
-        "name": (str, None, "example-robot-data arm (panda, ur5, xarm7, z1, kinova, ...)"),
-        "urdf": (
-            str,
-            None,
-            "URDF path, relative to the scenario file; or 'two_link_planar', "
-            "'three_link_planar' for the shipped arms",
-        ),
-        "frame": (str, _REQUIRED, "end-effector frame"),
-        "task": (str, "position", '"planar", "position" or "pose"'),
-        "locked_joints": (list, [], "joints locked at their neutral (or reference) value"),
-        "q0": (VEC, None, "start configuration; found by inverse kinematics if omitted"),
-        "ik_seed": (
-            VEC,
-            None,
-            "first guess for that inverse kinematics (default: the arm's reference posture)",
-        ),
-        "gravity": (VEC, None, "gravity [m/s^2]; (0, 0, -9.81) or (0, -9.8, 0) for planar arms"),
-    },
-    "surface": {
-        "type": (str, "plane", 'only "plane"'),
-        "point": (VEC, _REQUIRED, "a point of the undeformed surface [m]"),
-        "normal": (VEC, _REQUIRED, "direction the tool pushes into the surface (normalised)"),
-        "stiffness": (NUM, _REQUIRED, "surface stiffness [N/m]"),
-    },
-    "force": {
-        "desired": (NUM, _REQUIRED, "mean desired force [N]"),
-        "amplitude": (NUM, 0.0, "Fd = desired + amplitude sin(omega t + phase) [N]"),
-        "omega": (NUM, 1.0, "angular frequency of the force profile [rad/s]"),
-        "phase": (NUM, 0.0, "phase of the force profile [rad]"),
-    },
-    "motion": {
-        "type": (str, "hold", '"hold", "line", "circle" or "exponential"'),
-        "start": (
-            VEC,
-            None,
-            "path start on the surface [m]; default: the reference "
-            "posture's tool point projected on the surface",
-        ),
-        "direction": (VEC, None, "line: direction (projected on the surface)"),
-        "speed": (NUM, None, "line: speed [m/s]"),
-        "end": (VEC, None, "line: end point (with time) [m]"),
-        "time": (NUM, None, "line: time to reach end [s]"),
-        "center": (VEC, None, "circle: centre [m] (default: start - radius * axis)"),
-        "radius": (NUM, None, "circle: radius [m]"),
-        "period": (NUM, None, "circle: time of one turn [s]"),
-        "axis": (
-            VEC,
-            None,
-            "circle: in-plane direction from centre to start (default: "
-            "world x projected on the surface)",
-        ),
-        "target": (VEC, None, "exponential: point approached [m]"),
-        "rate": (NUM, 1.0, "exponential: inverse time constant [1/s]"),
-        "ramp": (NUM, 0.2, "line and circle: time constant of the smooth start [s]"),
-    },
-    "controller": {
-        "lambda": (NUM, 100.0, "lambda of Eq. (25) [1/s]"),
-        "kd": ((int, float, list), 200.0, "Kd of Eq. (28): scalar or one value per joint"),
-        "kd_inertia": (
-            NUM,
-            None,
-            "if set, Kd = kd_inertia * M(q0) [1/s]: the same decay "
-            "rate of r for light and heavy joints (overrides kd)",
-        ),
-        "compensator": (str, "nn", '"known", "nominal", "nn" or "nominal-nn"'),
-        "mass_scale": (NUM, 1.0, "nominal model: all masses and inertias times this"),
-        "link_scales": (dict, {}, "nominal model: per-link mass factors"),
-        "nominal_urdf": (
-            str,
-            None,
-            "nominal model from another URDF (relative path, or "
-            "'two_link_planar_incorrect' for the paper's wrong model)",
-        ),
-        "damping_threshold": (NUM, 0.02, "smallest singular value of J below which J+ is damped"),
-        "max_damping": (NUM, 0.02, "damping at a singularity"),
-        "torque_limit": (
-            (int, float, list, str),
-            None,
-            "saturate the torques: a number, one "
-            'per joint, or "urdf" for the URDF effort limits [N m]',
-        ),
-        "force_filter": (NUM, None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'),
-        "stiffness_scale": (
-            NUM,
-            1.0,
-            "the controller's surface stiffness is the true one "
-            "times this (Assumption 2 broken when != 1)",
-        ),
-    },
-    "network": {
-        "hidden": (int, 5, "hidden units"),
-        "fw": (NUM, 100.0, "output-layer learning rate Fw"),
-        "gv": (NUM, 100.0, "input-layer learning rate Gv"),
-        "init_scale": (NUM, 0.0, "std of the initial input weights (0: all zero, the paper)"),
-        "seed": (int, 0, "seed of the initial weights"),
-        "law": (str, "paper", '"paper" (Eq. 38), "sigma" or "e" (sigma- or e-modification)'),
-        "kappa": (NUM, 0.0, "leakage gain of the sigma- or e-modification"),
-        "max_norm": (NUM, None, "bound on each weight matrix's Frobenius norm (projection)"),
-        "output_scale": (
-            str,
-            "none",
-            '"none" (the paper) or "inertia": h_hat = M(q0) W^T sigma, '
-            "the same learning rate on light and heavy joints",
-        ),
-    },
-    "faults": {
-        "start_offset": (NUM, 0.0, "start this far off the surface (free-space approach) [m]"),
-        "force_noise": (NUM, 0.0, "std of white noise on the measured force [N]"),
-        "force_bias": (NUM, 0.0, "constant offset of the measured force [N]"),
-        "seed": (int, 0, "seed of the sensor noise"),
-        "step_time": (NUM, None, "the surface steps away at this time [s]"),
-        "step_duration": (NUM, 0.0, "... for this long [s]"),
-        "step_distance": (NUM, 0.0, "... by this distance along its normal [m]"),
-        "surface_half_size": (
-            NUM,
-            None,
-            "half side of a square surface around its point [m]; no contact off its edge",
-        ),
-        "payload_mass": (NUM, 0.0, "point mass added at the tool [kg]"),
-        "payload_time": (NUM, 0.0, "... at this time [s]"),
-    },
-    "nullspace": {
-        "gain": (NUM, 0.0, "posture gain k of qd' = -k (q - q_rest) [1/s]"),
-        "rest": (VEC, None, "rest posture (default: the start configuration)"),
-    },
+_KIND_NAMES = {
+    "number": "a number",
+    "integer": "an integer",
+    "string": "a string",
+    "vector": "a list of numbers",
+    "strings": "a list of strings",
+    "table": "a table of numbers",
 }
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """One key of a scenario file.
+
+    Attributes:
+        name: The key as written in the file.
+        kinds: What it may be: ``number``, ``integer``, ``string``, ``vector``,
+            ``strings`` or ``table``.
+        optional: Whether it may be left unset (``None``).
+        default: Its default, or :data:`dataclasses.MISSING` if required.
+        meaning: One line for the docs.
+        choices: The names it may take, if a closed set.
+        param: The constructor parameter it feeds.
+    """
+
+    name: str
+    kinds: tuple[str, ...]
+    optional: bool
+    default: Any
+    meaning: str
+    choices: tuple[str, ...] | None
+    param: str
+
+
+def _kinds(tp: Any) -> tuple[tuple[str, ...], bool]:
+    """The TOML kinds of a field annotation, and whether it admits None."""
+    args = typing.get_args(tp) if isinstance(tp, types.UnionType) else (tp,)
+    kinds = []
+    for a in args:
+        if a is type(None):
+            continue
+        origin, inner = typing.get_origin(a), typing.get_args(a)
+        if a is float:
+            kinds.append("number")
+        elif a is int:
+            kinds.append("integer")
+        elif a is str:
+            kinds.append("string")
+        elif origin is list:
+            kinds.append("strings" if inner == (str,) else "vector")
+        elif origin is dict:
+            kinds.append("table")
+        else:  # pragma: no cover - a config class with an unsupported annotation
+            raise TypeError(f"unsupported annotation {a!r}")
+    return tuple(kinds), type(None) in args
+
+
+def _specs(cls: type) -> dict[str, KeySpec]:
+    hints = typing.get_type_hints(cls)
+    out = {}
+    for f in fields(cls):
+        kinds, optional = _kinds(hints[f.name])
+        default = f.default if f.default_factory is MISSING else f.default_factory()
+        name = f.metadata["name"] or f.name
+        out[name] = KeySpec(
+            name,
+            kinds,
+            optional,
+            default,
+            f.metadata["meaning"],
+            f.metadata["choices"],
+            f.metadata["param"] or name,
+        )
+    return out
+
+
+#: Section (``""`` for top-level keys) -> key -> :class:`KeySpec`.
+SCHEMA: dict[str, dict[str, KeySpec]] = {name: _specs(cls) for name, cls in SECTIONS.items()}
 
 
 @dataclass
@@ -180,13 +115,19 @@ class Scenario:
     Attributes:
         sections: Section name (``""`` for top-level keys) -> key -> value.
         path: The file it came from (None for a dict).
+        base_dir: Folder that relative paths in the scenario start from.
+        source: How errors name where the scenario came from (the file's path).
+        overrides: ``(section, key) -> "--set ..."`` for the values set on the command line.
     """
 
     sections: dict[str, dict[str, Any]]
     path: Path | None = None
     base_dir: Path = field(default_factory=Path.cwd)
+    source: str = "scenario"
+    overrides: dict[tuple[str, str], str] = field(default_factory=dict)
 
     def __getitem__(self, section: str) -> dict[str, Any]:
+        """The section's keys and values."""
         return self.sections[section]
 
     @property
@@ -200,182 +141,120 @@ class Scenario:
         out.update({k: dict(v) for k, v in self.sections.items() if k})
         return out
 
+    def where(self, section: str, key: str) -> str:
+        """How an error names a key: ``file: [section] key`` or ``--set section.key=...``."""
+        if (section, key) in self.overrides:
+            return self.overrides[(section, key)]
+        return f"{self.source}: [{section}] {key}" if section else f"{self.source}: {key}"
+
 
 def _where(source: str, section: str, key: str) -> str:
     return f"{source}: [{section}] {key}" if section else f"{source}: {key}"
 
 
-def _check_value(source: str, section: str, key: str, value: Any, kind: Any) -> Any:
-    where = _where(source, section, key)
-    if kind is VEC:
-        if not isinstance(value, list) or not all(
-            isinstance(v, NUM) and not isinstance(v, bool) for v in value
-        ):
-            raise ScenarioError(f"{where} = {value!r}: expected a list of numbers")
-        if not all(math.isfinite(v) for v in value):
-            raise ScenarioError(f"{where} = {value!r}: entries must be finite")
-        return [float(v) for v in value]
-    kinds = kind if isinstance(kind, tuple) else (kind,)
-    if isinstance(value, bool) or not isinstance(value, kinds):
-        names = {
-            int: "a number",
-            float: "a number",
-            str: "a string",
-            list: "a list",
-            dict: "a table",
-        }
-        wanted = " or ".join(dict.fromkeys(names.get(k, k.__name__) for k in kinds))
-        if kinds == (int,):
-            wanted = "an integer"
-        raise ScenarioError(f"{where} = {value!r}: expected {wanted}")
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ScenarioError(f"{where} = {value!r}: must be finite")
-    return value
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _fits(kind: str, value: Any) -> bool:
+    if kind == "number":
+        return _is_number(value)
+    if kind == "integer":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "string":
+        return isinstance(value, str)
+    if kind == "vector":
+        return isinstance(value, list) and all(_is_number(v) for v in value)
+    if kind == "strings":
+        return isinstance(value, list) and all(isinstance(v, str) for v in value)
+    return isinstance(value, dict) and all(_is_number(v) for v in value.values())
+
+
+def _check_value(where: str, spec: KeySpec, value: Any) -> Any:
+    kind = next((k for k in spec.kinds if _fits(k, value)), None)
+    if kind is None:
+        wanted = " or ".join(_KIND_NAMES[k] for k in spec.kinds)
+        raise ScenarioError(f"{where} = {value!r}: expected {wanted}", param=spec.name)
+    numbers = [value] if kind == "number" else value if kind == "vector" else []
+    if not all(math.isfinite(v) for v in numbers):
+        what = "must be finite" if kind == "number" else "entries must be finite"
+        raise ScenarioError(f"{where} = {value!r}: {what}", param=spec.name)
+    if spec.choices is not None and value not in spec.choices:
+        raise ScenarioError(
+            f"{where} = {value!r}: allowed: {', '.join(spec.choices)}", param=spec.name
+        )
+    return [float(v) for v in value] if kind == "vector" else value
 
 
 def parse_scenario(
-    data: Mapping[str, Any], source: str = "scenario", base_dir: Path | None = None
+    data: Mapping[str, Any],
+    source: str = "scenario",
+    base_dir: Path | None = None,
+    overrides: Mapping[tuple[str, str], str] | None = None,
 ) -> Scenario:
     """Check a scenario given as a dict (the parsed TOML) and fill in the defaults.
 
+    Args:
+        data: The parsed TOML.
+        source: How errors name it (the file's path).
+        base_dir: Folder that relative paths start from (the working folder if omitted).
+        overrides: ``(section, key) -> "--set section.key=value"`` for command-line values.
+
     Raises:
-        ScenarioError: naming the file, the key, its value and what is allowed.
+        ScenarioError: naming the file (or the ``--set`` option), the key, its value and
+            what is allowed.
     """
+    overrides = dict(overrides or {})
+
+    def where(section: str, k: str) -> str:
+        return overrides.get((section, k)) or _where(source, section, k)
+
     sections: dict[str, dict[str, Any]] = {name: {} for name in SCHEMA}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            if key not in SCHEMA or key == "":
-                allowed = ", ".join(f"[{s}]" for s in SCHEMA if s)
-                raise ScenarioError(f"{source}: unknown section [{key}]; sections: {allowed}")
-            spec = SCHEMA[key]
-            for sub, subval in value.items():
-                if sub not in spec:
-                    raise ScenarioError(
-                        f"{_where(source, key, sub)} = {subval!r}: unknown key; "
-                        f"allowed: {', '.join(spec)}"
-                    )
-                sections[key][sub] = _check_value(source, key, sub, subval, spec[sub][0])
-        else:
-            spec = SCHEMA[""]
-            if key not in spec:
-                allowed = ", ".join(spec) + ", " + ", ".join(f"[{s}]" for s in SCHEMA if s)
-                raise ScenarioError(f"{source}: {key} = {value!r}: unknown key; allowed: {allowed}")
-            sections[""][key] = _check_value(source, "", key, value, spec[key][0])
-    for name, spec in SCHEMA.items():
-        for key, (_, default, _) in spec.items():
-            if key in sections[name]:
+    given: set[str] = set()
+    for name, value in data.items():
+        section, items = (name, value) if isinstance(value, dict) else ("", {name: value})
+        if section not in SCHEMA or (section == "" and isinstance(value, dict)):
+            allowed = ", ".join(f"[{s}]" for s in SCHEMA if s)
+            raise ScenarioError(f"{source}: unknown section [{name}]; sections: {allowed}")
+        given.add(section)
+        spec = SCHEMA[section]
+        for k, v in items.items():
+            if k not in spec:
+                allowed = ", ".join(spec)
+                if section == "":
+                    allowed += ", " + ", ".join(f"[{s}]" for s in SCHEMA if s)
+                raise ScenarioError(f"{where(section, k)} = {v!r}: unknown key; allowed: {allowed}")
+            sections[section][k] = _check_value(where(section, k), spec[k], v)
+    for section, spec in SCHEMA.items():
+        for k, s in spec.items():
+            if k in sections[section]:
                 continue
-            if default is _REQUIRED:
-                if name in ("force", "surface", "robot", "") or sections[name]:
-                    raise ScenarioError(f"{_where(source, name, key)} is required")
+            if s.default is MISSING:
+                if section in REQUIRED_SECTIONS or section in given:
+                    raise ScenarioError(f"{_where(source, section, k)} is required")
                 continue
-            sections[name][key] = default
-    _check_semantics(sections, source)
-    return Scenario(sections, None, base_dir or Path.cwd())
+            sections[section][k] = s.default
+    _check_together(sections, source)
+    return Scenario(sections, None, base_dir or Path.cwd(), source, overrides)
 
 
-def _check_semantics(s: dict[str, dict[str, Any]], source: str) -> None:
-    def fail(section: str, key: str, msg: str) -> None:
-        raise ScenarioError(f"{_where(source, section, key)} = {s[section].get(key)!r}: {msg}")
-
-    if s[""]["duration"] <= 0:
-        fail("", "duration", "must be > 0")
+def _check_together(s: dict[str, dict[str, Any]], source: str) -> None:
+    """The keys that only make sense together."""
     r = s["robot"]
     if (r["name"] is None) == (r["urdf"] is None):
         raise ScenarioError(f"{source}: [robot] needs exactly one of name or urdf")
-    if r["task"] not in TASK_DIMS:
-        fail("robot", "task", f"allowed: {', '.join(TASK_DIMS)}")
-    if s["surface"]["type"] != "plane":
-        fail("surface", "type", 'allowed: "plane"')
-    if s["surface"]["stiffness"] <= 0:
-        fail("surface", "stiffness", "must be > 0")
-    n = s["surface"]["normal"]
-    if len(n) not in (2, 3) or float(np.linalg.norm(n)) < 1e-12:
-        fail("surface", "normal", "must be a non-zero 2- or 3-vector")
-    if len(s["surface"]["point"]) not in (2, 3):
-        fail("surface", "point", "must be a 2- or 3-vector")
-    c = s["controller"]
-    if c["compensator"] not in COMPENSATORS:
-        fail("controller", "compensator", f"allowed: {', '.join(COMPENSATORS)}")
-    for key in ("lambda", "mass_scale"):
-        if c[key] <= 0:
-            fail("controller", key, "must be > 0")
-    kd = c["kd"]
-    if (isinstance(kd, list) and any(not isinstance(v, NUM) or v <= 0 for v in kd)) or (
-        not isinstance(kd, list) and kd <= 0
-    ):
-        fail("controller", "kd", "must be > 0 (a number or one number per joint)")
-    for key in ("damping_threshold", "max_damping"):
-        if c[key] < 0:
-            fail("controller", key, "must be >= 0")
     m = s["motion"]
-    kinds = ("hold", "line", "circle", "exponential")
-    if m["type"] not in kinds:
-        fail("motion", "type", f"allowed: {', '.join(kinds)}")
-    if m["type"] == "line":
-        by_speed = m["direction"] is not None and m["speed"] is not None
-        by_end = m["end"] is not None and m["time"] is not None
-        if by_speed == by_end:
-            raise ScenarioError(
-                f"{source}: [motion] a line needs direction and speed, or end and time"
-            )
-    if m["type"] == "circle" and (m["radius"] is None or m["period"] is None):
-        raise ScenarioError(f"{source}: [motion] a circle needs radius and period")
-    if m["type"] == "exponential" and m["target"] is None:
-        raise ScenarioError(f"{source}: [motion] an exponential approach needs target")
-    for key in ("speed", "time", "radius", "period", "rate"):
-        if m[key] is not None and m[key] <= 0 and not (key == "speed" and m[key] == 0):
-            fail("motion", key, "must be > 0")
-    net = s["network"]
-    if net["hidden"] < 1:
-        fail("network", "hidden", "must be >= 1")
-    for key in ("fw", "gv"):
-        if net[key] <= 0:
-            fail("network", key, "must be > 0")
-    if net["init_scale"] < 0:
-        fail("network", "init_scale", "must be >= 0")
-    if s["nullspace"]["gain"] < 0:
-        fail("nullspace", "gain", "must be >= 0")
-    if net["law"] not in ("paper", "sigma", "e"):
-        fail("network", "law", 'allowed: "paper", "sigma", "e"')
-    if net["output_scale"] not in ("none", "inertia"):
-        fail("network", "output_scale", 'allowed: "none", "inertia"')
-    if net["kappa"] < 0:
-        fail("network", "kappa", "must be >= 0")
-    if net["max_norm"] is not None and net["max_norm"] <= 0:
-        fail("network", "max_norm", "must be > 0")
-    lim = c["torque_limit"]
-    if isinstance(lim, str) and lim != "urdf":
-        fail("controller", "torque_limit", 'a number, a list of numbers, or "urdf"')
-    if isinstance(lim, list) and any(not isinstance(x, NUM) or x <= 0 for x in lim):
-        fail("controller", "torque_limit", "every entry must be a number > 0")
-    if isinstance(lim, NUM) and lim <= 0:
-        fail("controller", "torque_limit", "must be > 0")
-    if c["force_filter"] is not None and c["force_filter"] <= 0:
-        fail("controller", "force_filter", "must be > 0")
-    if c["stiffness_scale"] <= 0:
-        fail("controller", "stiffness_scale", "must be > 0")
-    f = s["faults"]
-    for key in (
-        "start_offset",
-        "force_noise",
-        "step_duration",
-        "step_distance",
-        "payload_mass",
-        "payload_time",
-    ):
-        if f[key] < 0:
-            fail("faults", key, "must be >= 0")
-    if f["surface_half_size"] is not None and f["surface_half_size"] <= 0:
-        fail("faults", "surface_half_size", "must be > 0")
-    for key in ("max_torque", "max_weight_norm"):
-        if s["simulation"][key] <= 0:
-            fail("simulation", key, "must be > 0")
-    sim = s["simulation"]
-    if sim["mode"] not in ("continuous", "sampled"):
-        fail("simulation", "mode", 'allowed: "continuous", "sampled"')
-    if sim["dt"] <= 0:
-        fail("simulation", "dt", "must be > 0")
+    needs = {
+        "line": (("direction", "speed"), ("end", "time")),
+        "circle": (("radius", "period"),),
+        "exponential": (("target",),),
+    }.get(m["type"], ())
+    if needs and not any(all(m[k] is not None for k in group) for group in needs):
+        options = ", or ".join(" and ".join(group) for group in needs)
+        article = "an" if m["type"][0] in "aeiou" else "a"
+        raise ScenarioError(f"{source}: [motion] {article} {m['type']} needs {options}")
+    if m["type"] == "line" and all(all(m[k] is not None for k in g) for g in needs):
+        raise ScenarioError(f"{source}: [motion] a line needs direction and speed, or end and time")
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
@@ -386,21 +265,29 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     """
     name, sep, raw = text.partition("=")
     if not sep or not name.strip():
-        raise ScenarioError(f"override {text!r}: expected SECTION.KEY=VALUE or KEY=VALUE")
-    section, _, key = name.strip().rpartition(".")
+        raise ScenarioError(f"--set {text!r}: expected SECTION.KEY=VALUE or KEY=VALUE")
+    section, _, k = name.strip().rpartition(".")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
-    return section, key, value
+    return section, k, value
 
 
-def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
+def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
     """Read and check a scenario file, with ``section.key=value`` overrides applied first.
+
+    Args:
+        path: The TOML file.
+        overrides: ``--set``-style ``section.key=value`` strings (a list).
 
     Raises:
         ScenarioError: for a missing file, a TOML syntax error, or a bad key or value.
     """
+    if not isinstance(path, str | Path):
+        raise ScenarioError(f"scenario path must be a str or Path, got {type(path).__name__}")
+    if isinstance(overrides, str):
+        raise ScenarioError(f"overrides must be a list of strings, got the string {overrides!r}")
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"scenario file not found: {path}")
@@ -410,39 +297,78 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not a text file: {exc}") from exc
-    for text in overrides or []:
-        section, key, value = parse_override(text)
+    origin: dict[tuple[str, str], str] = {}
+    for text in overrides:
+        section, k, value = parse_override(text)
         if section:
             table = data.setdefault(section, {})
             if not isinstance(table, dict):
-                raise ScenarioError(f"override {text!r}: {section} is not a section")
-            table[key] = value
+                raise ScenarioError(f"--set {text}: {section} is not a section")
+            table[k] = value
         else:
-            data[key] = value
-    scenario = parse_scenario(data, str(path), path.resolve().parent)
+            data[k] = value
+        origin[(section, k)] = (
+            f"--set {text.strip()}: [{section}] {k}" if section else f"--set {text.strip()}: {k}"
+        )
+    scenario = parse_scenario(data, str(path), path.resolve().parent, origin)
     scenario.path = path
     return scenario
 
 
+@contextlib.contextmanager
+def blame(scenario: Scenario, *sections: str) -> Iterator[None]:
+    """Re-raise a constructor's error inside as a :class:`ScenarioError` naming the key.
+
+    The error's ``param`` is matched against the keys of ``sections``; the message then
+    names the file (or the ``--set`` option), the section, the key and its value.
+    """
+    try:
+        yield
+    except ScenarioError as exc:
+        if str(exc).startswith((scenario.source, "--set")):
+            raise
+        raise ScenarioError(f"{scenario.source}: {exc}", param=exc.param) from exc
+    except ConfigurationError as exc:
+        param = exc.param
+        for section in sections:
+            for k, spec in SCHEMA[section].items():
+                if param is not None and spec.param == param:
+                    msg = str(exc)
+                    if msg.startswith(f"{param} "):
+                        msg = msg[len(param) + 1 :]
+                    value = scenario[section].get(k)
+                    raise ScenarioError(
+                        f"{scenario.where(section, k)} = {value!r}: {msg}", param=k
+                    ) from exc
+        names = ", ".join(f"[{s}]" if s else "(top level)" for s in sections)
+        raise ScenarioError(f"{scenario.source}: {names}: {exc}") from exc
+
+
+def section_kwargs(
+    scenario: Scenario, section: str, *, exclude: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """The section's values by constructor parameter name (for the keys not excluded)."""
+    values = scenario[section]
+    return {s.param: values[k] for k, s in SCHEMA[section].items() if k not in exclude}
+
+
 def schema_markdown() -> str:
-    """The key reference of the README, generated from :data:`SCHEMA`."""
+    """The key reference of the docs, generated from :data:`SCHEMA`."""
     lines = ["| section | key | type | default | meaning |", "|---|---|---|---|---|"]
     for section, keys in SCHEMA.items():
-        for key, (kind, default, meaning) in keys.items():
-            tname = {
-                VEC: "list of numbers",
-                NUM: "number",
-                dict: "table",
-                list: "list of strings",
-                str: "string",
-                int: "integer",
-            }.get(kind, "number or list of numbers")
-            if default is _REQUIRED:
+        for k, s in keys.items():
+            tname = " or ".join(
+                _KIND_NAMES[x].removeprefix("a ").removeprefix("an ") for x in s.kinds
+            )
+            if s.default is MISSING:
                 dflt = "**required**"
-            elif default is None:
+            elif s.default is None:
                 dflt = "-"
             else:
-                dflt = f"`{default!r}`".replace("'", '"')
+                dflt = f"`{s.default!r}`".replace("'", '"')
+            meaning = s.meaning.replace("|", "/")
+            if s.choices:
+                meaning += " (one of: " + ", ".join(f"`{c}`" for c in s.choices) + ")"
             sec = f"[{section}]" if section else "(top level)"
-            lines.append(f"| {sec} | `{key}` | {tname} | {dflt} | {meaning.replace('|', '/')} |")
+            lines.append(f"| {sec} | `{k}` | {tname} | {dflt} | {meaning} |")
     return "\n".join(lines) + "\n"

@@ -53,6 +53,11 @@ class SafetyLimits:
     max_weight_norm: float = 1e6
     max_velocity: float = 1e3
 
+    def __post_init__(self) -> None:
+        positive(self.max_torque, "max_torque")
+        positive(self.max_weight_norm, "max_weight_norm")
+        positive(self.max_velocity, "max_velocity")
+
 
 def simulate(
     plant: Plant,

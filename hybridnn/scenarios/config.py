@@ -1,0 +1,310 @@
+"""The typed configuration classes of a scenario file: one dataclass per section.
+
+Each field is a key: its type (from the annotation), its default and its meaning (from
+:func:`key`), the names it may take (``choices``). Defaults that a constructor of the
+library also has are read from that constructor (:func:`default_of`), and lists of valid
+names are the library's own (``COMPENSATORS``, ``LAWS``, ``MODES``, ...), so each is
+written once. Value ranges (a positive gain, a non-zero normal) are checked by the
+constructors when the scenario is built; :mod:`hybridnn.scenarios.schema` turns their
+errors into ones that name the file, the section and the key.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import MISSING, dataclass, field
+from typing import Any
+
+from hybridnn.control.decomposition import Damping
+from hybridnn.control.hybrid import COMPENSATORS, HybridController
+from hybridnn.control.network import LAWS, Network
+from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.terms import TASK_DIMS
+from hybridnn.simulation.faults import Faults
+from hybridnn.simulation.loop import MODES, SafetyLimits, simulate
+
+#: Marks a key without a default.
+REQUIRED: Any = MISSING
+#: The surface types a scenario can name.
+SURFACES = ("plane",)
+#: The desired paths of a ``[motion]`` section.
+MOTIONS = ("hold", "line", "circle", "exponential")
+#: How the network's output is scaled: the paper's, or by the nominal inertia ``M(q0)``.
+OUTPUT_SCALES = ("none", "inertia")
+
+
+def default_of(target: Any, parameter: str) -> Any:
+    """The default of ``parameter`` in ``target``'s signature (a class or a function)."""
+    if isinstance(target, type) and hasattr(target, "__dataclass_fields__"):
+        f = target.__dataclass_fields__[parameter]
+        return f.default
+    return inspect.signature(target).parameters[parameter].default
+
+
+def key(
+    default: Any,
+    meaning: str,
+    *,
+    choices: tuple[str, ...] | None = None,
+    param: str | None = None,
+    name: str | None = None,
+) -> Any:
+    """A scenario key.
+
+    Args:
+        default: Its default (:data:`REQUIRED` for none; ``None`` for "not given").
+        meaning: One line for the docs, units in brackets.
+        choices: The names it may take.
+        param: The constructor parameter it feeds (to name the key in a constructor's error).
+        name: The key's name in the file if it differs from the field's (``lambda``).
+    """
+    meta = {"meaning": meaning, "choices": choices, "param": param, "name": name}
+    if isinstance(default, list | dict):
+        return field(default_factory=lambda: type(default)(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(kw_only=True)
+class TopSection:
+    """Top-level keys."""
+
+    duration: float = key(REQUIRED, "simulated time [s]")
+    name: str = key("", "a label for the run")
+    settle: float = key(1.0, "RMS and max errors in metrics.json are taken after this time [s]")
+
+
+@dataclass(kw_only=True)
+class SimulationSection:
+    """``[simulation]``: the integrator and the run's safety limits."""
+
+    dt: float = key(default_of(simulate, "dt"), "integration step [s]")
+    mode: str = key(
+        default_of(simulate, "mode"),
+        '"continuous" (controller in every RK4 stage) or "sampled"',
+        choices=MODES,
+    )
+    control_period: float | None = key(None, 'control period in "sampled" mode [s] (default: dt)')
+    max_torque: float = key(
+        default_of(SafetyLimits, "max_torque"),
+        "a run whose torque exceeds this stops as failed [N m]",
+    )
+    max_weight_norm: float = key(
+        default_of(SafetyLimits, "max_weight_norm"),
+        "a run whose network weights exceed this stops as failed",
+    )
+
+
+@dataclass(kw_only=True)
+class RobotSection:
+    """``[robot]``: the arm, its tool frame and task, the start."""
+
+    name: str | None = key(None, "example-robot-data arm (panda, ur5, xarm7, z1, kinova, ...)")
+    urdf: str | None = key(
+        None,
+        "URDF path, relative to the scenario file; or 'two_link_planar', "
+        "'three_link_planar' for the shipped arms",
+    )
+    frame: str = key(REQUIRED, "end-effector frame")
+    task: str = key(
+        default_of(RobotModel, "task"), '"planar", "position" or "pose"', choices=tuple(TASK_DIMS)
+    )
+    locked_joints: list[str] = key([], "joints locked at their neutral (or reference) value")
+    q0: list[float] | None = key(
+        None, "start configuration; found by inverse kinematics if omitted"
+    )
+    ik_seed: list[float] | None = key(
+        None, "first guess for that inverse kinematics (default: the arm's reference posture)"
+    )
+    gravity: list[float] | None = key(
+        None, "gravity [m/s^2]; (0, 0, -9.81) or (0, -9.8, 0) for planar arms"
+    )
+
+
+@dataclass(kw_only=True)
+class SurfaceSection:
+    """``[surface]``: the compliant plane (Eq. 5)."""
+
+    type: str = key("plane", 'only "plane"', choices=SURFACES)
+    point: list[float] = key(REQUIRED, "a point of the undeformed surface [m]")
+    normal: list[float] = key(REQUIRED, "direction the tool pushes into the surface (normalised)")
+    stiffness: float = key(REQUIRED, "surface stiffness [N/m]")
+
+
+@dataclass(kw_only=True)
+class ForceSection:
+    """``[force]``: the desired force profile."""
+
+    desired: float = key(REQUIRED, "mean desired force [N]", param="mean")
+    amplitude: float = key(
+        default_of(Sinusoid, "amplitude"), "Fd = desired + amplitude sin(omega t + phase) [N]"
+    )
+    omega: float = key(
+        default_of(Sinusoid, "omega"), "angular frequency of the force profile [rad/s]"
+    )
+    phase: float = key(default_of(Sinusoid, "phase"), "phase of the force profile [rad]")
+
+
+@dataclass(kw_only=True)
+class MotionSection:
+    """``[motion]``: the desired path on the surface."""
+
+    type: str = key("hold", '"hold", "line", "circle" or "exponential"', choices=MOTIONS)
+    start: list[float] | None = key(
+        None,
+        "path start on the surface [m]; default: the reference "
+        "posture's tool point projected on the surface",
+    )
+    direction: list[float] | None = key(None, "line: direction (projected on the surface)")
+    speed: float | None = key(None, "line: speed [m/s]")
+    end: list[float] | None = key(None, "line: end point (with time) [m]")
+    time: float | None = key(None, "line: time to reach end [s]")
+    center: list[float] | None = key(None, "circle: centre [m] (default: start - radius * axis)")
+    radius: float | None = key(None, "circle: radius [m]")
+    period: float | None = key(None, "circle: time of one turn [s]")
+    axis: list[float] | None = key(
+        None,
+        "circle: in-plane direction from centre to start (default: "
+        "world x projected on the surface)",
+    )
+    target: list[float] | None = key(None, "exponential: point approached [m]")
+    rate: float = key(
+        default_of(ExponentialApproach, "rate"), "exponential: inverse time constant [1/s]"
+    )
+    ramp: float = key(
+        default_of(Line, "ramp"), "line and circle: time constant of the smooth start [s]"
+    )
+
+
+@dataclass(kw_only=True)
+class ControllerSection:
+    """``[controller]``: the hybrid controller of Eq. (28) and its model."""
+
+    lam: float = key(
+        default_of(HybridController, "lam"),
+        "lambda of Eq. (25) [1/s]",
+        name="lambda",
+        param="lambda",
+    )
+    kd: float | list[float] = key(
+        default_of(HybridController, "kd"), "Kd of Eq. (28): scalar or one value per joint"
+    )
+    kd_inertia: float | None = key(
+        None,
+        "if set, Kd = kd_inertia * M(q0) [1/s]: the same decay "
+        "rate of r for light and heavy joints (overrides kd)",
+    )
+    compensator: str = key(
+        default_of(HybridController, "compensator"),
+        '"known", "nominal", "nn" or "nominal-nn"',
+        choices=COMPENSATORS,
+    )
+    mass_scale: float = key(1.0, "nominal model: all masses and inertias times this")
+    link_scales: dict[str, float] = key({}, "nominal model: per-link mass factors")
+    nominal_urdf: str | None = key(
+        None,
+        "nominal model from another URDF (relative path, or "
+        "'two_link_planar_incorrect' for the paper's wrong model)",
+    )
+    damping_threshold: float = key(
+        default_of(Damping, "threshold"),
+        "smallest singular value of J below which J+ is damped",
+        param="threshold",
+    )
+    max_damping: float = key(default_of(Damping, "max_damping"), "damping at a singularity")
+    torque_limit: float | list[float] | str | None = key(
+        None,
+        'saturate the torques: a number, one per joint, or "urdf" for the URDF effort limits [N m]',
+    )
+    force_filter: float | None = key(
+        None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'
+    )
+    stiffness_scale: float = key(
+        1.0,
+        "the controller's surface stiffness is the true one "
+        "times this (Assumption 2 broken when != 1)",
+    )
+
+
+@dataclass(kw_only=True)
+class NetworkSection:
+    """``[network]``: the two-layer network of Eq. (23) and its tuning law (Eq. 38)."""
+
+    hidden: int = key(default_of(Network, "hidden"), "hidden units")
+    fw: float = key(default_of(Network, "Fw"), "output-layer learning rate Fw", param="Fw")
+    gv: float = key(default_of(Network, "Gv"), "input-layer learning rate Gv", param="Gv")
+    init_scale: float = key(
+        default_of(Network, "init_scale"),
+        "std of the initial input weights (0: all zero, the paper)",
+    )
+    seed: int = key(default_of(Network, "seed"), "seed of the initial weights")
+    law: str = key(
+        default_of(Network, "law"),
+        '"paper" (Eq. 38), "sigma" or "e" (sigma- or e-modification)',
+        choices=LAWS,
+    )
+    kappa: float = key(default_of(Network, "kappa"), "leakage gain of the sigma- or e-modification")
+    max_norm: float | None = key(None, "bound on each weight matrix's Frobenius norm (projection)")
+    output_scale: str = key(
+        "none",
+        '"none" (the paper) or "inertia": h_hat = M(q0) W^T sigma, '
+        "the same learning rate on light and heavy joints",
+        choices=OUTPUT_SCALES,
+    )
+
+
+@dataclass(kw_only=True)
+class FaultsSection:
+    """``[faults]``: what the plant and the sensor do wrong (:class:`Faults`)."""
+
+    start_offset: float = key(0.0, "start this far off the surface (free-space approach) [m]")
+    force_noise: float = key(
+        default_of(Faults, "force_noise"), "std of white noise on the measured force [N]"
+    )
+    force_bias: float = key(
+        default_of(Faults, "force_bias"), "constant offset of the measured force [N]"
+    )
+    seed: int = key(default_of(Faults, "seed"), "seed of the sensor noise")
+    step_time: float | None = key(None, "the surface steps away at this time [s]")
+    step_duration: float = key(default_of(Faults, "step_duration"), "... for this long [s]")
+    step_distance: float = key(
+        default_of(Faults, "step_distance"), "... by this distance along its normal [m]"
+    )
+    surface_half_size: float | None = key(
+        None, "half side of a square surface around its point [m]; no contact off its edge"
+    )
+    payload_mass: float = key(
+        default_of(Faults, "payload_mass"), "point mass added at the tool [kg]"
+    )
+    payload_time: float = key(default_of(Faults, "payload_time"), "... at this time [s]")
+
+
+@dataclass(kw_only=True)
+class NullspaceSection:
+    """``[nullspace]``: the redundant joints' posture objective."""
+
+    gain: float = key(
+        default_of(HybridController, "posture_gain"),
+        "posture gain k of qd' = -k (q - q_rest) [1/s]",
+        param="posture_gain",
+    )
+    rest: list[float] | None = key(
+        None, "rest posture (default: the start configuration)", param="rest_posture"
+    )
+
+
+#: Section name (``""`` for the top level) -> its configuration class, in file order.
+SECTIONS: dict[str, type] = {
+    "": TopSection,
+    "simulation": SimulationSection,
+    "robot": RobotSection,
+    "surface": SurfaceSection,
+    "force": ForceSection,
+    "motion": MotionSection,
+    "controller": ControllerSection,
+    "network": NetworkSection,
+    "faults": FaultsSection,
+    "nullspace": NullspaceSection,
+}
+#: Sections that every scenario has, even when empty in the file.
+REQUIRED_SECTIONS = ("", "robot", "surface", "force")

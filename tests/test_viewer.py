@@ -5,17 +5,22 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hybridnn.cli.main import main
-from hybridnn.reports.viewer import LiveViewer, RunScene, export_html, scene_for
+from hybridnn.reports.html_export import export_html
+from hybridnn.reports.live import LiveViewer
+from hybridnn.reports.scene import RunScene
 from hybridnn.scenarios.paper import build_case, run_case
 from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.trajectory import Trajectory
+from hybridnn.studies.viewing import scene_for
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
@@ -103,6 +108,108 @@ def test_html_replay_renders_in_chromium(short_run, tmp_path) -> None:
     ys_early = np.nonzero(_orange(early))[0].mean()
     ys_late = np.nonzero(_orange(late))[0].mean()
     assert abs(ys_early - ys_late) > 5  # the tip slid up the wall: the masses moved on screen
+
+
+def _cdp_screenshot(url: str, out: Path, wait: float = 6.0) -> np.ndarray:
+    """Open ``url`` in headless Chromium, wait in real time, screenshot over DevTools."""
+    import asyncio
+    import base64
+    import json
+    import re
+    import urllib.request
+
+    from matplotlib.image import imread
+    from tornado.websocket import websocket_connect
+
+    with tempfile.TemporaryDirectory() as profile:
+        proc = subprocess.Popen(
+            [
+                CHROMIUM,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--enable-unsafe-swiftshader",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--no-first-run",
+                "--disable-sync",
+                "--remote-debugging-port=0",
+                "--remote-allow-origins=*",
+                f"--user-data-dir={profile}",
+                "--window-size=1024,768",
+                url,
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        try:
+            port = None
+            assert proc.stderr is not None
+            for line in proc.stderr:  # "DevTools listening on ws://127.0.0.1:PORT/..."
+                m = re.search(r"ws://127\.0\.0\.1:(\d+)/", line)
+                if m:
+                    port = int(m.group(1))
+                    break
+            assert port is not None, "chromium did not open its DevTools port"
+            time.sleep(wait)  # meshcat's websocket delivers the scene in real time
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
+                pages = [p for p in json.load(r) if p["type"] == "page"]
+
+            async def shoot() -> str:
+                ws = await websocket_connect(pages[0]["webSocketDebuggerUrl"])
+                ws.write_message(json.dumps({"id": 1, "method": "Page.captureScreenshot"}))
+                while True:
+                    msg = json.loads(await ws.read_message())
+                    if msg.get("id") == 1:
+                        ws.close()
+                        return msg["result"]["data"]
+
+            out.write_bytes(base64.b64decode(asyncio.run(shoot())))
+        finally:
+            proc.kill()
+            proc.wait()
+    return imread(out)[:, :, :3]
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (.ci/run installs it)")
+def test_live_view_renders_in_chromium(short_run, tmp_path) -> None:
+    """The URL that `hybridnn view RUN` prints shows the framed scene (arm and surface) in
+    headless Chromium once the scene is loaded; the command's server stops with it."""
+    _, path = short_run
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hybridnn.cli.main", "view", str(path), "--speed", "4"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        url = None
+        for line in proc.stdout:
+            if line.startswith("meshcat viewer: "):
+                url = line.split(": ", 1)[1].strip()
+            if line.startswith("replayed"):  # the scene is loaded and drawn once
+                break
+        assert url is not None and url.startswith("http://127.0.0.1:")
+        img = _cdp_screenshot(url, tmp_path / "live.png")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+    assert img.shape[1] == 1024 and img.shape[0] > 500  # the window less its frame
+    assert _orange(img).sum() > 200, "arm (orange masses) not drawn"
+    assert _blue(img).sum() > 5000, "surface (translucent blue slab) not drawn"
+
+
+def test_saved_run_scene_frames_its_configurations(short_run) -> None:
+    """The scene of a saved run frames the arm in the run's configurations, not only in the
+    reference posture (the camera regression of RunScene.from_trajectory)."""
+    traj, _ = short_run
+    scene = RunScene.from_trajectory(traj)
+    assert len(scene.configurations) > 10
+    np.testing.assert_array_equal(scene.configurations[0], traj.q[0])
+    np.testing.assert_array_equal(scene.configurations[-1], traj.q[-1])
+    assert not np.allclose(scene.configurations[0], scene.robot.reference_configuration)
 
 
 def test_live_view_does_not_change_the_run_and_cleans_up() -> None:

@@ -13,7 +13,7 @@ from hybridnn.exceptions import HybridNNError
 
 
 def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from hybridnn.reports.viewer import LiveViewer
+    from hybridnn.reports.live import LiveViewer
 
     viewer = LiveViewer(fps=args.fps, open_browser=args.open)
     print(f"meshcat viewer: {viewer.url}", flush=True)
@@ -63,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         callback = None
         if viewer is not None:
-            from hybridnn.reports.viewer import scene_for
+            from hybridnn.studies.viewing import scene_for
 
             duration = args.duration or scenario.duration
             callback = viewer.simulation_callback(
@@ -92,7 +92,7 @@ def _view(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from hybridnn.exceptions import HybridNNError
-    from hybridnn.reports.viewer import export_html
+    from hybridnn.reports.html_export import export_html
     from hybridnn.simulation.trajectory import Trajectory
 
     src = Path(args.run)

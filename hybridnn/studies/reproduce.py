@@ -56,8 +56,8 @@ def write_run(traj: Trajectory, out_dir: Path, window_start: float | None = None
 
 def _one_case(name: str, out: str, settings: dict[str, Any], viewer: Any = None) -> dict[str, Any]:
     if viewer is not None:
-        from hybridnn.reports.viewer import scene_for
         from hybridnn.scenarios.paper import build_case
+        from hybridnn.studies.viewing import scene_for
 
         plant, ctrl, _ = build_case(name, start_offset=settings.get("start_offset", 0.0))
         duration = settings.get("duration", 15.0)

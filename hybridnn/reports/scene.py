@@ -1,0 +1,313 @@
+"""The meshcat scene of a run: the arm, the surface, the path, the trace, the force arrow.
+
+The arm's geometry comes from Pinocchio (its URDF geometry loading and its meshcat
+visualiser's loaders); this module adds what Pinocchio's visualiser lacks: the
+translucent surface slab, the desired path, the tool's trace, the force arrow, a camera
+that frames the whole run, and the frames of an animation.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+from typing import Any
+
+import meshcat
+import meshcat.geometry as mg
+import meshcat.transformations as mtf
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from pinocchio.visualize import MeshcatVisualizer
+
+from hybridnn.exceptions import HybridNNError
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.rotations import tool_axis_rotation
+from hybridnn.simulation.trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+ROOT = "hybridnn"
+ROBOT = f"{ROOT}/robot"
+FORCE_SCALE = 0.01  # [m/N]: a 20 N force is drawn 0.2 m long
+SURFACE_COLOR = 0x3A7BD5
+PATH_COLOR = 0x2CA02C
+TRACE_COLOR = 0xD62728
+ARROW_COLOR = 0xE6A100
+
+
+def visual_model(robot: RobotModel) -> pin.GeometryModel:
+    """The robot's visual geometry (reduced like the model when joints are locked)."""
+    src = robot.source
+    if src is None:
+        raise HybridNNError("the robot has no URDF source to draw")
+    dirs = list(src.package_dirs)
+    full = robot.full_model
+    if src.kind == "xml":
+        geom = pin.buildGeomFromUrdfString(
+            full, src.value, pin.GeometryType.VISUAL, package_dirs=dirs
+        )
+    else:
+        path = src.value
+        if src.kind == "example-robot-data":
+            from example_robot_data.robots_loader import ROBOTS
+
+            path = ROBOTS[src.value]().df_path
+        geom = pin.buildGeomFromUrdf(full, path, pin.GeometryType.VISUAL, package_dirs=dirs)
+    if robot.locked_joints:
+        ids = [full.getJointId(n) for n in robot.locked_joints]
+        _, geoms = pin.buildReducedModel(full, [geom], ids, robot.locked_configuration)
+        geom = geoms[0]
+    return geom
+
+
+def _line(points: np.ndarray, color: int, width: float = 2.0) -> mg.Line:
+    pts = np.asarray(points, dtype=np.float32).T
+    return mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=color, linewidth=width))
+
+
+def _floor_grid(half: float = 1.0, step: float = 0.1) -> mg.LineSegments:
+    """A square grid of lines in the plane z = 0 (the arm's base)."""
+    ticks = np.arange(-half, half + 1e-9, step)
+    segs = []
+    for c in ticks:
+        segs += [[c, -half, 0.0], [c, half, 0.0], [-half, c, 0.0], [half, c, 0.0]]
+    pts = np.asarray(segs, dtype=np.float32).T
+    return mg.LineSegments(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=0x8A9099))
+
+
+def _frame_to(axis_y: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """A transform at ``origin`` whose y axis is ``axis_y`` (meshcat cylinders lie along y)."""
+    R = tool_axis_rotation(axis_y)  # z along axis
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([R[:, 0], R[:, 2], -R[:, 1]])  # y <- axis
+    T[:3, 3] = origin
+    return T
+
+
+class RunScene:
+    """The meshcat scene of one run: static parts once, a state per frame.
+
+    Args:
+        robot: The arm (its URDF source gives the visuals).
+        surface: The surface as in ``Trajectory.meta["surface"]``.
+        path: Desired tool path, ``(N, 2 or 3)`` [m].
+        trace: Tool positions ``(N, 3)`` [m] (may be empty for a live run).
+        configurations: Joint configurations the camera frames (the robot's reference
+            configuration if omitted).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        surface: dict[str, Any],
+        path: np.ndarray,
+        trace: np.ndarray,
+        configurations: np.ndarray | None = None,
+    ) -> None:
+        self.robot = robot
+        self.configurations = (
+            np.atleast_2d(robot.reference_configuration)
+            if configurations is None or not len(configurations)
+            else np.asarray(configurations, dtype=float)
+        )
+        self.visual = visual_model(self.robot)
+        self.visual_data = self.visual.createData()
+        self.data = self.robot.model.createData()
+        self.point = np.asarray(surface["point"], dtype=float)
+        self.normal = np.asarray(surface["normal"], dtype=float)
+        self.planar = self.robot.task == "planar"
+        self.path = (
+            np.c_[path, np.zeros((len(path), 3 - path.shape[1]))] if path.shape[1] < 3 else path
+        )
+        self.trace = np.asarray(trace, dtype=float).reshape(-1, 3)
+        # Pinocchio's meshcat visualiser loads the geometry (meshes, primitives, colours);
+        # its objects carry their own intrinsic transforms (cylinders turned from z to y).
+        self.pinocchio = MeshcatVisualizer(self.robot.model, None, self.visual)
+        self.nodes = [f"{ROBOT}/visuals/{g.name}" for g in self.visual.geometryObjects]
+
+    @classmethod
+    def from_trajectory(cls, traj: Trajectory) -> RunScene:
+        """The scene of a saved run.
+
+        Raises:
+            HybridNNError: if the trajectory lacks the robot or surface description.
+        """
+        meta = traj.meta
+        if not meta.get("robot") or not meta.get("surface"):
+            raise HybridNNError("the trajectory has no robot or surface description to draw")
+        # The camera frames the arm over the whole run (about 50 of its configurations).
+        step = max(1, len(traj) // 50)
+        configurations = np.r_[traj.q[::step], traj.q[-1:]] if len(traj) else None
+        return cls(
+            RobotModel.from_spec(meta["robot"]),
+            meta["surface"],
+            traj.x_desired,
+            traj.position,
+            configurations,
+        )
+
+    # The planar arms live in the x-y plane with gravity along -y: turn that plane
+    # upright (y -> z) so that "down" is down on screen.
+    # The scene is also shifted so that what the camera should frame is at the origin:
+    # meshcat 0.3.2's orbit controls always aim at the origin.
+    def _rotation(self) -> np.ndarray:
+        return mtf.rotation_matrix(math.pi / 2, [1, 0, 0]) if self.planar else np.eye(4)
+
+    def root_transform(self) -> np.ndarray:
+        return mtf.translation_matrix(-self._target()) @ self._rotation()
+
+    def _world(self, p: np.ndarray) -> np.ndarray:
+        return (self._rotation()[:3, :3] @ p.T).T
+
+    def _target(self) -> np.ndarray:
+        if not hasattr(self, "_target_cache"):
+            world = self._world(self.framed_points())
+            self._target_cache = 0.5 * (world.min(axis=0) + world.max(axis=0))
+        return self._target_cache
+
+    def framed_points(self) -> np.ndarray:
+        """What the camera frames: the trace, the path, the arm's joints, the surface."""
+        return np.r_[
+            self.trace, self.path, self._joint_points(), [self._surface_center(self.trace)]
+        ]
+
+    def draw_static(self, vis: meshcat.Visualizer) -> None:
+        """Robot meshes, the surface slab, the desired path, the full trace and the camera."""
+        vis[ROOT].set_transform(self.root_transform())
+        self.pinocchio.initViewer(viewer=vis)
+        with warnings.catch_warnings():  # a visual Pinocchio cannot draw is left out
+            warnings.simplefilter("ignore", UserWarning)
+            self.pinocchio.loadViewerModel(rootNodeName=ROBOT)
+        pos, path = self.trace, self.path
+        pts = np.r_[pos, path]
+        span = float(np.ptp(pts, axis=0).max()) if len(pts) else 0.2
+        size = max(0.4, 1.6 * span + 0.2)
+        thickness = 0.01
+        slab = mg.Box([size, size, thickness])
+        vis[f"{ROOT}/surface"].set_object(
+            slab, mg.MeshLambertMaterial(color=SURFACE_COLOR, opacity=0.45, transparent=True)
+        )
+        R = tool_axis_rotation(self.normal)
+        center = self._surface_center(pos)
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = center + 0.5 * thickness * self.normal  # the slab lies behind the surface
+        vis[f"{ROOT}/surface"].set_transform(T)
+        if len(path) > 1:
+            vis[f"{ROOT}/path"].set_object(_line(path, PATH_COLOR, 3.0))
+        self.draw_trace(vis, pos)
+        shaft = mg.Cylinder(1.0, radius=0.006)
+        head = mg.Cylinder(0.04, radiusTop=0.0, radiusBottom=0.016)
+        material = mg.MeshLambertMaterial(color=ARROW_COLOR)
+        vis[f"{ROOT}/force/shaft"].set_object(shaft, material)
+        vis[f"{ROOT}/force/head"].set_object(head, material)
+        self.set_camera(vis)
+
+    def draw_trace(self, vis: meshcat.Visualizer, positions: np.ndarray) -> None:
+        """The tool's trace as a line."""
+        if len(positions) > 1:
+            vis[f"{ROOT}/trace"].set_object(_line(positions, TRACE_COLOR, 2.0))
+
+    def _surface_center(self, pos: np.ndarray) -> np.ndarray:
+        pts = np.r_[pos, self.path]
+        c = pts.mean(axis=0) if len(pts) else self.point
+        return c - float(self.normal @ (c - self.point)) * self.normal
+
+    def _joint_points(self) -> np.ndarray:
+        """Joint origins in the framed configurations (so the whole arm is in view)."""
+        pts = []
+        for q in self.configurations:
+            pin.forwardKinematics(self.robot.model, self.data, q)
+            pts.extend(np.array(M.translation) for M in self.data.oMi)
+        return np.array(pts)
+
+    def set_camera(self, vis: meshcat.Visualizer) -> None:
+        """A camera that frames the whole arm, the tool's motion and the surface."""
+        world = self._world(self.framed_points())
+        lo, hi = world.min(axis=0), world.max(axis=0)
+        radius = 0.5 * float(np.linalg.norm(hi - lo)) + 0.1
+        if self.planar:
+            direction = np.array([0.1, -1.0, 0.15])  # in front of the upright plane
+        else:
+            direction = np.array([1.0, -1.3, 0.8])  # three-quarter view from the front
+            n = self.normal
+            n_h = np.array([n[0], n[1], 0.0])
+            if np.linalg.norm(n_h) > 0.3 and direction @ n_h > 0:
+                n_h /= np.linalg.norm(n_h)
+                direction -= 2 * (direction @ n_h) * n_h  # stay on the arm's side of a wall
+        direction = direction / np.linalg.norm(direction)
+        offset = (2.6 if self.planar else 2.1) * radius * direction
+        vis["/Axes"].set_property("visible", False)
+        # A light, plain background: the blue surface and the arm stand out on it.
+        vis["/Background"].set_property("top_color", [0.86, 0.88, 0.91])
+        vis["/Background"].set_property("bottom_color", [0.55, 0.58, 0.63])
+        # meshcat's own grid stays at the world origin; the scene is shifted, so draw a
+        # floor of our own under the arm's base instead (3-D arms only).
+        vis["/Grid"].set_property("visible", False)
+        if not self.planar:
+            vis[f"{ROOT}/floor"].set_object(_floor_grid())
+        # The camera sits in a y-up frame under /Cameras/default: world (x, y, z) is (x, z, -y).
+        vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
+        )
+
+    # ------------------------------------------------------------------ state
+    def placements(self, q: np.ndarray) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """(node, transform without scale, mesh scale) of every visual at ``q``."""
+        pin.forwardKinematics(self.robot.model, self.data, q)
+        pin.updateGeometryPlacements(self.robot.model, self.data, self.visual, self.visual_data)
+        out = []
+        for i, (g, node) in enumerate(zip(self.visual.geometryObjects, self.nodes, strict=True)):
+            T = self.visual_data.oMg[i].homogeneous
+            out.append((node, T, np.asarray(g.meshScale)))
+        return out
+
+    def arrow(self, position: np.ndarray, force: float) -> tuple[np.ndarray, float]:
+        """Transform and length of the arrow: the force the tool applies, into the surface.
+
+        It starts at the tool point and points along the normal, so it shows through the
+        translucent surface instead of hiding inside the tool.
+        """
+        return _frame_to(self.normal, position), max(FORCE_SCALE * abs(force), 1e-4)
+
+    def show(self, vis: Any, q: np.ndarray, position: np.ndarray, force: float) -> None:
+        """Set the state on a live visualizer."""
+        for node, T, scale in self.placements(q):
+            vis[node].set_transform(T @ np.diag([*scale, 1.0]))
+        T, length = self.arrow(position, force)
+        vis[f"{ROOT}/force"].set_transform(T)
+        vis[f"{ROOT}/force/shaft"].set_transform(
+            mtf.translation_matrix([0, length / 2, 0]) @ np.diag([1.0, length, 1.0, 1.0])
+        )
+        head = 1.0 if force > 0 else 1e-4
+        vis[f"{ROOT}/force/head"].set_transform(
+            mtf.translation_matrix([0, length + 0.02, 0]) @ np.diag([head, head, head, 1.0])
+        )
+
+    def animate(
+        self, vis: meshcat.Visualizer, traj: Trajectory, fps: int = 30, speed: float = 1.0
+    ) -> Animation:
+        """A meshcat animation of a run: one frame every ``1/fps`` s of replay time."""
+        anim = Animation(default_framerate=fps)
+        t_end = float(traj.t[-1]) if len(traj) else 0.0
+        frames = int(t_end / speed * fps) + 1
+        for k in range(frames):
+            i = int(min(np.searchsorted(traj.t, k * speed / fps), len(traj) - 1))
+            with anim.at_frame(vis, k) as frame:
+                for node, T, scale in self.placements(traj.q[i]):
+                    frame[node].set_transform(T)
+                    if np.any(scale != 1.0):
+                        frame[node].set_property("scale", "vector3", scale.tolist())
+                F = float(traj.force[i, 0])
+                T, length = self.arrow(traj.position[i], F)
+                frame[f"{ROOT}/force"].set_transform(T)
+                frame[f"{ROOT}/force/shaft"].set_property("position", "vector3", [0, length / 2, 0])
+                frame[f"{ROOT}/force/shaft"].set_property("scale", "vector3", [1.0, length, 1.0])
+                head = 1.0 if F > 0 else 1e-4
+                frame[f"{ROOT}/force/head"].set_property(
+                    "position", "vector3", [0, length + 0.02, 0]
+                )
+                frame[f"{ROOT}/force/head"].set_property("scale", "vector3", [head, head, head])
+        return anim

@@ -63,8 +63,9 @@ class HybridOutput(ControlOutput):
         condition: Condition number of ``J``.
         damping: Damping of the pseudo-inverse.
         nullspace_error: ``|J- (q' - qd')|`` [rad/s], zero for a non-redundant arm.
-        dW: Output-weight rate of Eq. (38), or None without a network.
-        dV: Input-weight rate of Eq. (38), or None without a network.
+
+    ``state_rate`` holds the weight rates of Eq. (38), ``W'`` then ``V'`` (zero while a
+    torque saturates).
     """
 
     r: np.ndarray
@@ -74,8 +75,6 @@ class HybridOutput(ControlOutput):
     condition: float
     damping: float
     nullspace_error: float = 0.0
-    dW: np.ndarray | None = None
-    dV: np.ndarray | None = None
 
     def diagnostics(self) -> dict[str, float | np.ndarray]:
         """``r``, the condition number and damping of ``J+``, the null-space error."""
@@ -222,7 +221,7 @@ class HybridController(Controller):
             self._filtered = self._filtered + alpha * (F - self._filtered)
             measurement = replace(measurement, force=self._filtered)
         out = self.evaluate(measurement)
-        if self.network is not None and out.dW is not None and out.dV is not None:
+        if self.network is not None:
             self.network.advance(out.state_rate, self.period)
         return out
 
@@ -299,6 +298,8 @@ class HybridController(Controller):
             vx_dot[3:] = -lam * (D @ xdot[3:])
 
         proj = task_projection(J, Jdot, self.damping)
+        qd_dot: np.ndarray | None
+        qd_ddot: np.ndarray | None
         if self.posture_gain > 0.0:
             qd_dot = -self.posture_gain * robot.difference(self.rest_posture, q)
             qd_ddot = -self.posture_gain * v
@@ -316,7 +317,7 @@ class HybridController(Controller):
             h_hat = self._nominal_h(q, v, qr_dot, qr_ddot)
         else:
             h_hat = np.zeros(robot.nv)
-        dW = dV = None
+        rate = _NO_STATE
         if self.network is not None:
             # y = [1, r, F, q, q'] (Sec. 4, with the bias entry of Sec. 3)
             n, p = robot.nv, F.shape[0]
@@ -329,6 +330,7 @@ class HybridController(Controller):
             net = self.network.forward_augmented(y_aug)
             h_hat += net.output
             dW, dV = self.network.rates(net, r)  # Eq. (38)
+            rate = self.network.flat_rates(dW, dV)
 
         tau_e = J.T @ (self.force_direction * F[0])  # Eq. (2)
         tau = tau_e + h_hat - self.Kd @ r  # Eq. (28)
@@ -336,9 +338,7 @@ class HybridController(Controller):
         if self.torque_limit is not None and np.any(np.abs(tau) > self.torque_limit):
             tau = np.clip(tau, -self.torque_limit, self.torque_limit)
             saturated = True
-            if dW is not None and dV is not None:  # anti-windup: no learning from r now
-                dW, dV = np.zeros_like(dW), np.zeros_like(dV)
-        rate = self.network.flat_rates(dW, dV) if self.network is not None else _NO_STATE
+            rate = np.zeros_like(rate)  # anti-windup: no learning from r now
         return HybridOutput(
             tau=tau,
             state_rate=rate,
@@ -353,6 +353,4 @@ class HybridController(Controller):
             damping=proj.damping,
             nullspace_error=self._nullspace_error(proj.Jm, v, qd_dot),
             saturated=saturated,
-            dW=dW,
-            dV=dV,
         )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -115,17 +115,20 @@ class Hold:
     """Stay at ``point``."""
 
     point: np.ndarray
+    reference: Reference = field(init=False, repr=False)
 
     def __init__(self, point: npt.ArrayLike) -> None:
+        """Hold ``point`` [m] with zero rate (read-only arrays, one object for every t)."""
         p = np.array(point, dtype=float)
         p.flags.writeable = False
         z = np.zeros_like(p)
         z.flags.writeable = False
         object.__setattr__(self, "point", p)
-        object.__setattr__(self, "_ref", Reference(p, z, z))
+        object.__setattr__(self, "reference", Reference(p, z, z))
 
     def __call__(self, t: float) -> Reference:
-        return self._ref  # read-only arrays: one object for every t
+        """The held point at any time ``t`` [s]."""
+        return self.reference
 
 
 @dataclass(frozen=True)

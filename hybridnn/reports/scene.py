@@ -217,7 +217,7 @@ class RunScene:
 
     def _joint_points(self) -> np.ndarray:
         """Joint origins in the framed configurations (so the whole arm is in view)."""
-        pts = []
+        pts: list[np.ndarray] = []
         for q in self.configurations:
             pin.forwardKinematics(self.robot.model, self.data, q)
             pts.extend(np.array(M.translation) for M in self.data.oMi)
@@ -294,7 +294,7 @@ class RunScene:
         t_end = float(traj.t[-1]) if len(traj) else 0.0
         frames = int(t_end / speed * fps) + 1
         for k in range(frames):
-            i = int(min(np.searchsorted(traj.t, k * speed / fps), len(traj) - 1))
+            i = min(int(np.searchsorted(traj.t, k * speed / fps)), len(traj) - 1)
             with anim.at_frame(vis, k) as frame:
                 for node, T, scale in self.placements(traj.q[i]):
                     frame[node].set_transform(T)

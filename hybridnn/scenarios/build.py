@@ -107,9 +107,7 @@ def motion_profile(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface, 
     """The desired path of a [motion] section, in the first ``nx`` world coordinates."""
     n = surface.normal
 
-    def tangent(v: list[float] | None) -> np.ndarray | None:
-        if v is None:
-            return None
+    def tangent(v: list[float]) -> np.ndarray:
         a = np.asarray(v + [0.0] * (3 - len(v)), dtype=float)
         a = a - (a @ n) * n
         if np.linalg.norm(a) < 1e-12:
@@ -128,8 +126,8 @@ def motion_profile(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface, 
         else:
             prof = Line.to_point(start, point(m["end"]), m["time"])
     elif kind == "circle":
-        a1 = tangent(m["axis"])
-        a1, a2 = _tangent_axes(n, a1 if a1 is not None else np.array([1.0, 0.0, 0.0]))
+        a1 = tangent(m["axis"]) if m["axis"] is not None else np.array([1.0, 0.0, 0.0])
+        a1, a2 = _tangent_axes(n, a1)
         center = start - m["radius"] * a1 if m["center"] is None else point(m["center"])
         if m["center"] is not None:
             d = start - center

@@ -345,5 +345,5 @@ class _Log:
     def trajectory(self, steps: int, nq: int, nv: int, p: int) -> Trajectory:
         if not self.arrays:  # no step was taken (interrupted at once)
             return Trajectory.empty(nq, nv, p)
-        arrays = {k: v[:steps] for k, v in self.arrays.items()}
+        arrays: dict[str, Any] = {k: v[:steps] for k, v in self.arrays.items()}
         return Trajectory(**arrays, diagnostics={k: v[:steps] for k, v in self.diagnostics.items()})

@@ -21,7 +21,7 @@ from hybridnn.control.impedance import ImpedanceController
 from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.scenarios.build import Scenario, build_scenario, scenario_nominal
-from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.loop import Mode, SafetyLimits, simulate
 from hybridnn.simulation.metrics import compute_metrics, force_error, position_error
 from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
 
@@ -52,7 +52,7 @@ def run_controller(scenario: Scenario, name: str) -> Trajectory:
     limits = SafetyLimits(max_torque=sim["max_torque"], max_weight_norm=sim["max_weight_norm"])
     meta = {"case": name, "scenario": scenario.to_dict()}
     if name.startswith("hybridnn"):
-        mode = "continuous" if name == "hybridnn-continuous" else "sampled"
+        mode: Mode = "continuous" if name == "hybridnn-continuous" else "sampled"
         hyb.period = dt
         return simulate(
             plant, hyb, scenario.duration, q0, dt=dt, mode=mode, limits=limits, meta=meta

@@ -56,8 +56,9 @@ def _name(path: Path) -> str:
 
 
 def test_layers_import_only_what_the_rule_allows() -> None:
-    """model <- control <- simulation <- scenarios <- studies <- cli; reports use model and
-    simulation only; imports are absolute."""
+    """Model <- control <- simulation <- scenarios <- studies <- cli; reports use model and
+    simulation only; imports are absolute.
+    """
     bad = []
     for path in _modules():
         layer = _layer(_name(path))

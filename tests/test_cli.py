@@ -63,7 +63,7 @@ def test_unknown_case_exits_2(tmp_path, capsys) -> None:
 
 
 def test_run_scenario_writes_files(tmp_path, capsys) -> None:
-    """hybridnn run writes metrics.json, trajectory.npz and the four figures."""
+    """Hybridnn run writes metrics.json, trajectory.npz and the four figures."""
     from pathlib import Path
 
     example = Path(__file__).resolve().parent.parent / "examples" / "three_link_wall.toml"

@@ -62,7 +62,7 @@ def test_settling_time() -> None:
 
 
 def test_cli_compare(tmp_path, capsys) -> None:
-    """hybridnn compare writes the table (md, json) and the figure for the chosen controllers."""
+    """Hybridnn compare writes the table (md, json) and the figure for the chosen controllers."""
     code = main(
         [
             "compare",

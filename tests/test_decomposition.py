@@ -76,7 +76,7 @@ def _qr_along_path(
 
 @pytest.mark.parametrize("arm", ["two_link", "three_link"])
 def test_qr_ddot_against_finite_differences(arm: str, request) -> None:
-    """qr'' equals the central difference of qr' along a path in contact (posture term on)."""
+    """Qr'' equals the central difference of qr' along a path in contact (posture term on)."""
     robot: RobotModel = request.getfixturevalue(arm)
     n = robot.nv
     surface = PlaneSurface([0.5, 0.0], [1.0, 0.3], 1e4)

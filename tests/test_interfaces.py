@@ -79,7 +79,8 @@ def test_own_plant_and_controller(mode: str) -> None:
 
 def test_continuous_state_is_integrated_by_rk4() -> None:
     """Continuous mode integrates the controller's state with the plant: the integral of the
-    force error converges to the value that holds the force (0 here: tau = Fd, kv v = 0)."""
+    force error converges to the value that holds the force (0 here: tau = Fd, kv v = 0).
+    """
     ctrl = ForcePI(1e-3)
     simulate(MassOnSpring(), ctrl, 4.0, [0.1], dt=1e-3, mode="continuous")
     assert abs(ctrl.integral[0]) < 1e-4
@@ -88,7 +89,8 @@ def test_continuous_state_is_integrated_by_rk4() -> None:
 @pytest.mark.parametrize("cls", [RaibertCraigController, ImpedanceController])
 def test_baselines_in_both_modes(cls: type) -> None:
     """Raibert-Craig and impedance control run through simulate in both modes on the paper's
-    arm, press 20 N within 0.5 N RMS over [2, 3] s, and the two modes agree to 1 %."""
+    arm, press 20 N within 0.5 N RMS over [2, 3] s, and the two modes agree to 1 %.
+    """
     rms = {}
     for mode in ("sampled", "continuous"):
         plant, hyb, q0 = build_case("known")
@@ -106,7 +108,8 @@ def test_baselines_in_both_modes(cls: type) -> None:
 
 def test_outside_rk4_loop_matches_continuous_simulation() -> None:
     """A user's own RK4 loop, integrating the weights through the public state API, gives the
-    simulator's continuous run to round-off."""
+    simulator's continuous run to round-off.
+    """
     plant, ctrl, q0 = build_case("nn")
     dt, n = 1e-3, 200
     ref = simulate(plant, ctrl, n * dt, q0, dt=dt, mode="continuous")
@@ -143,7 +146,7 @@ def test_outside_rk4_loop_matches_continuous_simulation() -> None:
 
 
 def test_interface_refuses_mismatched_sizes_and_bad_measurements() -> None:
-    """simulate refuses a controller of other sizes; measurement() checks shapes and time."""
+    """Simulate refuses a controller of other sizes; measurement() checks shapes and time."""
     plant, _, q0 = build_case("nn")
     with pytest.raises(ConfigurationError, match=r"controller sizes \(nq, nv, p\) = \(1, 1, 1\)"):
         simulate(plant, ForcePI(1e-3), 0.1, q0)

@@ -20,7 +20,7 @@ def test_shapes_and_zero_start() -> None:
 
 
 def test_sigma_prime_against_finite_differences() -> None:
-    """sigma' (the (N+1) x N Jacobian of [1, sigmoid(z)]) equals central differences."""
+    """Sigma' (the (N+1) x N Jacobian of [1, sigmoid(z)]) equals central differences."""
     rng = np.random.default_rng(5)
     z = rng.normal(size=5)
     h = 1e-6

@@ -249,7 +249,7 @@ def test_orientation_error_rate_against_finite_differences() -> None:
 
 
 def test_pose_qr_ddot_against_finite_differences() -> None:
-    """qr'' of a ur5 pose task (orientation rows included) equals central differences."""
+    """Qr'' of a ur5 pose task (orientation rows included) equals central differences."""
     from hybridnn import RobotModel
     from hybridnn.control.hybrid import HybridController
     from hybridnn.control.references import Line, constant

@@ -175,7 +175,8 @@ def _cdp_screenshot(url: str, out: Path, wait: float = 6.0) -> np.ndarray:
 @pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (.ci/run installs it)")
 def test_live_view_renders_in_chromium(short_run, tmp_path) -> None:
     """The URL that `hybridnn view RUN` prints shows the framed scene (arm and surface) in
-    headless Chromium once the scene is loaded; the command's server stops with it."""
+    headless Chromium once the scene is loaded; the command's server stops with it.
+    """
     _, path = short_run
     proc = subprocess.Popen(
         [sys.executable, "-m", "hybridnn.cli.main", "view", str(path), "--speed", "4"],
@@ -203,7 +204,8 @@ def test_live_view_renders_in_chromium(short_run, tmp_path) -> None:
 
 def test_saved_run_scene_frames_its_configurations(short_run) -> None:
     """The scene of a saved run frames the arm in the run's configurations, not only in the
-    reference posture (the camera regression of RunScene.from_trajectory)."""
+    reference posture (the camera regression of RunScene.from_trajectory).
+    """
     traj, _ = short_run
     scene = RunScene.from_trajectory(traj)
     assert len(scene.configurations) > 10
@@ -228,7 +230,7 @@ def test_live_view_does_not_change_the_run_and_cleans_up() -> None:
 
 
 def test_cli_view_html(short_run, tmp_path, capsys) -> None:
-    """hybridnn view RUN --html FILE writes the page; a missing run is a clean error."""
+    """Hybridnn view RUN --html FILE writes the page; a missing run is a clean error."""
     _, path = short_run
     assert main(["view", str(path.parent), "--html", str(tmp_path / "p.html")]) == 0
     assert (tmp_path / "p.html").stat().st_size > 500_000

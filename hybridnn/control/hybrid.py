@@ -48,7 +48,9 @@ _NO_STATE = np.zeros(0)
 class DynamicsModel(Protocol):
     """Anything that gives ``M, C, G`` at a state: a :class:`RobotModel` or a closed form."""
 
-    def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms: ...
+    def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms:
+        """``M``, ``C``, ``G`` (and the task kinematics) at ``(q, q')``."""
+        ...
 
 
 @dataclass(slots=True, kw_only=True)

@@ -28,7 +28,9 @@ class Reference(NamedTuple):
 class Profile(Protocol):
     """Anything that maps a time [s] to a :class:`Reference`."""
 
-    def __call__(self, t: float) -> Reference: ...
+    def __call__(self, t: float) -> Reference:
+        """Value, rate and acceleration at time ``t`` [s]."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,7 @@ class Sinusoid:
     phase: float = 0.0
 
     def __call__(self, t: float) -> Reference:
+        """Value, rate and acceleration at time ``t`` [s]."""
         if self.amplitude == 0.0:
             return _constant_reference(self.mean)
         a = self.omega * t + self.phase
@@ -97,6 +100,7 @@ class ExponentialApproach:
         object.__setattr__(self, "rate", positive(rate, "rate"))
 
     def __call__(self, t: float) -> Reference:
+        """Value, rate and acceleration at time ``t`` [s]."""
         e = math.exp(-self.rate * t)
         d = self.target - self.start
         return Reference(self.start + d * (1 - e), d * self.rate * e, -d * self.rate**2 * e)
@@ -183,6 +187,7 @@ class Line:
         return cls(start, end - start, float(np.linalg.norm(end - start)) / time, 0.0, time)
 
     def __call__(self, t: float) -> Reference:
+        """Value, rate and acceleration at time ``t`` [s]."""
         if self.duration is None:
             s, ds, dds = _ramped(t, self.speed, self.ramp)
         else:
@@ -235,6 +240,7 @@ class Circle:
         object.__setattr__(self, "ramp", positive(ramp, "ramp", allow_zero=True))
 
     def __call__(self, t: float) -> Reference:
+        """Value, rate and acceleration at time ``t`` [s]."""
         phi, dphi, ddphi = _ramped(t, 2 * math.pi / self.period, self.ramp)
         c, s = math.cos(phi), math.sin(phi)
         radial = c * self.axis1 + s * self.axis2

@@ -328,8 +328,9 @@ class RobotModel:
         *,
         check: bool = True,
     ) -> np.ndarray:
-        """``M(q) a + C(q, v) w + G(q)``: the robot function of Eq. (27) for ``w = qr'``,
-        ``a = qr''``, with two RNEA passes and no matrix formed.
+        """``M(q) a + C(q, v) w + G(q)`` by two RNEA passes, no matrix formed.
+
+        With ``w = qr'`` and ``a = qr''`` it is the robot function of Eq. (27).
 
         Pinocchio's ``C`` is the Christoffel one, so ``C(q, v) w`` is a symmetric bilinear
         form ``Gamma(v, w)`` and ``Gamma(v, w) = Gamma(s) - Gamma(d)`` with

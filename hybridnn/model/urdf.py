@@ -151,8 +151,9 @@ def load_urdf(kind: str, value: str, package_dirs: Sequence[str] = ()) -> Loaded
 def lock_joints(
     model: pin.Model, names: Sequence[str], configuration: npt.ArrayLike | None = None
 ) -> tuple[pin.Model, np.ndarray]:
-    """The model with ``names`` locked at ``configuration`` (neutral if None), and that
-    full-model configuration.
+    """The model with ``names`` locked, and the full-model configuration they keep.
+
+    The locked joints keep their value in ``configuration`` (the neutral one if None).
 
     Raises:
         InvalidJointError: for an unknown joint (lists the joints).

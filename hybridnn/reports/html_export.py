@@ -19,8 +19,10 @@ from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
 
 
 class _RecordingWindow:
-    """A meshcat window that keeps every command, with meshcat's random object UUIDs
-    replaced by sequential ones so that the same run always gives the same page."""
+    """A meshcat window that keeps every command, with sequential object UUIDs.
+
+    meshcat's random UUIDs are replaced so that the same run always gives the same page.
+    """
 
     def __init__(self) -> None:
         self.commands: list[bytes] = []

@@ -156,6 +156,7 @@ class RunScene:
         return mtf.rotation_matrix(math.pi / 2, [1, 0, 0]) if self.planar else np.eye(4)
 
     def root_transform(self) -> np.ndarray:
+        """The transform of the scene's root: upright planar arms, framed box at the origin."""
         return mtf.translation_matrix(-self._target()) @ self._rotation()
 
     def _world(self, p: np.ndarray) -> np.ndarray:

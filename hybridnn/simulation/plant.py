@@ -119,8 +119,10 @@ class Plant(ABC):
         return _perfect
 
     def describe(self) -> dict[str, Any]:
-        """JSON-able description stored with a run: ``robot`` (a :meth:`RobotModel.spec`)
-        and ``surface`` where the plant has them, for viewers and metrics."""
+        """JSON-able description stored with a run, for viewers and metrics.
+
+        ``robot`` (a :meth:`RobotModel.spec`) and ``surface``, where the plant has them.
+        """
         return {}
 
 

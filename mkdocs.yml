@@ -1,0 +1,37 @@
+site_name: hybridnn
+site_description: Neural-network hybrid force/position control for any URDF arm (Kumar et al., IJPEM 2011)
+repo_name: hybridnn
+docs_dir: docs
+site_dir: build/site
+strict: true
+theme:
+  name: material
+  features:
+    - content.code.copy
+nav:
+  - Home: index.md
+  - Paper reproduction: reproduction.md
+  - Any arm: any-arm.md
+  - Scenario keys: scenario-keys.md
+  - Faults, robust learning and sweeps: faults-and-sweeps.md
+  - Side by side with the classic controllers: comparison.md
+  - The viewer: viewer.md
+  - Benchmarks: benchmarks.md
+  - Design: design.md
+  - API reference: api.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: google
+            show_source: false
+            members_order: source
+            show_root_heading: true
+            heading_level: 2
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true

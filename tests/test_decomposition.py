@@ -24,17 +24,17 @@ def test_projector_identities(three_link: RobotModel) -> None:
         np.testing.assert_allclose(p.Jm @ p.Jm, p.Jm, atol=1e-10)
         assert np.linalg.matrix_rank(p.Jm, tol=1e-8) == 1  # n - m = 1
     K = PlaneSurface([0.5, 0, 0], [1, 1, 0], 1e4).K("position")
-    Kp, Km = force_projectors(K)
-    np.testing.assert_allclose(K @ Kp, [[1.0]], atol=1e-12)
-    np.testing.assert_allclose(Km @ Km, Km, atol=1e-12)
-    np.testing.assert_allclose(K @ Km, 0, atol=1e-9)
+    K_plus, K_minus = force_projectors(K)
+    np.testing.assert_allclose(K @ K_plus, [[1.0]], atol=1e-12)
+    np.testing.assert_allclose(K_minus @ K_minus, K_minus, atol=1e-12)
+    np.testing.assert_allclose(K @ K_minus, 0, atol=1e-9)
 
 
 def test_paper_projectors(two_link: RobotModel) -> None:
     """For the paper's wall K+ = [1/kappa, 0]^T, K- = diag(0, 1), J+ = J^-1, J- = 0."""
-    Kp, Km = force_projectors(PlaneSurface([0.61, 0], [1, 0], 1e4).K("planar"))
-    np.testing.assert_allclose(Kp, [[1e-4], [0.0]])
-    np.testing.assert_allclose(Km, np.diag([0.0, 1.0]))
+    K_plus, K_minus = force_projectors(PlaneSurface([0.61, 0], [1, 0], 1e4).K("planar"))
+    np.testing.assert_allclose(K_plus, [[1e-4], [0.0]])
+    np.testing.assert_allclose(K_minus, np.diag([0.0, 1.0]))
     t = two_link.terms([-0.787, 1.574], [0.0, 0.0])
     p = task_projection(t.J, t.Jdot)
     np.testing.assert_allclose(p.Jp, np.linalg.inv(t.J), atol=1e-12)

@@ -134,14 +134,14 @@ _DEFAULT_DAMPING = Damping()
 
 def force_projectors(K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``K+ = K^T (K K^T)^-1`` (Eq. 10) and ``K- = I - K+ K`` (Eq. 12) for a full-rank K."""
-    Kp = K.T @ np.linalg.inv(K @ K.T)
-    return Kp, np.eye(K.shape[1]) - Kp @ K
+    K_plus = K.T @ np.linalg.inv(K @ K.T)
+    return K_plus, np.eye(K.shape[1]) - K_plus @ K
 
 
 def reference_motion(
     proj: TaskProjection,
-    Kp: np.ndarray,
-    Km: np.ndarray,
+    K_plus: np.ndarray,
+    K_minus: np.ndarray,
     vf: np.ndarray,
     vf_dot: np.ndarray,
     vx: np.ndarray,
@@ -156,8 +156,8 @@ def reference_motion(
 
     Args:
         proj: ``J+``, ``J-`` and their derivatives.
-        Kp: ``K+``, ``(m, p)``.
-        Km: ``K-``, ``(m, m)``.
+        K_plus: ``K+``, ``(m, p)``.
+        K_minus: ``K-``, ``(m, m)``.
         vf: ``v_f = Fd' - lambda (F - Fd)`` (Eq. 25), ``(p,)``.
         vf_dot: Its derivative ``Fd'' - lambda (F' - Fd')``.
         vx: ``v_x = xd' - lambda (x - xd)`` (Eq. 25), ``(m,)``.
@@ -168,8 +168,8 @@ def reference_motion(
     Returns:
         ``(qr', qr'')``, each ``(n,)``.
     """
-    u = Kp @ vf + Km @ vx
-    du = Kp @ vf_dot + Km @ vx_dot
+    u = K_plus @ vf + K_minus @ vx
+    du = K_plus @ vf_dot + K_minus @ vx_dot
     qr_dot = proj.Jp @ u
     qr_ddot = proj.Jp_dot @ u + proj.Jp @ du
     if qd_dot is not None and qd_ddot is not None:

@@ -170,7 +170,7 @@ class HybridController(Controller):
         self.damping = damping or Damping()
         p = surface.p
         self.K = surface.K(robot.task)
-        self.Kp, self.Km = force_projectors(self.K)
+        self.K_plus, self.K_minus = force_projectors(self.K)
         self.force_direction = surface.task_normal(robot.task)
         self._pose = robot.task == "pose"
         if self._pose:
@@ -308,7 +308,7 @@ class HybridController(Controller):
         else:
             qd_dot = qd_ddot = None  # no null-space objective: the J- terms vanish
         qr_dot, qr_ddot = reference_motion(
-            proj, self.Kp, self.Km, vf, vf_dot, vx, vx_dot, qd_dot, qd_ddot
+            proj, self.K_plus, self.K_minus, vf, vf_dot, vx, vx_dot, qd_dot, qd_ddot
         )
         r = v - qr_dot  # Eq. (49)
 

@@ -306,18 +306,8 @@ class RobotModel:
         M[self._lower] = M.T[self._lower]  # crba fills the upper triangle only
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         G = pin.computeGeneralizedGravity(model, data, q).copy()
-        return RobotTerms(
-            q=q,
-            v=v,
-            M=M,
-            C=C,
-            G=G,
-            J=J,
-            Jdot=Jdot,
-            position=position,
-            rotation=rotation,
-            x=position[:2].copy() if self.task == "planar" else position,
-        )
+        x = position[:2].copy() if self.task == "planar" else position
+        return RobotTerms(q, v, M, C, G, J, Jdot, position, rotation, x)
 
     def h(
         self,

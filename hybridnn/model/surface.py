@@ -70,6 +70,10 @@ class PlaneSurface:
         """Signed depth of the tool point below the surface [m] (negative: free space)."""
         return float(self.normal @ (position - self.point))
 
+    def project(self, point: np.ndarray) -> np.ndarray:
+        """The point of the undeformed surface nearest to ``point`` ``(3,)`` [m]."""
+        return point - self.penetration(point) * self.normal
+
     def force(self, position: np.ndarray) -> float:
         """Contact force magnitude [N], zero out of contact (Eq. 5, unilateral)."""
         return self.stiffness * max(self.penetration(position), 0.0)

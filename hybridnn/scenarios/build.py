@@ -18,13 +18,14 @@ from hybridnn._checks import positive, vector
 from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.network import Network
-from hybridnn.control.references import Circle, ExponentialApproach, Hold, Line, Profile, Sinusoid
+from hybridnn.control.references import Sinusoid
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
 from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.model.surface import PlaneSurface
+from hybridnn.scenarios.motions import motion_profile
 from hybridnn.scenarios.schema import (
     SCHEMA,
     Scenario,
@@ -92,64 +93,6 @@ def scenario_nominal(scenario: Scenario, robot: RobotModel) -> RobotModel:
 
 
 SHIPPED_NOMINAL = {"two_link_planar_incorrect"}
-
-
-def _tangent_axes(normal: np.ndarray, hint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    R = tool_axis_rotation(normal, hint)
-    return R[:, 0], R[:, 1]
-
-
-def _project(point: np.ndarray, surface: PlaneSurface) -> np.ndarray:
-    return point - surface.penetration(point) * surface.normal
-
-
-def motion_profile(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface, nx: int) -> Profile:
-    """The desired path of a [motion] section, in the first ``nx`` world coordinates."""
-    n = surface.normal
-
-    def tangent(v: list[float]) -> np.ndarray:
-        a = np.asarray(v + [0.0] * (3 - len(v)), dtype=float)
-        a = a - (a @ n) * n
-        if np.linalg.norm(a) < 1e-12:
-            raise ScenarioError(f"[motion] direction {v} is along the surface normal")
-        return a / np.linalg.norm(a)
-
-    def point(v: list[float]) -> np.ndarray:
-        return _project(np.asarray(v + [0.0] * (3 - len(v)), dtype=float), surface)
-
-    kind = m["type"]
-    if kind == "hold":
-        prof: Profile = Hold(start)
-    elif kind == "line":
-        if m["direction"] is not None:
-            prof = Line(start, tangent(m["direction"]), m["speed"], m["ramp"])
-        else:
-            prof = Line.to_point(start, point(m["end"]), m["time"])
-    elif kind == "circle":
-        a1 = tangent(m["axis"]) if m["axis"] is not None else np.array([1.0, 0.0, 0.0])
-        a1, a2 = _tangent_axes(n, a1)
-        center = start - m["radius"] * a1 if m["center"] is None else point(m["center"])
-        if m["center"] is not None:
-            d = start - center
-            if np.linalg.norm(d) > 1e-9:
-                a1, a2 = _tangent_axes(n, d)
-        prof = Circle(center, m["radius"], m["period"], a1, a2, m["ramp"])
-    else:
-        prof = ExponentialApproach(start, point(m["target"]), m["rate"])
-    if nx == 3:
-        return prof
-    return _Planar(prof)
-
-
-@dataclass(frozen=True)
-class _Planar:
-    """The x-y rows of a 3-D profile (for planar tasks)."""
-
-    inner: Profile
-
-    def __call__(self, t: float) -> Any:
-        ref = self.inner(t)
-        return type(ref)(ref.value[:2], ref.rate[:2], ref.accel[:2])
 
 
 @dataclass
@@ -269,9 +212,9 @@ def _start(
     m = s["motion"]
     ref_pos, ref_rot, _ = robot.kinematics(robot.reference_configuration)
     if m["start"] is not None:
-        start = _project(np.asarray(m["start"] + [0.0] * (3 - len(m["start"])), float), surface)
+        start = surface.project(np.asarray(m["start"] + [0.0] * (3 - len(m["start"])), float))
     else:
-        start = _project(ref_pos, surface)
+        start = surface.project(ref_pos)
     Rd = tool_axis_rotation(surface.normal, ref_rot[:, 0]) if robot.task == "pose" else None
     if s["robot"]["q0"] is not None:
         q0 = vector(s["robot"]["q0"], robot.nq, "q0")

@@ -21,6 +21,7 @@ from hybridnn.control.network import LAWS, Network
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.terms import TASK_DIMS
+from hybridnn.scenarios.motions import MOTIONS
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import MODES, SafetyLimits, simulate
 
@@ -28,8 +29,6 @@ from hybridnn.simulation.loop import MODES, SafetyLimits, simulate
 REQUIRED: Any = MISSING
 #: The surface types a scenario can name.
 SURFACES = ("plane",)
-#: The desired paths of a ``[motion]`` section.
-MOTIONS = ("hold", "line", "circle", "exponential")
 #: How the network's output is scaled: the paper's, or by the nominal inertia ``M(q0)``.
 OUTPUT_SCALES = ("none", "inertia")
 

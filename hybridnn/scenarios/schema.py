@@ -22,6 +22,7 @@ from typing import Any
 
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.scenarios.config import REQUIRED_SECTIONS, SECTIONS
+from hybridnn.scenarios.motions import MOTION_KINDS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -244,11 +245,7 @@ def _check_together(s: dict[str, dict[str, Any]], source: str) -> None:
     if (r["name"] is None) == (r["urdf"] is None):
         raise ScenarioError(f"{source}: [robot] needs exactly one of name or urdf")
     m = s["motion"]
-    needs = {
-        "line": (("direction", "speed"), ("end", "time")),
-        "circle": (("radius", "period"),),
-        "exponential": (("target",),),
-    }.get(m["type"], ())
+    needs = MOTION_KINDS[m["type"]].needs
     if needs and not any(all(m[k] is not None for k in group) for group in needs):
         options = ", or ".join(" and ".join(group) for group in needs)
         article = "an" if m["type"][0] in "aeiou" else "a"

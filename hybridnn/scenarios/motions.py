@@ -1,0 +1,113 @@
+"""The desired paths of a ``[motion]`` section: one entry per kind, with the keys it needs.
+
+Adding a kind of path is one entry of :data:`MOTION_KINDS` (a builder from the section's
+values to a :class:`~hybridnn.control.references.Profile`, and the key groups of which one
+must be given), plus its keys in :class:`~hybridnn.scenarios.config.MotionSection`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hybridnn.control.references import (
+    Circle,
+    ExponentialApproach,
+    Hold,
+    Line,
+    Profile,
+    Reference,
+)
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.rotations import tool_axis_rotation
+from hybridnn.model.surface import PlaneSurface
+
+Builder = Callable[[dict[str, Any], np.ndarray, PlaneSurface], Profile]
+
+
+@dataclass(frozen=True)
+class MotionKind:
+    """A kind of desired path.
+
+    Attributes:
+        build: ``(section values, start point on the surface, surface) -> Profile`` (3-D).
+        needs: Groups of keys; a section of this kind must give every key of one group.
+    """
+
+    build: Builder
+    needs: tuple[tuple[str, ...], ...] = ()
+
+
+def _xyz(v: list[float]) -> np.ndarray:
+    return np.asarray(v + [0.0] * (3 - len(v)), dtype=float)
+
+
+def _tangent(v: list[float], surface: PlaneSurface) -> np.ndarray:
+    """``v`` projected on the surface's plane, unit length."""
+    n = surface.normal
+    a = _xyz(v)
+    a = a - (a @ n) * n
+    if np.linalg.norm(a) < 1e-12:
+        raise ConfigurationError(f"direction {v} is along the surface normal", param="direction")
+    return a / np.linalg.norm(a)
+
+
+def _axes(surface: PlaneSurface, hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    R = tool_axis_rotation(surface.normal, hint)
+    return R[:, 0], R[:, 1]
+
+
+def _hold(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Profile:
+    return Hold(start)
+
+
+def _line(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Profile:
+    if m["direction"] is not None:
+        return Line(start, _tangent(m["direction"], surface), m["speed"], m["ramp"])
+    return Line.to_point(start, surface.project(_xyz(m["end"])), m["time"])
+
+
+def _circle(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Profile:
+    hint = _tangent(m["axis"], surface) if m["axis"] is not None else np.array([1.0, 0.0, 0.0])
+    a1, a2 = _axes(surface, hint)
+    if m["center"] is None:
+        center = start - m["radius"] * a1
+    else:
+        center = surface.project(_xyz(m["center"]))
+        if np.linalg.norm(start - center) > 1e-9:
+            a1, a2 = _axes(surface, start - center)
+    return Circle(center, m["radius"], m["period"], a1, a2, m["ramp"])
+
+
+def _exponential(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Profile:
+    return ExponentialApproach(start, surface.project(_xyz(m["target"])), m["rate"])
+
+
+#: Every kind of path a scenario can name.
+MOTION_KINDS: dict[str, MotionKind] = {
+    "hold": MotionKind(_hold),
+    "line": MotionKind(_line, (("direction", "speed"), ("end", "time"))),
+    "circle": MotionKind(_circle, (("radius", "period"),)),
+    "exponential": MotionKind(_exponential, (("target",),)),
+}
+MOTIONS = tuple(MOTION_KINDS)
+
+
+@dataclass(frozen=True)
+class _Planar:
+    """The x-y rows of a 3-D profile (for planar tasks)."""
+
+    inner: Profile
+
+    def __call__(self, t: float) -> Reference:
+        ref = self.inner(t)
+        return Reference(ref.value[:2], ref.rate[:2], ref.accel[:2])
+
+
+def motion_profile(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface, nx: int) -> Profile:
+    """The desired path of a ``[motion]`` section, in the first ``nx`` world coordinates."""
+    profile = MOTION_KINDS[m["type"]].build(m, start, surface)
+    return profile if nx == 3 else _Planar(profile)

@@ -10,6 +10,7 @@ import time
 from collections.abc import Sequence
 
 from hybridnn.exceptions import HybridNNError
+from hybridnn.simulation.loop import MODES
 
 
 def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -178,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--dt", type=float, default=1e-3, help="integration step [s]")
     rep.add_argument(
         "--mode",
-        choices=["continuous", "sampled"],
+        choices=MODES,
         default="continuous",
         help="controller inside each integration stage (paper) or sampled",
     )

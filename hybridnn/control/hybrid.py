@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Literal, Protocol
+from typing import Literal, Protocol, get_args
 
 import numpy as np
 import numpy.typing as npt
@@ -41,7 +41,10 @@ from hybridnn.model.surface import PlaneSurface
 from hybridnn.model.terms import RobotTerms
 
 Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
-COMPENSATORS: tuple[str, ...] = ("known", "nominal", "nn", "nominal-nn")
+#: The compensators, and those that need a nominal model or a network.
+COMPENSATORS: tuple[str, ...] = get_args(Compensator)
+USES_NOMINAL = frozenset({"nominal", "nominal-nn"})
+USES_NETWORK = frozenset({"nn", "nominal-nn"})
 _NO_STATE = np.zeros(0)
 
 
@@ -149,7 +152,7 @@ class HybridController(Controller):
             raise ConfigurationError(
                 f"unknown compensator {compensator!r}; valid: {', '.join(COMPENSATORS)}"
             )
-        if compensator in ("nominal", "nominal-nn") and nominal is None:
+        if compensator in USES_NOMINAL and nominal is None:
             raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
         super().__init__(robot.nq, robot.nv, surface.p, period)
         self.robot = robot
@@ -182,7 +185,7 @@ class HybridController(Controller):
             self.orientation: np.ndarray | None = Rd
         else:
             self.orientation = None
-        self.uses_network = compensator in ("nn", "nominal-nn")
+        self.uses_network = compensator in USES_NETWORK
         if self.uses_network:
             n_in = 2 * robot.nv + robot.nq + p
             self.network: Network | None = network or Network(n_in, robot.nv)
@@ -315,7 +318,7 @@ class HybridController(Controller):
         # h_hat: the estimate of h = M qr'' + C qr' + G (Eq. 27).
         if self.compensator == "known":
             h_hat = robot.h(q, v, qr_dot, qr_ddot, check=False)
-        elif self.compensator in ("nominal", "nominal-nn"):
+        elif self.compensator in USES_NOMINAL:
             h_hat = self._nominal_h(q, v, qr_dot, qr_ddot)
         else:
             h_hat = np.zeros(robot.nv)

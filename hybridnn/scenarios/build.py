@@ -16,7 +16,7 @@ import numpy as np
 
 from hybridnn._checks import positive, vector
 from hybridnn.control.decomposition import Damping
-from hybridnn.control.hybrid import HybridController
+from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, HybridController
 from hybridnn.control.network import Network
 from hybridnn.control.references import Sinusoid
 from hybridnn.exceptions import ConfigurationError, ScenarioError
@@ -144,7 +144,7 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         positive(c["mass_scale"], "mass_scale")
         positive(c["stiffness_scale"], "stiffness_scale")
         nominal = None
-        if c["compensator"] in ("nominal", "nominal-nn"):
+        if c["compensator"] in USES_NOMINAL:
             nominal = scenario_nominal(scenario, robot)
         kd = c["kd"]
         if c["kd_inertia"] is not None:
@@ -160,7 +160,7 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
             surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
         )
     network = None
-    if c["compensator"] in ("nn", "nominal-nn"):
+    if c["compensator"] in USES_NETWORK:
         with blame(scenario, "network"):
             # The nominal model's inertia (the arm's URDF for the network alone).
             gain = None

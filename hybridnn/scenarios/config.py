@@ -80,7 +80,7 @@ class SimulationSection:
     dt: float = key(default_of(simulate, "dt"), "integration step [s]")
     mode: str = key(
         default_of(simulate, "mode"),
-        '"continuous" (controller in every RK4 stage) or "sampled"',
+        '"continuous": the controller in every RK4 stage; "sampled": every control period',
         choices=MODES,
     )
     control_period: float | None = key(None, 'control period in "sampled" mode [s] (default: dt)')
@@ -105,9 +105,7 @@ class RobotSection:
         "'three_link_planar' for the shipped arms",
     )
     frame: str = key(REQUIRED, "end-effector frame")
-    task: str = key(
-        default_of(RobotModel, "task"), '"planar", "position" or "pose"', choices=tuple(TASK_DIMS)
-    )
+    task: str = key(default_of(RobotModel, "task"), "task rows", choices=tuple(TASK_DIMS))
     locked_joints: list[str] = key([], "joints locked at their neutral (or reference) value")
     q0: list[float] | None = key(
         None, "start configuration; found by inverse kinematics if omitted"
@@ -124,7 +122,7 @@ class RobotSection:
 class SurfaceSection:
     """``[surface]``: the compliant plane (Eq. 5)."""
 
-    type: str = key("plane", 'only "plane"', choices=SURFACES)
+    type: str = key("plane", "surface type", choices=SURFACES)
     point: list[float] = key(REQUIRED, "a point of the undeformed surface [m]")
     normal: list[float] = key(REQUIRED, "direction the tool pushes into the surface (normalised)")
     stiffness: float = key(REQUIRED, "surface stiffness [N/m]")
@@ -148,7 +146,7 @@ class ForceSection:
 class MotionSection:
     """``[motion]``: the desired path on the surface."""
 
-    type: str = key("hold", '"hold", "line", "circle" or "exponential"', choices=MOTIONS)
+    type: str = key("hold", "kind of desired path", choices=MOTIONS)
     start: list[float] | None = key(
         None,
         "path start on the surface [m]; default: the reference "
@@ -195,7 +193,7 @@ class ControllerSection:
     )
     compensator: str = key(
         default_of(HybridController, "compensator"),
-        '"known", "nominal", "nn" or "nominal-nn"',
+        "the estimate of h: the model, a nominal model, the network, or both",
         choices=COMPENSATORS,
     )
     mass_scale: float = key(1.0, "nominal model: all masses and inertias times this")
@@ -239,7 +237,7 @@ class NetworkSection:
     seed: int = key(default_of(Network, "seed"), "seed of the initial weights")
     law: str = key(
         default_of(Network, "law"),
-        '"paper" (Eq. 38), "sigma" or "e" (sigma- or e-modification)',
+        "tuning law: the paper's Eq. (38), sigma- or e-modification",
         choices=LAWS,
     )
     kappa: float = key(default_of(Network, "kappa"), "leakage gain of the sigma- or e-modification")

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn.control.hybrid import Compensator, HybridController
+from hybridnn.control.hybrid import USES_NOMINAL, Compensator, HybridController
 from hybridnn.control.references import ExponentialApproach, Sinusoid, constant
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.arms import (
@@ -115,7 +115,7 @@ def build_case(
     x0 = WALL_X - start_offset
     motion = ExponentialApproach([x0, 0.0], [x0, 0.5], 1.0)
     nominal = None
-    if case.compensator in ("nominal", "nominal-nn"):
+    if case.compensator in USES_NOMINAL:
         nominal = two_link_planar(PAPER_INCORRECT_MASSES, PAPER_INCORRECT_LENGTHS)
     kwargs: dict[str, Any] = dict(
         compensator=case.compensator, nominal=nominal, lam=LAMBDA, kd=KD, period=period

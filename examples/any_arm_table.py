@@ -10,9 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hybridnn.files import atomic_write_text
 from hybridnn.scenarios.build import load_scenario, run_scenario
 from hybridnn.simulation.metrics import compute_metrics
-from hybridnn.simulation.trajectory import atomic_write_text
 
 HERE = Path(__file__).resolve().parent
 EXAMPLES = [

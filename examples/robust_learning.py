@@ -22,9 +22,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hybridnn.control.network import Network  # noqa: E402
+from hybridnn.files import atomic_write_text  # noqa: E402
 from hybridnn.scenarios.paper import run_case  # noqa: E402
 from hybridnn.simulation.metrics import force_error  # noqa: E402
-from hybridnn.simulation.trajectory import atomic_write_text  # noqa: E402
 
 VARIANTS: dict[str, dict] = {
     "paper law (Eq. 38)": {},

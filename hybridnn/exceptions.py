@@ -76,3 +76,11 @@ class ShapeError(ConfigurationError):
 
 class ScenarioError(ConfigurationError):
     """A scenario file with a bad key, type or value."""
+
+
+class OutputError(HybridNNError):
+    """An output path that cannot be written (checked before anything is simulated)."""
+
+
+class RunFileError(HybridNNError):
+    """A file that is not what a reader of run files expected."""

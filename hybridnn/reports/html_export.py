@@ -14,8 +14,9 @@ from typing import Any
 import meshcat
 import umsgpack
 
+from hybridnn.files import atomic_write_text
 from hybridnn.reports.scene import RunScene
-from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
+from hybridnn.simulation.trajectory import Trajectory
 
 
 class _RecordingWindow:

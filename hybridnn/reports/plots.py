@@ -6,6 +6,7 @@ that both a 10 N transient and a 1e-9 N steady state can be read.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -15,18 +16,37 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from hybridnn.files import atomic_open  # noqa: E402
 from hybridnn.simulation.metrics import force_error, position_error  # noqa: E402
 from hybridnn.simulation.trajectory import Trajectory  # noqa: E402
 
 _FLOOR = 1e-14  # errors below this are drawn at this level on log axes
 
 
-def save_figure(fig: plt.Figure, path: str | Path) -> Path:
-    """Lay out, write (110 dpi) and close a figure; return its path."""
+def failures(runs: Mapping[str, Trajectory]) -> str:
+    """``"FAILED: name: reason; ..."`` for the runs that failed, else empty."""
+    bad = [
+        f"{name}: {traj.meta.get('reason', '')}" if name else str(traj.meta.get("reason", ""))
+        for name, traj in runs.items()
+        if traj.meta.get("status") == "failed"
+    ]
+    return "FAILED: " + "; ".join(bad) if bad else ""
+
+
+def save_figure(
+    fig: plt.Figure, path: str | Path, runs: Mapping[str, Trajectory] | None = None
+) -> Path:
+    """Lay out, write (110 dpi, atomically) and close a figure; return its path.
+
+    A figure of a failed run says so, with the reason, in red above its panels.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    banner = failures(runs or {})
+    if banner:
+        fig.suptitle(textwrap.shorten(banner, 110), color="C3", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_open(path) as fh:
+        fig.savefig(fh, dpi=110, format="png")
     plt.close(fig)
     return path
 
@@ -44,7 +64,8 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     a.set_ylabel("force [N]")
     a.legend(loc="best")
     a.grid(True, alpha=0.4)
-    lo, hi = np.percentile(np.r_[traj.force[:, 0], traj.force_desired[:, 0]], [1, 99])
+    values = np.r_[traj.force[:, 0], traj.force_desired[:, 0]]
+    lo, hi = np.percentile(values, [1, 99]) if values.size else (0.0, 1.0)
     pad = max(2.0, 0.15 * (hi - lo))
     a.set_ylim(min(lo, 0) - pad, hi + pad)
     _log_error(b, traj.t, force_error(traj), "$|F - F_d|$", color="C3")
@@ -52,7 +73,7 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     b.set_xlabel("time [s]")
     b.legend(loc="best")
     a.set_title(f"Force tracking, {title}" if title else "Force tracking")
-    return save_figure(fig, path)
+    return save_figure(fig, path, {"": traj})
 
 
 def plot_position(traj: Trajectory, path: str | Path, title: str = "") -> Path:
@@ -70,7 +91,7 @@ def plot_position(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     b.set_xlabel("time [s]")
     b.legend(loc="best")
     a.set_title(f"End-effector trajectory, {title}" if title else "End-effector trajectory")
-    return save_figure(fig, path)
+    return save_figure(fig, path, {"": traj})
 
 
 def _per_joint(
@@ -84,7 +105,7 @@ def _per_joint(
     ax.grid(True, alpha=0.4)
     ax.legend(loc="best", ncol=min(4, data.shape[1]))
     ax.set_title(head)
-    return save_figure(fig, path)
+    return save_figure(fig, path, {"": traj})
 
 
 def plot_joints(traj: Trajectory, path: str | Path, title: str = "") -> Path:
@@ -119,7 +140,7 @@ def plot_error_overlay(
     b.set_xlabel("time [s]")
     a.legend(loc="upper right", ncol=3, fontsize=8)
     a.set_title(title)
-    return save_figure(fig, path)
+    return save_figure(fig, path, runs)
 
 
 def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
@@ -136,7 +157,7 @@ def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
     ax.grid(True, alpha=0.4)
     ax.legend(loc="best", fontsize=8)
     ax.set_title("Network weights")
-    return save_figure(fig, path)
+    return save_figure(fig, path, runs)
 
 
 def standard_figures(traj: Trajectory, out_dir: str | Path, title: str = "") -> Sequence[Path]:

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hybridnn.exceptions import HybridNNError
+from hybridnn.exceptions import RunFileError
+from hybridnn.files import atomic_open
 
 #: The arrays every run records, whatever its controller.
 ARRAYS = (
@@ -86,14 +87,8 @@ class Trajectory:
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: getattr(self, k) for k in ARRAYS}
         arrays.update({_DIAG + k: v for k, v in self.diagnostics.items()})
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez_compressed(fh, meta=np.array(json.dumps(self.meta)), **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_open(path) as fh:
+            np.savez_compressed(fh, meta=np.array(json.dumps(self.meta)), **arrays)
         return path
 
     @classmethod
@@ -101,31 +96,28 @@ class Trajectory:
         """Read a file written by :meth:`save`.
 
         Raises:
-            HybridNNError: if the file is missing or is not a trajectory.
+            RunFileError: if the file is missing or is not a trajectory (nothing in it is
+                unpickled: a trajectory holds plain arrays and JSON metadata only).
         """
         path = Path(path)
         if not path.is_file():
-            raise HybridNNError(f"trajectory file not found: {path}")
+            raise RunFileError(f"trajectory file not found: {path}")
+        expected = "expected a trajectory.npz written by hybridnn run, reproduce or compare"
         try:
             with np.load(path, allow_pickle=False) as z:
+                if not hasattr(z, "files"):
+                    raise RunFileError(f"{path} is a plain array, not a trajectory; {expected}")
+                missing = [k for k in ("meta", *ARRAYS) if k not in z.files]
+                if missing:
+                    raise RunFileError(
+                        f"{path} is not a hybridnn trajectory (no {', '.join(missing)}); {expected}"
+                    )
                 meta = json.loads(str(z["meta"]))
                 arrays = {k: z[k] for k in ARRAYS}
                 diagnostics = {k[len(_DIAG) :]: z[k] for k in z.files if k.startswith(_DIAG)}
-        except (KeyError, ValueError, OSError) as exc:
-            raise HybridNNError(f"{path} is not a hybridnn trajectory: {exc}") from exc
+        except RunFileError:
+            raise
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            # numpy's own messages would suggest allow_pickle=True: never do that here.
+            raise RunFileError(f"{path} is not a hybridnn trajectory; {expected}") from exc
         return cls(**arrays, diagnostics=diagnostics, meta=meta)
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
-    """Write a text file atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path

@@ -20,10 +20,11 @@ import numpy as np
 from hybridnn.control.impedance import ImpedanceController
 from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.exceptions import ConfigurationError
+from hybridnn.files import atomic_write_text
 from hybridnn.scenarios.build import Scenario, build_scenario, scenario_nominal
 from hybridnn.simulation.loop import Mode, SafetyLimits, simulate
 from hybridnn.simulation.metrics import compute_metrics, force_error, position_error
-from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
+from hybridnn.simulation.trajectory import Trajectory
 
 CONTROLLERS = ("hybridnn", "hybridnn-continuous", "raibert-craig", "impedance")
 

@@ -9,10 +9,11 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from hybridnn.files import atomic_write_text
 from hybridnn.reports import plots
 from hybridnn.scenarios.paper import CASES, run_case
 from hybridnn.simulation.metrics import compute_metrics
-from hybridnn.simulation.trajectory import Trajectory, atomic_write_text
+from hybridnn.simulation.trajectory import Trajectory
 
 #: The paper's figures: file name, case, plot function (Figs. 3-14).
 FIGURES: list[tuple[str, str, Callable[..., Path]]] = [

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from hybridnn.exceptions import ConfigurationError, HybridNNError
+from hybridnn.files import atomic_write_text
 from hybridnn.simulation.metrics import compute_metrics
-from hybridnn.simulation.trajectory import atomic_write_text
 
 
 @dataclass(frozen=True)

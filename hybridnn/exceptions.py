@@ -7,7 +7,10 @@ choices, list them.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import contextlib
+import signal
+import threading
+from collections.abc import Iterable, Iterator
 
 
 class HybridNNError(Exception):
@@ -84,3 +87,44 @@ class OutputError(HybridNNError):
 
 class RunFileError(HybridNNError):
     """A file that is not what a reader of run files expected."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived: stop, keep what was done, say so.
+
+    A subclass of :class:`KeyboardInterrupt`, so code that keeps its work on Ctrl-C
+    keeps it on SIGTERM too.
+
+    Attributes:
+        signum: The signal's number.
+        detail: What was kept and how to go on, for the message.
+    """
+
+    def __init__(self, signum: int = signal.SIGINT, detail: str = "") -> None:
+        """Store the signal and the detail."""
+        super().__init__(signum)
+        self.signum = int(signum)
+        self.detail = detail
+
+    @property
+    def signame(self) -> str:
+        """``SIGINT`` or ``SIGTERM``."""
+        return signal.Signals(self.signum).name
+
+    @staticmethod
+    @contextlib.contextmanager
+    def on_signals() -> Iterator[None]:
+        """Within, SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+
+        def handler(signum: int, frame: object) -> None:
+            raise Interrupted(signum)
+
+        old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)

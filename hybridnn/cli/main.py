@@ -1,16 +1,53 @@
-"""The ``hybridnn`` command line."""
+"""The ``hybridnn`` command line.
+
+Exit codes: 0 done (every run ``ok``); 1 a run failed (its files are written, its
+reason printed); 2 bad input (one ``hybridnn: error:`` line, nothing simulated); 130
+interrupted by SIGINT and 143 by SIGTERM (what was done is kept; a sweep says how to
+resume).
+"""
 
 from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn
 
-from hybridnn.exceptions import HybridNNError
+from hybridnn.exceptions import HybridNNError, Interrupted
 from hybridnn.simulation.loop import MODES
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one ``hybridnn: error:`` line, exit 2."""
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
+        self.exit(2, f"hybridnn: error: {self.prog.removeprefix('hybridnn ')}: {message}\n")
+
+
+def _number(kind: type, low: float, strict: bool) -> Callable[[str], Any]:
+    """An argparse type: a number of ``kind`` above ``low`` (``> low`` if strict)."""
+
+    def parse(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(value) or value < low or (strict and value == low):
+            raise argparse.ArgumentTypeError(
+                f"must be {'>' if strict else '>='} {low:g}, got {text}"
+            )
+        return value
+
+    return parse
+
+
+_POSITIVE = _number(float, 0.0, True)
+_NONNEGATIVE = _number(float, 0.0, False)
+_COUNT = _number(int, 1, False)
 
 
 def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -22,10 +59,12 @@ def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from hybridnn.files import output_dir
     from hybridnn.scenarios.paper import CASES
     from hybridnn.studies.reproduce import reproduce, summary_table
 
     t0 = time.perf_counter()
+    output_dir(args.out)
     viewer = _live_viewer(args) if args.view else None
     try:
         rows = reproduce(
@@ -53,12 +92,19 @@ def _reproduce(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from hybridnn.files import output_dir
     from hybridnn.reports.plots import standard_figures
-    from hybridnn.scenarios.build import build_scenario, load_scenario, run_scenario
+    from hybridnn.scenarios.build import (
+        build_scenario,
+        check_duration,
+        load_scenario,
+        run_scenario,
+    )
     from hybridnn.studies.reproduce import summary_table, write_run
 
     scenario = load_scenario(args.scenario, args.set)
-    out = Path(args.out or Path("out") / Path(args.scenario).stem)
+    out = output_dir(args.out or Path("out") / Path(args.scenario).stem)
+    check_duration(scenario, args.duration, "--duration")
     built = build_scenario(scenario)
     viewer = _live_viewer(args) if args.view else None
     try:
@@ -80,7 +126,7 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         if viewer is not None:
             viewer.close()
-    metrics = write_run(traj, out, window_start=scenario[""]["settle"])
+    metrics = write_run(traj, out)
     standard_figures(traj, out, traj.meta.get("title", ""))
     print(summary_table([metrics]))
     if metrics["status"] != "ok":
@@ -92,17 +138,18 @@ def _run(args: argparse.Namespace) -> int:
 def _view(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from hybridnn.exceptions import HybridNNError
+    from hybridnn.exceptions import RunFileError
+    from hybridnn.files import output_file
     from hybridnn.reports.html_export import export_html
     from hybridnn.simulation.trajectory import Trajectory
 
     src = Path(args.run)
     path = src / "trajectory.npz" if src.is_dir() else src
     if not path.is_file():
-        raise HybridNNError(f"no trajectory at {path} (give a run folder or a .npz file)")
+        raise RunFileError(f"no trajectory at {path} (give a run folder or a .npz file)")
+    if args.html:
+        output_file(args.html, "--html")
     traj = Trajectory.load(path)
-    if args.speed <= 0:
-        raise HybridNNError(f"--speed must be > 0, got {args.speed}")
     if args.html:
         out = export_html(traj, args.html, speed=args.speed)
         print(f"wrote {out} (self-contained; open it in a browser, add #t=SECONDS to pause there)")
@@ -134,6 +181,8 @@ def _sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         tolerance=args.tolerance,
         progress=not args.quiet,
+        force_new=args.force_new,
+        append=args.append,
     )
     print(summary_markdown(summary))
     print(f"wrote {args.out}/ (runs.jsonl, summary.json, summary.md, sweep.png)")
@@ -141,12 +190,15 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from hybridnn.scenarios.build import load_scenario
+    from hybridnn.files import output_dir
+    from hybridnn.scenarios.build import check_duration, load_scenario
     from hybridnn.studies.compare import CONTROLLERS, compare, compare_table
 
     names = args.controllers.split(",") if args.controllers else list(CONTROLLERS)
     scenario = load_scenario(args.scenario, args.set)
-    rows = compare(scenario, names, args.out)
+    output_dir(args.out)
+    check_duration(scenario, args.duration, "--duration")
+    rows = compare(scenario, names, args.out, duration=args.duration)
     print(compare_table(rows))
     print(f"wrote {args.out}/ (compare.md, compare.json, compare.png)")
     return 0 if all(r["status"] == "ok" for r in rows) else 1
@@ -155,7 +207,7 @@ def _compare(args: argparse.Namespace) -> int:
 def _add_view_options(p: argparse.ArgumentParser, live_flag: bool) -> None:
     if live_flag:
         p.add_argument("--view", action="store_true", help="show the run live in meshcat")
-    p.add_argument("--fps", type=float, default=30.0, help="viewer frames per wall second")
+    p.add_argument("--fps", type=_POSITIVE, default=30.0, help="viewer frames per wall second")
     p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
 
 
@@ -163,7 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     from hybridnn.scenarios.paper import CASES, DURATION
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="hybridnn",
         description="Neural-network hybrid force/position control (Kumar et al., IJPEM 2011).",
     )
@@ -175,8 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--case", action="append", choices=list(CASES), help="a case (repeatable); all by default"
     )
     rep.add_argument("--out", default="out/paper", help="output folder (default: out/paper)")
-    rep.add_argument("--duration", type=float, default=DURATION, help="simulated time [s]")
-    rep.add_argument("--dt", type=float, default=1e-3, help="integration step [s]")
+    rep.add_argument("--duration", type=_POSITIVE, default=DURATION, help="simulated time [s]")
+    rep.add_argument("--dt", type=_POSITIVE, default=1e-3, help="integration step [s]")
     rep.add_argument(
         "--mode",
         choices=MODES,
@@ -184,9 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="controller inside each integration stage (paper) or sampled",
     )
     rep.add_argument(
-        "--start-offset", type=float, default=0.0, help="start this far off the wall [m]"
+        "--start-offset", type=_NONNEGATIVE, default=0.0, help="start this far off the wall [m]"
     )
-    rep.add_argument("--jobs", type=int, default=None, help="worker processes")
+    rep.add_argument("--jobs", type=_COUNT, default=None, help="worker processes (>= 1)")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_view_options(rep, True)
     rep.set_defaults(func=_reproduce)
@@ -201,25 +253,25 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SECTION.KEY=VALUE",
         help="override a scenario key (repeatable), e.g. controller.compensator=nn",
     )
-    run.add_argument("--duration", type=float, default=None, help="override the duration [s]")
+    run.add_argument("--duration", type=_POSITIVE, default=None, help="override the duration [s]")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_view_options(run, True)
     run.set_defaults(func=_run)
 
     sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep of a scenario")
     sw.add_argument("scenario", help="scenario TOML file")
-    sw.add_argument("--runs", type=int, default=100, help="number of seeded runs")
+    sw.add_argument("--runs", type=_COUNT, default=100, help="number of seeded runs")
     sw.add_argument(
         "--perturb",
         default="mass=0.3,stiffness=2,noise=0.1",
         help="NAME=VALUE,...: mass (+-fraction), stiffness (factor), noise [N], start [m]",
     )
     sw.add_argument("--out", default="out/sweep", help="output folder (resumes what it has)")
-    sw.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes")
-    sw.add_argument("--duration", type=float, default=None, help="override the duration [s]")
+    sw.add_argument("--workers", type=_COUNT, default=os.cpu_count() or 1, help="worker processes")
+    sw.add_argument("--duration", type=_POSITIVE, default=None, help="override the duration [s]")
     sw.add_argument(
         "--tolerance",
-        type=float,
+        type=_POSITIVE,
         default=0.01,
         help="force error RMS within this fraction of Fd counts as reached",
     )
@@ -229,6 +281,17 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="SECTION.KEY=VALUE",
         help="override a scenario key for every run (repeatable)",
+    )
+    resume = sw.add_mutually_exclusive_group()
+    resume.add_argument(
+        "--force-new",
+        action="store_true",
+        help="start over in --out although it holds runs of other settings (kept aside)",
+    )
+    resume.add_argument(
+        "--append",
+        action="store_true",
+        help="add runs to --out although it holds runs of other settings",
     )
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sw.set_defaults(func=_sweep)
@@ -243,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated: hybridnn, hybridnn-continuous, raibert-craig, impedance",
     )
     cmp_.add_argument("--out", default="out/compare", help="output folder")
+    cmp_.add_argument("--duration", type=_POSITIVE, default=None, help="override the duration [s]")
     cmp_.add_argument(
         "--set",
         action="append",
@@ -255,7 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
     view = sub.add_parser("view", help="replay a run in meshcat, or export it as an HTML page")
     view.add_argument("run", help="a run folder (with trajectory.npz) or a trajectory .npz file")
     view.add_argument("--html", default=None, help="write a self-contained HTML replay instead")
-    view.add_argument("--speed", type=float, default=1.0, help="replay speed factor")
+    view.add_argument("--speed", type=_POSITIVE, default=1.0, help="replay speed factor")
     view.add_argument("--once", action="store_true", help="replay once and exit")
     _add_view_options(view, False)
     view.set_defaults(func=_view)
@@ -271,12 +335,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        return int(args.func(args))
+        with Interrupted.on_signals():
+            return int(args.func(args))
+    except Interrupted as exc:
+        print(f"hybridnn: interrupted ({exc.signame}){exc.detail}", file=sys.stderr)
+        return 128 + exc.signum
     except HybridNNError as exc:
         print(f"hybridnn: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("hybridnn: interrupted", file=sys.stderr)
+        print("hybridnn: interrupted (SIGINT)", file=sys.stderr)
         return 130
 
 

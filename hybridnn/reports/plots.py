@@ -9,6 +9,7 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -169,3 +170,31 @@ def standard_figures(traj: Trajectory, out_dir: str | Path, title: str = "") -> 
         plot_joints(traj, out / "joints.png", title),
         plot_torques(traj, out / "torques.png", title),
     ]
+
+
+def plot_sweep(rows: list[dict[str, Any]], path: str | Path, tolerance: float) -> Path:
+    """Distributions of the force and position errors of a sweep's bounded runs."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    fe = np.array([r["force_error_rms"] for r in ok])
+    pe = 1e3 * np.array([r["position_error_rms"] for r in ok])
+    if fe.size:
+        lo = max(fe.min(), 1e-12)
+        hi = max(fe.max(), 1.01 * lo)  # one run, or all alike: still a non-empty range
+        bins = np.logspace(np.log10(lo), np.log10(hi), 30)
+        a.hist(fe, bins=bins, color="C0")
+        a.set_xscale("log")
+        fd = np.mean([r.get("force_desired_mean", 0) for r in ok])
+        a.axvline(tolerance * fd, color="C3", ls="--", label=f"{100 * tolerance:g} % of Fd")
+        a.legend()
+    a.set_xlabel("force error RMS [N]")
+    a.set_ylabel("runs")
+    if pe.size:
+        lo, hi = float(pe.min()), float(pe.max())
+        if hi <= lo:  # all runs alike: a small range around the value
+            lo, hi = lo - 1e-6 * max(abs(lo), 1e-9), hi + 1e-6 * max(abs(hi), 1e-9)
+        b.hist(pe, bins=np.linspace(lo, hi, 31), color="C2")
+    b.set_xlabel("position error RMS [mm]")
+    b.set_ylabel("runs")
+    fig.suptitle(f"{len(ok)} of {len(rows)} runs bounded")
+    return save_figure(fig, path)

@@ -9,10 +9,13 @@ simulates it.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from hybridnn._checks import positive, vector
 from hybridnn.control.decomposition import Damping
@@ -40,6 +43,8 @@ from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import PinocchioPlant
 from hybridnn.simulation.trajectory import Trajectory
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "SCHEMA",
@@ -143,6 +148,7 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
     with blame(scenario, "controller"):
         positive(c["mass_scale"], "mass_scale")
         positive(c["stiffness_scale"], "stiffness_scale")
+        _check_links(robot, c["link_scales"])
         nominal = None
         if c["compensator"] in USES_NOMINAL:
             nominal = scenario_nominal(scenario, robot)
@@ -196,6 +202,20 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
     return BuiltScenario(PinocchioPlant(robot, surface, faults), ctrl, q0, scenario, limits)
 
 
+def _check_links(robot: RobotModel, link_scales: dict[str, float]) -> None:
+    """Every link ``link_scales`` names is a link of the arm (whatever the compensator)."""
+    if not link_scales:
+        return
+    links = {f.name for f in robot.full_model.frames if f.type == pin.FrameType.BODY}
+    unknown = sorted(set(link_scales) - links)
+    if unknown:
+        raise ConfigurationError(
+            f"no link {', '.join(map(repr, unknown))} in the arm; "
+            f"links: {', '.join(sorted(links))}",
+            param="link_scales",
+        )
+
+
 #: [simulation] keys that are not safety limits.
 _LOOP_KEYS = ("dt", "mode", "control_period")
 #: [controller] keys other than the damping of J+.
@@ -227,20 +247,78 @@ def _start(
     return q0, start, Rd
 
 
+def check_duration(scenario: Scenario, duration: float | None, option: str) -> float:
+    """The run's duration (``duration`` overriding the file's), checked against the steps.
+
+    Raises:
+        ScenarioError: for a duration shorter than one control period.
+    """
+    sim = scenario["simulation"]
+    run = scenario.duration if duration is None else float(duration)
+    where = f"{option} {run:g}" if duration is not None else scenario.where("", "duration")
+    period = max(sim["dt"], sim["control_period"] or 0.0)
+    if not run >= period:
+        raise ScenarioError(
+            f"{where}: shorter than one control period ({period:g} s)", param="duration"
+        )
+    return run
+
+
+def settle_window(scenario: Scenario, duration: float) -> float:
+    """When a run's RMS and max errors start: ``settle``, or a third of a shorter run.
+
+    The window used is recorded with the run (``window_start`` in ``metrics.json``), and
+    a shortened one is logged as a warning.
+    """
+    settle = float(scenario[""]["settle"])
+    if settle < duration:
+        return settle
+    log.warning(
+        "settle = %g s is not shorter than the run (%g s): errors are taken after t = %.3g s",
+        settle,
+        duration,
+        duration / 3,
+    )
+    return duration / 3
+
+
 def run_scenario(
-    scenario: Scenario,
+    scenario: Scenario | str | Path,
     *,
     duration: float | None = None,
     progress: bool = False,
     callback: Any = None,
     built: BuiltScenario | None = None,
 ) -> Trajectory:
-    """Build and simulate a scenario (``duration`` overrides the file's)."""
+    """Build and simulate a scenario (a loaded one, or a file's path).
+
+    Args:
+        scenario: A :class:`Scenario` or the path of a scenario file.
+        duration: Overrides the scenario's duration [s].
+        progress: Show a progress bar.
+        callback: Called after every control step (see :func:`simulate`).
+        built: The scenario already built (:func:`build_scenario`).
+
+    Raises:
+        ScenarioError: for a bad scenario, or a duration shorter than one control period.
+    """
+    if isinstance(scenario, str | Path):
+        scenario = load_scenario(scenario)
+    elif not isinstance(scenario, Scenario):
+        raise ScenarioError(
+            f"run_scenario takes a Scenario (load_scenario) or a path, got "
+            f"{type(scenario).__name__}"
+        )
+    run = check_duration(scenario, duration, "duration")
     b = built or build_scenario(scenario)
     sim = scenario["simulation"]
+    ran = scenario.to_dict()
+    ran["duration"] = run  # what actually ran
     meta = {
         "case": scenario[""]["name"] or (scenario.path.stem if scenario.path else "scenario"),
-        "scenario": scenario.to_dict(),
+        "scenario": ran,
+        "overrides": list(scenario.overrides.values()),
+        "window_start": settle_window(scenario, run),
         "title": scenario[""]["name"] or (scenario.path.stem if scenario.path else ""),
     }
     if b.controller.orientation is not None:
@@ -248,7 +326,7 @@ def run_scenario(
     return simulate(
         b.plant,
         b.controller,
-        duration or scenario.duration,
+        run,
         b.q0,
         dt=sim["dt"],
         control_period=sim["control_period"],

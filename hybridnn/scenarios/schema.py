@@ -118,7 +118,9 @@ class Scenario:
         path: The file it came from (None for a dict).
         base_dir: Folder that relative paths in the scenario start from.
         source: How errors name where the scenario came from (the file's path).
-        overrides: ``(section, key) -> "--set ..."`` for the values set on the command line.
+        overrides: ``(section, key) -> "section.key=value"`` for the values set with ``--set``.
+        given: The ``(section, key)`` pairs the file or the overrides set (the rest are
+            defaults).
     """
 
     sections: dict[str, dict[str, Any]]
@@ -126,6 +128,7 @@ class Scenario:
     base_dir: Path = field(default_factory=Path.cwd)
     source: str = "scenario"
     overrides: dict[tuple[str, str], str] = field(default_factory=dict)
+    given: set[tuple[str, str]] = field(default_factory=set)
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         """The section's keys and values."""
@@ -145,8 +148,8 @@ class Scenario:
     def where(self, section: str, key: str) -> str:
         """How an error names a key: ``file: [section] key`` or ``--set section.key=...``."""
         if (section, key) in self.overrides:
-            return self.overrides[(section, key)]
-        return f"{self.source}: [{section}] {key}" if section else f"{self.source}: {key}"
+            return _where(f"--set {self.overrides[(section, key)]}", section, key)
+        return _where(self.source, section, key)
 
 
 def _where(source: str, section: str, key: str) -> str:
@@ -199,7 +202,7 @@ def parse_scenario(
         data: The parsed TOML.
         source: How errors name it (the file's path).
         base_dir: Folder that relative paths start from (the working folder if omitted).
-        overrides: ``(section, key) -> "--set section.key=value"`` for command-line values.
+        overrides: ``(section, key) -> "section.key=value"`` for the ``--set`` values.
 
     Raises:
         ScenarioError: naming the file (or the ``--set`` option), the key, its value and
@@ -208,10 +211,13 @@ def parse_scenario(
     overrides = dict(overrides or {})
 
     def where(section: str, k: str) -> str:
-        return overrides.get((section, k)) or _where(source, section, k)
+        if (section, k) in overrides:
+            return _where(f"--set {overrides[(section, k)]}", section, k)
+        return _where(source, section, k)
 
     sections: dict[str, dict[str, Any]] = {name: {} for name in SCHEMA}
     given: set[str] = set()
+    keys_given: set[tuple[str, str]] = set()
     for name, value in data.items():
         section, items = (name, value) if isinstance(value, dict) else ("", {name: value})
         if section not in SCHEMA or (section == "" and isinstance(value, dict)):
@@ -226,6 +232,7 @@ def parse_scenario(
                     allowed += ", " + ", ".join(f"[{s}]" for s in SCHEMA if s)
                 raise ScenarioError(f"{where(section, k)} = {v!r}: unknown key; allowed: {allowed}")
             sections[section][k] = _check_value(where(section, k), spec[k], v)
+            keys_given.add((section, k))
     for section, spec in SCHEMA.items():
         for k, s in spec.items():
             if k in sections[section]:
@@ -236,7 +243,7 @@ def parse_scenario(
                 continue
             sections[section][k] = s.default
     _check_together(sections, source)
-    return Scenario(sections, None, base_dir or Path.cwd(), source, overrides)
+    return Scenario(sections, None, base_dir or Path.cwd(), source, overrides, keys_given)
 
 
 def _check_together(s: dict[str, dict[str, Any]], source: str) -> None:
@@ -304,9 +311,7 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
             table[k] = value
         else:
             data[k] = value
-        origin[(section, k)] = (
-            f"--set {text.strip()}: [{section}] {k}" if section else f"--set {text.strip()}: {k}"
-        )
+        origin[(section, k)] = text.strip()
     scenario = parse_scenario(data, str(path), path.resolve().parent, origin)
     scenario.path = path
     return scenario

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ import numpy.typing as npt
 
 from hybridnn._checks import positive, vector
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
-from hybridnn.exceptions import ConfigurationError
+from hybridnn.exceptions import ConfigurationError, Interrupted
 from hybridnn.simulation.plant import Contact, Plant
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -135,6 +136,11 @@ def simulate(
         )
 
     steps = int(round(duration / period))
+    if steps < 1:
+        raise ConfigurationError(
+            f"duration {duration:g} s is shorter than one control period ({period:g} s)",
+            param="duration",
+        )
     log_ = _Log(steps)
     status, reason = "ok", ""
     wall = time.perf_counter()
@@ -142,6 +148,7 @@ def simulate(
     tick = max(1, steps // 100)
     sensor = plant.sensor()
     k = -1
+    interrupted = 0
     try:
         for k in range(steps):
             t = k * period
@@ -169,10 +176,11 @@ def simulate(
                 break
             if bar is not None and (k + 1) % tick == 0:
                 bar.update(tick)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         # Keep what was simulated: the caller writes it and reports the interruption.
         status, reason = "failed", f"interrupted at t = {max(k, 0) * period:.4f} s"
         steps = max(k, 0)
+        interrupted = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
     finally:
         if bar is not None:
             bar.close()
@@ -188,6 +196,7 @@ def simulate(
         mode=mode,
         compensator=controller.name,
         wall_time=time.perf_counter() - wall,
+        interrupted=interrupted,
     )
     return traj
 

@@ -36,7 +36,8 @@ def compute_metrics(
 
     Args:
         traj: A run.
-        window_start: Start of the RMS window [s]; the last two thirds of the run if omitted.
+        window_start: Start of the RMS window [s]; if omitted, the run's own
+            ``meta["window_start"]`` (a scenario's ``settle``), else the last two thirds.
         transient: Time after which ``force_error_max`` is taken [s].
 
     Returns:
@@ -46,6 +47,8 @@ def compute_metrics(
         ``damping_max``, ``wall_time`` [s].
     """
     duration = float(traj.meta.get("duration", traj.t[-1] if len(traj) else 0.0))
+    if window_start is None:
+        window_start = traj.meta.get("window_start")
     start = duration / 3 if window_start is None else window_start
     if len(traj) and start >= traj.t[-1]:  # a run shorter than the settling time
         start = float(traj.t[-1]) / 3

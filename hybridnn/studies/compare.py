@@ -20,9 +20,15 @@ import numpy as np
 from hybridnn.control.impedance import ImpedanceController
 from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.exceptions import ConfigurationError
-from hybridnn.files import atomic_write_text
-from hybridnn.scenarios.build import Scenario, build_scenario, scenario_nominal
-from hybridnn.simulation.loop import Mode, SafetyLimits, simulate
+from hybridnn.files import atomic_write_text, output_dir
+from hybridnn.scenarios.build import (
+    Scenario,
+    build_scenario,
+    check_duration,
+    scenario_nominal,
+    settle_window,
+)
+from hybridnn.simulation.loop import Mode, simulate
 from hybridnn.simulation.metrics import compute_metrics, force_error, position_error
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -41,23 +47,28 @@ def settling_time(traj: Trajectory, fraction: float = 0.05) -> float | None:
     return float(traj.t[above[-1] + 1])
 
 
-def run_controller(scenario: Scenario, name: str) -> Trajectory:
-    """Run one controller on the scenario."""
+def run_controller(scenario: Scenario, name: str, duration: float | None = None) -> Trajectory:
+    """Run one controller on the scenario (for ``duration`` seconds if given).
+
+    Raises:
+        ConfigurationError: for an unknown controller name.
+        ScenarioError: for a bad scenario or duration.
+    """
     if name not in CONTROLLERS:
         raise ConfigurationError(f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}")
+    run = check_duration(scenario, duration, "--duration")
     built = build_scenario(scenario)
     sim = scenario["simulation"]
     dt = sim["dt"]
     c = scenario["controller"]
     plant, hyb, q0 = built.plant, built.controller, built.q0
-    limits = SafetyLimits(max_torque=sim["max_torque"], max_weight_norm=sim["max_weight_norm"])
-    meta = {"case": name, "scenario": scenario.to_dict()}
+    limits = built.limits
+    ran = dict(scenario.to_dict(), duration=run)
+    meta = {"case": name, "scenario": ran, "window_start": settle_window(scenario, run)}
     if name.startswith("hybridnn"):
         mode: Mode = "continuous" if name == "hybridnn-continuous" else "sampled"
         hyb.period = dt
-        return simulate(
-            plant, hyb, scenario.duration, q0, dt=dt, mode=mode, limits=limits, meta=meta
-        )
+        return simulate(plant, hyb, run, q0, dt=dt, mode=mode, limits=limits, meta=meta)
     robot = plant.robot
     known = c["compensator"] == "known"
     nominal = robot if known else scenario_nominal(scenario, robot)
@@ -75,7 +86,7 @@ def run_controller(scenario: Scenario, name: str) -> Trajectory:
     return simulate(
         plant,
         ctrl,
-        scenario.duration,
+        run,
         q0,
         dt=dt,
         mode="sampled",
@@ -85,7 +96,11 @@ def run_controller(scenario: Scenario, name: str) -> Trajectory:
 
 
 def compare(
-    scenario: Scenario, controllers: Sequence[str] = CONTROLLERS, out: str | Path = "out/compare"
+    scenario: Scenario,
+    controllers: Sequence[str] = CONTROLLERS,
+    out: str | Path = "out/compare",
+    *,
+    duration: float | None = None,
 ) -> list[dict[str, Any]]:
     """Run each controller; write ``compare.md``, ``compare.json`` and ``compare.png``.
 
@@ -97,13 +112,14 @@ def compare(
             raise ConfigurationError(
                 f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}"
             )
-    out = Path(out)
+    out = output_dir(out)
+    check_duration(scenario, duration, "--duration")
     rows, runs = [], {}
     for name in controllers:
         t0 = time.perf_counter()
-        traj = run_controller(scenario, name)
+        traj = run_controller(scenario, name, duration)
         wall = time.perf_counter() - t0
-        m = compute_metrics(traj, window_start=scenario[""]["settle"])
+        m = compute_metrics(traj)
         rows.append(
             {
                 "controller": name,

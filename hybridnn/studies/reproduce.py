@@ -9,7 +9,8 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from hybridnn.files import atomic_write_text
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.files import atomic_write_text, output_dir
 from hybridnn.reports import plots
 from hybridnn.scenarios.paper import CASES, run_case
 from hybridnn.simulation.metrics import compute_metrics
@@ -36,9 +37,10 @@ FIGURES: list[tuple[str, str, Callable[..., Path]]] = [
 SUMMARY_COLUMNS = [
     ("case", "case", "{}"),
     ("status", "status", "{}"),
+    ("window_start", "RMS from t [s]", "{:.3g}"),
     ("force_error_rms", "force err RMS [N]", "{:.3g}"),
     ("force_error_final", "force err final [N]", "{:.3g}"),
-    ("force_error_max", "force err max t>1s [N]", "{:.3g}"),
+    ("force_error_max", "force err max after 1 s [N]", "{:.3g}"),
     ("position_error_rms", "pos err RMS [m]", "{:.3g}"),
     ("torque_peak", "torque peak [N m]", "{:.1f}"),
     ("weight_norm_max", "max weight norm", "{:.3g}"),
@@ -113,11 +115,10 @@ def reproduce(
     names = list(cases or CASES)
     for name in names:
         if name not in CASES:
-            from hybridnn.exceptions import ConfigurationError
-
             raise ConfigurationError(f"unknown case {name!r}; valid: {', '.join(CASES)}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out)
+    if jobs is not None and (int(jobs) != jobs or jobs < 1):
+        raise ConfigurationError(f"jobs must be a whole number >= 1, got {jobs!r}", param="jobs")
     jobs = jobs or min(len(names), os.cpu_count() or 1)
     results: dict[str, dict[str, Any]] = {}
     from tqdm import tqdm

@@ -11,10 +11,18 @@ interrupted sweep keeps what it has and resumes where it stopped.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import fcntl
+import hashlib
 import json
 import math
+import multiprocessing
 import os
-from collections.abc import Iterable
+import signal
+import sys
+import time
+from collections.abc import Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -22,8 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn.exceptions import ConfigurationError, HybridNNError
-from hybridnn.files import atomic_write_text
+from hybridnn.exceptions import ConfigurationError, HybridNNError, Interrupted, OutputError
+from hybridnn.files import atomic_write_text, output_dir
+from hybridnn.reports.plots import plot_sweep
 from hybridnn.simulation.metrics import compute_metrics
 
 
@@ -101,7 +110,7 @@ def run_one(
     try:
         sc = load_scenario(scenario, sets)
         traj = run_scenario(sc, duration=duration)
-        metrics = compute_metrics(traj, window_start=sc[""]["settle"])
+        metrics = compute_metrics(traj)
         metrics["force_desired_mean"] = float(np.mean(np.abs(traj.force_desired)))
     except HybridNNError as exc:
         metrics = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}"}
@@ -109,15 +118,97 @@ def run_one(
     return row
 
 
-def _read_rows(path: Path) -> list[dict[str, Any]]:
+def read_runs(path: Path) -> list[dict[str, Any]]:
+    """The runs of a ``runs.jsonl``; a torn last line (a kill mid-append) is cut off.
+
+    Every record ends with a newline; text after the last newline is an append that was
+    cut: the file is rewritten without it, so that run is redone and the next record
+    starts on a line of its own.
+
+    Raises:
+        OutputError: for a line before the last that is not JSON (not a torn append).
+    """
+    if not path.is_file():
+        return []
+    *lines, torn = path.read_text().split("\n")
     rows = []
-    if path.is_file():
-        for line in path.read_text().splitlines():
+    for i, line in enumerate(lines):
+        if line.strip():
             try:
                 rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue  # a line cut by an interruption: that run is redone
+            except json.JSONDecodeError as exc:
+                raise OutputError(f"{path}: line {i + 1} is not JSON; fix or remove it") from exc
+    if torn:
+        atomic_write_text(path, "".join(f"{line}\n" for line in lines))
     return rows
+
+
+def manifest(
+    scenario: str | Path,
+    perturbation: Perturbation,
+    overrides: list[str],
+    duration: float | None,
+) -> dict[str, Any]:
+    """What defines a sweep's runs.
+
+    The scenario file's content, the perturbation, the overrides, the duration and the
+    code version.
+    """
+    from hybridnn import __version__
+
+    text = Path(scenario).read_text()
+    return {
+        "scenario": str(scenario),
+        "scenario_sha256": hashlib.sha256(text.encode()).hexdigest(),
+        "perturbation": asdict(perturbation),
+        "overrides": list(overrides),
+        "duration": duration,
+        "version": __version__,
+    }
+
+
+def _differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    keys = ("scenario_sha256", "perturbation", "overrides", "duration", "version")
+    out = []
+    for k in keys:
+        if old.get(k) != new.get(k):
+            what = "scenario file content" if k == "scenario_sha256" else k
+            shown = (old.get(k), new.get(k)) if k != "scenario_sha256" else ("...", "...")
+            out.append(f"{what} {shown[0]!r} -> {shown[1]!r}" if k != "scenario_sha256" else what)
+    return out
+
+
+@contextlib.contextmanager
+def _lock(out: Path) -> Iterator[None]:
+    """Keep a second sweep from writing the same folder at the same time."""
+    fh = (out / ".lock").open("a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        holder = fh.read().strip() or "another process"
+        fh.close()
+        raise OutputError(
+            f"{out}: another sweep (pid {holder}) is writing this folder; wait for it or "
+            "give another --out"
+        ) from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(str(os.getpid()))
+    fh.flush()
+    try:
+        yield
+    finally:
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+
+
+def _worker_init() -> None:  # pragma: no cover - runs in the workers
+    """Workers leave SIGINT to the main process, and die with it (Linux)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError):
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PDEATHSIG
 
 
 def summarize(rows: Iterable[dict[str, Any]], tolerance: float = 0.01) -> dict[str, Any]:
@@ -184,41 +275,6 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_sweep(rows: list[dict[str, Any]], path: Path, tolerance: float) -> Path:
-    """Distributions of the force and position errors of the bounded runs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ok = [r for r in rows if r.get("status") == "ok"]
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-    fe = np.array([r["force_error_rms"] for r in ok])
-    pe = 1e3 * np.array([r["position_error_rms"] for r in ok])
-    if fe.size:
-        lo = max(fe.min(), 1e-12)
-        hi = max(fe.max(), 1.01 * lo)  # one run, or all alike: still a non-empty range
-        bins = np.logspace(np.log10(lo), np.log10(hi), 30)
-        a.hist(fe, bins=bins, color="C0")
-        a.set_xscale("log")
-        fd = np.mean([r.get("force_desired_mean", 0) for r in ok])
-        a.axvline(tolerance * fd, color="C3", ls="--", label=f"{100 * tolerance:g} % of Fd")
-        a.legend()
-    a.set_xlabel("force error RMS [N]")
-    a.set_ylabel("runs")
-    if pe.size:
-        lo, hi = float(pe.min()), float(pe.max())
-        if hi <= lo:  # all runs alike: a small range around the value
-            lo, hi = lo - 1e-6 * max(abs(lo), 1e-9), hi + 1e-6 * max(abs(hi), 1e-9)
-        b.hist(pe, bins=np.linspace(lo, hi, 31), color="C2")
-    b.set_xlabel("position error RMS [mm]")
-    b.set_ylabel("runs")
-    fig.suptitle(f"{len(ok)} of {len(rows)} runs bounded")
-    from hybridnn.reports.plots import save_figure
-
-    return save_figure(fig, path)
-
-
 def sweep(
     scenario: str | Path,
     runs: int,
@@ -231,53 +287,95 @@ def sweep(
     workers: int = 2,
     tolerance: float = 0.01,
     progress: bool = True,
+    force_new: bool = False,
+    append: bool = False,
 ) -> dict[str, Any]:
     """Run ``runs`` seeded perturbed copies of a scenario; resume what ``out`` already has.
 
+    ``out/manifest.json`` records what defines the runs (:func:`manifest`); resuming
+    with other settings is refused unless ``force_new`` (the old runs are moved aside to
+    ``runs.<time>.jsonl``) or ``append`` (kept and added to). A lock keeps a second writer
+    out. On SIGINT or SIGTERM the workers are stopped and :class:`Interrupted` says how
+    many runs are kept.
+
     Returns:
         The summary (see :func:`summarize`); ``out`` gets ``runs.jsonl``,
-        ``summary.json``, ``summary.md`` and ``sweep.png``.
+        ``manifest.json``, ``summary.json``, ``summary.md`` and ``sweep.png``.
 
     Raises:
         ConfigurationError: for ``runs < 1`` or ``workers < 1``.
         ScenarioError: if the scenario file itself is bad (checked before any run).
+        OutputError: for an output folder that cannot be written, holds runs of other
+            settings, or is locked by another sweep.
+        Interrupted: on SIGINT or SIGTERM (the finished runs are kept).
     """
     from tqdm import tqdm
 
-    from hybridnn.scenarios.build import load_scenario
+    from hybridnn.scenarios.build import check_duration, load_scenario
 
     if runs < 1 or workers < 1:
         raise ConfigurationError(f"runs and workers must be >= 1, got {runs} and {workers}")
     overrides = list(overrides or [])
-    load_scenario(scenario, overrides)  # fail early, once, on a bad file
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    log_path = out / "runs.jsonl"
-    done = {r["seed"]: r for r in _read_rows(log_path) if "seed" in r}
-    todo = [s for s in range(runs) if s not in done]
-    bar = tqdm(total=runs, initial=runs - len(todo), desc="sweep", unit="run", disable=not progress)
-    pool = executor or (ProcessPoolExecutor(max_workers=workers) if todo else None)
-    try:
-        futures: dict[Future[Any], int] = (
-            {
-                pool.submit(run_one, str(scenario), s, perturbation.draw(s), overrides, duration): s
-                for s in todo
-            }
-            if pool is not None
-            else {}
+    check_duration(load_scenario(scenario, overrides), duration, "--duration")  # fail early
+    out = output_dir(out)
+    with _lock(out):
+        log_path = out / "runs.jsonl"
+        info = manifest(scenario, perturbation, overrides, duration)
+        old_path = out / "manifest.json"
+        old = json.loads(old_path.read_text()) if old_path.is_file() else None
+        if old is not None and log_path.is_file():
+            diff = _differences(old, info)
+            if diff and force_new:
+                log_path.rename(out / f"runs.{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
+            elif diff and not append:
+                raise OutputError(
+                    f"{out} holds runs of other settings ({'; '.join(diff)}); give --force-new "
+                    "to start over (the old runs are kept aside), --append to add to them, or "
+                    "another --out"
+                )
+        atomic_write_text(old_path, json.dumps(info, indent=2) + "\n")
+        done = {r["seed"]: r for r in read_runs(log_path) if "seed" in r}
+        todo = [s for s in range(runs) if s not in done]
+        bar = tqdm(
+            total=runs, initial=runs - len(todo), desc="sweep", unit="run", disable=not progress
         )
-        with log_path.open("a") as fh:
-            for fut in as_completed(futures):
-                row = fut.result()
-                fh.write(json.dumps(row) + "\n")
-                fh.flush()
-                os.fsync(fh.fileno())
-                done[row["seed"]] = row
-                bar.update()
-    finally:
-        bar.close()
-        if executor is None and pool is not None:
-            pool.shutdown(cancel_futures=True)
+        own_pool = executor is None and bool(todo)
+        pool = executor or (
+            ProcessPoolExecutor(max_workers=workers, initializer=_worker_init) if todo else None
+        )
+        try:
+            with Interrupted.on_signals():
+                futures: dict[Future[Any], int] = {}
+                if pool is not None:
+                    futures = {
+                        pool.submit(
+                            run_one, str(scenario), s, perturbation.draw(s), overrides, duration
+                        ): s
+                        for s in todo
+                    }
+                with log_path.open("a") as fh:
+                    for fut in as_completed(futures):
+                        row = fut.result()
+                        fh.write(json.dumps(row) + "\n")
+                        fh.flush()
+                        os.fsync(fh.fileno())
+                        done[row["seed"]] = row
+                        bar.update()
+        except KeyboardInterrupt as exc:
+            signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
+            kept = len([s for s in done if s < runs])
+            raise Interrupted(
+                signum,
+                f": {kept} of {runs} runs kept in {log_path}; run the same command again to resume",
+            ) from None
+        finally:
+            bar.close()
+            if own_pool and pool is not None:
+                pool.shutdown(wait=False, cancel_futures=True)
+                for child in multiprocessing.active_children():
+                    child.terminate()
+                for child in multiprocessing.active_children():
+                    child.join(timeout=5)
     rows = [done[s] for s in sorted(done) if s < runs]
     summary = summarize(rows, tolerance)
     summary["perturbation"] = asdict(perturbation)

@@ -129,6 +129,8 @@ def _run(args: argparse.Namespace) -> int:
     metrics = write_run(traj, out)
     standard_figures(traj, out, traj.meta.get("title", ""))
     print(summary_table([metrics]))
+    if traj.meta.get("interrupted"):
+        raise Interrupted(traj.meta["interrupted"], f": {metrics['reason']}; written to {out}/")
     if metrics["status"] != "ok":
         print(f"hybridnn: run failed: {metrics['reason']}", file=sys.stderr)
     print(f"wrote {out}/ (metrics.json, trajectory.npz, force/position/joints/torques.png)")
@@ -169,8 +171,10 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from hybridnn.studies.executors import make_executor
     from hybridnn.studies.sweep import Perturbation, summary_markdown, sweep
 
+    executor = make_executor(args.engine, args.address, args.workers)
     summary = sweep(
         args.scenario,
         args.runs,
@@ -183,6 +187,7 @@ def _sweep(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         force_new=args.force_new,
         append=args.append,
+        executor=executor,
     )
     print(summary_markdown(summary))
     print(f"wrote {args.out}/ (runs.jsonl, summary.json, summary.md, sweep.png)")
@@ -214,6 +219,7 @@ def _add_view_options(p: argparse.ArgumentParser, live_flag: bool) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     from hybridnn.scenarios.paper import CASES, DURATION
+    from hybridnn.studies.executors import ENGINES
 
     parser = _Parser(
         prog="hybridnn",
@@ -282,6 +288,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SECTION.KEY=VALUE",
         help="override a scenario key for every run (repeatable)",
     )
+    sw.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="local",
+        help="local processes, or a Dask or Ray cluster (extras hybridnn[dask], [ray])",
+    )
+    sw.add_argument(
+        "--address",
+        default=None,
+        help="the cluster's address (Dask scheduler tcp://HOST:8786, Ray ray://HOST:10001); "
+        "a local cluster of --workers if omitted",
+    )
     resume = sw.add_mutually_exclusive_group()
     resume.add_argument(
         "--force-new",
@@ -329,7 +347,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, turn library errors into one clear line and exit code 2."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a bad option (already reported in one line)
+        return int(exc.code or 0)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",

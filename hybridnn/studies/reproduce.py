@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,7 @@ from hybridnn.reports import plots
 from hybridnn.scenarios.paper import CASES, run_case
 from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.simulation.trajectory import Trajectory
+from hybridnn.studies.executors import local_pool
 
 #: The paper's figures: file name, case, plot function (Figs. 3-14).
 FIGURES: list[tuple[str, str, Callable[..., Path]]] = [
@@ -129,15 +131,12 @@ def reproduce(
             results[name] = _one_case(name, str(out), settings, viewer)
             bar.update()
     else:
-        pool = executor or ProcessPoolExecutor(max_workers=jobs)
-        try:
+        with contextlib.ExitStack() as stack:
+            pool = executor or stack.enter_context(local_pool(jobs))
             futures = {pool.submit(_one_case, n, str(out), settings): n for n in names}
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
                 bar.update()
-        finally:
-            if executor is None:
-                pool.shutdown()
     bar.close()
     rows = [results[n] for n in names]
     runs = {n: Trajectory.load(out / n / "trajectory.npz") for n in names}

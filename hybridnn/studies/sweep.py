@@ -12,18 +12,15 @@ interrupted sweep keeps what it has and resumes where it stopped.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import fcntl
 import hashlib
 import json
 import math
-import multiprocessing
 import os
 import signal
-import sys
 import time
 from collections.abc import Iterable, Iterator
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, Future, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -34,6 +31,7 @@ from hybridnn.exceptions import ConfigurationError, HybridNNError, Interrupted, 
 from hybridnn.files import atomic_write_text, output_dir
 from hybridnn.reports.plots import plot_sweep
 from hybridnn.simulation.metrics import compute_metrics
+from hybridnn.studies.executors import local_pool
 
 
 @dataclass(frozen=True)
@@ -203,14 +201,6 @@ def _lock(out: Path) -> Iterator[None]:
         fh.close()
 
 
-def _worker_init() -> None:  # pragma: no cover - runs in the workers
-    """Workers leave SIGINT to the main process, and die with it (Linux)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError):
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PDEATHSIG
-
-
 def summarize(rows: Iterable[dict[str, Any]], tolerance: float = 0.01) -> dict[str, Any]:
     """Fractions bounded and within tolerance, and error percentiles.
 
@@ -339,12 +329,11 @@ def sweep(
         bar = tqdm(
             total=runs, initial=runs - len(todo), desc="sweep", unit="run", disable=not progress
         )
-        own_pool = executor is None and bool(todo)
-        pool = executor or (
-            ProcessPoolExecutor(max_workers=workers, initializer=_worker_init) if todo else None
-        )
         try:
-            with Interrupted.on_signals():
+            with contextlib.ExitStack() as stack, Interrupted.on_signals():
+                pool = executor
+                if pool is None and todo:
+                    pool = stack.enter_context(local_pool(workers))
                 futures: dict[Future[Any], int] = {}
                 if pool is not None:
                     futures = {
@@ -370,12 +359,6 @@ def sweep(
             ) from None
         finally:
             bar.close()
-            if own_pool and pool is not None:
-                pool.shutdown(wait=False, cancel_futures=True)
-                for child in multiprocessing.active_children():
-                    child.terminate()
-                for child in multiprocessing.active_children():
-                    child.join(timeout=5)
     rows = [done[s] for s in sorted(done) if s < runs]
     summary = summarize(rows, tolerance)
     summary["perturbation"] = asdict(perturbation)

@@ -60,3 +60,11 @@ def test_tune_baselines(tmp_path, first: str) -> None:
     """The gain search runs the first combinations of each grid for 0.5 s."""
     out = _run("tune_baselines.py", "--duration", "0.5", "--first", first, cwd=tmp_path)
     assert "raibert-craig (omega, zeta, kf, ki)" in out and "impedance (omega, zeta, k)" in out
+
+
+def test_interrupted_sweep(tmp_path) -> None:
+    """A small sweep interrupted twice and resumed accounts for every run exactly once."""
+    out = _run("interrupted_sweep.py", "--runs", "40", "--duration", "0.05", "--after", "6",
+               "--out", str(tmp_path / "sweep"), cwd=tmp_path)  # fmt: skip
+    assert "runs: 40; unique seeds: 40; all of 0..39: True" in out
+    assert "| 1 (SIGINT) | 130 |" in out or "| 1 (SIGINT) | 0 |" in out

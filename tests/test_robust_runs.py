@@ -56,7 +56,7 @@ def test_bad_output_folder_refused_before_simulating(tmp_path, capsys, command) 
 
 
 def test_view_html_into_a_folder_refused(tmp_path, capsys) -> None:
-    """view --html pointing at a folder is refused before the page is built."""
+    """View --html pointing at a folder is refused before the page is built."""
     traj = run_scenario(load_scenario(WALL), duration=0.05)
     traj.save(tmp_path / "run" / "trajectory.npz")
     assert main(["view", str(tmp_path / "run"), "--html", str(tmp_path)]) == 2
@@ -74,7 +74,10 @@ def test_view_html_into_a_folder_refused(tmp_path, capsys) -> None:
         (["sweep", WALL, "--runs", "0"], "argument --runs: must be >= 1"),
         (["compare", WALL, "--duration", "-2"], "argument --duration: must be > 0"),
         (["view", "x", "--speed", "0"], "argument --speed: must be > 0"),
-        (["run", WALL, "--set", "controller.lambda=-1"], "--set controller.lambda=-1: [controller]"),
+        (
+            ["run", WALL, "--set", "controller.lambda=-1"],
+            "--set controller.lambda=-1: [controller]",
+        ),
     ],
 )
 def test_options_are_validated_with_their_name(tmp_path, capsys, args, needle) -> None:
@@ -103,7 +106,8 @@ def test_metadata_says_what_ran(tmp_path) -> None:
 @pytest.mark.parametrize("content", [b"", b"not a zip", None], ids=["empty", "text", "pickle"])
 def test_view_of_a_file_that_is_not_a_run(tmp_path, capsys, content) -> None:
     """A file that is not a trajectory is one line saying what was expected, never
-    suggesting allow_pickle."""
+    suggesting allow_pickle.
+    """
     path = tmp_path / "x.npz"
     if content is None:
         np.savez(path, meta=np.array([{"a": 1}], dtype=object))
@@ -158,7 +162,8 @@ def _sweep(out: Path, runs: int = 4, **kw) -> dict:
 
 def test_resume_with_other_settings_is_refused(tmp_path) -> None:
     """Resuming into a folder of other settings says what differs; --force-new and --append
-    decide; nothing is lost."""
+    decide; nothing is lost.
+    """
     from hybridnn.exceptions import OutputError
 
     _sweep(tmp_path, duration=0.05)
@@ -204,7 +209,8 @@ def test_torn_last_line_is_dropped_and_redone(tmp_path) -> None:
 )
 def test_signal_to_the_main_process_stops_the_sweep(tmp_path, signum, code) -> None:
     """SIGINT or SIGTERM to the main process alone stops workers and exits within seconds,
-    saying how many runs are kept and how to resume; no worker is left behind."""
+    saying how many runs are kept and how to resume; no worker is left behind.
+    """
     out = tmp_path / f"sweep-{signum}-{time.monotonic_ns()}"
     proc = subprocess.Popen(
         [sys.executable, "-m", "hybridnn.cli.main", "sweep", WALL, "--runs", "200",
@@ -260,3 +266,14 @@ def test_distributed_engines_give_the_local_runs(tmp_path, engine) -> None:
     a = {r["seed"]: r["force_error_rms"] for r in read_runs(tmp_path / "local" / "runs.jsonl")}
     b = {r["seed"]: r["force_error_rms"] for r in read_runs(tmp_path / engine / "runs.jsonl")}
     assert a == b
+
+
+def test_finished_sweep_leaves_a_clean_stderr(tmp_path) -> None:
+    """A sweep that runs to the end prints no traceback when its workers are stopped."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "hybridnn.cli.main", "sweep", WALL, "--runs", "6",
+         "--duration", "0.05", "--workers", "2", "-q", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0
+    assert "Traceback" not in proc.stderr and "Interrupted" not in proc.stderr

@@ -24,8 +24,9 @@ ENGINES = ("local", "dask", "ray")
 
 
 def _worker_init() -> None:  # pragma: no cover - runs in the workers
-    """Workers leave SIGINT to the main process, and die with it (Linux)."""
+    """Workers leave SIGINT to the main process, end quietly on SIGTERM, die with it (Linux)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, if forked
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError):
             ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PDEATHSIG

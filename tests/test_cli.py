@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 from hybridnn.cli.main import main
 
 METRIC_KEYS = {
@@ -56,10 +54,10 @@ def test_reproduce_writes_files(tmp_path, capsys) -> None:
 
 def test_unknown_case_exits_2(tmp_path, capsys) -> None:
     """An unknown case is refused by the parser with the valid choices."""
-    with pytest.raises(SystemExit) as info:
-        main(["reproduce", "--case", "bogus", "--out", str(tmp_path)])
-    assert info.value.code == 2
-    assert "invalid choice: 'bogus'" in capsys.readouterr().err
+    assert main(["reproduce", "--case", "bogus", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hybridnn: error: reproduce: argument --case: invalid choice: 'bogus'")
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_run_scenario_writes_files(tmp_path, capsys) -> None:

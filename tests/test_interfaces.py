@@ -45,7 +45,7 @@ class ForcePI(Controller):
         super().__init__(1, 1, 1, period)
         self.integral = np.zeros(1)
 
-    def reset(self) -> None:
+    def reset_state(self) -> None:
         self.integral = np.zeros(1)
 
     def get_state(self) -> np.ndarray:

@@ -78,7 +78,17 @@ def test_property_1_and_2(name: str) -> None:
         assert np.abs(S + S.T).max() < 1e-6 * scale, np.abs(S + S.T).max()
 
 
-@pytest.mark.parametrize(("name", "task"), [(a, t) for a in ARMS for t in ("position", "pose")])
+def _fits(name: str, task: str) -> bool:
+    """Whether the arm has joints enough for the task's rows (the others are refused)."""
+    return not (name == "two_link" and task != "planar") and not (
+        name == "three_link" and task == "pose"
+    )
+
+
+@pytest.mark.parametrize(
+    ("name", "task"),
+    [(a, t) for a in ARMS for t in ("planar", "position", "pose") if _fits(a, t)],
+)
 def test_jdot_against_finite_differences(name: str, task: str) -> None:
     """J' equals (J(q + h q') - J(q - h q')) / 2h for planar, position and pose tasks."""
     robot = _arm(name, task)

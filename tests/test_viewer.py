@@ -61,7 +61,7 @@ def test_scene_has_robot_surface_path_and_arrow(short_run) -> None:
 def _screenshot(html: Path, t: float, out: Path) -> np.ndarray:
     from matplotlib.image import imread
 
-    with tempfile.TemporaryDirectory() as profile:
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         cmd = [
             CHROMIUM,
             "--headless",
@@ -121,7 +121,7 @@ def _cdp_screenshot(url: str, out: Path, wait: float = 6.0) -> np.ndarray:
     from matplotlib.image import imread
     from tornado.websocket import websocket_connect
 
-    with tempfile.TemporaryDirectory() as profile:
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         proc = subprocess.Popen(
             [
                 CHROMIUM,

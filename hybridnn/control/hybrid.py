@@ -210,7 +210,7 @@ class HybridController(Controller):
         self._filtered: np.ndarray | None = None
 
     # ------------------------------------------------------------------ steps
-    def reset(self) -> None:
+    def reset_state(self) -> None:
         """Back to the initial network weights and an empty force filter."""
         if self.network is not None:
             self.network.reset()

@@ -93,7 +93,8 @@ class Controller(ABC):
 
     A subclass calls ``super().__init__`` with its sizes and period and implements
     :meth:`evaluate`; one with an adaptive state also overrides :meth:`get_state`,
-    :meth:`set_state` (and :meth:`constrain_state` if the state has bounds).
+    :meth:`set_state` and :meth:`reset_state` (and :meth:`constrain_state` if the state
+    has bounds).
 
     Attributes:
         name: A short label for runs and tables.
@@ -116,6 +117,7 @@ class Controller(ABC):
         """
         self.nq, self.nv, self.p = int(nq), int(nv), int(p)
         self.period = positive(period, "period")
+        self._last_t = -math.inf
 
     # ------------------------------------------------------------------ steps
     @abstractmethod
@@ -141,9 +143,15 @@ class Controller(ABC):
             force: Measured compressive contact force ``(p,)`` [N] (a scalar if ``p = 1``).
 
         Raises:
-            ShapeError: for inputs of the wrong shape or with NaN.
+            ShapeError: for inputs of the wrong shape or with NaN, or a time before the
+                last step's (:meth:`reset` starts the clock again).
         """
-        return self.step(self.measurement(t, q, v, force))
+        m = self.measurement(t, q, v, force)
+        if m.t < self._last_t:
+            raise ShapeError(f"time went back: {m.t:g} s after {self._last_t:g} s", param="t")
+        out = self.step(m)
+        self._last_t = m.t
+        return out
 
     def measurement(
         self,
@@ -170,8 +178,13 @@ class Controller(ABC):
             w,
         )
 
-    def reset(self) -> None:  # noqa: B027 - optional hook, a no-op without adaptive state
-        """Back to the initial adaptive state (nothing to do without one)."""
+    def reset(self) -> None:
+        """Back to the initial adaptive state, with the clock of :meth:`update` restarted."""
+        self._last_t = -math.inf
+        self.reset_state()
+
+    def reset_state(self) -> None:  # noqa: B027 - optional hook, a no-op without adaptive state
+        """Back to the initial adaptive state (a subclass with one overrides this)."""
 
     # ------------------------------------------------------------------ adaptive state
     def get_state(self) -> np.ndarray:

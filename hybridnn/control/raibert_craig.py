@@ -43,7 +43,7 @@ class RaibertCraigController(CartesianBase):
         self.ki = positive(ki, "ki", allow_zero=True)
         self._integral = np.zeros(1)
 
-    def reset(self) -> None:
+    def reset_state(self) -> None:
         """Clear the force integrator."""
         self._integral = np.zeros(1)
 

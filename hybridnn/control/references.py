@@ -52,6 +52,11 @@ class Sinusoid:
     omega: float = 1.0
     phase: float = 0.0
 
+    @property
+    def minimum(self) -> float:
+        """The smallest value the profile takes."""
+        return self.mean - abs(self.amplitude)
+
     def __call__(self, t: float) -> Reference:
         """Value, rate and acceleration at time ``t`` [s]."""
         if self.amplitude == 0.0:

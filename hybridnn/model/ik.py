@@ -62,6 +62,18 @@ def limit_margin(robot: RobotModel, q: np.ndarray) -> float:
     return float(np.min(np.minimum(q[mask] - lo[mask], hi[mask] - q[mask]) / span))
 
 
+def _joints_near_limits(robot: RobotModel, q: np.ndarray, min_margin: float) -> list[str]:
+    """The joints whose value in ``q`` is within ``min_margin`` of their range's ends."""
+    mask, lo, hi = _limited(robot)
+    near = mask & (np.minimum(q - lo, hi - q) < min_margin * np.where(mask, hi - lo, 1.0))
+    names = []
+    for jid in range(1, robot.model.njoints):
+        joint = robot.model.joints[jid]
+        if near[joint.idx_q : joint.idx_q + joint.nq].any():
+            names.append(robot.model.names[jid])
+    return names
+
+
 def solve_start(
     robot: RobotModel,
     position: npt.ArrayLike,
@@ -160,6 +172,15 @@ def solve_start(
             return IKResult(q, e_p, e_r, margin, it)
     assert best is not None
     what = "position" if R_target is None else "pose (position and tool axis)"
+    if best[0] < 1e3 * tolerance:  # reached, but too close to a joint limit
+        stuck = _joints_near_limits(robot, best[1], min_margin)
+        if stuck:
+            names = ", ".join(repr(n) for n in stuck)
+            raise UnreachableStartError(
+                f"{robot.frame!r} reaches the start {what} {target.round(4).tolist()}, but "
+                f"joint(s) {names} stay within {min_margin:.0%} of a limit; if they are a "
+                f"gripper's, lock them: [robot] locked_joints = [{names}]"
+            )
     raise UnreachableStartError(
         f"cannot put {robot.frame!r} at the start {what} {target.round(4).tolist()} "
         f"with {min_margin:.0%} margin to the joint limits: best residual {best[0]:.3g} "

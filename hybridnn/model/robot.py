@@ -21,16 +21,17 @@ import pinocchio as pin
 from hybridnn._checks import vector
 from hybridnn.exceptions import (
     ConfigurationError,
-    InvalidFrameError,
     RobotLoadError,
 )
 from hybridnn.model.terms import TASK_DIMS, RobotTerms, Task
 from hybridnn.model.urdf import (
     LoadedURDF,
     RobotSource,
+    check_inertias,
     load_urdf,
     lock_joints,
     reduce_configuration,
+    resolve_frame,
 )
 
 
@@ -90,8 +91,15 @@ class RobotModel:
             raise RobotLoadError("the model has no movable joints (nv = 0): nothing to control")
         if gravity is not None:
             model.gravity = pin.Motion(np.r_[vector(gravity, 3, "gravity"), 0.0, 0.0, 0.0])
-        if not model.existFrame(frame):
-            raise InvalidFrameError(frame, [f.name for f in model.frames])
+        frame_id = resolve_frame(model, frame)
+        check_inertias(model)
+        if TASK_DIMS[task] > model.nv:
+            raise ConfigurationError(
+                f"a {task!r} task has {TASK_DIMS[task]} rows but the arm has {model.nv} "
+                f"joint(s); choose a task of at most {model.nv} rows "
+                f"({', '.join(t for t, m in TASK_DIMS.items() if m <= model.nv) or 'none'})",
+                param="task",
+            )
         self.model = model
         self.data = model.createData()
         # The same arm without gravity, for the velocity terms of :meth:`h`.
@@ -99,7 +107,7 @@ class RobotModel:
         self._model_no_g.gravity = pin.Motion.Zero()
         self._data_no_g = self._model_no_g.createData()
         self.frame = frame
-        self.frame_id = model.getFrameId(frame)
+        self.frame_id = frame_id
         self.task: Task = task
         self.m = TASK_DIMS[task]
         self.nq = model.nq

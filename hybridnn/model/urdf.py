@@ -1,4 +1,4 @@
-"""Where an arm comes from: URDF files and text, example-robot-data, and the source record.
+"""Where an arm comes from, and what its URDF must hold: frames, joints, masses.
 
 Pinocchio parses the URDF; its parser reports problems on file descriptor 2, which is
 captured so that a :class:`~hybridnn.exceptions.RobotLoadError` carries them.
@@ -8,6 +8,7 @@ captured so that a :class:`~hybridnn.exceptions.RobotLoadError` carries them.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -20,7 +21,13 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from hybridnn._checks import vector
-from hybridnn.exceptions import InvalidJointError, RobotLoadError, UnknownRobotError
+from hybridnn.exceptions import (
+    ConfigurationError,
+    InvalidFrameError,
+    InvalidJointError,
+    RobotLoadError,
+    UnknownRobotError,
+)
 
 
 @dataclass(frozen=True)
@@ -66,12 +73,41 @@ def _captured_stderr() -> Iterator[list[str]]:
             out.append(tmp.read().decode(errors="replace").strip())
 
 
+def _check_inertial_values(xml: bytes | str, label: str) -> None:
+    """Refuse a link whose ``<mass>`` or ``<inertia>`` is not a finite number.
+
+    urdfdom reads an unparsable value as 0 (and drops the inertial), so this reads the
+    text itself and names the link.
+    """
+    from lxml import etree
+
+    try:
+        root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
+    except etree.XMLSyntaxError:
+        return  # the parser reports it
+    for link in root.iter("link"):
+        for tag in ("mass", "inertia"):
+            for node in link.iterfind(f"inertial/{tag}"):
+                for attr, raw in node.attrib.items():
+                    try:
+                        ok = math.isfinite(float(raw))
+                    except ValueError:
+                        ok = False
+                    if not ok:
+                        raise RobotLoadError(
+                            f"URDF {label}: link {link.get('name')!r} has {tag} {attr}="
+                            f"{raw!r}: not a finite number"
+                        )
+
+
 def parse_urdf(kind: str, value: str, label: str) -> pin.Model:
     """Parse a URDF file (``kind="urdf"``) or text (``"xml"``) with Pinocchio.
 
     Raises:
         RobotLoadError: with the parser's own messages (captured from stderr).
+        RobotLoadError: for a link whose mass or inertia is not a finite number.
     """
+    _check_inertial_values(Path(value).read_bytes() if kind == "urdf" else value, label)
     with _captured_stderr() as err:
         try:
             model = (
@@ -183,3 +219,69 @@ def reduce_configuration(full: pin.Model, reduced: pin.Model, q_full: npt.ArrayL
         dst = reduced.joints[jid]
         q[dst.idx_q : dst.idx_q + dst.nq] = q_full[src.idx_q : src.idx_q + src.nq]
     return q
+
+
+def check_inertias(model: pin.Model) -> None:
+    """Refuse masses and inertias that make no physical sense, naming the link.
+
+    A link's mass must be finite and >= 0 and its rotational inertia finite and positive
+    semi-definite; and every moving joint must carry some mass or inertia beyond it (else
+    the inertia matrix is singular).
+
+    Raises:
+        ConfigurationError: naming the link (or the joint) and what is wrong.
+    """
+    links: dict[int, list[str]] = {}
+    for f in model.frames:
+        if f.type == pin.FrameType.BODY:
+            links.setdefault(int(f.parentJoint), []).append(f.name)
+    carried = np.zeros(model.njoints)  # mass + inertia trace of each joint's subtree
+    for jid in range(model.njoints - 1, 0, -1):
+        inertia = model.inertias[jid]
+        mass, rot = float(inertia.mass), np.asarray(inertia.inertia, dtype=float)
+        name = "/".join(links.get(jid, [])) or model.names[jid]
+        if not np.isfinite(mass) or mass < 0:
+            raise ConfigurationError(
+                f"link {name!r} has mass {mass!r}: a mass must be finite and >= 0",
+                param="urdf",
+            )
+        if not np.all(np.isfinite(rot)) or np.linalg.eigvalsh(0.5 * (rot + rot.T)).min() < -1e-12:
+            raise ConfigurationError(
+                f"link {name!r} has inertia {rot.round(6).tolist()}: it must be finite and "
+                "positive semi-definite",
+                param="urdf",
+            )
+        carried[jid] += mass + float(np.trace(rot))
+        carried[model.parents[jid]] += carried[jid]
+    for jid in range(1, model.njoints):
+        if model.joints[jid].nv and carried[jid] <= 0.0:
+            raise ConfigurationError(
+                f"joint {model.names[jid]!r} moves no mass (links beyond it weigh nothing): "
+                "the inertia matrix would be singular; give the links masses or lock the joint",
+                param="urdf",
+            )
+
+
+#: Which frame a name means when several Pinocchio frames share it (a link and the fixed
+#: joint that carries it, as in z1's ``gripperStator``): the most specific kind first.
+_FRAME_PREFERENCE = (pin.FrameType.OP_FRAME, pin.FrameType.BODY, pin.FrameType.FIXED_JOINT)
+
+
+def resolve_frame(model: pin.Model, name: str) -> int:
+    """The id of frame ``name``; of its operational or body frame if several share it.
+
+    Raises:
+        InvalidFrameError: for a name no frame has, or one several frames of the same
+            kind share (listing the frames).
+    """
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not ids:
+        raise InvalidFrameError(name, [f.name for f in model.frames])
+    if len(ids) == 1:
+        return ids[0]
+    for kind in _FRAME_PREFERENCE:
+        of_kind = [i for i in ids if model.frames[i].type == kind]
+        if len(of_kind) == 1:
+            return of_kind[0]
+    kinds = ", ".join(str(model.frames[i].type).rsplit(".", 1)[-1] for i in ids)
+    raise InvalidFrameError(name, [f"{name} ({k})" for k in kinds.split(", ")])

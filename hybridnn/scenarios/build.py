@@ -9,7 +9,7 @@ simulates it.
 
 from __future__ import annotations
 
-import logging
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,8 +43,6 @@ from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import PinocchioPlant
 from hybridnn.simulation.trajectory import Trajectory
-
-log = logging.getLogger(__name__)
 
 __all__ = [
     "SCHEMA",
@@ -144,6 +142,15 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         motion = motion_profile(s["motion"], start, surface, nx)
     with blame(scenario, "force"):
         force = Sinusoid(**section_kwargs(scenario, "force"))
+        if force.minimum < 0.0:  # a push-only contact cannot pull
+            raise ConfigurationError(
+                f"Fd = desired + amplitude sin(omega t + phase) goes down to "
+                f"{force.minimum:g} N; a push-only contact needs Fd >= 0 throughout "
+                "(desired >= |amplitude|)",
+                param="amplitude" if force.amplitude else "mean",
+            )
+    with blame(scenario, "robot"):
+        _check_start_on_surface(scenario, robot, surface, q0, force.mean + abs(force.amplitude))
     c = s["controller"]
     with blame(scenario, "controller"):
         positive(c["mass_scale"], "mass_scale")
@@ -200,6 +207,30 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
             force_filter=c["force_filter"],
         )
     return BuiltScenario(PinocchioPlant(robot, surface, faults), ctrl, q0, scenario, limits)
+
+
+#: How far off the surface a given q0 may put the tool [m] (an approach from further away
+#: is asked for with [faults] start_offset).
+MAX_START_GAP = 0.01
+
+
+def _check_start_on_surface(
+    scenario: Scenario, robot: RobotModel, surface: PlaneSurface, q0: np.ndarray, f_max: float
+) -> None:
+    """Refuse a given ``q0`` whose tool is far off the surface or pressed deep into it."""
+    if scenario["robot"]["q0"] is None:
+        return
+    depth = surface.penetration(robot.kinematics(q0)[0])
+    deepest = 10.0 * f_max / surface.stiffness + 1e-3
+    if -MAX_START_GAP <= depth <= deepest:
+        return
+    where = f"{100 * -depth:.3g} cm off" if depth < 0 else f"{1e3 * depth:.3g} mm into"
+    raise ConfigurationError(
+        f"q0 puts {robot.frame!r} {where} the surface (allowed: from "
+        f"{100 * MAX_START_GAP:g} cm off to {1e3 * deepest:.3g} mm in); omit q0 to start on "
+        "the surface, or use [faults] start_offset for an approach from free space",
+        param="q0",
+    )
 
 
 def _check_links(robot: RobotModel, link_scales: dict[str, float]) -> None:
@@ -268,16 +299,15 @@ def settle_window(scenario: Scenario, duration: float) -> float:
     """When a run's RMS and max errors start: ``settle``, or a third of a shorter run.
 
     The window used is recorded with the run (``window_start`` in ``metrics.json``), and
-    a shortened one is logged as a warning.
+    a shortened one is warned of (once per process).
     """
     settle = float(scenario[""]["settle"])
     if settle < duration:
         return settle
-    log.warning(
-        "settle = %g s is not shorter than the run (%g s): errors are taken after t = %.3g s",
-        settle,
-        duration,
-        duration / 3,
+    warnings.warn(
+        f"settle = {settle:g} s is not shorter than the run ({duration:g} s): errors are "
+        "taken after a third of the run",
+        stacklevel=2,
     )
     return duration / 3
 

@@ -104,6 +104,7 @@ def test_no_module_uses_another_modules_private_names() -> None:
                 and not node.attr.startswith("__")
                 and node.attr not in own
                 and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))
+                and node.attr not in ("_replace", "_asdict", "_fields", "_make")  # NamedTuple API
             ):
                 hits.append(f"{_name(path)}:{node.lineno}: .{node.attr}")
             if isinstance(node, ast.ImportFrom):

@@ -18,7 +18,7 @@ drive the built-in simulation, another simulator or a real arm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal, Protocol, get_args
 
 import numpy as np
@@ -224,7 +224,7 @@ class HybridController(Controller):
                 self._filtered = F.copy()
             alpha = 1.0 - np.exp(-2.0 * np.pi * self.force_filter * self.period)
             self._filtered = self._filtered + alpha * (F - self._filtered)
-            measurement = replace(measurement, force=self._filtered)
+            measurement = measurement._replace(force=self._filtered)
         out = self.evaluate(measurement)
         if self.network is not None:
             self.network.advance(out.state_rate, self.period)

@@ -63,8 +63,6 @@ class Network:
     """Two-layer sigmoid network tuned online by Eq. (38).
 
     Attributes:
-        W: Output weights ``(N + 1, n_out)``.
-        V: Input weights ``(n_in + 1, N)``.
         Fw: Output learning rate ``(N + 1, N + 1)``.
         Gv: Input learning rate ``(n_in + 1, n_in + 1)``.
     """
@@ -130,8 +128,30 @@ class Network:
     def reset(self) -> None:
         """Back to the initial weights (zero ``W``; zero or seeded random ``V``)."""
         rng = np.random.default_rng(self.seed)
-        self.W = np.zeros((self.hidden + 1, self.n_outputs))
-        self.V = self.init_scale * rng.standard_normal((self.n_inputs + 1, self.hidden))
+        nW = (self.hidden + 1) * self.n_outputs
+        # One flat buffer holds the weights (the adaptive state); W and V are views of it.
+        self._theta = np.zeros(nW + (self.n_inputs + 1) * self.hidden)
+        self._W = self._theta[:nW].reshape(self.hidden + 1, self.n_outputs)
+        self._V = self._theta[nW:].reshape(self.n_inputs + 1, self.hidden)
+        self._V[:] = self.init_scale * rng.standard_normal((self.n_inputs + 1, self.hidden))
+
+    @property
+    def W(self) -> np.ndarray:
+        """Output weights ``(N + 1, n_out)`` (a view of the weight vector)."""
+        return self._W
+
+    @W.setter
+    def W(self, value: npt.ArrayLike) -> None:
+        self._W[:] = value
+
+    @property
+    def V(self) -> np.ndarray:
+        """Input weights ``(n_in + 1, N)`` (a view of the weight vector)."""
+        return self._V
+
+    @V.setter
+    def V(self, value: npt.ArrayLike) -> None:
+        self._V[:] = value
 
     def set_weights(self, W: npt.ArrayLike, V: npt.ArrayLike) -> None:
         """Replace the weights (checked shapes).
@@ -144,7 +164,7 @@ class Network:
             raise ShapeError(
                 f"expected W {self.W.shape} and V {self.V.shape}, got {W.shape} and {V.shape}"
             )
-        self.W, self.V = W.copy(), V.copy()
+        self._W[:], self._V[:] = W, V
 
     def forward(self, y: npt.ArrayLike) -> NetworkOutput:
         """``W^T sigma(V^T y)`` (Eq. 21) with bias-augmented input and hidden layer."""
@@ -179,7 +199,15 @@ class Network:
         Args:
             out: The forward pass at the current input.
             r: Filtered error ``r = q' - qr'`` (Eq. 49), ``(n_out,)``.
+
+        Returns:
+            ``W'`` and ``V'``: views of one vector in :meth:`get_state`'s layout
+            (:meth:`flat_rates` gives it back without a copy).
         """
+        rate = np.empty(self._theta.size)
+        nW = self._W.size
+        dW = rate[:nW].reshape(self._W.shape)
+        dV = rate[nW:].reshape(self._V.shape)
         if self.output_gain is not None:
             r = self.output_gain @ r  # the law sees Gamma r (Gamma symmetric)
         gW = out.sigma_aug[:, None] * r  # sigma r^T
@@ -190,18 +218,24 @@ class Network:
             k = self.kappa * (float(np.linalg.norm(r)) if self.law == "e" else 1.0)
             gW = gW + k * self.W
             gV = gV + k * self.V
-        dW = -self._fw * gW if self._fw is not None else -self.Fw @ gW
-        dV = -self._gv * gV if self._gv is not None else -self.Gv @ gV
+        if self._fw is not None:
+            np.multiply(-self._fw, gW, out=dW)
+        else:
+            np.matmul(-self.Fw, gW, out=dW)
+        if self._gv is not None:
+            np.multiply(-self._gv, gV, out=dV)
+        else:
+            np.matmul(-self.Gv, gV, out=dV)
         return dW, dV
 
     @property
     def size(self) -> int:
         """Number of weights: ``W`` then ``V`` in :meth:`get_state`."""
-        return self.W.size + self.V.size
+        return int(self._theta.size)
 
     def get_state(self) -> np.ndarray:
         """The weights as one flat vector: ``W`` (row-major), then ``V``."""
-        return np.concatenate([self.W.ravel(), self.V.ravel()])
+        return self._theta.copy()
 
     def set_state(self, state: np.ndarray) -> None:
         """Set the weights from a flat vector of :meth:`get_state`'s layout (no bound applied).
@@ -212,11 +246,13 @@ class Network:
         state = np.asarray(state, dtype=float)
         if state.shape != (self.size,):
             raise ShapeError(f"expected {self.size} weights, got shape {state.shape}")
-        self.W = state[: self.W.size].reshape(self.W.shape).copy()
-        self.V = state[self.W.size :].reshape(self.V.shape).copy()
+        self._theta[:] = state
 
     def flat_rates(self, dW: np.ndarray, dV: np.ndarray) -> np.ndarray:
-        """Weight rates in :meth:`get_state`'s layout."""
+        """Weight rates in :meth:`get_state`'s layout (no copy for :meth:`rates`' own)."""
+        base = dW.base
+        if base is not None and base is dV.base and base.shape == self._theta.shape:
+            return base
         return np.concatenate([dW.ravel(), dV.ravel()])
 
     def advance(self, rate: np.ndarray, dt: float) -> None:
@@ -226,9 +262,7 @@ class Network:
             rate: Weight rates in :meth:`get_state`'s layout (:meth:`flat_rates`).
             dt: Step [s].
         """
-        nW = self.W.size
-        self.W += dt * rate[:nW].reshape(self.W.shape)
-        self.V += dt * rate[nW:].reshape(self.V.shape)
+        self._theta += dt * rate
         self.project()
 
     def project(self) -> None:

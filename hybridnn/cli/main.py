@@ -14,6 +14,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
@@ -48,6 +49,17 @@ def _number(kind: type, low: float, strict: bool) -> Callable[[str], Any]:
 _POSITIVE = _number(float, 0.0, True)
 _NONNEGATIVE = _number(float, 0.0, False)
 _COUNT = _number(int, 1, False)
+
+
+_SHOW = warnings.showwarning
+
+
+def _warn(message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+    """The library's own warnings as one ``hybridnn: warning:`` line on stderr."""
+    if category is UserWarning:
+        print(f"hybridnn: warning: {message}", file=sys.stderr)
+    else:
+        _SHOW(message, category, *args, **kwargs)
 
 
 def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -356,7 +368,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        with Interrupted.on_signals():
+        with Interrupted.on_signals(), warnings.catch_warnings():
+            warnings.showwarning = _warn
             return int(args.func(args))
     except Interrupted as exc:
         print(f"hybridnn: interrupted ({exc.signame}){exc.detail}", file=sys.stderr)

@@ -13,6 +13,7 @@ import ctypes
 import multiprocessing
 import signal
 import sys
+import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any
@@ -27,6 +28,7 @@ def _worker_init() -> None:  # pragma: no cover - runs in the workers
     """Workers leave SIGINT to the main process, end quietly on SIGTERM, die with it (Linux)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, if forked
+    warnings.simplefilter("ignore")  # the main process has said it once
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError):
             ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PDEATHSIG

@@ -301,12 +301,13 @@ def sweep(
     """
     from tqdm import tqdm
 
-    from hybridnn.scenarios.build import check_duration, load_scenario
+    from hybridnn.scenarios.build import check_duration, load_scenario, settle_window
 
     if runs < 1 or workers < 1:
         raise ConfigurationError(f"runs and workers must be >= 1, got {runs} and {workers}")
     overrides = list(overrides or [])
-    check_duration(load_scenario(scenario, overrides), duration, "--duration")  # fail early
+    loaded = load_scenario(scenario, overrides)  # fail early, once, on a bad file
+    run = check_duration(loaded, duration, "--duration")
     out = output_dir(out)
     with _lock(out):
         log_path = out / "runs.jsonl"
@@ -325,6 +326,7 @@ def sweep(
                 )
         atomic_write_text(old_path, json.dumps(info, indent=2) + "\n")
         done = {r["seed"]: r for r in read_runs(log_path) if "seed" in r}
+        settle_window(loaded, run)  # a shortened window is warned of here, once
         todo = [s for s in range(runs) if s not in done]
         bar = tqdm(
             total=runs, initial=runs - len(todo), desc="sweep", unit="run", disable=not progress
@@ -352,7 +354,7 @@ def sweep(
                         bar.update()
         except KeyboardInterrupt as exc:
             signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
-            kept = len([s for s in done if s < runs])
+            kept = len({r["seed"] for r in read_runs(log_path) if r.get("seed", runs) < runs})
             raise Interrupted(
                 signum,
                 f": {kept} of {runs} runs kept in {log_path}; run the same command again to resume",

@@ -38,9 +38,9 @@ def main() -> None:
     parser.add_argument("--out", default="out/any_arm", help="output folder")
     args = parser.parse_args()
     lines = [
-        "| example | controller | force err RMS [N] | force err max [N] | "
+        "| example | controller | status | force err RMS [N] | force err max [N] | "
         "pos err RMS [mm] | torque peak [N m] | wall [s] |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name in EXAMPLES:
         for label, overrides in VARIANTS.items():
@@ -48,12 +48,13 @@ def main() -> None:
             traj = run_scenario(scenario, duration=args.duration)
             m = compute_metrics(traj, window_start=scenario[""]["settle"])
             row = (
-                f"| {name} | {label} | {m['force_error_rms']:.2g} | {m['force_error_max']:.2g} | "
+                f"| {name} | {label} | {m['status']} | {m['force_error_rms']:.2g} | "
+                f"{m['force_error_max']:.2g} | "
                 f"{1e3 * m['position_error_rms']:.2g} | {m['torque_peak']:.1f} | "
                 f"{m['wall_time']:.1f} |"
             )
-            if m["status"] != "ok":
-                row = f"| {name} | {label} | failed: {m['reason']} | | | | |"
+            if m["status"] == "failed":
+                row = f"| {name} | {label} | failed: {m['reason']} | | | | | |"
             print(row, flush=True)
             lines.append(row)
     atomic_write_text(Path(args.out) / "table.md", "\n".join(lines) + "\n")

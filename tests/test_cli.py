@@ -43,13 +43,16 @@ def test_reproduce_writes_files(tmp_path, capsys) -> None:
     for case in ("known", "nn"):
         metrics = json.loads((tmp_path / case / "metrics.json").read_text())
         assert METRIC_KEYS <= set(metrics)
-        assert metrics["case"] == case and metrics["status"] == "ok"
+        # half a second is too short for the network to learn: bounded but off target
+        expected = "ok" if case == "known" else "off-target"
+        assert metrics["case"] == case and metrics["status"] == expected
+        assert case == "known" or "force error RMS" in metrics["reason"]
         assert (tmp_path / case / "trajectory.npz").stat().st_size > 1000
     assert metrics["weight_norm_max"] > 0
     for fig in ("fig03_force_known.png", "fig09_force_nn.png", "fig12_joint_velocities_nn.png"):
         assert (tmp_path / fig).stat().st_size > 10_000
     assert "| known | ok |" in (tmp_path / "summary.md").read_text()
-    assert "| nn | ok |" in capsys.readouterr().out
+    assert "| nn | off-target |" in capsys.readouterr().out
 
 
 def test_unknown_case_exits_2(tmp_path, capsys) -> None:

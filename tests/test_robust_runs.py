@@ -277,3 +277,41 @@ def test_finished_sweep_leaves_a_clean_stderr(tmp_path) -> None:
     )  # fmt: skip
     assert proc.returncode == 0
     assert "Traceback" not in proc.stderr and "Interrupted" not in proc.stderr
+
+
+def test_a_run_beyond_the_effort_limits_is_never_ok(tmp_path) -> None:
+    """With the torques unsaturated, a command beyond the URDF's effort limit stops the run
+    as failed, naming the joint; with the default saturation it stays within them.
+    """
+    sets = ["controller.torque_limit='none'", "robot.q0=[-0.8, 1.6]"]
+    traj = run_scenario(load_scenario(WALL, sets), duration=0.2)  # 923 N m first torque...
+    assert traj.meta["status"] == "ok"  # ... is within the two-link's 1000 N m
+    # A copy of the paper's arm with 100 N m joints.
+    urdf = (Path(__file__).resolve().parent.parent / "robots" / "two_link_planar.urdf").read_text()
+    (tmp_path / "weak.urdf").write_text(urdf.replace('effort="1000.0"', 'effort="100.0"'))
+    scenario = tmp_path / "weak.toml"
+    scenario.write_text(
+        Path(WALL)
+        .read_text()
+        .replace('urdf = "two_link_planar"', f'urdf = "{tmp_path / "weak.urdf"}"')
+    )
+    failed = run_scenario(load_scenario(scenario, ["controller.torque_limit='none'"]), duration=0.2)
+    assert failed.meta["status"] == "failed"
+    assert "beyond its effort limit 100 N m" in failed.meta["reason"]
+    held = run_scenario(load_scenario(scenario), duration=0.2)  # default: saturate at the URDF's
+    m = compute_metrics(held)
+    assert m["status"] != "failed" and np.abs(held.tau).max() <= 100.0 * (1 + 1e-9)
+    assert 0.0 < m["saturated_fraction"] <= 1.0
+
+
+def test_off_target_is_reported_not_ok() -> None:
+    """A bounded run far off its target (the nominal model 30 % light) says so and why."""
+    from hybridnn.simulation.metrics import compute_metrics
+
+    sets = ["controller.compensator='nominal'", "controller.mass_scale=0.7"]
+    m = compute_metrics(run_scenario(load_scenario(WALL, sets), duration=2.0))
+    assert m["status"] == "off-target"
+    assert (
+        m["reason"].startswith("force error RMS")
+        and "more than 10% of the desired 20 N" in m["reason"]
+    )

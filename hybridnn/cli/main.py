@@ -1,7 +1,8 @@
 """The ``hybridnn`` command line.
 
-Exit codes: 0 done (every run ``ok``); 1 a run failed (its files are written, its
-reason printed); 2 bad input (one ``hybridnn: error:`` line, nothing simulated); 130
+Exit codes: 0 done (every run within its limits: ``ok``, or ``off-target`` with a
+warning line); 1 a run failed (it left its limits; its files are written, its reason
+printed); 2 bad input (one ``hybridnn: error:`` line, nothing simulated); 130
 interrupted by SIGINT and 143 by SIGTERM (what was done is kept; a sweep says how to
 resume).
 """
@@ -98,7 +99,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         f"wrote {args.out}/ (summary.md, figures, one folder per case) "
         f"in {time.perf_counter() - t0:.1f} s"
     )
-    return 0 if all(r["status"] == "ok" for r in rows) else 1
+    return 1 if any(r["status"] == "failed" for r in rows) else 0
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -143,10 +144,12 @@ def _run(args: argparse.Namespace) -> int:
     print(summary_table([metrics]))
     if traj.meta.get("interrupted"):
         raise Interrupted(traj.meta["interrupted"], f": {metrics['reason']}; written to {out}/")
-    if metrics["status"] != "ok":
+    if metrics["status"] == "failed":
         print(f"hybridnn: run failed: {metrics['reason']}", file=sys.stderr)
+    elif metrics["status"] == "off-target":
+        print(f"hybridnn: warning: run off target: {metrics['reason']}", file=sys.stderr)
     print(f"wrote {out}/ (metrics.json, trajectory.npz, force/position/joints/torques.png)")
-    return 0 if metrics["status"] == "ok" else 1
+    return 1 if metrics["status"] == "failed" else 0
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -218,7 +221,7 @@ def _compare(args: argparse.Namespace) -> int:
     rows = compare(scenario, names, args.out, duration=args.duration)
     print(compare_table(rows))
     print(f"wrote {args.out}/ (compare.md, compare.json, compare.png)")
-    return 0 if all(r["status"] == "ok" for r in rows) else 1
+    return 1 if any(r["status"] == "failed" for r in rows) else 0
 
 
 def _add_view_options(p: argparse.ArgumentParser, live_flag: bool) -> None:

@@ -21,6 +21,8 @@ from hybridnn.files import atomic_open  # noqa: E402
 from hybridnn.simulation.metrics import force_error, position_error  # noqa: E402
 from hybridnn.simulation.trajectory import Trajectory  # noqa: E402
 
+#: Statuses of runs that stayed within their limits.
+BOUNDED = ("ok", "off-target")
 _FLOOR = 1e-14  # errors below this are drawn at this level on log axes
 
 
@@ -174,7 +176,7 @@ def standard_figures(traj: Trajectory, out_dir: str | Path, title: str = "") -> 
 
 def plot_sweep(rows: list[dict[str, Any]], path: str | Path, tolerance: float) -> Path:
     """Distributions of the force and position errors of a sweep's bounded runs."""
-    ok = [r for r in rows if r.get("status") == "ok"]
+    ok = [r for r in rows if r.get("status") in BOUNDED]
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     fe = np.array([r["force_error_rms"] for r in ok])
     pe = 1e3 * np.array([r["position_error_rms"] for r in ok])

@@ -9,6 +9,7 @@ simulates it.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,6 +127,9 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         limits = SafetyLimits(**section_kwargs(scenario, "simulation", exclude=_LOOP_KEYS))
     with blame(scenario, "robot"):
         robot = scenario_robot(scenario)
+    effort_limits = urdf_effort_limits(robot)
+    if effort_limits is not None:  # a run that commands more is never "ok"
+        limits = dataclasses.replace(limits, effort=tuple(effort_limits.tolist()))
     with blame(scenario, "surface"):
         surface = PlaneSurface(
             s["surface"]["point"], s["surface"]["normal"], s["surface"]["stiffness"]
@@ -162,13 +166,15 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         kd = c["kd"]
         if c["kd_inertia"] is not None:
             kd = positive(c["kd_inertia"], "kd_inertia") * robot.terms(q0, np.zeros(robot.nv)).M
+        effort = urdf_effort_limits(robot)
         limit = c["torque_limit"]
         if isinstance(limit, str):
-            if limit != "urdf":
+            if limit not in ("urdf", "none"):
                 raise ConfigurationError(
-                    f'{limit!r}: a number, a list of numbers, or "urdf"', param="torque_limit"
+                    f'{limit!r}: a number, a list of numbers, "urdf" or "none"',
+                    param="torque_limit",
                 )
-            limit = robot.effort_limits
+            limit = effort if limit == "urdf" else None
         known_surface = PlaneSurface(
             surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
         )
@@ -231,6 +237,12 @@ def _check_start_on_surface(
         "the surface, or use [faults] start_offset for an approach from free space",
         param="q0",
     )
+
+
+def urdf_effort_limits(robot: RobotModel) -> np.ndarray | None:
+    """The URDF's effort limits [N m], or None where any is missing (0 or not finite)."""
+    effort = robot.effort_limits
+    return effort if np.all(np.isfinite(effort)) and np.all(effort > 0) else None
 
 
 def _check_links(robot: RobotModel, link_scales: dict[str, float]) -> None:

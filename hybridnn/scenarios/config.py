@@ -210,8 +210,9 @@ class ControllerSection:
     )
     max_damping: float = key(default_of(Damping, "max_damping"), "damping at a singularity")
     torque_limit: float | list[float] | str | None = key(
-        None,
-        'saturate the torques: a number, one per joint, or "urdf" for the URDF effort limits [N m]',
+        "urdf",
+        'saturate the torques [N m]: a number, one per joint, "urdf" (the URDF effort '
+        'limits, where it has them all; else none) or "none"',
     )
     force_filter: float | None = key(
         None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'

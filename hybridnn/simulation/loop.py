@@ -48,16 +48,22 @@ class SafetyLimits:
         max_torque: Largest allowed torque magnitude [N m].
         max_weight_norm: Largest allowed Frobenius norm of a weight matrix.
         max_velocity: Largest allowed joint speed [rad/s].
+        effort: Per-joint effort limits [N m] (a URDF's), or None: a command beyond them
+            stops the run, so a run reported ``ok`` never commanded more.
     """
 
     max_torque: float = 1e5
     max_weight_norm: float = 1e6
     max_velocity: float = 1e3
+    effort: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         positive(self.max_torque, "max_torque")
         positive(self.max_weight_norm, "max_weight_norm")
         positive(self.max_velocity, "max_velocity")
+        if self.effort is not None:
+            for i, e in enumerate(self.effort):
+                positive(e, f"effort[{i}]")
 
 
 def simulate(
@@ -222,6 +228,14 @@ def _check(
     tau_max = float(np.abs(out.tau).max())
     if tau_max > limits.max_torque:
         return f"torque {tau_max:.3g} N m beyond {limits.max_torque:g}"
+    if limits.effort is not None:
+        over = np.abs(out.tau) - np.asarray(limits.effort) * (1.0 + 1e-9)
+        if over.max() > 0.0:
+            j = int(over.argmax())
+            return (
+                f"torque {abs(out.tau[j]):.4g} N m on joint {j + 1} beyond its effort limit "
+                f"{limits.effort[j]:g} N m"
+            )
     v_max = float(np.abs(v).max())
     if v_max > limits.max_velocity:
         return f"joint speed {v_max:.3g} rad/s beyond {limits.max_velocity:g}"

@@ -8,6 +8,12 @@ import numpy as np
 
 from hybridnn.simulation.trajectory import Trajectory
 
+#: A run that stays within its limits but whose force error RMS is above this fraction of
+#: the desired force, or whose position error RMS is above this distance [m], is reported
+#: with status "off-target" (not "ok"), with the reason.
+OFF_TARGET_FORCE = 0.1
+OFF_TARGET_POSITION = 0.01
+
 
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
@@ -41,7 +47,9 @@ def compute_metrics(
         transient: Time after which ``force_error_max`` is taken [s].
 
     Returns:
-        ``status``, ``reason``, ``duration``, ``force_error_final``/``_rms``/``_max`` [N],
+        ``status`` (``"ok"``, ``"failed"``, or ``"off-target"`` for a bounded run whose
+        errors are far beyond its target: see :data:`OFF_TARGET_FORCE`), ``reason``,
+        ``duration``, ``force_error_final``/``_rms``/``_max`` [N],
         ``position_error_final``/``_rms`` [m], ``torque_peak`` [N m],
         ``weight_norm_max`` (None without a network), ``condition_max``,
         ``damping_max``, ``wall_time`` [s].
@@ -59,19 +67,34 @@ def compute_metrics(
     norms = [d[k] for k in ("weight_norm_W", "weight_norm_V") if k in d]
     w = np.fmax(*norms) if len(norms) == 2 else np.full(len(traj), np.nan)
     has_net = bool(np.any(np.isfinite(w)))
+    status, reason = traj.meta.get("status", "ok"), traj.meta.get("reason", "")
+    force_rms, position_rms = _rms(fe[win]), _rms(pe[win])
+    fd = float(np.mean(np.abs(traj.force_desired[win]))) if win.any() else 0.0
+    if status == "ok" and force_rms > OFF_TARGET_FORCE * max(fd, 1e-9):
+        status = "off-target"
+        reason = (
+            f"force error RMS {force_rms:.3g} N is more than {OFF_TARGET_FORCE:.0%} of the "
+            f"desired {fd:.3g} N"
+        )
+    elif status == "ok" and position_rms > OFF_TARGET_POSITION:
+        status = "off-target"
+        reason = f"position error RMS {1e3 * position_rms:.3g} mm is more than " + (
+            f"{1e3 * OFF_TARGET_POSITION:g} mm"
+        )
     return {
         "case": traj.meta.get("case"),
-        "status": traj.meta.get("status", "ok"),
-        "reason": traj.meta.get("reason", ""),
+        "status": status,
+        "reason": reason,
         "duration": duration,
         "window_start": start,
         "simulated": float(traj.t[-1]) if len(traj) else 0.0,
         "force_error_final": float(fe[-1]) if len(fe) else None,
-        "force_error_rms": _rms(fe[win]),
+        "force_error_rms": force_rms,
         "force_error_max": float(fe[after].max()) if after.any() else None,
         "position_error_final": float(pe[-1]) if len(pe) else None,
-        "position_error_rms": _rms(pe[win]),
+        "position_error_rms": position_rms,
         "torque_peak": float(np.abs(traj.tau).max()) if len(traj) else None,
+        "saturated_fraction": float(np.mean(traj.saturated)) if len(traj) else None,
         "weight_norm_max": float(np.nanmax(w)) if has_net else None,
         "condition_max": _max(d.get("condition")),
         "damping_max": _max(d.get("damping")),

@@ -29,7 +29,7 @@ import numpy as np
 
 from hybridnn.exceptions import ConfigurationError, HybridNNError, Interrupted, OutputError
 from hybridnn.files import atomic_write_text, output_dir
-from hybridnn.reports.plots import plot_sweep
+from hybridnn.reports.plots import BOUNDED, plot_sweep
 from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.studies.executors import local_pool
 
@@ -204,13 +204,13 @@ def _lock(out: Path) -> Iterator[None]:
 def summarize(rows: Iterable[dict[str, Any]], tolerance: float = 0.01) -> dict[str, Any]:
     """Fractions bounded and within tolerance, and error percentiles.
 
-    A run is *bounded* when it finished without leaving its safety limits, and *within
-    tolerance* when its force error RMS is at most ``tolerance`` times the mean desired
-    force.
+    A run is *bounded* when it finished without leaving its safety limits (``ok`` or
+    ``off-target``), and *within tolerance* when its force error RMS is at most
+    ``tolerance`` times the mean desired force.
     """
     rows = list(rows)
     n = len(rows)
-    ok = [r for r in rows if r.get("status") == "ok"]
+    ok = [r for r in rows if r.get("status") in BOUNDED]
     within = [
         r
         for r in ok
@@ -237,7 +237,7 @@ def summarize(rows: Iterable[dict[str, Any]], tolerance: float = 0.01) -> dict[s
         "failures": [
             {"seed": r["seed"], "reason": r.get("reason", "")}
             for r in rows
-            if r.get("status") != "ok"
+            if r.get("status") not in BOUNDED
         ],
     }
 

@@ -18,6 +18,7 @@ import pytest
 from hybridnn import ScenarioError
 from hybridnn.cli.main import main
 from hybridnn.scenarios.build import load_scenario, run_scenario
+from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.simulation.trajectory import Trajectory
 from hybridnn.studies.sweep import Perturbation, read_runs, sweep
 
@@ -306,8 +307,6 @@ def test_a_run_beyond_the_effort_limits_is_never_ok(tmp_path) -> None:
 
 def test_off_target_is_reported_not_ok() -> None:
     """A bounded run far off its target (the nominal model 30 % light) says so and why."""
-    from hybridnn.simulation.metrics import compute_metrics
-
     sets = ["controller.compensator='nominal'", "controller.mass_scale=0.7"]
     m = compute_metrics(run_scenario(load_scenario(WALL, sets), duration=2.0))
     assert m["status"] == "off-target"

@@ -23,6 +23,17 @@ from hybridnn.simulation.trajectory import Trajectory
 from hybridnn.studies.viewing import scene_for
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+#: Headless Chromium with nothing that reaches for the network or a GPU.
+HEADLESS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+    "--disable-sync",
+)
 
 
 @pytest.fixture(scope="module")
@@ -64,14 +75,7 @@ def _screenshot(html: Path, t: float, out: Path) -> np.ndarray:
     with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         cmd = [
             CHROMIUM,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--enable-unsafe-swiftshader",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--no-first-run",
-            "--disable-sync",
+            *HEADLESS,
             f"--user-data-dir={profile}",
             f"--screenshot={out}",
             "--window-size=1024,768",
@@ -125,14 +129,7 @@ def _cdp_screenshot(url: str, out: Path, wait: float = 6.0) -> np.ndarray:
         proc = subprocess.Popen(
             [
                 CHROMIUM,
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--enable-unsafe-swiftshader",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--no-first-run",
-                "--disable-sync",
+                *HEADLESS,
                 "--remote-debugging-port=0",
                 "--remote-allow-origins=*",
                 f"--user-data-dir={profile}",

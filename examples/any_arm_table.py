@@ -36,6 +36,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=None, help="override [s]")
     parser.add_argument("--out", default="out/any_arm", help="output folder")
+    parser.add_argument(
+        "--mode",
+        choices=["continuous", "sampled"],
+        default=None,
+        help="override every example's [simulation] mode (sampled: a 1 kHz digital loop)",
+    )
     args = parser.parse_args()
     lines = [
         "| example | controller | status | force err RMS [N] | force err max [N] | "
@@ -44,7 +50,8 @@ def main() -> None:
     ]
     for name in EXAMPLES:
         for label, overrides in VARIANTS.items():
-            scenario = load_scenario(HERE / f"{name}.toml", overrides)
+            sets = [*overrides, f"simulation.mode='{args.mode}'"] if args.mode else overrides
+            scenario = load_scenario(HERE / f"{name}.toml", sets)
             traj = run_scenario(scenario, duration=args.duration)
             m = compute_metrics(traj, window_start=scenario[""]["settle"])
             row = (

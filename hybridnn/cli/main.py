@@ -224,6 +224,18 @@ def _compare(args: argparse.Namespace) -> int:
     return 1 if any(r["status"] == "failed" for r in rows) else 0
 
 
+def _add_scenario_options(p: argparse.ArgumentParser, what: str) -> None:
+    """``--set`` (repeatable key overrides) and ``--duration`` of the scenario commands."""
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help=f"override a scenario key (repeatable), {what}",
+    )
+    p.add_argument("--duration", type=_POSITIVE, default=None, help="override the duration [s]")
+
+
 def _add_view_options(p: argparse.ArgumentParser, live_flag: bool) -> None:
     if live_flag:
         p.add_argument("--view", action="store_true", help="show the run live in meshcat")
@@ -267,14 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scenario file (any arm, any plane)")
     run.add_argument("scenario", help="scenario TOML file")
     run.add_argument("--out", default=None, help="output folder (default: out/<scenario name>)")
-    run.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a scenario key (repeatable), e.g. controller.compensator=nn",
-    )
-    run.add_argument("--duration", type=_POSITIVE, default=None, help="override the duration [s]")
+    _add_scenario_options(run, "e.g. controller.compensator=nn")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_view_options(run, True)
     run.set_defaults(func=_run)
@@ -289,20 +294,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--out", default="out/sweep", help="output folder (resumes what it has)")
     sw.add_argument("--workers", type=_COUNT, default=os.cpu_count() or 1, help="worker processes")
-    sw.add_argument("--duration", type=_POSITIVE, default=None, help="override the duration [s]")
     sw.add_argument(
         "--tolerance",
         type=_POSITIVE,
         default=0.01,
         help="force error RMS within this fraction of Fd counts as reached",
     )
-    sw.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a scenario key for every run (repeatable)",
-    )
+    _add_scenario_options(sw, "for every run")
     sw.add_argument(
         "--engine",
         choices=ENGINES,
@@ -339,14 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated: hybridnn, hybridnn-continuous, raibert-craig, impedance",
     )
     cmp_.add_argument("--out", default="out/compare", help="output folder")
-    cmp_.add_argument("--duration", type=_POSITIVE, default=None, help="override the duration [s]")
-    cmp_.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a scenario key (repeatable)",
-    )
+    _add_scenario_options(cmp_, "for every controller")
     cmp_.set_defaults(func=_compare)
 
     view = sub.add_parser("view", help="replay a run in meshcat, or export it as an HTML page")

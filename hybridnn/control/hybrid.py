@@ -207,6 +207,9 @@ class HybridController(Controller):
             self.torque_limit = lim
         self.force_filter = None if force_filter is None else positive(force_filter, "force_filter")
         self.sampled_only = force_filter is not None  # the filter runs once per period
+        # First-order low-pass sampled at the control period: y += alpha (u - y).
+        cutoff = 0.0 if self.force_filter is None else self.force_filter
+        self._alpha = 1.0 - np.exp(-2.0 * np.pi * cutoff * self.period)
         self._filtered: np.ndarray | None = None
 
     # ------------------------------------------------------------------ steps
@@ -216,19 +219,15 @@ class HybridController(Controller):
             self.network.reset()
         self._filtered = None
 
-    def step(self, measurement: Measurement) -> HybridOutput:
-        """One sampled step: the force filter, the torques, the weights advanced a period."""
+    def step(self, measurement: Measurement) -> ControlOutput:
+        """One sampled step: the force filter, then :meth:`Controller.step`."""
         if self.force_filter is not None:
             F = measurement.force
             if self._filtered is None:
                 self._filtered = F.copy()
-            alpha = 1.0 - np.exp(-2.0 * np.pi * self.force_filter * self.period)
-            self._filtered = self._filtered + alpha * (F - self._filtered)
+            self._filtered = self._filtered + self._alpha * (F - self._filtered)
             measurement = measurement._replace(force=self._filtered)
-        out = self.evaluate(measurement)
-        if self.network is not None:
-            self.network.advance(out.state_rate, self.period)
-        return out
+        return super().step(measurement)
 
     def get_state(self) -> np.ndarray:
         """The network's weights, ``W`` then ``V`` (empty without a network)."""

@@ -166,7 +166,6 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         kd = c["kd"]
         if c["kd_inertia"] is not None:
             kd = positive(c["kd_inertia"], "kd_inertia") * robot.terms(q0, np.zeros(robot.nv)).M
-        effort = urdf_effort_limits(robot)
         limit = c["torque_limit"]
         if isinstance(limit, str):
             if limit not in ("urdf", "none"):
@@ -174,7 +173,7 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
                     f'{limit!r}: a number, a list of numbers, "urdf" or "none"',
                     param="torque_limit",
                 )
-            limit = effort if limit == "urdf" else None
+            limit = effort_limits if limit == "urdf" else None
         known_surface = PlaneSurface(
             surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
         )

@@ -147,9 +147,14 @@ class Scenario:
 
     def where(self, section: str, key: str) -> str:
         """How an error names a key: ``file: [section] key`` or ``--set section.key=...``."""
-        if (section, key) in self.overrides:
-            return _where(f"--set {self.overrides[(section, key)]}", section, key)
-        return _where(self.source, section, key)
+        return _located(self.source, self.overrides, section, key)
+
+
+def _located(source: str, overrides: Mapping[tuple[str, str], str], section: str, key: str) -> str:
+    """``--set section.key=value: [section] key`` for an override, else the file's."""
+    if (section, key) in overrides:
+        return _where(f"--set {overrides[(section, key)]}", section, key)
+    return _where(source, section, key)
 
 
 def _where(source: str, section: str, key: str) -> str:
@@ -211,9 +216,7 @@ def parse_scenario(
     overrides = dict(overrides or {})
 
     def where(section: str, k: str) -> str:
-        if (section, k) in overrides:
-            return _where(f"--set {overrides[(section, k)]}", section, k)
-        return _where(source, section, k)
+        return _located(source, overrides, section, k)
 
     sections: dict[str, dict[str, Any]] = {name: {} for name in SCHEMA}
     given: set[str] = set()

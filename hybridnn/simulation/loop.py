@@ -153,6 +153,7 @@ def simulate(
     bar = _progress(steps, progress, meta)
     tick = max(1, steps // 100)
     sensor = plant.sensor()
+    effort = None if limits.effort is None else np.asarray(limits.effort)
     k = -1
     interrupted = 0
     try:
@@ -174,7 +175,7 @@ def simulate(
                 log_.record(k, t, q_prev, v_prev, contact, measured, out, controller)
             if callback is not None:
                 callback(k, t, q, v, contact.force, out)
-            bad = _check(q, v, out, log_.monitored, limits)
+            bad = _check(q, v, out, log_.monitored, limits, effort)
             if bad:
                 status, reason = "failed", f"t = {t:.4f} s: {bad}"
                 log.warning("run stopped: %s", reason)
@@ -222,19 +223,20 @@ def _check(
     out: ControlOutput,
     monitored: dict[str, float],
     limits: SafetyLimits,
+    effort: np.ndarray | None,
 ) -> str:
     if not math.isfinite(float(q.sum() + v.sum() + out.tau.sum())):
         return "NaN in the state or the torques"
     tau_max = float(np.abs(out.tau).max())
     if tau_max > limits.max_torque:
         return f"torque {tau_max:.3g} N m beyond {limits.max_torque:g}"
-    if limits.effort is not None:
-        over = np.abs(out.tau) - np.asarray(limits.effort) * (1.0 + 1e-9)
+    if effort is not None:
+        over = np.abs(out.tau) - effort * (1.0 + 1e-9)
         if over.max() > 0.0:
             j = int(over.argmax())
             return (
                 f"torque {abs(out.tau[j]):.4g} N m on joint {j + 1} beyond its effort limit "
-                f"{limits.effort[j]:g} N m"
+                f"{effort[j]:g} N m"
             )
     v_max = float(np.abs(v).max())
     if v_max > limits.max_velocity:

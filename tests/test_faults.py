@@ -18,7 +18,7 @@ BASE = {
     "surface": {"point": [0.61, 0.0], "normal": [1.0, 0.0], "stiffness": 1e4},
     "force": {"desired": 20.0},
     "motion": {"type": "line", "start": [0.61, 0.0], "direction": [0.0, 1.0], "speed": 0.05},
-    "controller": {"compensator": "known", "lambda": 100.0, "kd": 200.0},
+    "controller": {"compensator": "known"},  # the derived gains
 }
 
 
@@ -86,13 +86,14 @@ def test_noise_bias_and_filter() -> None:
 
 def test_torque_limit_with_network() -> None:
     """Torques saturate at the limit; the network pauses learning there and ends as unlimited."""
-    # 165 N m: above the 158 N m the steady state needs, below the 189 N m transient peak.
-    traj, m = _run(duration=6.0, controller={"compensator": "nn", "torque_limit": 165.0})
+    # 125 N m: above the 111 N m the motion needs after 1 s, below the 142 N m transient peak.
+    traj, m = _run(duration=6.0, controller={"compensator": "nn", "torque_limit": 125.0})
     free, m_free = _run(duration=6.0, controller={"compensator": "nn"})
     assert m["status"] == "ok"
-    assert np.abs(traj.tau).max() <= 165.0 + 1e-9
-    assert m_free["torque_peak"] > 180.0  # the limit did bite
-    assert np.any(np.abs(traj.tau) >= 165.0 - 1e-9)
+    assert np.abs(traj.tau).max() <= 125.0 + 1e-9
+    assert m_free["torque_peak"] > 135.0  # the limit did bite
+    assert m["saturated_fraction"] > 0.01
+    assert np.any(np.abs(traj.tau) >= 125.0 - 1e-9)
     assert m["weight_norm_max"] < 1.1 * m_free["weight_norm_max"]  # no wind-up
     assert force_error(traj)[-1] == pytest.approx(force_error(free)[-1], rel=0.05)
 
@@ -115,7 +116,6 @@ def test_payload_added_mid_run() -> None:
         duration=6.0,
         controller=ctrl,
         faults={"payload_mass": 3.0, "payload_time": 2.0},
-        network={"fw": 1000.0},
     )
     err = force_error(traj)
     before, after = (
@@ -136,9 +136,7 @@ def test_stiffness_known_wrong_by_two() -> None:
 @pytest.mark.parametrize("scale", [0.7, 1.3])
 def test_mass_error_thirty_percent(scale: float) -> None:
     """Masses 30 % off in the nominal model: model + network stays within 0.05 N."""
-    traj, m = _run(
-        controller={"compensator": "nominal-nn", "mass_scale": scale}, network={"fw": 1000.0}
-    )
+    traj, m = _run(controller={"compensator": "nominal-nn", "mass_scale": scale})
     assert m["status"] == "ok" and m["force_error_rms"] < 0.05
 
 
@@ -168,27 +166,40 @@ def test_divergence_writes_failed_metrics(tmp_path, capsys) -> None:
 
 
 def test_inertia_scaled_output_keeps_sampled_learning_stable() -> None:
-    """Panda at 1 kHz, Fw = 1000: the paper's output layer diverges, the inertia-scaled one not."""
+    """Panda at 1 kHz, Fw = 1000: the paper's output layer is refused (it does diverge)."""
     from pathlib import Path
 
-    from hybridnn.scenarios.build import load_scenario
+    from hybridnn import ScenarioError
+    from hybridnn.control.network import Network
+    from hybridnn.scenarios.build import build_scenario, load_scenario
 
     example = Path(__file__).resolve().parent.parent / "examples" / "panda_table_circle.toml"
     sets = [
         "controller.compensator='nominal-nn'",
         "controller.mass_scale=0.7",
+        "controller.kd_inertia=50",
+        "controller.lambda=50",
+        "network.fw=1000",
         "duration=0.5",
-        "simulation.mode='sampled'",
     ]
     raw = [*sets, "controller.torque_limit='none'"]  # the learning loop itself, unsaturated
-    plain = run_scenario(load_scenario(example, raw))
-    scaled = run_scenario(load_scenario(example, [*raw, "network.output_scale='inertia'"]))
-    assert plain.meta["status"] == "failed"
-    assert scaled.meta["status"] == "ok"
-    assert np.abs(scaled.tau).max() < 50.0
+    with pytest.raises(ScenarioError, match=r"\[network\] fw = 1000: .* on joint 'panda_joint\d'"):
+        build_scenario(load_scenario(example, [*raw, "network.output_scale='none'"]))
+    scaled = load_scenario(example, raw)  # output_scale = "inertia", the default
+    assert run_scenario(scaled).meta["status"] == "ok"
+    assert np.abs(run_scenario(scaled).tau).max() < 50.0
+    # Forced through, the refused setting diverges: the check did not refuse a stable loop.
+    built = build_scenario(scaled)
+    n = built.controller.network
+    assert n is not None
+    built.controller.network = Network(n.n_inputs, n.n_outputs, Fw=1000.0, Gv=1.0)
+    assert run_scenario(scaled, built=built).meta["status"] == "failed"
     # With the default torque limits (the URDF's efforts) the diverging learner is held
     # within the arm's limits: saturated, bounded, never commanding more.
-    held = run_scenario(load_scenario(example, sets))
+    limited = load_scenario(example, sets)
+    built = build_scenario(limited)
+    built.controller.network = Network(n.n_inputs, n.n_outputs, Fw=1000.0, Gv=1.0)
+    held = run_scenario(limited, built=built)
     from hybridnn import RobotModel
 
     effort = RobotModel.from_spec(held.meta["robot"]).effort_limits  # 87 and 12 N m

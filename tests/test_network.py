@@ -79,7 +79,7 @@ def test_bad_settings() -> None:
 
 
 def test_output_gain_law_cancels_lyapunov_cross_terms() -> None:
-    """With h_hat = Gamma W^T sigma: tr(W~^T Fw^-1 W~') = r^T Gamma W~^T sigma (and for V)."""
+    """With h_hat = Gamma W^T sigma: tr(W~^T Fw^-1 W~' Gamma) = r^T Gamma W~^T sigma (and V)."""
     rng = np.random.default_rng(10)
     A = rng.normal(size=(2, 2))
     gamma = A @ A.T + np.eye(2)
@@ -90,9 +90,24 @@ def test_output_gain_law_cancels_lyapunov_cross_terms() -> None:
     np.testing.assert_allclose(out.output, gamma @ net.W.T @ out.sigma_aug)
     dW, dV = net.rates(out, r)
     W_err = rng.normal(size=(6, 2))
-    lhs = np.trace(W_err.T @ np.linalg.inv(net.Fw) @ (-dW))
+    lhs = np.trace(W_err.T @ np.linalg.inv(net.Fw) @ (-dW) @ gamma)
     assert lhs == pytest.approx(r @ gamma @ W_err.T @ out.sigma_aug, rel=1e-10)
     V_err = rng.normal(size=(8, 5))
     lhs_v = np.trace(V_err.T @ np.linalg.inv(net.Gv) @ (-dV))
     sp = Network.hidden_jacobian(out.hidden)
     assert lhs_v == pytest.approx(r @ gamma @ net.W.T @ sp @ V_err.T @ out.y_aug, rel=1e-10)
+
+
+def test_input_scale_feeds_the_scaled_input() -> None:
+    """The network sees s * y: its output equals an unscaled network's at s * y."""
+    rng = np.random.default_rng(3)
+    scale = rng.uniform(0.1, 2.0, 7)
+    scaled = Network(7, 2, init_scale=0.4, seed=1, input_scale=scale)
+    plain = Network(7, 2, init_scale=0.4, seed=1)
+    W = rng.normal(size=(6, 2))
+    scaled.W, plain.W = W, W
+    y = rng.normal(size=7)
+    np.testing.assert_allclose(scaled.forward(y).output, plain.forward(scale * y).output)
+    np.testing.assert_allclose(scaled.forward(y).y_aug[1:], scale * y)
+    with pytest.raises(ConfigurationError, match="input_scale must be > 0"):
+        Network(7, 2, input_scale=[1.0] * 6 + [0.0])

@@ -57,24 +57,28 @@ speed = 0.1
 ramp = 0.2
 [controller]
 lambda = 100.0
-kd = [100.0, 100.0, 100.0]
+kd = [20.0, 20.0, 20.0]
 compensator = "nominal-nn"
 mass_scale = 0.8
 link_scales = { link1 = 1.1 }
 damping_threshold = 0.02
 max_damping = 0.02
 torque_limit = 500.0
+torque_rate_limit = "urdf"
+soft_start = 0.05
 force_filter = 100.0
 stiffness_scale = 1.0
 [network]
 hidden = 4
-fw = 50.0
+fw = 2.0
 gv = 20.0
 init_scale = 0.01
 seed = 3
 law = "e"
 kappa = 0.001
 max_norm = 1000.0
+output_scale = "inertia"
+input_scale = "force"
 [faults]
 start_offset = 0.0
 force_noise = 0.01
@@ -107,12 +111,16 @@ def test_every_key_is_honoured(tmp_path) -> None:
     ctrl = built.controller
     assert ctrl.period == 0.002 and ctrl.network is not None and ctrl.network.hidden == 4
     np.testing.assert_allclose(ctrl.surface.normal, [1.0, 0.0, 0.0])  # normalised
-    np.testing.assert_allclose(np.diag(ctrl.Kd), 100.0)
+    np.testing.assert_allclose(np.diag(ctrl.Kd), 20.0)
     assert ctrl.force_ref(np.pi / 2).value[0] == pytest.approx(10.0)  # 20 - 10 sin(t)
     traj = run_scenario(scenario, built=built)
     assert traj.meta["status"] == "ok" and traj.meta["control_period"] == 0.002
     assert len(traj) == 100
-    assert ctrl.network.law == "e" and ctrl.torque_limit is not None and ctrl.force_filter == 100
+    assert (
+        ctrl.network.law == "e"
+        and ctrl.torque_limit is not None
+        and ctrl.force_filter.cutoff == 100
+    )
     noise = traj.force_measured[:, 0] - traj.force[:, 0]
     assert 0.005 < noise.std() < 0.02  # force_noise = 0.01 N
 
@@ -133,7 +141,7 @@ def test_every_key_is_honoured(tmp_path) -> None:
         (("normal = [2.0, 0.0]", "normal = [0.0, 0.0]"), r"\[surface\] normal .* non-zero"),
         (('compensator = "nominal-nn"', 'compensator = "pid"'), r"compensator = 'pid': allowed"),
         (
-            ("kd = [100.0, 100.0, 100.0]", "kd = -5"),
+            ("kd = [20.0, 20.0, 20.0]", "kd = -5"),
             r"\[controller\] kd = -5: must be finite and > 0",
         ),
         (
@@ -339,9 +347,11 @@ def test_defaults_are_the_constructors() -> None:
 
     ctrl = inspect.signature(HybridController).parameters
     net = inspect.signature(Network).parameters
-    assert SCHEMA["controller"]["lambda"].default == ctrl["lam"].default
-    assert SCHEMA["controller"]["kd"].default == ctrl["kd"].default
-    assert SCHEMA["network"]["fw"].default == net["Fw"].default
+    assert SCHEMA["controller"]["lambda"].default == ctrl["lam"].default is None  # derived
+    assert SCHEMA["controller"]["kd"].default == ctrl["kd"].default is None
+    assert SCHEMA["controller"]["soft_start"].default == ctrl["soft_start"].default is None
+    assert SCHEMA["network"]["fw"].default is None  # derived from Kd (the paper's: Network's)
+    assert f"the paper: {net['Fw'].default:g}" in SCHEMA["network"]["fw"].meaning
     assert SCHEMA["network"]["hidden"].default == net["hidden"].default
     assert (
         SCHEMA["simulation"]["dt"].default == inspect.signature(simulate).parameters["dt"].default

@@ -15,13 +15,12 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive, vector
-from hybridnn.control.hybrid import DynamicsModel
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.references import Profile, Reference
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import orientation_error
 from hybridnn.model.surface import PlaneSurface
-from hybridnn.model.terms import RobotTerms
+from hybridnn.model.terms import DynamicsModel, RobotTerms
 
 
 @dataclass(frozen=True)

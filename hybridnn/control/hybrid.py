@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, Protocol, get_args
+from typing import Literal, get_args
 
 import numpy as np
 import numpy.typing as npt
@@ -34,11 +34,13 @@ from hybridnn.control.decomposition import (
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.network import Network
 from hybridnn.control.references import Profile
+from hybridnn.control.shaping import CommandLimits, ForceFilter, soft_ramp
+from hybridnn.control.tuning import derive_defaults
 from hybridnn.exceptions import ConfigurationError, ShapeError
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import orientation_error
 from hybridnn.model.surface import PlaneSurface
-from hybridnn.model.terms import RobotTerms
+from hybridnn.model.terms import DynamicsModel
 
 Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
 #: The compensators, and those that need a nominal model or a network.
@@ -46,14 +48,6 @@ COMPENSATORS: tuple[str, ...] = get_args(Compensator)
 USES_NOMINAL = frozenset({"nominal", "nominal-nn"})
 USES_NETWORK = frozenset({"nn", "nominal-nn"})
 _NO_STATE = np.zeros(0)
-
-
-class DynamicsModel(Protocol):
-    """Anything that gives ``M, C, G`` at a state: a :class:`RobotModel` or a closed form."""
-
-    def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms:
-        """``M``, ``C``, ``G`` (and the task kinematics) at ``(q, q')``."""
-        ...
 
 
 @dataclass(slots=True, kw_only=True)
@@ -108,8 +102,8 @@ class HybridController(Controller):
         compensator: Compensator = "nn",
         nominal: DynamicsModel | None = None,
         network: Network | None = None,
-        lam: float = 100.0,
-        kd: npt.ArrayLike = 200.0,
+        lam: float | None = None,
+        kd: npt.ArrayLike | None = None,
         period: float = 1e-3,
         orientation: npt.ArrayLike | None = None,
         posture_gain: float = 0.0,
@@ -117,6 +111,8 @@ class HybridController(Controller):
         damping: Damping | None = None,
         torque_limit: npt.ArrayLike | None = None,
         force_filter: float | None = None,
+        torque_rate_limit: npt.ArrayLike | None = None,
+        soft_start: float | None = None,
     ) -> None:
         """Set up the controller.
 
@@ -128,10 +124,14 @@ class HybridController(Controller):
             motion_ref: Desired translational task trajectory ``t -> (xd, xd', xd'')`` [m].
             compensator: ``"known"``, ``"nominal"``, ``"nn"`` or ``"nominal-nn"``.
             nominal: Nominal dynamics for ``"nominal"`` and ``"nominal-nn"``.
-            network: The network for ``"nn"`` and ``"nominal-nn"``; one with the paper's
-                defaults (5 hidden units, Fw = Gv = 100 I, zero weights) if omitted.
-            lam: ``lambda`` of Eq. (25) [1/s], > 0.
-            kd: ``Kd`` of Eq. (28): scalar, diagonal or SPD matrix [N m s/rad].
+            network: The network for ``"nn"`` and ``"nominal-nn"``; if omitted, one with
+                the defaults derived from the arm and the period
+                (:func:`hybridnn.control.tuning.derive_defaults`: output gain ``M(q0)``, the
+                nominal model's for ``"nominal-nn"``, ``Fw = k^2 / 6``, ``Gv = 1``, force
+                inputs scaled by ``1 / max Fd``).
+            lam: ``lambda`` of Eq. (25) [1/s], > 0; default ``k = 0.1 / period``.
+            kd: ``Kd`` of Eq. (28): scalar, diagonal or SPD matrix [N m s/rad]; default
+                ``k M(q0)``, ``q0`` being ``rest_posture``.
             period: Control period [s]; :meth:`update` advances the weights by it.
             orientation: Desired tool rotation ``(3, 3)`` for a pose task.
             posture_gain: ``k`` of the null-space posture velocity
@@ -143,6 +143,17 @@ class HybridController(Controller):
             force_filter: Cutoff of a first-order low-pass filter on the measured force
                 [Hz], applied by :meth:`update` (None: no filter). The force rate needs
                 no filter: it is ``K J q'`` (Assumption 2), not a derivative of the sensor.
+            torque_rate_limit: Largest change of the command per second [N m/s], a scalar
+                or one per joint (None: no limit). Each command stays within
+                ``period * torque_rate_limit`` of the previous :meth:`step`'s; the first
+                command after :meth:`reset` is not limited (with ``soft_start`` it is the
+                torque that holds the arm). Limited steps count as saturated (anti-windup).
+            soft_start: Ramp time of the reference [s] (0: none, the paper; default
+                ``20 / k``, 0.2 s at 1 kHz). Over
+                ``[t0, t0 + soft_start]`` (``t0``: the first step's time, 0 in continuous
+                time) the reference velocity is ``s(t) qr'`` with a quintic ``s`` from 0 to
+                1, and ``qr''`` its derivative, so that ``r(t0) = q'(t0)``: an arm at rest
+                starts from the torque that holds it instead of a step of ``Kd qr'(t0)``.
 
         Raises:
             ConfigurationError: for an unknown compensator, a missing nominal model,
@@ -162,14 +173,31 @@ class HybridController(Controller):
         self.compensator: Compensator = compensator
         self.name = compensator
         self.nominal = nominal
-        self.lam = positive(lam, "lambda")
-        self.Kd = gain_matrix(kd, robot.nv, "kd")
         self.posture_gain = positive(posture_gain, "posture_gain", allow_zero=True)
         self.rest_posture = (
             robot.reference_configuration.copy()
             if rest_posture is None
             else vector(rest_posture, robot.nq, "rest_posture")
         )
+        rest = np.zeros(robot.nv)
+        nominal_M0 = (
+            nominal.terms(self.rest_posture, rest).M
+            if compensator == "nominal-nn" and nominal
+            else None
+        )
+        peak = getattr(force_ref, "maximum", None)
+        Kd = None if kd is None else gain_matrix(kd, robot.nv, "kd")
+        self.defaults = derive_defaults(
+            robot.terms(self.rest_posture, rest).M,
+            period,
+            nq=robot.nq,
+            p=surface.p,
+            force_max=float(peak if peak is not None else np.max(force_ref(0.0).value)),
+            nominal_M0=nominal_M0,
+            kd=Kd,
+        )
+        self.lam = self.defaults.lam if lam is None else positive(lam, "lambda")
+        self.Kd = self.defaults.kd
         self.damping = damping or Damping()
         p = surface.p
         self.K = surface.K(robot.task)
@@ -188,7 +216,15 @@ class HybridController(Controller):
         self.uses_network = compensator in USES_NETWORK
         if self.uses_network:
             n_in = 2 * robot.nv + robot.nq + p
-            self.network: Network | None = network or Network(n_in, robot.nv)
+            d = self.defaults
+            self.network: Network | None = network or Network(
+                n_in,
+                robot.nv,
+                Fw=d.fw,
+                Gv=d.gv,
+                output_gain=d.output_gain,
+                input_scale=d.input_scale,
+            )
             if self.network.n_inputs != n_in or self.network.n_outputs != robot.nv:
                 raise ShapeError(
                     f"network must have {n_in} inputs and {robot.nv} outputs, got "
@@ -197,37 +233,38 @@ class HybridController(Controller):
         else:
             self.network = None
         self._nx = 2 if robot.task == "planar" else 3
-        self.torque_limit: np.ndarray | None = None
-        if torque_limit is not None:
-            lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (robot.nv,)).copy()
-            if np.any(~np.isfinite(lim)) or np.any(lim <= 0):
-                raise ConfigurationError(
-                    f"torque_limit must be > 0, got {torque_limit!r}", param="torque_limit"
-                )
-            self.torque_limit = lim
-        self.force_filter = None if force_filter is None else positive(force_filter, "force_filter")
-        self.sampled_only = force_filter is not None  # the filter runs once per period
-        # First-order low-pass sampled at the control period: y += alpha (u - y).
-        cutoff = 0.0 if self.force_filter is None else self.force_filter
-        self._alpha = 1.0 - np.exp(-2.0 * np.pi * cutoff * self.period)
-        self._filtered: np.ndarray | None = None
+        self.limits = CommandLimits(robot.nv, self.period, torque_limit, torque_rate_limit)
+        self.torque_limit = self.limits.torque_limit
+        self.torque_rate_limit = self.limits.torque_rate_limit
+        self.force_filter = None if force_filter is None else ForceFilter(force_filter, self.period)
+        # The filter and the rate limit run once per period: no continuous-time version.
+        self.sampled_only = force_filter is not None or torque_rate_limit is not None
+        self.soft_start = (
+            self.defaults.soft_start
+            if soft_start is None
+            else positive(soft_start, "soft_start", allow_zero=True)
+        )
+        self._t0: float | None = None
 
     # ------------------------------------------------------------------ steps
     def reset_state(self) -> None:
-        """Back to the initial network weights and an empty force filter."""
+        """Back to the initial network weights, an empty force filter, a new start."""
         if self.network is not None:
             self.network.reset()
-        self._filtered = None
+        if self.force_filter is not None:
+            self.force_filter.reset()
+        self.limits.reset()
+        self._t0 = None
 
     def step(self, measurement: Measurement) -> ControlOutput:
-        """One sampled step: the force filter, then :meth:`Controller.step`."""
+        """One sampled step: the force filter, :meth:`Controller.step`, the last command kept."""
+        if self._t0 is None:
+            self._t0 = measurement.t
         if self.force_filter is not None:
-            F = measurement.force
-            if self._filtered is None:
-                self._filtered = F.copy()
-            self._filtered = self._filtered + self._alpha * (F - self._filtered)
-            measurement = measurement._replace(force=self._filtered)
-        return super().step(measurement)
+            measurement = measurement._replace(force=self.force_filter(measurement.force))
+        out = super().step(measurement)
+        self.limits.record(out.tau)
+        return out
 
     def get_state(self) -> np.ndarray:
         """The network's weights, ``W`` then ``V`` (empty without a network)."""
@@ -312,6 +349,11 @@ class HybridController(Controller):
         qr_dot, qr_ddot = reference_motion(
             proj, self.K_plus, self.K_minus, vf, vf_dot, vx, vx_dot, qd_dot, qd_ddot
         )
+        if self.soft_start > 0.0:
+            s, s_dot = soft_ramp(t - (self._t0 or 0.0), self.soft_start)
+            if s < 1.0:
+                qr_ddot = s * qr_ddot + s_dot * qr_dot
+                qr_dot = s * qr_dot
         r = v - qr_dot  # Eq. (49)
 
         # h_hat: the estimate of h = M qr'' + C qr' + G (Eq. 27).
@@ -338,10 +380,8 @@ class HybridController(Controller):
 
         tau_e = J.T @ (self.force_direction * F[0])  # Eq. (2)
         tau = tau_e + h_hat - self.Kd @ r  # Eq. (28)
-        saturated = False
-        if self.torque_limit is not None and np.any(np.abs(tau) > self.torque_limit):
-            tau = np.clip(tau, -self.torque_limit, self.torque_limit)
-            saturated = True
+        tau, saturated = self.limits.apply(tau)
+        if saturated:
             rate = np.zeros_like(rate)  # anti-windup: no learning from r now
         return HybridOutput(
             tau=tau,

@@ -18,11 +18,17 @@ Network Control of Robot Manipulators and Nonlinear Systems", 1999):
   is scaled back onto it (projection onto a ball).
 
 An optional constant SPD output gain ``Gamma`` (``output_gain``) makes the estimate
-``h_hat = Gamma W^T sigma``; the same Lyapunov argument then gives
-``W' = -Fw sigma (Gamma r)^T`` and ``V' = -Gv y (sigma'^T W Gamma r)^T``. With
-``Gamma = M(q0)`` the learning loop runs at the same rate on light and heavy joints,
-which a sampled (1 kHz, Euler) implementation needs: without it the lightest joint sets
-the largest stable ``Fw``.
+``h_hat = Gamma W^T sigma``. With the Lyapunov function
+``L = r^T M r / 2 + tr(W~^T Fw^-1 W~ Gamma) / 2 + tr(V~^T Gv^-1 V~) / 2`` the cross terms
+of Eq. (45) cancel for ``W' = -Fw sigma r^T`` (the paper's law, unchanged) and
+``V' = -Gv y (sigma'^T W Gamma r)^T``. The output layer's learning loop then obeys
+``M r'' ~ -Gamma Fw |sigma|^2 r``: with ``Gamma = M(q0)`` it runs at the rate
+``sqrt(Fw |sigma|^2)`` on light and heavy joints alike, which a sampled (1 kHz, Euler)
+implementation needs; with ``Gamma = I`` the lightest joint sets the largest stable ``Fw``.
+
+An optional input scale ``s`` (``input_scale``) feeds the network ``s * y`` (elementwise),
+so that inputs of different units (a 20 N force beside joint angles of 1 rad) reach the
+sigmoids at comparable sizes.
 """
 
 from __future__ import annotations
@@ -81,6 +87,7 @@ class Network:
         kappa: float = 0.0,
         max_norm: float | None = None,
         output_gain: npt.ArrayLike | None = None,
+        input_scale: npt.ArrayLike | None = None,
     ) -> None:
         """Create the network with zero output weights.
 
@@ -98,6 +105,8 @@ class Network:
             max_norm: Bound on each weight matrix's Frobenius norm (None: no bound).
             output_gain: Constant SPD ``Gamma`` (n_out x n_out) of ``h_hat = Gamma W^T
                 sigma``; None for the paper's ``Gamma = I``.
+            input_scale: Positive factors ``s`` (one per input, or a scalar): the network
+                sees ``s * y``; None for the paper's raw ``y``.
 
         Raises:
             ConfigurationError: for non-positive sizes or learning rates, an unknown law.
@@ -116,6 +125,16 @@ class Network:
                     f"{name} must be a positive integer, got {value!r}", param=name
                 )
         self.n_inputs, self.n_outputs, self.hidden = int(n_inputs), int(n_outputs), int(hidden)
+        self.input_scale: np.ndarray | None = None
+        self._scale_aug: np.ndarray | None = None
+        if input_scale is not None:
+            scale = np.broadcast_to(np.asarray(input_scale, dtype=float), (self.n_inputs,))
+            if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+                raise ConfigurationError(
+                    f"input_scale must be > 0, got {input_scale!r}", param="input_scale"
+                )
+            self.input_scale = scale.copy()
+            self._scale_aug = np.concatenate([[1.0], scale])
         self.Fw = gain_matrix(Fw, self.hidden + 1, "Fw")
         self.Gv = gain_matrix(Gv, self.n_inputs + 1, "Gv")
         # Isotropic rates (the paper's 100 I) multiply as scalars: same law, less work.
@@ -178,7 +197,12 @@ class Network:
         return self.forward_augmented(y_aug)
 
     def forward_augmented(self, y_aug: np.ndarray) -> NetworkOutput:
-        """The forward pass for an input that already carries its bias entry ``1``."""
+        """The forward pass for an input that already carries its bias entry ``1``.
+
+        The input scale, if any, is applied here: ``y_aug`` is the unscaled input.
+        """
+        if self._scale_aug is not None:
+            y_aug = y_aug * self._scale_aug
         sigma_aug = np.empty(self.hidden + 1)
         sigma_aug[0] = 1.0
         hidden = sigma_aug[1:]
@@ -208,9 +232,9 @@ class Network:
         nW = self._W.size
         dW = rate[:nW].reshape(self._W.shape)
         dV = rate[nW:].reshape(self._V.shape)
-        if self.output_gain is not None:
-            r = self.output_gain @ r  # the law sees Gamma r (Gamma symmetric)
         gW = out.sigma_aug[:, None] * r  # sigma r^T
+        if self.output_gain is not None:
+            r = self.output_gain @ r  # the input layer sees Gamma r (Gamma symmetric)
         # sigma'^T W r without forming sigma': the first (bias) row of sigma' is zero.
         back = out.hidden * (1.0 - out.hidden) * (self.W[1:] @ r)
         gV = out.y_aug[:, None] * back  # y (sigma'^T W r)^T

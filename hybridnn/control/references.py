@@ -57,6 +57,11 @@ class Sinusoid:
         """The smallest value the profile takes."""
         return self.mean - abs(self.amplitude)
 
+    @property
+    def maximum(self) -> float:
+        """The largest value the profile takes."""
+        return self.mean + abs(self.amplitude)
+
     def __call__(self, t: float) -> Reference:
         """Value, rate and acceleration at time ``t`` [s]."""
         if self.amplitude == 0.0:

@@ -8,9 +8,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 Task = Literal["planar", "position", "pose"]
 #: Task dimension ``m`` of each task: planar (x, y), 3-D position, 6-D pose.
@@ -44,3 +45,11 @@ class RobotTerms:
     position: np.ndarray
     rotation: np.ndarray
     x: np.ndarray
+
+
+class DynamicsModel(Protocol):
+    """Anything that gives ``M, C, G`` at a state: a :class:`RobotModel` or a closed form."""
+
+    def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms:
+        """``M``, ``C``, ``G`` (and the task kinematics) at ``(q, q')``."""
+        ...

@@ -16,19 +16,21 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from hybridnn._checks import positive, vector
-from hybridnn.control.decomposition import Damping
-from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, HybridController
-from hybridnn.control.network import Network
+from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import Sinusoid
 from hybridnn.exceptions import ConfigurationError, ScenarioError
-from hybridnn.model.arms import perturbed, robots_dir
+from hybridnn.model.arms import robots_dir
 from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.model.surface import PlaneSurface
+from hybridnn.scenarios.controller import (
+    build_controller,
+    check_scenario_stability,
+    scenario_nominal,
+)
 from hybridnn.scenarios.motions import motion_profile
 from hybridnn.scenarios.schema import (
     SCHEMA,
@@ -79,24 +81,6 @@ def scenario_robot(scenario: Scenario) -> RobotModel:
     else:
         path = (scenario.base_dir / urdf).resolve()
     return RobotModel.from_urdf(path, r["frame"], r["task"], **kw)
-
-
-def scenario_nominal(scenario: Scenario, robot: RobotModel) -> RobotModel:
-    """The nominal model of a scenario: another URDF, or the arm with scaled masses."""
-    c = scenario["controller"]
-    path = c["nominal_urdf"]
-    if path is not None:
-        file = (
-            robots_dir() / f"{path}.urdf" if path in SHIPPED_NOMINAL else scenario.base_dir / path
-        )
-        if not file.is_file():
-            raise ScenarioError(f"[controller] nominal_urdf = {path!r}: no such file {file}")
-        base = robot.with_urdf(file.read_text())
-        return perturbed(base, c["mass_scale"], c["link_scales"] or None)
-    return perturbed(robot, c["mass_scale"], c["link_scales"] or None)
-
-
-SHIPPED_NOMINAL = {"two_link_planar_incorrect"}
 
 
 @dataclass
@@ -155,62 +139,8 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
             )
     with blame(scenario, "robot"):
         _check_start_on_surface(scenario, robot, surface, q0, force.mean + abs(force.amplitude))
-    c = s["controller"]
-    with blame(scenario, "controller"):
-        positive(c["mass_scale"], "mass_scale")
-        positive(c["stiffness_scale"], "stiffness_scale")
-        _check_links(robot, c["link_scales"])
-        nominal = None
-        if c["compensator"] in USES_NOMINAL:
-            nominal = scenario_nominal(scenario, robot)
-        kd = c["kd"]
-        if c["kd_inertia"] is not None:
-            kd = positive(c["kd_inertia"], "kd_inertia") * robot.terms(q0, np.zeros(robot.nv)).M
-        limit = c["torque_limit"]
-        if isinstance(limit, str):
-            if limit not in ("urdf", "none"):
-                raise ConfigurationError(
-                    f'{limit!r}: a number, a list of numbers, "urdf" or "none"',
-                    param="torque_limit",
-                )
-            limit = effort_limits if limit == "urdf" else None
-        known_surface = PlaneSurface(
-            surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
-        )
-    network = None
-    if c["compensator"] in USES_NETWORK:
-        with blame(scenario, "network"):
-            # The nominal model's inertia (the arm's URDF for the network alone).
-            gain = None
-            if s["network"]["output_scale"] == "inertia":
-                gain = (nominal or robot).terms(q0, np.zeros(robot.nv)).M
-            n_in = 2 * robot.nv + robot.nq + surface.p
-            kwargs = section_kwargs(scenario, "network", exclude=("output_scale",))
-            network = Network(n_in, robot.nv, output_gain=gain, **kwargs)
-    sim = s["simulation"]
-    period = (
-        sim["control_period"] if sim["mode"] == "sampled" and sim["control_period"] else sim["dt"]
-    )
-    ns = s["nullspace"]
-    with blame(scenario, "controller", "nullspace", "simulation"):
-        ctrl = HybridController(
-            robot.copy(),
-            known_surface,
-            force,
-            motion,
-            compensator=c["compensator"],
-            nominal=nominal,
-            network=network,
-            lam=c["lambda"],
-            kd=kd,
-            period=period,
-            orientation=Rd,
-            posture_gain=ns["gain"],
-            rest_posture=ns["rest"] if ns["rest"] is not None else q0,
-            damping=Damping(**section_kwargs(scenario, "controller", exclude=_NOT_DAMPING)),
-            torque_limit=limit,
-            force_filter=c["force_filter"],
-        )
+    ctrl = build_controller(scenario, robot, surface, force, motion, q0, Rd, effort_limits)
+    check_scenario_stability(scenario, ctrl, robot, surface, q0)
     return BuiltScenario(PinocchioPlant(robot, surface, faults), ctrl, q0, scenario, limits)
 
 
@@ -244,26 +174,8 @@ def urdf_effort_limits(robot: RobotModel) -> np.ndarray | None:
     return effort if np.all(np.isfinite(effort)) and np.all(effort > 0) else None
 
 
-def _check_links(robot: RobotModel, link_scales: dict[str, float]) -> None:
-    """Every link ``link_scales`` names is a link of the arm (whatever the compensator)."""
-    if not link_scales:
-        return
-    links = {f.name for f in robot.full_model.frames if f.type == pin.FrameType.BODY}
-    unknown = sorted(set(link_scales) - links)
-    if unknown:
-        raise ConfigurationError(
-            f"no link {', '.join(map(repr, unknown))} in the arm; "
-            f"links: {', '.join(sorted(links))}",
-            param="link_scales",
-        )
-
-
 #: [simulation] keys that are not safety limits.
 _LOOP_KEYS = ("dt", "mode", "control_period")
-#: [controller] keys other than the damping of J+.
-_NOT_DAMPING = tuple(
-    k for k in SCHEMA["controller"] if k not in ("damping_threshold", "max_damping")
-)
 
 
 def _start(

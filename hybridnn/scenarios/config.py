@@ -19,6 +19,7 @@ from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import COMPENSATORS, HybridController
 from hybridnn.control.network import LAWS, Network
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
+from hybridnn.control.tuning import INPUT_RATE
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.terms import TASK_DIMS
 from hybridnn.scenarios.motions import MOTIONS
@@ -31,6 +32,8 @@ REQUIRED: Any = MISSING
 SURFACES = ("plane",)
 #: How the network's output is scaled: the paper's, or by the nominal inertia ``M(q0)``.
 OUTPUT_SCALES = ("none", "inertia")
+#: How the network's inputs are scaled: the force entries by 1 / max Fd, or not at all.
+INPUT_SCALES = ("none", "force")
 
 
 def default_of(target: Any, parameter: str) -> Any:
@@ -80,7 +83,8 @@ class SimulationSection:
     dt: float = key(default_of(simulate, "dt"), "integration step [s]")
     mode: str = key(
         default_of(simulate, "mode"),
-        '"continuous": the controller in every RK4 stage; "sampled": every control period',
+        '"sampled": a digital controller, every control period, its torque held between; '
+        '"continuous": the controller in every RK4 stage (the paper\'s simulations)',
         choices=MODES,
     )
     control_period: float | None = key(None, 'control period in "sampled" mode [s] (default: dt)')
@@ -177,19 +181,19 @@ class MotionSection:
 class ControllerSection:
     """``[controller]``: the hybrid controller of Eq. (28) and its model."""
 
-    lam: float = key(
-        default_of(HybridController, "lam"),
-        "lambda of Eq. (25) [1/s]",
+    lam: float | None = key(
+        None,
+        "lambda of Eq. (25) [1/s] (default: k = 0.1 / control period, 100 at 1 kHz)",
         name="lambda",
         param="lambda",
     )
-    kd: float | list[float] = key(
-        default_of(HybridController, "kd"), "Kd of Eq. (28): scalar or one value per joint"
+    kd: float | list[float] | None = key(
+        None, "Kd of Eq. (28): scalar or one value per joint (default: k M(q0))"
     )
     kd_inertia: float | None = key(
         None,
-        "if set, Kd = kd_inertia * M(q0) [1/s]: the same decay "
-        "rate of r for light and heavy joints (overrides kd)",
+        "Kd = kd_inertia * M(q0) [1/s]: the same decay "
+        "rate of r for light and heavy joints (default: k; not with kd)",
     )
     compensator: str = key(
         default_of(HybridController, "compensator"),
@@ -214,6 +218,16 @@ class ControllerSection:
         'saturate the torques [N m]: a number, one per joint, "urdf" (the URDF effort '
         'limits, where it has them all; else none) or "none"',
     )
+    torque_rate_limit: float | list[float] | str = key(
+        "urdf",
+        'largest change of the torque [N m/s] ("sampled" mode): a number, one per joint, '
+        '"urdf" (the effort range in 50 control periods, where the URDF has efforts) or "none"',
+    )
+    soft_start: float | None = key(
+        None,
+        "ramp time of the reference velocity so the first torque holds the arm [s] "
+        "(default: 20 / k, 0.2 s at 1 kHz; 0: none, the paper)",
+    )
     force_filter: float | None = key(
         None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'
     )
@@ -229,8 +243,18 @@ class NetworkSection:
     """``[network]``: the two-layer network of Eq. (23) and its tuning law (Eq. 38)."""
 
     hidden: int = key(default_of(Network, "hidden"), "hidden units")
-    fw: float = key(default_of(Network, "Fw"), "output-layer learning rate Fw", param="Fw")
-    gv: float = key(default_of(Network, "Gv"), "input-layer learning rate Gv", param="Gv")
+    fw: float | None = key(
+        None,
+        f"output-layer learning rate Fw (default: k^2 / (hidden + 1); "
+        f"the paper: {default_of(Network, 'Fw'):g})",
+        param="Fw",
+    )
+    gv: float | None = key(
+        None,
+        f"input-layer learning rate Gv (default: {INPUT_RATE:g}; the paper: "
+        f"{default_of(Network, 'Gv'):g})",
+        param="Gv",
+    )
     init_scale: float = key(
         default_of(Network, "init_scale"),
         "std of the initial input weights (0: all zero, the paper)",
@@ -244,10 +268,16 @@ class NetworkSection:
     kappa: float = key(default_of(Network, "kappa"), "leakage gain of the sigma- or e-modification")
     max_norm: float | None = key(None, "bound on each weight matrix's Frobenius norm (projection)")
     output_scale: str = key(
-        "none",
-        '"none" (the paper) or "inertia": h_hat = M(q0) W^T sigma, '
-        "the same learning rate on light and heavy joints",
+        "inertia",
+        '"inertia": h_hat = M(q0) W^T sigma (the nominal model\'s M(q0) where there is '
+        'one), the same learning rate on light and heavy joints; or "none" (the paper)',
         choices=OUTPUT_SCALES,
+    )
+    input_scale: str = key(
+        "force",
+        '"force": the force inputs divided by the largest desired force, so they do not '
+        'saturate the sigmoids; or "none" (the paper)',
+        choices=INPUT_SCALES,
     )
 
 

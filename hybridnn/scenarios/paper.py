@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn.control.hybrid import USES_NOMINAL, Compensator, HybridController
+from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, Compensator, HybridController
+from hybridnn.control.network import Network
 from hybridnn.control.references import ExponentialApproach, Sinusoid, constant
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.arms import (
@@ -118,8 +119,15 @@ def build_case(
     if case.compensator in USES_NOMINAL:
         nominal = two_link_planar(PAPER_INCORRECT_MASSES, PAPER_INCORRECT_LENGTHS)
     kwargs: dict[str, Any] = dict(
-        compensator=case.compensator, nominal=nominal, lam=LAMBDA, kd=KD, period=period
+        compensator=case.compensator,
+        nominal=nominal,
+        lam=LAMBDA,
+        kd=KD,
+        period=period,
+        soft_start=0.0,  # the paper's start: r(0) = -qr'(0)
     )
+    if case.compensator in USES_NETWORK:  # the paper's: 5 hidden units, Fw = Gv = 100 I, zero
+        kwargs["network"] = Network(2 * robot.nv + robot.nq + wall.p, robot.nv)
     kwargs.update(controller_kwargs)
     ctrl = HybridController(robot, wall, force, motion, **kwargs)
     return PinocchioPlant(robot, wall), ctrl, start_configuration(x0, 0.0)

@@ -342,8 +342,11 @@ def blame(scenario: Scenario, *sections: str) -> Iterator[None]:
                     if msg.startswith(f"{param} "):
                         msg = msg[len(param) + 1 :]
                     value = scenario[section].get(k)
+                    shown = (
+                        " (not given: the derived default)" if value is None else f" = {value!r}"
+                    )
                     raise ScenarioError(
-                        f"{scenario.where(section, k)} = {value!r}: {msg}", param=k
+                        f"{scenario.where(section, k)}{shown}: {msg}", param=k
                     ) from exc
         names = ", ".join(f"[{s}]" if s else "(top level)" for s in sections)
         raise ScenarioError(f"{scenario.source}: {names}: {exc}") from exc

@@ -75,7 +75,7 @@ def simulate(
     *,
     dt: float = 1e-3,
     control_period: float | None = None,
-    mode: Mode = "continuous",
+    mode: Mode = "sampled",
     limits: SafetyLimits | None = None,
     progress: bool = False,
     callback: StepCallback | None = None,

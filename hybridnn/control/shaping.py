@@ -1,0 +1,116 @@
+"""What a digital torque interface does around a control law: limits, a filter, a soft start.
+
+- :class:`CommandLimits`: the command saturated at the torque limits and kept within a
+  rate limit of the previous period's (libfranka, for one, refuses more than 1000 N m/s);
+- :class:`ForceFilter`: a first-order low-pass on the measured force, once per period;
+- :func:`soft_ramp`: the quintic ``s(u) = 10 u^3 - 15 u^4 + 6 u^5`` that a soft start
+  multiplies the reference velocity by (zero value, rate and acceleration at ``u = 0``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from hybridnn._checks import positive
+from hybridnn.exceptions import ConfigurationError
+
+
+def _per_joint(value: npt.ArrayLike, nv: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    try:
+        out = np.broadcast_to(arr, (nv,)).copy()
+    except ValueError as exc:
+        raise ConfigurationError(
+            f"{name} must be a number or {nv} numbers, got {value!r}", param=name
+        ) from exc
+    if np.any(~np.isfinite(out)) or np.any(out <= 0):
+        raise ConfigurationError(f"{name} must be > 0, got {value!r}", param=name)
+    return out
+
+
+class CommandLimits:
+    """The torque limits and the torque-rate limit of a command, per joint.
+
+    Attributes:
+        torque_limit: ``|tau| <= torque_limit`` [N m] (None: none).
+        torque_rate_limit: ``|tau - tau_prev| <= period * torque_rate_limit`` [N m/s]
+            (None: none). The first command after :meth:`reset` has no previous one.
+    """
+
+    def __init__(
+        self,
+        nv: int,
+        period: float,
+        torque_limit: npt.ArrayLike | None = None,
+        torque_rate_limit: npt.ArrayLike | None = None,
+    ) -> None:
+        """Check the limits (a scalar or one per joint, > 0).
+
+        Raises:
+            ConfigurationError: for a limit that is not positive, or of the wrong size.
+        """
+        self.torque_limit = (
+            None if torque_limit is None else _per_joint(torque_limit, nv, "torque_limit")
+        )
+        self.torque_rate_limit = (
+            None
+            if torque_rate_limit is None
+            else _per_joint(torque_rate_limit, nv, "torque_rate_limit")
+        )
+        self._max_change = (
+            None if self.torque_rate_limit is None else self.torque_rate_limit * period
+        )
+        self._last: np.ndarray | None = None
+
+    def apply(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The command within the limits, and whether it was cut."""
+        limited = tau
+        if self._max_change is not None and self._last is not None:
+            limited = np.clip(limited, self._last - self._max_change, self._last + self._max_change)
+        if self.torque_limit is not None:
+            limited = np.clip(limited, -self.torque_limit, self.torque_limit)
+        if limited is tau or np.array_equal(limited, tau):
+            return tau, False
+        return limited, True
+
+    def record(self, tau: np.ndarray) -> None:
+        """The command sent this period (the rate limit's reference for the next)."""
+        self._last = tau
+
+    def reset(self) -> None:
+        """Forget the previous command."""
+        self._last = None
+
+
+class ForceFilter:
+    """First-order low-pass sampled at the control period: ``y += alpha (u - y)``."""
+
+    def __init__(self, cutoff: float, period: float) -> None:
+        """A filter of ``cutoff`` [Hz] run every ``period`` [s].
+
+        Raises:
+            ConfigurationError: for a cutoff that is not positive.
+        """
+        self.cutoff = positive(cutoff, "force_filter")
+        self._alpha = 1.0 - np.exp(-2.0 * np.pi * self.cutoff * period)
+        self._y: np.ndarray | None = None
+
+    def __call__(self, force: np.ndarray) -> np.ndarray:
+        """The filtered force after this sample (the first sample passes through)."""
+        self._y = force.copy() if self._y is None else self._y + self._alpha * (force - self._y)
+        return self._y
+
+    def reset(self) -> None:
+        """Empty the filter."""
+        self._y = None
+
+
+def soft_ramp(t: float, duration: float) -> tuple[float, float]:
+    """``s(t)`` and ``s'(t)`` of a quintic ramp from 0 at ``t <= 0`` to 1 at ``t >= duration``."""
+    u = t / duration
+    if u >= 1.0:
+        return 1.0, 0.0
+    if u <= 0.0:
+        return 0.0, 0.0
+    return u**3 * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * (1.0 - u) ** 2 / duration

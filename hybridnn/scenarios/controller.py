@@ -1,0 +1,215 @@
+"""The controller of a scenario, its gains, network and limits, and the stability check.
+
+Keys left out take the defaults of :mod:`hybridnn.control.tuning`, derived from the arm's
+inertia at the start ``M(q0)``, the control period, the desired force and the URDF's effort
+limits; :func:`check_scenario_stability` refuses the gains and steps that cannot be stable.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from hybridnn._checks import gain_matrix, positive
+from hybridnn.control.decomposition import Damping
+from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, HybridController
+from hybridnn.control.network import Network
+from hybridnn.control.references import Profile, Sinusoid
+from hybridnn.control.tuning import Loop, check_stability, derive_defaults
+from hybridnn.exceptions import ConfigurationError, ScenarioError
+from hybridnn.model.arms import perturbed, robots_dir
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.scenarios.schema import SCHEMA, Scenario, blame, section_kwargs
+
+#: Nominal models shipped with the library (``[controller] nominal_urdf``).
+SHIPPED_NOMINAL = {"two_link_planar_incorrect"}
+#: [controller] keys other than the damping of J+.
+_NOT_DAMPING = tuple(
+    k for k in SCHEMA["controller"] if k not in ("damping_threshold", "max_damping")
+)
+
+
+def control_period(scenario: Scenario) -> float:
+    """The controller's period: ``control_period`` in sampled mode (default ``dt``), else ``dt``."""
+    sim = scenario["simulation"]
+    if sim["mode"] == "sampled" and sim["control_period"]:
+        return float(sim["control_period"])
+    return float(sim["dt"])
+
+
+def scenario_nominal(scenario: Scenario, robot: RobotModel) -> RobotModel:
+    """The nominal model of a scenario: another URDF, or the arm with scaled masses."""
+    c = scenario["controller"]
+    path = c["nominal_urdf"]
+    if path is not None:
+        file = (
+            robots_dir() / f"{path}.urdf" if path in SHIPPED_NOMINAL else scenario.base_dir / path
+        )
+        if not file.is_file():
+            raise ScenarioError(f"[controller] nominal_urdf = {path!r}: no such file {file}")
+        base = robot.with_urdf(file.read_text())
+        return perturbed(base, c["mass_scale"], c["link_scales"] or None)
+    return perturbed(robot, c["mass_scale"], c["link_scales"] or None)
+
+
+def _check_links(robot: RobotModel, link_scales: dict[str, float]) -> None:
+    """Every link ``link_scales`` names is a link of the arm (whatever the compensator)."""
+    if not link_scales:
+        return
+    links = {f.name for f in robot.full_model.frames if f.type == pin.FrameType.BODY}
+    unknown = sorted(set(link_scales) - links)
+    if unknown:
+        raise ConfigurationError(
+            f"no link {', '.join(map(repr, unknown))} in the arm; "
+            f"links: {', '.join(sorted(links))}",
+            param="link_scales",
+        )
+
+
+def _limit(value: Any, urdf: np.ndarray | None, key: str) -> Any:
+    """A limit key's value: a number or list as given, ``"urdf"`` -> ``urdf``, ``"none"``."""
+    if not isinstance(value, str):
+        return value
+    if value not in ("urdf", "none"):
+        raise ConfigurationError(
+            f'{value!r}: a number, a list of numbers, "urdf" or "none"', param=key
+        )
+    return urdf if value == "urdf" else None
+
+
+def build_controller(
+    scenario: Scenario,
+    robot: RobotModel,
+    surface: PlaneSurface,
+    force: Sinusoid,
+    motion: Profile,
+    q0: np.ndarray,
+    orientation: np.ndarray | None,
+    effort: np.ndarray | None,
+) -> HybridController:
+    """The scenario's controller, with the derived defaults for the keys left out.
+
+    Raises:
+        ScenarioError: naming the key of a value that a constructor refuses.
+    """
+    s = scenario.sections
+    c, sim = s["controller"], s["simulation"]
+    period = control_period(scenario)
+    sampled = sim["mode"] == "sampled"
+    rest = np.zeros(robot.nv)
+    with blame(scenario, "controller"):
+        positive(c["mass_scale"], "mass_scale")
+        positive(c["stiffness_scale"], "stiffness_scale")
+        _check_links(robot, c["link_scales"])
+        nominal = scenario_nominal(scenario, robot) if c["compensator"] in USES_NOMINAL else None
+        M0 = robot.terms(q0, rest).M
+        nominal_M0 = None if nominal is None else nominal.terms(q0, rest).M
+        if c["kd"] is not None and c["kd_inertia"] is not None:
+            raise ConfigurationError("give kd or kd_inertia, not both", param="kd_inertia")
+        kd = None if c["kd"] is None else gain_matrix(c["kd"], robot.nv, "kd")
+        if c["kd_inertia"] is not None:
+            kd = positive(c["kd_inertia"], "kd_inertia") * M0
+        d = derive_defaults(
+            M0,
+            period,
+            nq=robot.nq,
+            p=surface.p,
+            force_max=force.maximum,
+            effort=effort,
+            nominal_M0=nominal_M0,
+            kd=kd,
+        )
+        torque_limit = _limit(c["torque_limit"], effort, "torque_limit")
+        rate_limit = _limit(c["torque_rate_limit"], d.torque_rate_limit, "torque_rate_limit")
+        if not sampled and rate_limit is not None:
+            if c["torque_rate_limit"] != "urdf":
+                raise ConfigurationError(
+                    'a torque-rate limit needs [simulation] mode = "sampled" (it limits the '
+                    'change from one control period to the next); use "none"',
+                    param="torque_rate_limit",
+                )
+            rate_limit = None  # the default envelope: a continuous run has no period to limit
+        known_surface = PlaneSurface(
+            surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
+        )
+    network = None
+    if c["compensator"] in USES_NETWORK:
+        net = s["network"]
+        with blame(scenario, "network"):
+            gain = (
+                (M0 if nominal_M0 is None else nominal_M0)
+                if net["output_scale"] == "inertia"
+                else None
+            )
+            kwargs = section_kwargs(
+                scenario, "network", exclude=("output_scale", "input_scale", "fw", "gv")
+            )
+            network = Network(
+                2 * robot.nv + robot.nq + surface.p,
+                robot.nv,
+                Fw=d.fw if net["fw"] is None else net["fw"],
+                Gv=d.gv if net["gv"] is None else net["gv"],
+                output_gain=gain,
+                input_scale=d.input_scale if net["input_scale"] == "force" else None,
+                **kwargs,
+            )
+    ns = s["nullspace"]
+    with blame(scenario, "controller", "nullspace", "simulation"):
+        return HybridController(
+            robot.copy(),
+            known_surface,
+            force,
+            motion,
+            compensator=c["compensator"],
+            nominal=nominal,
+            network=network,
+            lam=c["lambda"],
+            kd=d.kd,
+            period=period,
+            orientation=orientation,
+            posture_gain=ns["gain"],
+            rest_posture=ns["rest"] if ns["rest"] is not None else q0,
+            damping=Damping(**section_kwargs(scenario, "controller", exclude=_NOT_DAMPING)),
+            torque_limit=torque_limit,
+            torque_rate_limit=rate_limit,
+            force_filter=c["force_filter"],
+            soft_start=c["soft_start"],
+        )
+
+
+def check_scenario_stability(
+    scenario: Scenario,
+    ctrl: HybridController,
+    robot: RobotModel,
+    surface: PlaneSurface,
+    q0: np.ndarray,
+) -> None:
+    """Refuse a scenario whose gains and steps cannot give a stable loop (before simulating).
+
+    Raises:
+        ScenarioError: naming the key, the joint, the rate and a value that works.
+    """
+    sim = scenario["simulation"]
+    rest = np.zeros(robot.nv)
+    M0 = robot.terms(q0, rest).M
+    J = robot.task_kinematics(q0, rest)[0]
+    n = surface.task_normal(robot.task)
+    net = ctrl.network
+    loop = Loop(
+        M0=M0,
+        kd=ctrl.Kd,
+        lam=ctrl.lam,
+        period=ctrl.period if sim["mode"] == "sampled" else None,
+        dt=float(sim["dt"]),
+        normal_row=n @ J,
+        stiffness=surface.stiffness,
+        fw=None if net is None else float(np.linalg.eigvalsh(net.Fw)[-1]),
+        hidden=5 if net is None else net.hidden,
+        output_gain=None if net is None else net.output_gain,
+        joint_names=tuple(robot.joint_names),
+    )
+    with blame(scenario, "controller", "network", "surface", "simulation"):
+        check_stability(loop)

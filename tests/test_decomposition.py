@@ -74,8 +74,9 @@ def _qr_along_path(
     return ctrl.evaluate(ctrl.measurement(s, q, v, [surface.force(position)]))
 
 
+@pytest.mark.parametrize("at", [0.07, 0.4])  # during the default 0.2 s soft start, after
 @pytest.mark.parametrize("arm", ["two_link", "three_link"])
-def test_qr_ddot_against_finite_differences(arm: str, request) -> None:
+def test_qr_ddot_against_finite_differences(arm: str, at: float, request) -> None:
     """Qr'' equals the central difference of qr' along a path in contact (posture term on)."""
     robot: RobotModel = request.getfixturevalue(arm)
     n = robot.nv
@@ -93,9 +94,10 @@ def test_qr_ddot_against_finite_differences(arm: str, request) -> None:
     a0 = np.array([0.5, 0.7, -0.3][:n])
     assert surface.force(robot.kinematics(q0)[0]) > 0  # in contact along the path
     h = 1e-6
-    mid = _qr_along_path(ctrl, robot, surface, 0.4, q0, v0, a0)
-    plus = _qr_along_path(ctrl, robot, surface, 0.4 + h, q0, v0, a0)
-    minus = _qr_along_path(ctrl, robot, surface, 0.4 - h, q0, v0, a0)
+    assert ctrl.soft_start == pytest.approx(0.2)
+    mid = _qr_along_path(ctrl, robot, surface, at, q0, v0, a0)
+    plus = _qr_along_path(ctrl, robot, surface, at + h, q0, v0, a0)
+    minus = _qr_along_path(ctrl, robot, surface, at - h, q0, v0, a0)
     fd = (plus.qr_dot - minus.qr_dot) / (2 * h)
     np.testing.assert_allclose(mid.qr_ddot, fd, rtol=1e-5, atol=1e-5)
 

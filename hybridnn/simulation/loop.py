@@ -204,6 +204,7 @@ def simulate(
         compensator=controller.name,
         wall_time=time.perf_counter() - wall,
         interrupted=interrupted,
+        effort_limits=None if effort is None else effort.tolist(),
     )
     return traj
 

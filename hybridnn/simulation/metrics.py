@@ -35,6 +35,20 @@ def force_error(traj: Trajectory) -> np.ndarray:
     return np.linalg.norm(traj.force - traj.force_desired, axis=1)
 
 
+def _torque_rate_peak(traj: Trajectory) -> float | None:
+    if len(traj) < 2:
+        return None
+    period = float(traj.meta.get("control_period", traj.t[1] - traj.t[0]))
+    return float(np.abs(np.diff(traj.tau, axis=0)).max() / period)
+
+
+def _effort_used(traj: Trajectory) -> float | None:
+    effort = traj.meta.get("effort_limits")
+    if effort is None or not len(traj):
+        return None
+    return float((np.abs(traj.tau) / np.asarray(effort, dtype=float)).max())
+
+
 def compute_metrics(
     traj: Trajectory, window_start: float | None = None, transient: float = 1.0
 ) -> dict[str, Any]:
@@ -51,6 +65,9 @@ def compute_metrics(
         errors are far beyond its target: see :data:`OFF_TARGET_FORCE`), ``reason``,
         ``duration``, ``force_error_final``/``_rms``/``_max`` [N],
         ``position_error_final``/``_rms`` [m], ``torque_peak`` [N m],
+        ``saturated_fraction`` (of the control steps), ``torque_rate_peak`` (the largest
+        change of a torque from one control step to the next, per second) [N m/s],
+        ``effort_used`` (the peak of ``|tau_j| / effort_j``; None without effort limits),
         ``weight_norm_max`` (None without a network), ``condition_max``,
         ``damping_max``, ``wall_time`` [s].
     """
@@ -95,6 +112,8 @@ def compute_metrics(
         "position_error_rms": position_rms,
         "torque_peak": float(np.abs(traj.tau).max()) if len(traj) else None,
         "saturated_fraction": float(np.mean(traj.saturated)) if len(traj) else None,
+        "torque_rate_peak": _torque_rate_peak(traj),
+        "effort_used": _effort_used(traj),
         "weight_norm_max": float(np.nanmax(w)) if has_net else None,
         "condition_max": _max(d.get("condition")),
         "damping_max": _max(d.get("damping")),

@@ -1,0 +1,259 @@
+"""The acceptance grid: every fixed-base arm of example-robot-data, with the defaults.
+
+Each arm with 6 or 7 joints once its gripper is locked presses on planes of several normals
+(a table, a wall, a tilted plane through its reference tool point) while its tool follows a
+3 cm circle, at a force its effort limits allow, with only the robot, frame, surface, force
+and motion given: the library derives every gain. Each cell runs with the known model and
+with a nominal model whose masses are all 30 % low plus the network, as a 1 kHz digital
+controller. A cell passes when the run ends ``ok`` with force RMS <= 1 % of Fd, position
+RMS <= 1 mm, and every torque within the URDF's effort limit. The shipped planar arms are
+in the grid too, on lines of their plane (a wall, a floor, a tilted line), sliding 2 cm/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hybridnn.model.arms import robots_dir
+from hybridnn.model.robot import RobotModel
+from hybridnn.scenarios.build import parse_scenario, run_scenario
+from hybridnn.simulation.metrics import compute_metrics
+
+#: Arms with this many joints (after locking the gripper) are in the grid.
+ARM_JOINTS = (6, 7)
+#: Tool frames of the arms whose last link is not the tool (else: the last body frame).
+TOOL_FRAMES = {
+    "bravo7_gripper": "grasping_poing",  # sic, the URDF's name
+    "bravo7_no_ee": "contact_point",
+    "z1": "gripperStator",
+    "kinova": "j2s6s200_end_effector",
+    "panda": "panda_hand_tcp",
+    "panda_collision": "panda_hand_tcp",
+    "talos_arm": "gripper_left_base_link",
+    "ur3": "tool0",
+    "ur3_gripper": "tool0",
+    "ur3_limited": "tool0",
+    "ur5": "tool0",
+    "ur5_gripper": "tool0",
+    "ur5_limited": "tool0",
+    "ur10": "tool0",
+    "ur10_limited": "tool0",
+    "xarm7": "link_eef",
+}
+#: The planes of the grid, by name.
+PLANES = ("table", "wall", "tilted")
+#: The compensators of the grid: label -> controller keys.
+COMPENSATORS: dict[str, dict[str, Any]] = {
+    "known": {"compensator": "known"},
+    "nominal 0.7 + nn": {"compensator": "nominal-nn", "mass_scale": 0.7},
+}
+#: Pass marks: force RMS as a fraction of Fd, position RMS [m].
+FORCE_TOLERANCE = 0.01
+POSITION_TOLERANCE = 1e-3
+#: The largest desired force [N], and the share of the effort left beside gravity at the
+#: start that it may take.
+MAX_FORCE = 10.0
+EFFORT_SHARE = 0.25
+_GRIPPER_WORDS = ("finger", "gripper")
+#: A reference posture whose position Jacobian is worse conditioned than this is replaced
+#: by the best of WORK_SAMPLES postures around it (a task is not placed at a singularity).
+MAX_CONDITION = 30.0
+WORK_SAMPLES = 200
+
+
+#: The shipped planar arms of the grid.
+PLANAR_ARMS = ("two_link_planar", "three_link_planar")
+
+
+@dataclass(frozen=True)
+class Arm:
+    """An arm of the grid: its name, locked joints and tool frame.
+
+    Attributes:
+        name: The example-robot-data name, or a shipped planar arm's.
+        locked_joints: The gripper's joints.
+        frame: The tool frame.
+        planar: A shipped planar arm (task ``"planar"``, gravity along -y).
+    """
+
+    name: str
+    locked_joints: tuple[str, ...]
+    frame: str
+    planar: bool = False
+
+
+def planar_arms() -> list[Arm]:
+    """The shipped planar arms."""
+    return [Arm(name, (), "tool", planar=True) for name in PLANAR_ARMS]
+
+
+def fixed_base_arms(joints: tuple[int, ...] = ARM_JOINTS) -> list[Arm]:
+    """The fixed-base arms of example-robot-data with ``joints`` joints, grippers locked.
+
+    Enumerated from the loader's registry: every robot without a free-flyer base whose
+    joints, less those named ``*finger*`` or ``*gripper*``, number 6 or 7 (a dual-arm
+    robot or a mobile base has more).
+    """
+    from example_robot_data import robots_loader
+
+    arms = []
+    for name, loader in robots_loader.ROBOTS.items():
+        if getattr(loader, "free_flyer", True):
+            continue
+        try:
+            model = loader().robot.model
+        except Exception:  # noqa: BLE001, S112 - a loader whose files are missing is skipped
+            continue
+        names = [model.names[i] for i in range(1, model.njoints)]
+        grip = tuple(n for n in names if any(w in n.lower() for w in _GRIPPER_WORDS))
+        nv = model.nv - sum(model.joints[model.getJointId(g)].nv for g in grip)
+        if nv not in joints:
+            continue
+        last = max(model.getJointId(n) for n in names if n not in grip)
+        frame = TOOL_FRAMES.get(name) or next(
+            f.name for f in reversed(model.frames) if f.parentJoint == last
+        )
+        arms.append(Arm(name, grip, frame))
+    return arms
+
+
+def work_posture(robot: RobotModel) -> np.ndarray:
+    """The reference posture, or a better-conditioned one near it (deterministic).
+
+    Postures within 0.5 rad of the reference (inside the joint limits) are sampled and the
+    one whose translational Jacobian has the smallest condition number is kept.
+    """
+    q_ref = robot.reference_configuration
+
+    def condition(q: np.ndarray) -> float:
+        J = robot.task_kinematics(q, np.zeros(robot.nv))[0][:3]
+        return float(np.linalg.cond(J))
+
+    if condition(q_ref) <= MAX_CONDITION:
+        return q_ref
+    rng = np.random.default_rng(0)
+    lo, hi = robot.lower_limits, robot.upper_limits
+    samples = q_ref + rng.uniform(-0.5, 0.5, (WORK_SAMPLES, robot.nq))
+    samples = np.clip(samples, np.where(np.isfinite(lo), lo, -np.inf), hi)
+    return min(samples, key=condition)
+
+
+def plane_normal(plane: str, tool: np.ndarray, down: np.ndarray) -> np.ndarray:
+    """The direction the tool pushes: ``down`` on a table, outward on a wall, 45 deg between.
+
+    Raises:
+        ValueError: for an unknown plane.
+    """
+    out = tool - (tool @ down) * down
+    out = out / np.linalg.norm(out) if np.linalg.norm(out) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    if plane == "table":
+        return down
+    if plane == "wall":
+        return out
+    if plane == "tilted":
+        return (down + out) / math.sqrt(2.0)
+    raise ValueError(f"unknown plane {plane!r}; valid: {', '.join(PLANES)}")
+
+
+def cell_scenario(arm: Arm, plane: str, compensator: str, duration: float = 4.0) -> dict[str, Any]:
+    """The scenario of one cell, as the dict a TOML file would give."""
+    if arm.planar:  # stretched at its reference: the plane at 70 % of the reach
+        robot = RobotModel.from_urdf(robots_dir() / f"{arm.name}.urdf", "tool", "planar")
+        q = robot.reference_configuration
+        tool = 0.7 * robot.kinematics(q)[0]
+        normal = plane_normal(plane, tool, np.array([0.0, -1.0, 0.0]))
+        spec = {"urdf": arm.name, "frame": arm.frame, "task": "planar"}
+        tangent = np.array([-normal[1], normal[0], 0.0])
+        motion: dict[str, Any] = {
+            "type": "line",
+            "start": tool[:2].tolist(),
+            "direction": tangent[:2].tolist(),
+            "speed": 0.02,
+        }
+    else:
+        robot = RobotModel.from_example_robot_data(
+            arm.name, arm.frame, "position", locked_joints=list(arm.locked_joints)
+        )
+        q = work_posture(robot)
+        tool = robot.kinematics(q)[0]
+        normal = plane_normal(plane, tool, np.array([0.0, 0.0, -1.0]))
+        spec = {
+            "name": arm.name,
+            "frame": arm.frame,
+            "task": "position",
+            "locked_joints": list(arm.locked_joints),
+            "ik_seed": q.tolist(),
+        }
+        motion = {"type": "circle", "start": tool.tolist(), "radius": 0.03, "period": 4.0}
+    J = robot.task_kinematics(q, np.zeros(robot.nv))[0][:3]
+    per_newton = np.abs(J.T @ normal[: J.shape[0]])  # joint torque per newton at the tool [N m/N]
+    gravity = np.abs(robot.terms(q, np.zeros(robot.nv)).G)
+    room = (robot.effort_limits - gravity) / np.maximum(per_newton, 1e-9)  # beside gravity
+    force = min(MAX_FORCE, EFFORT_SHARE * float(room.min()))
+    n = 2 if arm.planar else 3
+    return {
+        "name": f"{arm.name} {plane} {compensator}",
+        "duration": duration,
+        "settle": 1.0,
+        "robot": spec,
+        "surface": {"point": tool[:n].tolist(), "normal": normal[:n].tolist(), "stiffness": 1e4},
+        "force": {"desired": round(force, 1)},
+        "motion": motion,
+        "controller": dict(COMPENSATORS[compensator]),
+    }
+
+
+def run_cell(arm: Arm, plane: str, compensator: str, duration: float = 4.0) -> dict[str, Any]:
+    """Run one cell; its row: the metrics, the pass mark, or the error that refused it."""
+    row: dict[str, Any] = {"arm": arm.name, "plane": plane, "compensator": compensator}
+    try:
+        data = cell_scenario(arm, plane, compensator, duration)
+        row["force_desired"] = data["force"]["desired"]
+        traj = run_scenario(parse_scenario(data, f"{arm.name}/{plane}"))
+    except Exception as exc:  # noqa: BLE001 - a refused cell is a row of the table
+        row.update(status="refused", reason=str(exc), passed=False)
+        return row
+    m = compute_metrics(traj)
+    fd = row["force_desired"]
+    passed = (
+        m["status"] == "ok"
+        and m["force_error_rms"] <= FORCE_TOLERANCE * fd
+        and m["position_error_rms"] <= POSITION_TOLERANCE
+        and (m["effort_used"] is None or m["effort_used"] <= 1.0 + 1e-9)
+    )
+    row.update(
+        {k: m[k] for k in ("status", "reason", "force_error_rms", "position_error_rms")},
+        effort_used=m["effort_used"],
+        torque_rate_peak=m["torque_rate_peak"],
+        wall_time=m["wall_time"],
+        passed=bool(passed),
+    )
+    return row
+
+
+def grid_markdown(rows: list[dict[str, Any]]) -> str:
+    """The grid as a Markdown table."""
+    lines = [
+        "| arm | plane | compensator | Fd [N] | status | force RMS [N] | position RMS [mm] | "
+        "peak abs(tau) / effort | pass |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if r["status"] == "refused":
+            lines.append(
+                f"| {r['arm']} | {r['plane']} | {r['compensator']} | "
+                f"{r.get('force_desired', '')} | refused: {r['reason']} | | | | no |"
+            )
+            continue
+        used = "-" if r["effort_used"] is None else f"{r['effort_used']:.2f}"
+        lines.append(
+            f"| {r['arm']} | {r['plane']} | {r['compensator']} | {r['force_desired']:g} | "
+            f"{r['status']} | {r['force_error_rms']:.2g} | "
+            f"{1e3 * r['position_error_rms']:.2g} | {used} | "
+            f"{'yes' if r['passed'] else 'no'} |"
+        )
+    return "\n".join(lines) + "\n"

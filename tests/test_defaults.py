@@ -1,0 +1,145 @@
+"""Defaults derived from the arm and the period, the stability check, soft start, rate limit."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridnn import ScenarioError
+from hybridnn.control.shaping import soft_ramp
+from hybridnn.control.tuning import derive_defaults
+from hybridnn.scenarios.build import build_scenario, load_scenario, parse_scenario, run_scenario
+from hybridnn.scenarios.paper import build_case
+from hybridnn.simulation.metrics import compute_metrics
+from hybridnn.studies.acceptance import Arm, planar_arms, run_cell
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+UR5 = {
+    "duration": 0.5,
+    "robot": {"name": "ur5", "frame": "tool0", "task": "position"},
+    "surface": {"point": [0.4, 0.1, 0.3], "normal": [0.0, 0.0, -1.0], "stiffness": 1e4},
+    "force": {"desired": 10.0},
+}
+
+
+def _ur5(**controller: object) -> dict:
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in UR5.items()}
+    data["controller"] = dict(controller)
+    return data
+
+
+def test_derived_defaults_are_rates_times_inertia() -> None:
+    """At 1 kHz: Kd = 100 M(q0), lambda = 100, Fw = 100^2 / 6, a 0.2 s soft start."""
+    M0 = np.array([[3.0, 1.0], [1.0, 1.0]])
+    d = derive_defaults(M0, 1e-3, nq=2, force_max=20.0, effort=np.array([100.0, 50.0]))
+    np.testing.assert_allclose(d.kd, 100.0 * M0)
+    assert d.lam == pytest.approx(100.0) and d.fw == pytest.approx(1e4 / 6)
+    assert d.soft_start == pytest.approx(0.2)
+    np.testing.assert_allclose(d.torque_rate_limit, [2000.0, 1000.0])  # effort in 50 periods
+    np.testing.assert_allclose(d.input_scale, [1, 1, 0.05, 1, 1, 1, 1])  # [r, F, q, q']
+    np.testing.assert_allclose(d.output_gain, M0)
+    slow = derive_defaults(M0, 1e-3, nq=2, kd=10.0 * np.eye(2))  # Fw follows Kd's slowest rate
+    rates = np.linalg.eigvals(np.linalg.solve(M0, 10.0 * np.eye(2)))
+    assert slow.fw == pytest.approx(rates.min() ** 2 / 6)
+
+
+def test_soft_ramp_rate_against_finite_differences() -> None:
+    """S(0) = 0, s(T) = 1 and s' is the derivative of s."""
+    T, h = 0.2, 1e-7
+    assert soft_ramp(0.0, T) == (0.0, 0.0) and soft_ramp(T, T) == (1.0, 0.0)
+    for t in (0.01, 0.07, 0.1, 0.19):
+        fd = (soft_ramp(t + h, T)[0] - soft_ramp(t - h, T)[0]) / (2 * h)
+        assert soft_ramp(t, T)[1] == pytest.approx(fd, rel=1e-6)
+
+
+def test_soft_start_first_torque_holds_the_arm() -> None:
+    """At rest on the wall the soft start's first torque is G(q0); the paper's steps 1e3 N m."""
+    _, paper, q0 = build_case("known")  # the paper's start: r(0) = -qr'(0)
+    _, soft, _ = build_case("known", soft_start=0.2)
+    v = np.zeros(2)
+    step = paper.update(0.0, q0, v, [0.0]).tau
+    held = soft.update(0.0, q0, v, [0.0]).tau
+    G = paper.robot.terms(q0, v).G
+    np.testing.assert_allclose(held, G, atol=1e-9)
+    assert np.abs(step - G).max() > 500.0
+
+
+def test_torque_rate_limit_is_honoured_and_needs_sampled_mode() -> None:
+    """No torque changes faster than the limit; an explicit limit refuses continuous mode."""
+    data = _ur5(compensator="nominal-nn", mass_scale=0.7, torque_rate_limit=200.0)
+    traj = run_scenario(parse_scenario(data, "ur5"))
+    rate = np.abs(np.diff(traj.tau, axis=0)).max() / 1e-3
+    assert rate <= 200.0 * (1 + 1e-9)
+    assert compute_metrics(traj)["torque_rate_peak"] <= 200.0 * (1 + 1e-9)
+    data["simulation"] = {"mode": "continuous"}
+    with pytest.raises(ScenarioError, match=r"torque_rate_limit = 200.0: .* needs \[simulation\]"):
+        build_scenario(parse_scenario(data, "ur5"))
+
+
+@pytest.mark.parametrize(
+    ("controller", "extra", "message"),
+    [
+        (
+            {"kd": 200.0},
+            {},
+            r"\[controller\] kd = 200.0: r decays at .* on joint 'wrist_\d_joint', too fast for "
+            r"a 0.001 s control period .* kd_inertia = 100",
+        ),
+        ({"lambda": 2000.0}, {}, r"\[controller\] lambda = 2000.0: .* lambda <= 500 works"),
+        (
+            {"compensator": "nn", "kd_inertia": 20.0},
+            {"network": {"fw": 5000.0}},
+            r"\[network\] fw = 5000.0: the output layer's learning loop .* zeta = .* Fw <= ",
+        ),
+        (
+            {},
+            {"surface": {"point": [0.4, 0.1, 0.3], "normal": [0, 0, -1], "stiffness": 1e8}},
+            r"\[surface\] stiffness = 100000000.0: the contact mode .* not damped",
+        ),
+    ],
+)
+def test_unstable_settings_are_refused_before_the_run(controller, extra, message) -> None:
+    """One line: the key, the joint or the rate, and a value that works."""
+    data = _ur5(**controller)
+    data.update(extra)
+    with pytest.raises(ScenarioError, match=message) as info:
+        build_scenario(parse_scenario(data, "ur5.toml"))
+    assert "\n" not in str(info.value)
+
+
+def test_no_gains_given_any_arm_builds() -> None:
+    """The defaults pass their own check on a light wrist (ur5) and a 15 kg link (paper arm)."""
+    built = build_scenario(parse_scenario(_ur5(compensator="nominal-nn"), "ur5"))
+    assert built.controller.lam == pytest.approx(100.0)
+    M0 = built.controller.robot.terms(built.q0, np.zeros(6)).M
+    np.testing.assert_allclose(built.controller.Kd, 100.0 * M0)
+
+
+@pytest.mark.parametrize(("offset", "bound"), [(0.0, 1e-3), (0.01, 1e-2)])
+def test_network_alone_learns_at_1khz_with_no_gains(offset: float, bound: float) -> None:
+    """The paper's arm and task, network alone, sampled at 1 kHz, defaults: <= 1e-3 N / 1e-2 N."""
+    scenario = load_scenario(
+        EXAMPLES / "paper_wall_defaults.toml", [f"faults.start_offset={offset}"]
+    )
+    assert scenario["simulation"]["mode"] == "sampled"
+    m = compute_metrics(run_scenario(scenario))
+    assert m["status"] == "ok" and m["window_start"] == 5.0
+    assert m["force_error_rms"] <= bound
+
+
+@pytest.mark.parametrize(
+    "arm",
+    [
+        Arm("panda", ("panda_finger_joint1", "panda_finger_joint2"), "panda_hand_tcp"),
+        planar_arms()[1],
+    ],
+)
+@pytest.mark.parametrize("compensator", ["known", "nominal 0.7 + nn"])
+def test_acceptance_grid_subset(arm: Arm, compensator: str) -> None:
+    """Two cells of the acceptance grid (a tilted plane), shortened: they pass its marks."""
+    row = run_cell(arm, "tilted", compensator, duration=2.0)
+    assert row["status"] == "ok", row["reason"]
+    assert row["passed"] and row["effort_used"] < 1.0
+    assert row["force_error_rms"] <= 0.01 * row["force_desired"]

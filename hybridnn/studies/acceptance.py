@@ -166,7 +166,7 @@ def cell_scenario(arm: Arm, plane: str, compensator: str, duration: float = 4.0)
         q = robot.reference_configuration
         tool = 0.7 * robot.kinematics(q)[0]
         normal = plane_normal(plane, tool, np.array([0.0, -1.0, 0.0]))
-        spec = {"urdf": arm.name, "frame": arm.frame, "task": "planar"}
+        spec: dict[str, Any] = {"urdf": arm.name, "frame": arm.frame, "task": "planar"}
         tangent = np.array([-normal[1], normal[0], 0.0])
         motion: dict[str, Any] = {
             "type": "line",

@@ -24,7 +24,7 @@ def _per_joint(value: npt.ArrayLike, nv: int, name: str) -> np.ndarray:
         raise ConfigurationError(
             f"{name} must be a number or {nv} numbers, got {value!r}", param=name
         ) from exc
-    if np.any(~np.isfinite(out)) or np.any(out <= 0):
+    if np.any(np.isnan(out)) or np.any(out <= 0):  # inf: no limit on that joint
         raise ConfigurationError(f"{name} must be > 0, got {value!r}", param=name)
     return out
 

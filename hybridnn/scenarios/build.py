@@ -169,9 +169,10 @@ def _check_start_on_surface(
 
 
 def urdf_effort_limits(robot: RobotModel) -> np.ndarray | None:
-    """The URDF's effort limits [N m], or None where any is missing (0 or not finite)."""
-    effort = robot.effort_limits
-    return effort if np.all(np.isfinite(effort)) and np.all(effort > 0) else None
+    """The URDF's effort limits [N m] (``inf`` where a joint has none); None if none has."""
+    effort = np.asarray(robot.effort_limits, dtype=float).copy()
+    effort[~np.isfinite(effort) | (effort <= 0)] = np.inf
+    return effort if np.any(np.isfinite(effort)) else None
 
 
 #: [simulation] keys that are not safety limits.

@@ -216,7 +216,7 @@ class ControllerSection:
     torque_limit: float | list[float] | str | None = key(
         "urdf",
         'saturate the torques [N m]: a number, one per joint, "urdf" (the URDF effort '
-        'limits, where it has them all; else none) or "none"',
+        'limits, on the joints that have one) or "none"',
     )
     torque_rate_limit: float | list[float] | str = key(
         "urdf",

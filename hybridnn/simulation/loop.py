@@ -63,7 +63,8 @@ class SafetyLimits:
         positive(self.max_velocity, "max_velocity")
         if self.effort is not None:
             for i, e in enumerate(self.effort):
-                positive(e, f"effort[{i}]")
+                if e != math.inf:  # a joint without a limit
+                    positive(e, f"effort[{i}]")
 
 
 def simulate(
@@ -204,7 +205,7 @@ def simulate(
         compensator=controller.name,
         wall_time=time.perf_counter() - wall,
         interrupted=interrupted,
-        effort_limits=None if effort is None else effort.tolist(),
+        effort_limits=None if effort is None else [e if math.isfinite(e) else None for e in effort],
     )
     return traj
 

@@ -46,7 +46,8 @@ def _effort_used(traj: Trajectory) -> float | None:
     effort = traj.meta.get("effort_limits")
     if effort is None or not len(traj):
         return None
-    return float((np.abs(traj.tau) / np.asarray(effort, dtype=float)).max())
+    limits = np.array([np.inf if e is None else e for e in effort], dtype=float)
+    return float((np.abs(traj.tau) / limits).max())
 
 
 def compute_metrics(

@@ -59,10 +59,13 @@ POSITION_TOLERANCE = 1e-3
 MAX_FORCE = 10.0
 EFFORT_SHARE = 0.25
 _GRIPPER_WORDS = ("finger", "gripper")
-#: A reference posture whose position Jacobian is worse conditioned than this is replaced
-#: by the best of WORK_SAMPLES postures around it (a task is not placed at a singularity).
+#: A reference posture whose position Jacobian is worse conditioned than this, or whose
+#: gravity torque takes more than MAX_GRAVITY_SHARE of an effort limit, is replaced by the
+#: best of WORK_SAMPLES postures around it (a task is not placed at a singularity, nor
+#: where the arm can barely hold itself).
 MAX_CONDITION = 30.0
-WORK_SAMPLES = 200
+MAX_GRAVITY_SHARE = 0.6
+WORK_SAMPLES = 400
 
 
 #: The shipped planar arms of the grid.
@@ -122,24 +125,28 @@ def fixed_base_arms(joints: tuple[int, ...] = ARM_JOINTS) -> list[Arm]:
 
 
 def work_posture(robot: RobotModel) -> np.ndarray:
-    """The reference posture, or a better-conditioned one near it (deterministic).
+    """The reference posture, or a better one near it (deterministic).
 
-    Postures within 0.5 rad of the reference (inside the joint limits) are sampled and the
-    one whose translational Jacobian has the smallest condition number is kept.
+    Postures within 0.5 rad of the reference (inside the joint limits) are sampled; the
+    kept one has the smallest condition number of the translational Jacobian among those
+    whose gravity takes at most ``MAX_GRAVITY_SHARE`` of each effort limit (or, if none
+    does, the least gravity share).
     """
     q_ref = robot.reference_configuration
+    effort = np.where(robot.effort_limits > 0, robot.effort_limits, np.inf)
+    zero = np.zeros(robot.nv)
 
-    def condition(q: np.ndarray) -> float:
-        J = robot.task_kinematics(q, np.zeros(robot.nv))[0][:3]
-        return float(np.linalg.cond(J))
+    def score(q: np.ndarray) -> tuple[float, float]:
+        share = float(np.max(np.abs(robot.terms(q, zero).G) / effort))
+        cond = float(np.linalg.cond(robot.task_kinematics(q, zero)[0][:3]))
+        return (max(share, MAX_GRAVITY_SHARE), cond)
 
-    if condition(q_ref) <= MAX_CONDITION:
+    if score(q_ref) <= (MAX_GRAVITY_SHARE, MAX_CONDITION):
         return q_ref
     rng = np.random.default_rng(0)
-    lo, hi = robot.lower_limits, robot.upper_limits
     samples = q_ref + rng.uniform(-0.5, 0.5, (WORK_SAMPLES, robot.nq))
-    samples = np.clip(samples, np.where(np.isfinite(lo), lo, -np.inf), hi)
-    return min(samples, key=condition)
+    samples = np.clip(samples, robot.lower_limits, robot.upper_limits)
+    return min(samples, key=score)
 
 
 def plane_normal(plane: str, tool: np.ndarray, down: np.ndarray) -> np.ndarray:
@@ -192,7 +199,8 @@ def cell_scenario(arm: Arm, plane: str, compensator: str, duration: float = 4.0)
     J = robot.task_kinematics(q, np.zeros(robot.nv))[0][:3]
     per_newton = np.abs(J.T @ normal[: J.shape[0]])  # joint torque per newton at the tool [N m/N]
     gravity = np.abs(robot.terms(q, np.zeros(robot.nv)).G)
-    room = (robot.effort_limits - gravity) / np.maximum(per_newton, 1e-9)  # beside gravity
+    effort = np.where(robot.effort_limits > 0, robot.effort_limits, np.inf)
+    room = (effort - gravity) / np.maximum(per_newton, 1e-9)  # what gravity leaves
     force = min(MAX_FORCE, EFFORT_SHARE * float(room.min()))
     n = 2 if arm.planar else 3
     return {

@@ -143,3 +143,18 @@ def test_acceptance_grid_subset(arm: Arm, compensator: str) -> None:
     assert row["status"] == "ok", row["reason"]
     assert row["passed"] and row["effort_used"] < 1.0
     assert row["force_error_rms"] <= 0.01 * row["force_desired"]
+
+
+def test_rate_limit_without_soft_start_is_refused() -> None:
+    """The paper's start under the default rate limit would wind up: refused, naming both."""
+    path = EXAMPLES / "paper_wall_defaults.toml"
+    with pytest.raises(
+        ScenarioError,
+        match=r"soft_start = 0: the first command steps .* "
+        r"torque-rate limit .* torque_rate_limit = \"none\"",
+    ):
+        build_scenario(load_scenario(path, ["controller.soft_start=0"]))
+    built = build_scenario(
+        load_scenario(path, ["controller.soft_start=0", "controller.torque_rate_limit='none'"])
+    )
+    assert built.controller.soft_start == 0.0 and built.controller.torque_rate_limit is None

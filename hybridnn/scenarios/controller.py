@@ -121,6 +121,7 @@ def build_controller(
             effort=effort,
             nominal_M0=nominal_M0,
             kd=kd,
+            hidden=s["network"]["hidden"],
         )
         torque_limit = _limit(c["torque_limit"], effort, "torque_limit")
         rate_limit = _limit(c["torque_rate_limit"], d.torque_rate_limit, "torque_rate_limit")
@@ -213,3 +214,43 @@ def check_scenario_stability(
     )
     with blame(scenario, "controller", "network", "surface", "simulation"):
         check_stability(loop)
+    with blame(scenario, "controller"):
+        _check_first_step(ctrl, robot, surface, q0)
+
+
+#: Without the soft start, a first command further from the controller's holding torque
+#: than this many control periods of the torque-rate limit is refused: the limited loop
+#: winds up (measured: the paper's start under a 2e4 N m/s limit ends 425 N off its force).
+#: It is 1 / (k T): the time the derived Kd takes to bring r down.
+MAX_LIMITED_STEPS = 10
+
+
+def _check_first_step(
+    ctrl: HybridController, robot: RobotModel, surface: PlaneSurface, q0: np.ndarray
+) -> None:
+    """Refuse a start whose first torque steps further than the rate limit can follow.
+
+    The step is measured from the controller's own holding torque: its command at ``q0``
+    with the reference velocity ramped to zero (what the soft start's first command is).
+    """
+    rate = ctrl.torque_rate_limit
+    if rate is None or ctrl.soft_start > 0.0:
+        return
+    m = ctrl.measurement(0.0, q0, np.zeros(robot.nv), [surface.force(robot.kinematics(q0)[0])])
+    tau = ctrl.evaluate(m).tau
+    ctrl.soft_start = 1.0  # evaluated at its start: s = 0, the holding command
+    try:
+        hold = ctrl.evaluate(m).tau
+    finally:
+        ctrl.soft_start = 0.0
+    step = np.abs(tau - hold)
+    periods = step / (rate * ctrl.period)
+    j = int(np.argmax(periods))
+    if periods[j] > MAX_LIMITED_STEPS:
+        raise ConfigurationError(
+            f"the first command steps {step[j]:.4g} N m on joint {robot.joint_names[j]!r} away "
+            f"from the torque that holds the arm, {periods[j]:.0f} control periods of the "
+            f"torque-rate limit ({rate[j]:.4g} N m/s); keep the soft start (omit soft_start) "
+            'or set torque_rate_limit = "none"',
+            param="soft_start",
+        )

@@ -12,6 +12,7 @@ nav:
   - Home: index.md
   - Paper reproduction: reproduction.md
   - Any arm: any-arm.md
+  - Defaults and the stability check: defaults.md
   - Scenario keys: scenario-keys.md
   - Faults, robust learning and sweeps: faults-and-sweeps.md
   - Side by side with the classic controllers: comparison.md

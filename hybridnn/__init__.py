@@ -38,7 +38,7 @@ from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
 from hybridnn.simulation.trajectory import Trajectory
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "ConfigurationError",

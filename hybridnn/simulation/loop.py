@@ -133,8 +133,8 @@ def simulate(
     limits = limits or SafetyLimits()
     if mode == "continuous" and controller.sampled_only:
         raise ConfigurationError(
-            f"controller {controller.name!r} keeps a discrete-time state (a force filter): "
-            "it needs mode='sampled'"
+            f"controller {controller.name!r} keeps a discrete-time state (a force filter or "
+            "a torque-rate limit): it needs mode='sampled'"
         )
     controller.reset()
     if mode == "sampled" and not math.isclose(controller.period, period, rel_tol=1e-9):

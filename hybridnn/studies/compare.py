@@ -9,6 +9,7 @@ gravity with the same nominal model the scenario gives the paper's controller.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Sequence
@@ -47,6 +48,13 @@ def settling_time(traj: Trajectory, fraction: float = 0.05) -> float | None:
     return float(traj.t[above[-1] + 1])
 
 
+def _every_step(scenario: Scenario, mode: Mode) -> Scenario:
+    """The scenario in ``mode`` with its controller stepped every ``dt`` (one period for all)."""
+    sections = {k: dict(v) for k, v in scenario.sections.items()}
+    sections["simulation"].update(mode=mode, control_period=None)
+    return dataclasses.replace(scenario, sections=sections)
+
+
 def run_controller(scenario: Scenario, name: str, duration: float | None = None) -> Trajectory:
     """Run one controller on the scenario (for ``duration`` seconds if given).
 
@@ -57,7 +65,8 @@ def run_controller(scenario: Scenario, name: str, duration: float | None = None)
     if name not in CONTROLLERS:
         raise ConfigurationError(f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}")
     run = check_duration(scenario, duration, "--duration")
-    built = build_scenario(scenario)
+    mode: Mode = "continuous" if name == "hybridnn-continuous" else "sampled"
+    built = build_scenario(_every_step(scenario, mode))
     sim = scenario["simulation"]
     dt = sim["dt"]
     c = scenario["controller"]
@@ -66,8 +75,6 @@ def run_controller(scenario: Scenario, name: str, duration: float | None = None)
     ran = dict(scenario.to_dict(), duration=run)
     meta = {"case": name, "scenario": ran, "window_start": settle_window(scenario, run)}
     if name.startswith("hybridnn"):
-        mode: Mode = "continuous" if name == "hybridnn-continuous" else "sampled"
-        hyb.period = dt
         return simulate(plant, hyb, run, q0, dt=dt, mode=mode, limits=limits, meta=meta)
     robot = plant.robot
     known = c["compensator"] == "known"

@@ -26,7 +26,7 @@ class MassOnSpring(Plant):
 
     nq = nv = p = 1
 
-    def contact(self, q: np.ndarray, t: float) -> Contact:
+    def contact(self, q: np.ndarray, t: float, v: np.ndarray | None = None) -> Contact:
         x = float(q[0])
         return Contact(np.array([1e3 * max(x - 0.1, 0.0)]), np.array([x, 0.0, 0.0]))
 

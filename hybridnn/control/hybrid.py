@@ -11,8 +11,7 @@ robot function ``h = M qr'' + C qr' + G`` (Eq. 27) by one of four compensators:
 - ``"nominal-nn"``: the nominal model plus the network.
 
 The controller knows nothing of the plant: :meth:`HybridController.update` takes the
-time, the measured ``q``, ``q'`` and contact force, and returns the torques, so it can
-drive the built-in simulation, another simulator or a real arm.
+time, the measured ``q``, ``q'`` and contact force, and returns the torques.
 """
 
 from __future__ import annotations
@@ -37,8 +36,9 @@ from hybridnn.control.references import Profile
 from hybridnn.control.shaping import CommandLimits, ForceFilter, soft_ramp
 from hybridnn.control.tuning import derive_defaults
 from hybridnn.exceptions import ConfigurationError, ShapeError
+from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.rotations import orientation_error
+from hybridnn.model.rotations import orientation_error, rotation_matrix
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.model.terms import DynamicsModel
 
@@ -48,6 +48,7 @@ COMPENSATORS: tuple[str, ...] = get_args(Compensator)
 USES_NOMINAL = frozenset({"nominal", "nominal-nn"})
 USES_NETWORK = frozenset({"nn", "nominal-nn"})
 _NO_STATE = np.zeros(0)
+_BIAS = np.ones(1)
 
 
 @dataclass(slots=True, kw_only=True)
@@ -88,8 +89,7 @@ class HybridOutput(ControlOutput):
 class HybridController(Controller):
     """Neural-network hybrid force/position controller (Kumar et al. 2011, Eq. 28).
 
-    Its adaptive state is the network's weights (:meth:`get_state`: ``W`` then ``V``);
-    without a network it has none.
+    Its adaptive state is the network's weights (:meth:`get_state`: ``W`` then ``V``).
     """
 
     def __init__(
@@ -113,6 +113,8 @@ class HybridController(Controller):
         force_filter: float | None = None,
         torque_rate_limit: npt.ArrayLike | None = None,
         soft_start: float | None = None,
+        wrench_feedforward: bool = True,
+        joint_friction: Friction | None = None,
     ) -> None:
         """Set up the controller.
 
@@ -154,6 +156,11 @@ class HybridController(Controller):
                 time) the reference velocity is ``s(t) qr'`` with a quintic ``s`` from 0 to
                 1, and ``qr''`` its derivative, so that ``r(t0) = q'(t0)``: an arm at rest
                 starts from the torque that holds it instead of a step of ``Kd qr'(t0)``.
+            wrench_feedforward: With a measured wrench (a 6-axis sensor), ``tau_e`` is
+                ``J^T`` of the whole measured contact force, friction drag included, so it
+                does not reach the position loop; False keeps the paper's ``J^T (n F)``.
+            joint_friction: The model's joint friction (viscous and Coulomb), added to
+                ``h_hat`` at ``qr'`` (None: the model has none).
 
         Raises:
             ConfigurationError: for an unknown compensator, a missing nominal model,
@@ -203,16 +210,11 @@ class HybridController(Controller):
         self.K = surface.K(robot.task)
         self.K_plus, self.K_minus = force_projectors(self.K)
         self.force_direction = surface.task_normal(robot.task)
-        self._pose = robot.task == "pose"
-        if self._pose:
-            if orientation is None:
-                raise ConfigurationError("a pose task needs the desired orientation (3x3)")
-            Rd = np.asarray(orientation, dtype=float)
-            if Rd.shape != (3, 3) or not np.allclose(Rd.T @ Rd, np.eye(3), atol=1e-6):
-                raise ShapeError(f"orientation must be a (3, 3) rotation matrix, got {Rd!r}")
-            self.orientation: np.ndarray | None = Rd
-        else:
-            self.orientation = None
+        self.orientation: np.ndarray | None = (
+            rotation_matrix(orientation, "a pose task's desired orientation")
+            if robot.task == "pose"
+            else None
+        )
         self.uses_network = compensator in USES_NETWORK
         if self.uses_network:
             n_in = 2 * robot.nv + robot.nq + p
@@ -239,6 +241,8 @@ class HybridController(Controller):
         self.force_filter = None if force_filter is None else ForceFilter(force_filter, self.period)
         # The filter and the rate limit run once per period: no continuous-time version.
         self.sampled_only = force_filter is not None or torque_rate_limit is not None
+        self.wrench_feedforward = bool(wrench_feedforward)
+        self.joint_friction = joint_friction
         self.soft_start = (
             self.defaults.soft_start
             if soft_start is None
@@ -298,13 +302,15 @@ class HybridController(Controller):
         w, v = self.network.norms
         return {"weight_norm_W": w, "weight_norm_V": v}
 
-    def _nominal_h(self, q: np.ndarray, v: np.ndarray, w: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """``M a + C w + G`` of the nominal model (any object with ``terms``; RNEA if a robot)."""
-        nominal = self.nominal
-        if isinstance(nominal, RobotModel):
-            return nominal.h(q, v, w, a, check=False)
-        assert nominal is not None  # checked in __init__
-        t = nominal.terms(q, v)
+    def _model_h(self, q: np.ndarray, v: np.ndarray, w: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``M a + C w + G`` of the model or nominal model (RNEA for a robot), 0 for none."""
+        model = self.nominal if self.compensator in USES_NOMINAL else None
+        model = self.robot if self.compensator == "known" else model
+        if model is None:
+            return np.zeros(self.robot.nv)
+        if isinstance(model, RobotModel):
+            return model.h(q, v, w, a, check=False)
+        t = model.terms(q, v)
         return t.M @ a + t.C @ w + t.G
 
     def _nullspace_error(self, Jm: np.ndarray, v: np.ndarray, qd_dot: np.ndarray | None) -> float:
@@ -357,28 +363,22 @@ class HybridController(Controller):
         r = v - qr_dot  # Eq. (49)
 
         # h_hat: the estimate of h = M qr'' + C qr' + G (Eq. 27).
-        if self.compensator == "known":
-            h_hat = robot.h(q, v, qr_dot, qr_ddot, check=False)
-        elif self.compensator in USES_NOMINAL:
-            h_hat = self._nominal_h(q, v, qr_dot, qr_ddot)
-        else:
-            h_hat = np.zeros(robot.nv)
+        h_hat = self._model_h(q, v, qr_dot, qr_ddot)
         rate = _NO_STATE
         if self.network is not None:
             # y = [1, r, F, q, q'] (Sec. 4, with the bias entry of Sec. 3)
-            n, p = robot.nv, F.shape[0]
-            y_aug = np.empty(1 + 2 * n + p + robot.nq)
-            y_aug[0] = 1.0
-            y_aug[1 : 1 + n] = r
-            y_aug[1 + n : 1 + n + p] = F
-            y_aug[1 + n + p : 1 + n + p + robot.nq] = q
-            y_aug[1 + n + p + robot.nq :] = v
-            net = self.network.forward_augmented(y_aug)
+            net = self.network.forward_augmented(np.concatenate((_BIAS, r, F, q, v)))
             h_hat += net.output
             dW, dV = self.network.rates(net, r)  # Eq. (38)
             rate = self.network.flat_rates(dW, dV)
 
-        tau_e = J.T @ (self.force_direction * F[0])  # Eq. (2)
+        if self.joint_friction is not None:  # the model's joint friction, at qr'
+            h_hat = h_hat + self.joint_friction.joint_torque(qr_dot)
+        w = measurement.wrench
+        if w is not None and self.wrench_feedforward:  # normal force and friction drag
+            tau_e = J.T @ w[: robot.m]
+        else:
+            tau_e = J.T @ (self.force_direction * F[0])  # Eq. (2)
         tau = tau_e + h_hat - self.Kd @ r  # Eq. (28)
         tau, saturated = self.limits.apply(tau)
         if saturated:

@@ -19,10 +19,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from hybridnn._checks import vector
-from hybridnn.exceptions import (
-    ConfigurationError,
-    RobotLoadError,
-)
+from hybridnn.exceptions import ConfigurationError, RobotLoadError
 from hybridnn.model.terms import TASK_DIMS, RobotTerms, Task
 from hybridnn.model.urdf import (
     LoadedURDF,
@@ -238,12 +235,15 @@ class RobotModel:
             locked_configuration=self.locked_configuration,
         )
 
-    def copy(self) -> RobotModel:
-        """The same arm with its own ``pin.Data`` (for a controller beside a plant)."""
+    def copy(self, armature: npt.ArrayLike | None = None) -> RobotModel:
+        """The same arm with its own ``pin.Data``; with ``armature``, that rotor inertia."""
         new = object.__new__(RobotModel)
         new.__dict__.update(self.__dict__)
-        new.data = self.model.createData()
-        new._data_no_g = self._model_no_g.createData()
+        if armature is not None:  # M + diag(armature) in CRBA, ABA and RNEA
+            new.model, new._model_no_g = self.model.copy(), self._model_no_g.copy()
+            new.model.armature = new._model_no_g.armature = vector(armature, self.nv, "armature")
+        new.data = new.model.createData()
+        new._data_no_g = new._model_no_g.createData()
         new.reference_configuration = self.reference_configuration.copy()
         return new
 

@@ -12,6 +12,23 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from hybridnn.exceptions import ConfigurationError, ShapeError
+
+
+def rotation_matrix(value: object, what: str) -> np.ndarray:
+    """``value`` as a ``(3, 3)`` rotation matrix.
+
+    Raises:
+        ConfigurationError: if it is None.
+        ShapeError: if it is not a rotation matrix.
+    """
+    if value is None:
+        raise ConfigurationError(f"{what} is needed (a 3x3 rotation matrix)")
+    R = np.asarray(value, dtype=float)
+    if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-6):
+        raise ShapeError(f"{what} must be a (3, 3) rotation matrix, got {R!r}")
+    return R
+
 
 def orientation_error(R: np.ndarray, Rd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The log error ``e_R = log3(R Rd^T)`` and the matrix ``Jlog3(E) E^T``.

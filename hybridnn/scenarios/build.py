@@ -32,6 +32,12 @@ from hybridnn.scenarios.controller import (
     scenario_nominal,
 )
 from hybridnn.scenarios.motions import motion_profile
+from hybridnn.scenarios.plants import (
+    build_plant,
+    check_slip_step,
+    scenario_armature,
+    scenario_friction,
+)
 from hybridnn.scenarios.schema import (
     SCHEMA,
     Scenario,
@@ -44,7 +50,7 @@ from hybridnn.scenarios.schema import (
 )
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
-from hybridnn.simulation.plant import PinocchioPlant
+from hybridnn.simulation.plant import Plant
 from hybridnn.simulation.trajectory import Trajectory
 
 __all__ = [
@@ -87,7 +93,7 @@ def scenario_robot(scenario: Scenario) -> RobotModel:
 class BuiltScenario:
     """What :func:`build_scenario` makes: the plant, the controller, the start."""
 
-    plant: PinocchioPlant
+    plant: Plant
     controller: HybridController
     q0: np.ndarray
     scenario: Scenario
@@ -139,9 +145,15 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
             )
     with blame(scenario, "robot"):
         _check_start_on_surface(scenario, robot, surface, q0, force.mean + abs(force.amplitude))
-    ctrl = build_controller(scenario, robot, surface, force, motion, q0, Rd, effort_limits)
+    friction = scenario_friction(scenario, robot, surface, q0, force.maximum)
+    armature = scenario_armature(scenario, robot)
+    ctrl = build_controller(
+        scenario, robot, surface, force, motion, q0, Rd, effort_limits, friction, armature
+    )
     check_scenario_stability(scenario, ctrl, robot, surface, q0)
-    return BuiltScenario(PinocchioPlant(robot, surface, faults), ctrl, q0, scenario, limits)
+    check_slip_step(scenario, robot, surface, q0, friction, force.maximum)
+    plant = build_plant(scenario, robot, surface, faults, friction, armature)
+    return BuiltScenario(plant, ctrl, q0, scenario, limits)
 
 
 #: How far off the surface a given q0 may put the tool [m] (an approach from further away
@@ -176,7 +188,7 @@ def urdf_effort_limits(robot: RobotModel) -> np.ndarray | None:
 
 
 #: [simulation] keys that are not safety limits.
-_LOOP_KEYS = ("dt", "mode", "control_period")
+_LOOP_KEYS = ("dt", "mode", "control_period", "plant")
 
 
 def _start(

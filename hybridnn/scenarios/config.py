@@ -1,8 +1,9 @@
 """The typed configuration classes of a scenario file: one dataclass per section.
 
 Each field is a key: its type (from the annotation), its default and its meaning (from
-:func:`key`), the names it may take (``choices``). Defaults that a constructor of the
-library also has are read from that constructor (:func:`default_of`), and lists of valid
+:func:`~hybridnn.scenarios.keys.key`), the names it may take (``choices``). Defaults that
+a constructor of the library also has are read from that constructor
+(:func:`~hybridnn.scenarios.keys.default_of`), and lists of valid
 names are the library's own (``COMPENSATORS``, ``LAWS``, ``MODES``, ...), so each is
 written once. Value ranges (a positive gain, a non-zero normal) are checked by the
 constructors when the scenario is built; :mod:`hybridnn.scenarios.schema` turns their
@@ -11,60 +12,30 @@ errors into ones that name the file, the section and the key.
 
 from __future__ import annotations
 
-import inspect
-from dataclasses import MISSING, dataclass, field
-from typing import Any
+from dataclasses import dataclass
 
 from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import COMPENSATORS, HybridController
 from hybridnn.control.network import LAWS, Network
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
 from hybridnn.control.tuning import INPUT_RATE
+from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.terms import TASK_DIMS
+from hybridnn.scenarios.keys import REQUIRED, default_of, key
 from hybridnn.scenarios.motions import MOTIONS
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import MODES, SafetyLimits, simulate
+from hybridnn.simulation.mujoco_plant import INTEGRATORS, MujocoPlant
 
-#: Marks a key without a default.
-REQUIRED: Any = MISSING
+#: The plants a scenario can run on.
+PLANTS = ("pinocchio", "mujoco")
 #: The surface types a scenario can name.
 SURFACES = ("plane",)
 #: How the network's output is scaled: the paper's, or by the nominal inertia ``M(q0)``.
 OUTPUT_SCALES = ("none", "inertia")
 #: How the network's inputs are scaled: the force entries by 1 / max Fd, or not at all.
 INPUT_SCALES = ("none", "force")
-
-
-def default_of(target: Any, parameter: str) -> Any:
-    """The default of ``parameter`` in ``target``'s signature (a class or a function)."""
-    if isinstance(target, type) and hasattr(target, "__dataclass_fields__"):
-        f = target.__dataclass_fields__[parameter]
-        return f.default
-    return inspect.signature(target).parameters[parameter].default
-
-
-def key(
-    default: Any,
-    meaning: str,
-    *,
-    choices: tuple[str, ...] | None = None,
-    param: str | None = None,
-    name: str | None = None,
-) -> Any:
-    """A scenario key.
-
-    Args:
-        default: Its default (:data:`REQUIRED` for none; ``None`` for "not given").
-        meaning: One line for the docs, units in brackets.
-        choices: The names it may take.
-        param: The constructor parameter it feeds (to name the key in a constructor's error).
-        name: The key's name in the file if it differs from the field's (``lambda``).
-    """
-    meta = {"meaning": meaning, "choices": choices, "param": param, "name": name}
-    if isinstance(default, list | dict):
-        return field(default_factory=lambda: type(default)(default), metadata=meta)
-    return field(default=default, metadata=meta)
 
 
 @dataclass(kw_only=True)
@@ -88,6 +59,13 @@ class SimulationSection:
         choices=MODES,
     )
     control_period: float | None = key(None, 'control period in "sampled" mode [s] (default: dt)')
+    plant: str = key(
+        "pinocchio",
+        'the simulated arm: "pinocchio" (the built-in plant: ABA and RK4, the spring of Eq. 5) '
+        'or "mujoco" (MuJoCo from the same URDF, its contact calibrated to the stiffness; '
+        "the mujoco extra)",
+        choices=PLANTS,
+    )
     max_torque: float = key(
         default_of(SafetyLimits, "max_torque"),
         "a run whose torque exceeds this stops as failed [N m]",
@@ -130,6 +108,12 @@ class SurfaceSection:
     point: list[float] = key(REQUIRED, "a point of the undeformed surface [m]")
     normal: list[float] = key(REQUIRED, "direction the tool pushes into the surface (normalised)")
     stiffness: float = key(REQUIRED, "surface stiffness [N/m]")
+    friction: float = key(0.0, "Coulomb friction coefficient mu of the surface (0: the paper's)")
+    slip_speed: float | None = key(
+        None,
+        "built-in plant: regularisation speed of that friction [m/s] (default: the smallest, "
+        "from 1 mm/s, whose drag the integration step resolves)",
+    )
 
 
 @dataclass(kw_only=True)
@@ -228,6 +212,11 @@ class ControllerSection:
         "ramp time of the reference velocity so the first torque holds the arm [s] "
         "(default: 20 / k, 0.2 s at 1 kHz; 0: none, the paper)",
     )
+    wrench_feedforward: bool = key(
+        default_of(HybridController, "wrench_feedforward"),
+        "with a 6-axis sensor, tau_e = J^T of the whole measured contact force (friction "
+        "drag included); false: the paper's J^T (n F)",
+    )
     force_filter: float | None = key(
         None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'
     )
@@ -305,6 +294,57 @@ class FaultsSection:
         default_of(Faults, "payload_mass"), "point mass added at the tool [kg]"
     )
     payload_time: float = key(default_of(Faults, "payload_time"), "... at this time [s]")
+    wrench_sensor: bool = key(
+        default_of(Faults, "wrench_sensor"),
+        "a 6-axis force/torque sensor at the tool: the measurement carries the contact wrench",
+    )
+    sensor_delay: int = key(
+        default_of(Faults, "sensor_delay"), "the measurement is this many control steps old"
+    )
+
+
+@dataclass(kw_only=True)
+class JointsSection:
+    """``[joints]``: friction and rotor inertia of the joints, in the plant (and the model)."""
+
+    damping: float | list[float] | str = key(
+        "none",
+        'viscous friction [N m s/rad]: a number, one per joint, "urdf" (the URDF\'s '
+        '<dynamics damping>) or "none"',
+    )
+    friction: float | list[float] | str = key(
+        "none",
+        'Coulomb friction [N m]: a number, one per joint, "urdf" (<dynamics friction>) or "none"',
+    )
+    slip_speed: float = key(
+        default_of(Friction, "joint_slip_speed"),
+        "built-in plant: regularisation speed of the Coulomb friction [rad/s]",
+        param="joint_slip_speed",
+    )
+    armature: float | list[float] | None = key(None, "rotor inertia per joint [kg m^2]")
+    in_model: bool = key(
+        False,
+        "the controller's model (known or nominal) has the same joint friction and armature",
+    )
+
+
+@dataclass(kw_only=True)
+class MujocoSection:
+    """``[mujoco]``: the MuJoCo plant (``[simulation] plant = "mujoco"``)."""
+
+    integrator: str = key(
+        default_of(MujocoPlant, "integrator"),
+        "MuJoCo's integrator (its own default is the semi-implicit Euler)",
+        choices=INTEGRATORS,
+    )
+    impedance: float = key(
+        default_of(MujocoPlant, "impedance"),
+        "the contact's constant impedance d (small: a spring whose force is K x penetration)",
+    )
+    impratio: float = key(
+        default_of(MujocoPlant, "impratio"),
+        "friction-to-normal impedance ratio (large: little creep while sticking)",
+    )
 
 
 @dataclass(kw_only=True)
@@ -333,6 +373,8 @@ SECTIONS: dict[str, type] = {
     "network": NetworkSection,
     "faults": FaultsSection,
     "nullspace": NullspaceSection,
+    "joints": JointsSection,
+    "mujoco": MujocoSection,
 }
 #: Sections that every scenario has, even when empty in the file.
 REQUIRED_SECTIONS = ("", "robot", "surface", "force")

@@ -20,6 +20,7 @@ from hybridnn.control.references import Profile, Sinusoid
 from hybridnn.control.tuning import Loop, check_stability, derive_defaults
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
+from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.scenarios.schema import SCHEMA, Scenario, blame, section_kwargs
@@ -89,8 +90,13 @@ def build_controller(
     q0: np.ndarray,
     orientation: np.ndarray | None,
     effort: np.ndarray | None,
+    friction: Friction = NO_FRICTION,
+    armature: np.ndarray | None = None,
 ) -> HybridController:
     """The scenario's controller, with the derived defaults for the keys left out.
+
+    With ``[joints] in_model``, its model (known or nominal) has the plant's joint
+    friction (``friction``'s joint part) and rotor inertias (``armature``).
 
     Raises:
         ScenarioError: naming the key of a value that a constructor refuses.
@@ -104,7 +110,11 @@ def build_controller(
         positive(c["mass_scale"], "mass_scale")
         positive(c["stiffness_scale"], "stiffness_scale")
         _check_links(robot, c["link_scales"])
+        in_model = s["joints"]["in_model"]
+        model_arm = armature if in_model else None
         nominal = scenario_nominal(scenario, robot) if c["compensator"] in USES_NOMINAL else None
+        if nominal is not None and model_arm is not None:
+            nominal = nominal.copy(model_arm)
         M0 = robot.terms(q0, rest).M
         nominal_M0 = None if nominal is None else nominal.terms(q0, rest).M
         if c["kd"] is not None and c["kd_inertia"] is not None:
@@ -160,7 +170,7 @@ def build_controller(
     ns = s["nullspace"]
     with blame(scenario, "controller", "nullspace", "simulation"):
         return HybridController(
-            robot.copy(),
+            robot.copy(model_arm),
             known_surface,
             force,
             motion,
@@ -178,6 +188,8 @@ def build_controller(
             torque_rate_limit=rate_limit,
             force_filter=c["force_filter"],
             soft_start=c["soft_start"],
+            wrench_feedforward=c["wrench_feedforward"],
+            joint_friction=friction if in_model and friction.has_joint_friction else None,
         )
 
 

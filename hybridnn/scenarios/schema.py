@@ -30,6 +30,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 _KIND_NAMES = {
+    "boolean": "true or false",
     "number": "a number",
     "integer": "an integer",
     "string": "a string",
@@ -45,8 +46,8 @@ class KeySpec:
 
     Attributes:
         name: The key as written in the file.
-        kinds: What it may be: ``number``, ``integer``, ``string``, ``vector``,
-            ``strings`` or ``table``.
+        kinds: What it may be: ``boolean``, ``number``, ``integer``, ``string``,
+            ``vector``, ``strings`` or ``table``.
         optional: Whether it may be left unset (``None``).
         default: Its default, or :data:`dataclasses.MISSING` if required.
         meaning: One line for the docs.
@@ -71,7 +72,9 @@ def _kinds(tp: Any) -> tuple[tuple[str, ...], bool]:
         if a is type(None):
             continue
         origin, inner = typing.get_origin(a), typing.get_args(a)
-        if a is float:
+        if a is bool:
+            kinds.append("boolean")
+        elif a is float:
             kinds.append("number")
         elif a is int:
             kinds.append("integer")
@@ -166,6 +169,8 @@ def _is_number(v: Any) -> bool:
 
 
 def _fits(kind: str, value: Any) -> bool:
+    if kind == "boolean":
+        return isinstance(value, bool)
     if kind == "number":
         return _is_number(value)
     if kind == "integer":

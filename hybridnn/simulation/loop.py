@@ -160,10 +160,10 @@ def simulate(
     try:
         for k in range(steps):
             t = k * period
-            contact = plant.contact(q, t)
-            measured = sensor(contact.force)
+            contact = plant.contact(q, t, v)
+            measured, wrench = sensor(contact.force, contact.wrench)
             if mode == "sampled":
-                out = controller.step(Measurement(t, q, v, measured))
+                out = controller.step(Measurement(t, q, v, measured, wrench))
                 log_.record(k, t, q, v, contact, measured, out, controller)
                 for i in range(substeps):
                     first = contact if i == 0 else None  # the step-start contact, reused
@@ -171,7 +171,7 @@ def simulate(
             else:
                 q_prev, v_prev = q, v
                 out, q, v = _rk4_closed_loop(
-                    plant, controller, q, v, t, dt, contact, measured - contact.force
+                    plant, controller, q, v, t, dt, contact, measured - contact.force, wrench
                 )
                 log_.record(k, t, q_prev, v_prev, contact, measured, out, controller)
             if callback is not None:
@@ -258,12 +258,15 @@ def _rk4_closed_loop(
     h: float,
     contact: Contact,
     sensor_error: np.ndarray,
+    wrench: np.ndarray | None = None,
 ) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
     """One RK4 step of plant, controller and its adaptive state together (continuous time).
 
     The controller sees the plant's force at each stage plus ``sensor_error`` (noise and
-    bias drawn once per step); ``contact`` is the plant's contact at ``(q, t)``.
+    bias drawn once per step), and, with a measured ``wrench`` at ``(q, t)``, the stage's
+    own wrench plus that one's error; ``contact`` is the plant's contact at ``(q, t)``.
     """
+    wrench_error = None if wrench is None or contact.wrench is None else wrench - contact.wrench
     integ = plant.integrate
     x0 = ctrl.get_state()
     adaptive = x0.size > 0
@@ -271,8 +274,11 @@ def _rk4_closed_loop(
     def stage(
         ts: float, qs: np.ndarray, vs: np.ndarray, c: Contact | None = None
     ) -> tuple[ControlOutput, np.ndarray]:
-        c = plant.contact(qs, ts) if c is None else c
-        out = ctrl.evaluate(Measurement(ts, qs, vs, c.force + sensor_error))
+        c = plant.contact(qs, ts, vs) if c is None else c
+        w = None
+        if wrench_error is not None and c.wrench is not None:
+            w = c.wrench + wrench_error
+        out = ctrl.evaluate(Measurement(ts, qs, vs, c.force + sensor_error, w))
         return out, plant.acceleration(qs, vs, out.tau, ts, c)
 
     def trial(step: float, out: ControlOutput) -> None:

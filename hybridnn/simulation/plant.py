@@ -20,12 +20,15 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.simulation.faults import NO_FAULTS, Faults
 
-#: A force sensor: true compressive force ``(p,)`` -> measured force ``(p,)`` [N].
-Sensor = Callable[[np.ndarray], np.ndarray]
+#: A force sensor, called once per control step: the true compressive force ``(p,)`` [N]
+#: and the true contact wrench ``(6,)`` (or None) -> the measured force and the measured
+#: wrench (None without a 6-axis sensor).
+Sensor = Callable[[np.ndarray, np.ndarray | None], tuple[np.ndarray, np.ndarray | None]]
 
 
 class Contact(NamedTuple):
@@ -36,11 +39,14 @@ class Contact(NamedTuple):
         position: Tool point in the world ``(3,)`` [m].
         jacobian: Linear tool Jacobian ``(3, nv)``, if the plant computed it (reused by
             :meth:`Plant.acceleration` at the same state).
+        wrench: The wrench the tool exerts on the surface ``(6,)`` (world axes, force
+            first: the normal force and the friction drag), where the plant gives one.
     """
 
     force: np.ndarray
     position: np.ndarray
     jacobian: np.ndarray | None = None
+    wrench: np.ndarray | None = None
 
 
 class Plant(ABC):
@@ -61,8 +67,11 @@ class Plant(ABC):
     p: int = 1
 
     @abstractmethod
-    def contact(self, q: np.ndarray, t: float) -> Contact:
-        """The true contact at configuration ``q`` and time ``t`` [s]."""
+    def contact(self, q: np.ndarray, t: float, v: np.ndarray | None = None) -> Contact:
+        """The true contact at configuration ``q``, time ``t`` [s] and joint velocity ``v``.
+
+        Without ``v`` a plant may leave out what depends on it (friction).
+        """
 
     @abstractmethod
     def acceleration(
@@ -99,9 +108,9 @@ class Plant(ABC):
         integ = self.integrate
 
         def accel(qs: np.ndarray, vs: np.ndarray, ts: float) -> np.ndarray:
-            return self.acceleration(qs, vs, tau, ts, self.contact(qs, ts))
+            return self.acceleration(qs, vs, tau, ts, self.contact(qs, ts, vs))
 
-        c1 = contact if contact is not None else self.contact(q, t)
+        c1 = contact if contact is not None else self.contact(q, t, v)
         a1 = self.acceleration(q, v, tau, t, c1)
         v2 = v + 0.5 * dt * a1
         a2 = accel(integ(q, 0.5 * dt * v), v2, t + 0.5 * dt)
@@ -124,25 +133,34 @@ class Plant(ABC):
         return {}
 
 
-def _perfect(force: np.ndarray) -> np.ndarray:
-    return force
+def _perfect(
+    force: np.ndarray, wrench: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
+    return force, None
 
 
 class PinocchioPlant(Plant):
     """The true arm (Pinocchio, ABA) in contact with a compliant plane, with optional faults.
 
     Args:
-        robot: The true arm.
+        robot: The true arm (with its rotor inertias, if any: :meth:`RobotModel.copy`).
         surface: The true surface.
-        faults: Contact loss, a finite surface, a payload, sensor noise and bias.
+        faults: Contact loss, a finite surface, a payload, the sensor.
+        friction: Coulomb friction on the surface, viscous and Coulomb friction in the
+            joints (:mod:`hybridnn.model.friction`).
     """
 
     def __init__(
-        self, robot: RobotModel, surface: PlaneSurface, faults: Faults = NO_FAULTS
+        self,
+        robot: RobotModel,
+        surface: PlaneSurface,
+        faults: Faults = NO_FAULTS,
+        friction: Friction = NO_FRICTION,
     ) -> None:
         self.robot = robot
         self.surface = surface
         self.faults = faults
+        self.friction = friction
         self.nq, self.nv, self.p = robot.nq, robot.nv, surface.p
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._payload: pin.Model | None = None
@@ -157,8 +175,12 @@ class PinocchioPlant(Plant):
             self._payload = model
             self._payload_data = model.createData()
 
-    def contact(self, q: np.ndarray, t: float) -> Contact:
-        """Force, tool point and linear tool Jacobian: one kinematic pass."""
+    def contact(self, q: np.ndarray, t: float, v: np.ndarray | None = None) -> Contact:
+        """Force, tool point, linear tool Jacobian and wrench: one kinematic pass.
+
+        The wrench holds the normal force ``F n`` and, with ``v`` and friction, the drag
+        along the tool's slip (:meth:`Friction.surface_drag`).
+        """
         r = self.robot
         J = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)[:3]
         position = r.data.oMf[r.frame_id].translation.copy()
@@ -169,17 +191,33 @@ class PinocchioPlant(Plant):
             along = position - s.point - (s.normal @ (position - s.point)) * s.normal
             if np.abs(along).max() > half:  # off the edge of the square surface
                 depth = 0.0
-        return Contact(np.array([s.stiffness * max(depth, 0.0)]), position, J)
+        F = s.stiffness * max(depth, 0.0)
+        wrench = np.zeros(6)
+        wrench[:3] = F * s.normal
+        if v is not None and F > 0.0 and self.friction.mu > 0.0:
+            wrench[:3] += self.friction.surface_drag(F, J @ v, s.normal)
+        return Contact(np.array([F]), position, J, wrench)
 
     def acceleration(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, contact: Contact
     ) -> np.ndarray:
-        """``q''`` from ABA with the surface's reaction ``J^T (n F)`` (Eq. 2)."""
+        """``q''`` from ABA with the surface's reaction ``J^T f`` (Eq. 2) and joint friction.
+
+        ``f`` is the contact's wrench force (normal force and drag); a contact without one
+        (another plant's) pushes back along the normal only.
+        """
         J = contact.jacobian
         if J is None:
-            J = self.contact(q, t).jacobian
+            J = self.contact(q, t, v).jacobian
         assert J is not None  # this plant's contacts always carry it
-        tau_e = J.T @ (self.surface.normal * contact.force[0])  # the surface pushes back
+        f = (
+            contact.wrench[:3]
+            if contact.wrench is not None
+            else self.surface.normal * contact.force[0]
+        )
+        tau_e = J.T @ f  # the surface pushes back
+        if self.friction.has_joint_friction:
+            tau_e = tau_e + self.friction.joint_torque(v)
         if self._payload is not None and t >= self.faults.payload_time:
             return pin.aba(self._payload, self._payload_data, q, v, tau - tau_e).copy()
         return self.robot.forward_dynamics(q, v, tau - tau_e)
@@ -189,10 +227,17 @@ class PinocchioPlant(Plant):
         return self.robot.integrate(q, dq)
 
     def sensor(self) -> Sensor:
-        """The faults' force sensor (noise and bias), freshly seeded."""
-        return self.faults.sensor()
+        """The faults' sensor (noise, bias, delay, 6-axis or not), freshly seeded."""
+        return self.faults.sensor(self.surface.normal)
 
     def describe(self) -> dict[str, Any]:
         """The arm's spec (if it has a source) and the surface."""
         robot = self.robot.spec() if self.robot.source is not None else None
-        return {"robot": robot, "surface": self.surface.to_dict()}
+        out: dict[str, Any] = {"robot": robot, "surface": self.surface.to_dict()}
+        out["plant"] = {
+            "engine": "pinocchio",
+            "friction": self.friction.mu,
+            "joint_friction": self.friction.has_joint_friction,
+            "armature": np.asarray(self.robot.model.armature).tolist(),
+        }
+        return out

@@ -76,7 +76,7 @@ def run_controller(scenario: Scenario, name: str, duration: float | None = None)
     meta = {"case": name, "scenario": ran, "window_start": settle_window(scenario, run)}
     if name.startswith("hybridnn"):
         return simulate(plant, hyb, run, q0, dt=dt, mode=mode, limits=limits, meta=meta)
-    robot = plant.robot
+    robot = hyb.robot  # the true kinematics (and dynamics, for the known model)
     known = c["compensator"] == "known"
     nominal = robot if known else scenario_nominal(scenario, robot)
     cls = RaibertCraigController if name == "raibert-craig" else ImpedanceController

@@ -6,13 +6,18 @@ import numpy as np
 
 from hybridnn.control.hybrid import HybridController
 from hybridnn.reports.scene import RunScene
-from hybridnn.simulation.plant import PinocchioPlant
+from hybridnn.simulation.plant import Plant
 
 
 def scene_for(
-    plant: PinocchioPlant, controller: HybridController, duration: float, samples: int = 200
+    plant: Plant, controller: HybridController, duration: float, samples: int = 200
 ) -> RunScene:
-    """The scene of a run about to be simulated: its desired path sampled over ``duration``."""
+    """The scene of a run about to be simulated: its desired path sampled over ``duration``.
+
+    The arm is the controller's model (its kinematics are the plant's), the surface the
+    plant's.
+    """
     ts = np.linspace(0.0, duration, samples)
     path = np.array([controller.motion_ref(t).value for t in ts])
-    return RunScene(plant.robot, plant.surface.to_dict(), path, np.zeros((0, 3)))
+    surface = plant.describe()["surface"]
+    return RunScene(controller.robot, surface, path, np.zeros((0, 3)))

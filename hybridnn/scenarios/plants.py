@@ -1,0 +1,154 @@
+"""The plant of a scenario: the built-in one or MuJoCo, with friction and rotor inertias."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hybridnn._checks import positive, vector
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.friction import Friction
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.scenarios.schema import Scenario, blame, section_kwargs
+from hybridnn.simulation.faults import Faults
+from hybridnn.simulation.plant import PinocchioPlant, Plant
+
+#: The largest ``rate * dt`` accepted for the regularised friction's slip (RK4's real
+#: axis reaches 2.78).
+MAX_SLIP_STEP = 2.0
+#: The smallest derived slip speed [m/s].
+MIN_SLIP_SPEED = 1e-3
+
+
+def _per_joint(value: Any, urdf: np.ndarray, robot: RobotModel, key: str) -> np.ndarray | None:
+    """A joint key's values: a number or list, ``"urdf"`` (the URDF's), or ``"none"``."""
+    if isinstance(value, str):
+        if value not in ("urdf", "none"):
+            raise ConfigurationError(
+                f'{value!r}: a number, a list of numbers, "urdf" or "none"', param=key
+            )
+        return np.asarray(urdf, dtype=float).copy() if value == "urdf" else None
+    out = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy()
+    for i, x in enumerate(out):
+        positive(x, f"{key}[{i}]", allow_zero=True)
+    return out
+
+
+def scenario_friction(
+    scenario: Scenario, robot: RobotModel, surface: PlaneSurface, q0: np.ndarray, force_max: float
+) -> Friction:
+    """The surface's and the joints' friction of a scenario.
+
+    The surface friction's slip speed, if not given, is the smallest (from 1 mm/s up) with
+    which the drag below it damps the tool no faster than ``1 / dt``.
+
+    Raises:
+        ScenarioError: naming the key of a bad value.
+    """
+    j, s = scenario["joints"], scenario["surface"]
+    with blame(scenario, "joints"):
+        damping = _per_joint(j["damping"], robot.model.damping, robot, "damping")
+        coulomb = _per_joint(j["friction"], robot.model.friction, robot, "friction")
+        positive(j["slip_speed"], "joint_slip_speed")
+    with blame(scenario, "surface"):
+        mu = positive(s["friction"], "friction", allow_zero=True)
+        slip = s["slip_speed"]
+        if slip is None:
+            dt = float(scenario["simulation"]["dt"])
+            slip = max(MIN_SLIP_SPEED, mu * force_max * dt / tangent_mass(robot, surface, q0))
+        return Friction(
+            mu=mu,
+            slip_speed=slip,
+            joint_damping=None if damping is None else tuple(damping.tolist()),
+            joint_coulomb=None if coulomb is None else tuple(coulomb.tolist()),
+            joint_slip_speed=j["slip_speed"],
+        )
+
+
+def tangent_mass(robot: RobotModel, surface: PlaneSurface, q0: np.ndarray) -> float:
+    """The tool's lightest inertia along the surface at ``q0`` [kg]."""
+    rest = np.zeros(robot.nv)
+    J = robot.task_kinematics(q0, rest)[0]
+    n = surface.task_normal(robot.task)
+    P = np.eye(len(n)) - np.outer(n, n)
+    P[3:, :] = 0.0  # translations only
+    inv = P @ J @ np.linalg.solve(robot.terms(q0, rest).M, J.T) @ P
+    return 1.0 / float(np.linalg.eigvalsh(inv)[-1])
+
+
+def scenario_armature(scenario: Scenario, robot: RobotModel) -> np.ndarray | None:
+    """The rotor inertias of a scenario ``(nv,)`` [kg m^2], or None."""
+    value = scenario["joints"]["armature"]
+    if value is None:
+        return None
+    with blame(scenario, "joints"):
+        arm = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy()
+        vector(arm, robot.nv, "armature")
+        for i, x in enumerate(arm):
+            positive(x, f"armature[{i}]", allow_zero=True)
+    return arm
+
+
+def build_plant(
+    scenario: Scenario,
+    robot: RobotModel,
+    surface: PlaneSurface,
+    faults: Faults,
+    friction: Friction,
+    armature: np.ndarray | None,
+) -> Plant:
+    """The scenario's plant (``[simulation] plant``).
+
+    Raises:
+        ScenarioError: for a fault or setting the plant does not have.
+    """
+    sim = scenario["simulation"]
+    arm = robot.copy(armature) if armature is not None else robot
+    if sim["plant"] == "pinocchio":
+        return PinocchioPlant(arm, surface, faults, friction)
+    from hybridnn.simulation.mujoco_plant import MujocoPlant
+
+    with blame(scenario, "mujoco", "simulation", "faults"):
+        return MujocoPlant(
+            robot,
+            surface,
+            faults,
+            friction,
+            dt=sim["dt"],
+            armature=armature,
+            **section_kwargs(scenario, "mujoco"),
+        )
+
+
+def check_slip_step(
+    scenario: Scenario,
+    robot: RobotModel,
+    surface: PlaneSurface,
+    q0: np.ndarray,
+    friction: Friction,
+    force_max: float,
+) -> None:
+    """Refuse a regularised surface friction stiffer than the built-in plant's step.
+
+    Below the slip speed the drag damps the tool at ``mu F / (s m)`` (``m`` the tool's
+    lightest inertia along the surface); RK4 needs that rate times ``dt`` below 2.
+
+    Raises:
+        ScenarioError: naming ``[surface] slip_speed`` and a value that works.
+    """
+    if friction.mu == 0.0 or scenario["simulation"]["plant"] != "pinocchio":
+        return
+    mass = tangent_mass(robot, surface, q0)
+    dt = float(scenario["simulation"]["dt"])
+    rate = friction.slip_rate(force_max, mass)
+    if rate * dt >= MAX_SLIP_STEP:
+        works = friction.mu * force_max * dt / (0.5 * MAX_SLIP_STEP * mass)
+        with blame(scenario, "surface"):
+            raise ConfigurationError(
+                f"below it the friction drag damps the tool ({mass:.3g} kg along the surface) "
+                f"at {rate:.3g} 1/s, too fast for a {dt:g} s RK4 step (rate x dt < "
+                f"{MAX_SLIP_STEP:g}); slip_speed >= {works:.3g} m/s works",
+                param="slip_speed",
+            )

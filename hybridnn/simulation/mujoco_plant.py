@@ -1,0 +1,363 @@
+"""MuJoCo as a second physics engine, behind the plant interface.
+
+:class:`MujocoPlant` builds a MuJoCo model from the same URDF as the controller's
+Pinocchio model (visuals and collisions dropped, locked joints welded at their locked
+value, rotational inertias bounded away from zero as MuJoCo needs), adds the surface as a
+plane geom and the tool as a small sphere, and lets MuJoCo's constraint solver make the
+contact force.
+
+The contact is calibrated so that its static stiffness is the surface's ``K``. MuJoCo's
+soft contact, in static equilibrium, pushes back with ``f = a_ref / R`` where
+``a_ref = -k d r`` (``k = k_s / d^2`` with ``solref = (-k_s, -b_s)``), ``d`` the impedance
+(``solimp`` with ``dmin = dmax = d``) and ``R = (1 - d) A / d``, ``A`` MuJoCo's
+approximate inverse inertia of the tool body along the normal (``body_invweight0``). So
+``k_s = K (1 - d) A`` gives ``f = K r``; a small ``d`` makes the force depend on the
+penetration alone (not on the arm's free acceleration). :meth:`MujocoPlant.calibration`
+checks it at the start: the tool pushed into the plane with ``K r`` in static equilibrium
+must feel ``K r`` back; the result is stored with the run.
+
+Friction is MuJoCo's own: an elliptic cone (``condim = 3``) with the surface's ``mu``, its
+soft friction made stiff by a large ``impratio``. Joint damping, Coulomb friction and
+armature are MuJoCo's ``dof_damping``, ``dof_frictionloss`` (a dry-friction constraint,
+not the built-in plant's smooth ``tanh``) and ``dof_armature``. Requires the ``mujoco``
+extra (``pip install 'hybridnn[mujoco]'``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.friction import NO_FRICTION, Friction
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.simulation.faults import NO_FAULTS, Faults
+from hybridnn.simulation.plant import Contact, Plant, Sensor
+
+#: MuJoCo integrators by scenario name.
+INTEGRATORS = ("RK4", "Euler", "implicitfast")
+#: Damping ratio of the contact's normal spring (MuJoCo's friction needs some damping).
+CONTACT_DAMPING = 0.05
+#: Radius of the tool's contact sphere [m] (the plane is shifted by it).
+TOOL_RADIUS = 1e-3
+#: Rotational inertias and masses below these are raised to them (MuJoCo refuses zero).
+MIN_INERTIA = 1e-9
+MIN_MASS = 1e-9
+
+
+def _mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError as exc:  # pragma: no cover - the extra is installed in CI
+        raise ConfigurationError(
+            'the MuJoCo plant needs the mujoco package: pip install "hybridnn[mujoco]"',
+            param="plant",
+        ) from exc
+    return mujoco
+
+
+def _bare_urdf(xml: str) -> str:
+    """The URDF without visual and collision elements (MuJoCo needs no meshes)."""
+    from lxml import etree
+
+    root = etree.fromstring(xml.encode())
+    for tag in ("visual", "collision"):
+        for el in list(root.iter(tag)):
+            el.getparent().remove(el)
+    return etree.tostring(root).decode()
+
+
+class MujocoPlant(Plant):
+    """The arm simulated by MuJoCo against a plane, the contact calibrated to ``K``.
+
+    Args:
+        robot: The arm (its URDF source is read; locked joints are welded).
+        surface: The surface: point, normal, stiffness.
+        faults: Only the sensor's faults (noise, bias, delay, a 6-axis sensor); the
+            surface step, a finite surface and a payload are refused.
+        friction: The surface's ``mu`` and the joints' viscous and Coulomb friction.
+        dt: MuJoCo's time step [s] (the simulation's integration step).
+        integrator: ``"RK4"``, ``"Euler"`` (MuJoCo's semi-implicit default) or
+            ``"implicitfast"``.
+        impedance: The contact's constant impedance ``d`` (small: a spring).
+        impratio: Friction-to-normal impedance ratio (large: little creep in stick).
+        armature: Rotor inertia per joint [kg m^2] (None: none).
+
+    Raises:
+        ConfigurationError: for an unsupported fault, integrator or value, or a robot
+            without a URDF source.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        surface: PlaneSurface,
+        faults: Faults = NO_FAULTS,
+        friction: Friction = NO_FRICTION,
+        *,
+        dt: float = 1e-3,
+        integrator: str = "RK4",
+        impedance: float = 0.01,
+        impratio: float = 100.0,
+        armature: np.ndarray | None = None,
+    ) -> None:
+        mj = _mujoco()
+        if faults.step_time is not None or faults.surface_half_size is not None:
+            raise ConfigurationError(
+                "the mujoco plant has an infinite, fixed plane: no step_time or surface_half_size",
+                param="plant",
+            )
+        if faults.payload_mass > 0.0:
+            raise ConfigurationError("the mujoco plant has no payload fault", param="plant")
+        if integrator not in INTEGRATORS:
+            raise ConfigurationError(
+                f"unknown integrator {integrator!r}; valid: {', '.join(INTEGRATORS)}",
+                param="integrator",
+            )
+        if not 0.0 < impedance < 1.0:
+            raise ConfigurationError(f"impedance must be in (0, 1), got {impedance!r}")
+        self.mj = mj
+        self.robot, self.surface, self.faults, self.friction = robot, surface, faults, friction
+        self.nq, self.nv, self.p = robot.nq, robot.nv, surface.p
+        self.integrator, self.impedance, self.impratio = integrator, impedance, impratio
+        self.model = self._build(dt, armature)
+        self.data = mj.MjData(self.model)
+        self._tau = np.zeros(self.nv)
+        self._map_joints()
+        self._calibrate()
+
+    # ------------------------------------------------------------------ building
+    def _build(self, dt: float, armature: np.ndarray | None) -> Any:
+        mj, robot, s = self.mj, self.robot, self.surface
+        spec = mj.MjSpec.from_string(_bare_urdf(robot.urdf_text()))
+        spec.compiler.boundmass = MIN_MASS
+        spec.compiler.boundinertia = MIN_INERTIA
+        full = robot.full_model
+        for name in robot.locked_joints:  # welded at the locked value
+            joint = spec.joint(name)
+            value = float(robot.locked_configuration[full.idx_qs[full.getJointId(name)]])
+            body = joint.parent
+            axis = np.asarray(joint.axis, dtype=float)
+            if joint.type == mj.mjtJoint.mjJNT_HINGE:
+                q = np.zeros(4)
+                mj.mju_axisAngle2Quat(q, axis, value)
+                out = np.zeros(4)
+                mj.mju_mulQuat(out, np.asarray(body.quat, dtype=float), q)
+                body.quat = out
+            else:
+                R = pin.Quaternion(*np.asarray(body.quat, dtype=float)).toRotationMatrix()
+                body.pos = np.asarray(body.pos, dtype=float) + R @ (axis * value)
+            spec.delete(joint)
+        locked = set(robot.locked_joints)
+        for eq in list(spec.equalities):  # a URDF <mimic> of a locked joint
+            if {eq.name1, eq.name2} & locked:
+                spec.delete(eq)
+        frame = robot.model.frames[robot.frame_id]
+        parent = robot.model.names[frame.parentJoint]
+        tool_body = spec.joint(parent).parent
+        tool = tool_body.add_geom()
+        tool.type = mj.mjtGeom.mjGEOM_SPHERE
+        tool.size = [TOOL_RADIUS, 0.0, 0.0]
+        tool.pos = frame.placement.translation
+        tool.name = "hybridnn_tool"
+        plane = spec.worldbody.add_geom()
+        plane.type = mj.mjtGeom.mjGEOM_PLANE
+        plane.size = [0.0, 0.0, 1.0]
+        plane.name = "hybridnn_surface"
+        # The plane's z axis is -n (out of the solid), shifted by the sphere's radius so
+        # that MuJoCo's penetration is the tool point's depth.
+        plane.pos = s.point + TOOL_RADIUS * s.normal
+        z = -s.normal
+        quat = pin.Quaternion(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), z))
+        plane.quat = [quat.w, quat.x, quat.y, quat.z]
+        mu = self.friction.mu
+        for g in (tool, plane):
+            g.condim = 3 if mu > 0.0 else 1
+            g.friction = [mu, 0.0, 0.0]
+            g.solimp = [self.impedance, self.impedance, 0.001, 0.5, 2.0]
+            g.margin = 0.0
+        for g in spec.geoms:  # only the tool touches the surface
+            if g.name not in ("hybridnn_tool", "hybridnn_surface"):
+                g.contype, g.conaffinity = 0, 0
+        spec.option.timestep = dt
+        spec.option.gravity = robot.gravity
+        spec.option.integrator = {
+            "RK4": mj.mjtIntegrator.mjINT_RK4,
+            "Euler": mj.mjtIntegrator.mjINT_EULER,
+            "implicitfast": mj.mjtIntegrator.mjINT_IMPLICITFAST,
+        }[self.integrator]
+        spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
+        spec.option.impratio = self.impratio
+        model = spec.compile()
+        self._tool_geom = model.geom("hybridnn_tool").id
+        self._plane_geom = model.geom("hybridnn_surface").id
+        self._tool_body = int(model.geom_bodyid[self._tool_geom])
+        # k_s = K (1 - d) A: the static stiffness of the contact is K (module docstring);
+        # b_s: a light normal damping (zeta = CONTACT_DAMPING on the inertia 1 / A), which is
+        # also what lets MuJoCo's friction rows brake a slip (their reference is -B v).
+        A = float(model.body_invweight0[self._tool_body, 0])
+        k_s = s.stiffness * (1.0 - self.impedance) * A
+        c = 2.0 * CONTACT_DAMPING * np.sqrt(s.stiffness / A)
+        b_s = c * (1.0 - self.impedance) * A
+        for g in (self._tool_geom, self._plane_geom):
+            model.geom_solref[g] = [-k_s, -b_s]
+        self._dof_settings(model, armature)
+        return model
+
+    def _dof_settings(self, model: Any, armature: np.ndarray | None) -> None:
+        f = self.friction
+        model.dof_damping[:] = 0.0 if f.joint_damping is None else np.asarray(f.joint_damping)
+        model.dof_frictionloss[:] = 0.0 if f.joint_coulomb is None else np.asarray(f.joint_coulomb)
+        model.dof_armature[:] = 0.0 if armature is None else np.asarray(armature)
+
+    def _map_joints(self) -> None:
+        """Pinocchio's configuration and velocity layout against MuJoCo's, joint by joint."""
+        mj, pm = self.mj, self.robot.model
+        self._joints: list[tuple[int, int, int, int]] = []  # (pin idx_q, nq, mj qpos, mj dof)
+        for j in range(1, pm.njoints):
+            mjj = self.model.joint(pm.names[j])
+            kinds = (int(mj.mjtJoint.mjJNT_HINGE), int(mj.mjtJoint.mjJNT_SLIDE))
+            if int(self.model.jnt_type[mjj.id]) not in kinds:
+                raise ConfigurationError(f"joint {pm.names[j]!r}: only 1-dof joints in MuJoCo")
+            self._joints.append(
+                (
+                    pm.idx_qs[j],
+                    pm.nqs[j],
+                    int(self.model.jnt_qposadr[mjj.id]),
+                    int(self.model.jnt_dofadr[mjj.id]),
+                )
+            )
+        self._dofs = np.array([d for *_, d in self._joints])
+        if self.model.nv != self.nv:
+            raise ConfigurationError(f"MuJoCo has {self.model.nv} dofs, Pinocchio {self.nv}")
+
+    # ------------------------------------------------------------------ state
+    def _set(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
+        d = self.data
+        for iq, nq, adr, _ in self._joints:
+            d.qpos[adr] = q[iq] if nq == 1 else np.arctan2(q[iq + 1], q[iq])
+        d.qvel[self._dofs] = v
+        d.qfrc_applied[self._dofs] = tau
+
+    def _get(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.data
+        q = np.empty(self.nq)
+        for iq, nq, adr, _ in self._joints:
+            if nq == 1:
+                q[iq] = d.qpos[adr]
+            else:
+                q[iq], q[iq + 1] = np.cos(d.qpos[adr]), np.sin(d.qpos[adr])
+        return q, d.qvel[self._dofs].copy()
+
+    def _contact_wrench(self) -> np.ndarray:
+        """The wrench the tool exerts on the surface, from MuJoCo's contacts ``(6,)``."""
+        mj, m, d = self.mj, self.model, self.data
+        w = np.zeros(6)
+        f6 = np.zeros(6)
+        pair = {self._tool_geom, self._plane_geom}
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if {int(c.geom1), int(c.geom2)} != pair:
+                continue
+            mj.mj_contactForce(m, d, i, f6)
+            frame = np.asarray(c.frame, dtype=float).reshape(3, 3)
+            world = frame.T @ f6[:3]  # on geom2 from geom1, the normal from 1 to 2
+            w[:3] += world if int(c.geom1) == self._tool_geom else -world
+        if w[:3] @ self.surface.normal < 0.0:
+            w[:3] = -w[:3]
+        return w
+
+    # ------------------------------------------------------------------ the interface
+    def contact(self, q: np.ndarray, t: float, v: np.ndarray | None = None) -> Contact:
+        """MuJoCo's contact force at ``(q, v)`` under the last torque (one ``mj_forward``)."""
+        self._set(q, np.zeros(self.nv) if v is None else v, self._tau)
+        self.mj.mj_forward(self.model, self.data)
+        w = self._contact_wrench()
+        position = self.data.geom_xpos[self._tool_geom].copy()
+        return Contact(np.array([max(w[:3] @ self.surface.normal, 0.0)]), position, None, w)
+
+    def acceleration(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, contact: Contact
+    ) -> np.ndarray:
+        """``q''`` from MuJoCo's forward dynamics, its contact solver included."""
+        self._set(q, v, tau)
+        self.mj.mj_forward(self.model, self.data)
+        return self.data.qacc[self._dofs].copy()
+
+    def step(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        t: float,
+        dt: float,
+        contact: Contact | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One MuJoCo step of ``dt`` under ``tau`` (its own integrator)."""
+        if dt != self.model.opt.timestep:
+            self.model.opt.timestep = dt
+        self._tau = np.asarray(tau, dtype=float).copy()
+        self._set(q, v, self._tau)
+        self.mj.mj_step(self.model, self.data)
+        return self._get()
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``q (+) dq`` on the arm's configuration manifold (Pinocchio)."""
+        return self.robot.integrate(q, dq)
+
+    def sensor(self) -> Sensor:
+        """The faults' sensor (noise, bias, delay, 6-axis or not), freshly seeded."""
+        return self.faults.sensor(self.surface.normal)
+
+    def describe(self) -> dict[str, Any]:
+        """The arm, the surface and the plant: engine, integrator, the contact's check."""
+        robot = self.robot.spec() if self.robot.source is not None else None
+        return {
+            "robot": robot,
+            "surface": self.surface.to_dict(),
+            "plant": {
+                "engine": "mujoco",
+                "mujoco": self.mj.__version__,
+                "integrator": self.integrator,
+                "impedance": self.impedance,
+                "impratio": self.impratio,
+                "friction": self.friction.mu,
+                "contact_check": self.calibration,
+            },
+        }
+
+    # ------------------------------------------------------------------ calibration
+    def _calibrate(self, depth: float = 2e-3) -> None:
+        """Check the static stiffness: at ``depth`` into the plane, pushed with ``K depth``.
+
+        The plane is moved for the check (not the arm), then put back.
+        """
+        mj, m, d, s = self.mj, self.model, self.data, self.surface
+        q = self.robot.reference_configuration
+        zero = np.zeros(self.nv)
+        self._set(q, zero, zero)
+        mj.mj_forward(m, d)
+        tool = d.geom_xpos[self._tool_geom].copy()
+        saved = m.geom_pos[self._plane_geom].copy()
+        expected = s.stiffness * depth
+        # The plane through the tool point moved back by depth; push with K depth.
+        point = tool - depth * s.normal
+        m.geom_pos[self._plane_geom] = point + TOOL_RADIUS * s.normal
+        J = np.zeros((3, m.nv))
+        mj.mj_jacGeom(m, d, J, None, self._tool_geom)
+        mj.mj_forward(m, d)
+        push = d.qfrc_bias.copy() + J.T @ (expected * s.normal)
+        d.qfrc_applied[:] = push
+        mj.mj_forward(m, d)
+        force = float(self._contact_wrench()[:3] @ s.normal)
+        m.geom_pos[self._plane_geom] = saved
+        d.qfrc_applied[:] = 0.0
+        self.calibration = {
+            "penetration": depth,
+            "force": force,
+            "expected": expected,
+            "relative_error": abs(force - expected) / expected,
+        }

@@ -28,6 +28,7 @@ from hybridnn.model.arms import (
     two_link_planar,
 )
 from hybridnn.model.closed_form import TwoLinkClosedForm
+from hybridnn.model.friction import Friction
 from hybridnn.model.ik import UnreachableStartError
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import PlaneSurface
@@ -36,6 +37,7 @@ from hybridnn.scenarios.build import load_scenario, run_scenario
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
+from hybridnn.simulation.recorder import Recorder
 from hybridnn.simulation.trajectory import Trajectory
 
 __version__ = "0.3.0"
@@ -46,6 +48,7 @@ __all__ = [
     "ControlOutput",
     "Controller",
     "Faults",
+    "Friction",
     "HybridController",
     "HybridNNError",
     "HybridOutput",
@@ -58,6 +61,7 @@ __all__ = [
     "PlaneSurface",
     "Plant",
     "RaibertCraigController",
+    "Recorder",
     "RobotLoadError",
     "RobotModel",
     "RobotTerms",

@@ -113,7 +113,8 @@ def _run(args: argparse.Namespace) -> int:
         load_scenario,
         run_scenario,
     )
-    from hybridnn.studies.reproduce import summary_table, write_run
+    from hybridnn.simulation.recorder import write_run
+    from hybridnn.studies.reproduce import summary_table
 
     scenario = load_scenario(args.scenario, args.set)
     out = output_dir(args.out or Path("out") / Path(args.scenario).stem)

@@ -220,6 +220,12 @@ class ControllerSection:
     force_filter: float | None = key(
         None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'
     )
+    stiffness_estimate: bool = key(
+        False,
+        "estimate the surface stiffness online from the force and the penetration rate "
+        '(beyond the paper, whose Assumption 2 takes it known; "sampled" mode)',
+    )
+    stiffness_tau: float = key(0.5, "forgetting time of that estimate [s]")
     stiffness_scale: float = key(
         1.0,
         "the controller's surface stiffness is the true one "

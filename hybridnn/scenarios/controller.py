@@ -17,6 +17,7 @@ from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, HybridController
 from hybridnn.control.network import Network
 from hybridnn.control.references import Profile, Sinusoid
+from hybridnn.control.stiffness import StiffnessAdaptiveController
 from hybridnn.control.tuning import Loop, check_stability, derive_defaults
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
@@ -168,8 +169,12 @@ def build_controller(
                 **kwargs,
             )
     ns = s["nullspace"]
+    cls = StiffnessAdaptiveController if c["stiffness_estimate"] else HybridController
+    extra: dict[str, Any] = {}
+    if c["stiffness_estimate"]:
+        extra["stiffness_tau"] = positive(c["stiffness_tau"], "stiffness_tau")
     with blame(scenario, "controller", "nullspace", "simulation"):
-        return HybridController(
+        return cls(
             robot.copy(model_arm),
             known_surface,
             force,
@@ -190,6 +195,7 @@ def build_controller(
             soft_start=c["soft_start"],
             wrench_feedforward=c["wrench_feedforward"],
             joint_friction=friction if in_model and friction.has_joint_friction else None,
+            **extra,
         )
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, as_completed
@@ -14,7 +13,7 @@ from hybridnn.exceptions import ConfigurationError
 from hybridnn.files import atomic_write_text, output_dir
 from hybridnn.reports import plots
 from hybridnn.scenarios.paper import CASES, run_case
-from hybridnn.simulation.metrics import compute_metrics
+from hybridnn.simulation.recorder import write_run
 from hybridnn.simulation.trajectory import Trajectory
 from hybridnn.studies.executors import local_pool
 
@@ -48,15 +47,6 @@ SUMMARY_COLUMNS = [
     ("weight_norm_max", "max weight norm", "{:.3g}"),
     ("wall_time", "wall [s]", "{:.2f}"),
 ]
-
-
-def write_run(traj: Trajectory, out_dir: Path, window_start: float | None = None) -> dict[str, Any]:
-    """Write ``trajectory.npz`` and ``metrics.json`` of a run; return the metrics."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    traj.save(out_dir / "trajectory.npz")
-    metrics = compute_metrics(traj, window_start=window_start)
-    atomic_write_text(out_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
-    return metrics
 
 
 def _one_case(name: str, out: str, settings: dict[str, Any], viewer: Any = None) -> dict[str, Any]:

@@ -1,0 +1,116 @@
+"""Beyond the paper: the surface stiffness estimated online (Assumption 2 relaxed).
+
+The paper assumes the stiffness ``K`` known; the controller uses it in ``K+`` (Eq. 9) and
+in the force rate ``F' = K J q'``. With a wrong ``K`` the force loop's gain is off by the
+ratio. :class:`StiffnessEstimator` estimates ``K`` from the measured force and the
+penetration rate: over each control period ``dF = K dx_n`` (``x_n`` the tool's depth
+along the normal, from the kinematics), so an exponentially weighted least-squares fit
+``K = sum(dF dx_n) / sum(dx_n^2)`` with forgetting time ``tau`` follows it. It needs no
+surface position, and keeps its estimate while the tool does not move along the normal
+(``sum(dx_n^2)`` below ``min_excitation``).
+
+:class:`StiffnessAdaptiveController` is the hybrid controller with that estimate fed into
+its ``K`` before every step (sampled mode only: the estimate is a discrete-time state).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from hybridnn._checks import positive
+from hybridnn.control.hybrid import HybridController, HybridOutput
+from hybridnn.control.interface import ControlOutput, Measurement
+
+
+class StiffnessEstimator:
+    """Exponentially weighted least squares of ``dF = K dx_n``, one sample per period.
+
+    Args:
+        k0: The prior estimate [N/m] (the stiffness the controller was given).
+        period: Control period [s].
+        tau: Forgetting time [s].
+        min_excitation: Smallest ``sum(dx_n^2)`` [m^2] that updates the estimate.
+        bounds: The estimate is kept within ``k0 * bounds``.
+    """
+
+    def __init__(
+        self,
+        k0: float,
+        period: float,
+        tau: float = 0.5,
+        min_excitation: float = 1e-10,
+        bounds: tuple[float, float] = (0.1, 10.0),
+    ) -> None:
+        self.k0 = positive(k0, "stiffness")
+        self.forget = math.exp(-positive(period, "period") / positive(tau, "tau"))
+        self.min_excitation = min_excitation
+        self.bounds = (bounds[0] * k0, bounds[1] * k0)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the prior."""
+        self.k = self.k0
+        self._sxx = self._sxf = 0.0
+        self._last: tuple[float, float] | None = None
+
+    def update(self, force: float, depth: float) -> float:
+        """The estimate after a sample of the force [N] and the depth along the normal [m]."""
+        if force > 0.0 and self._last is not None and self._last[0] > 0.0:
+            dF, dx = force - self._last[0], depth - self._last[1]
+            self._sxx = self.forget * self._sxx + dx * dx
+            self._sxf = self.forget * self._sxf + dx * dF
+            if self._sxx > self.min_excitation:
+                self.k = min(max(self._sxf / self._sxx, self.bounds[0]), self.bounds[1])
+        self._last = (force, depth)
+        return self.k
+
+
+class StiffnessAdaptiveController(HybridController):
+    """The hybrid controller with the surface stiffness estimated online.
+
+    Takes :class:`HybridController`'s arguments, plus ``stiffness_tau`` (the estimator's
+    forgetting time [s]).
+    """
+
+    def __init__(self, *args: Any, stiffness_tau: float = 0.5, **kwargs: Any) -> None:
+        """Set up the controller and the estimator (prior: the surface's stiffness)."""
+        super().__init__(*args, **kwargs)
+        self.sampled_only = True
+        self.estimator = StiffnessEstimator(self.surface.stiffness, self.period, stiffness_tau)
+        self._K0, self._K_plus0 = self.K.copy(), self.K_plus.copy()
+
+    def reset_state(self) -> None:
+        """The network, the filter, the start, and the estimate back to the prior."""
+        super().reset_state()
+        self.estimator.reset()
+        self.K, self.K_plus = self._K0.copy(), self._K_plus0.copy()
+
+    def step(self, measurement: Measurement) -> ControlOutput:
+        """Update the stiffness from this sample, then the hybrid controller's step."""
+        depth = self.surface.penetration(self.robot.kinematics(measurement.q)[0])
+        k = self.estimator.update(float(measurement.force[0]), depth)
+        ratio = k / self.estimator.k0
+        self.K = ratio * self._K0
+        self.K_plus = self._K_plus0 / ratio  # K+ = K^T (K K^T)^-1 scales as 1 / k
+        return super().step(measurement)
+
+    def evaluate(self, measurement: Measurement) -> StiffnessOutput:
+        """The hybrid controller's output, with the current estimate among its diagnostics."""
+        out = super().evaluate(measurement)
+        values = {f.name: getattr(out, f.name) for f in fields(out)}
+        return StiffnessOutput(**values, stiffness=self.estimator.k)
+
+
+@dataclass(slots=True, kw_only=True)
+class StiffnessOutput(HybridOutput):
+    """:class:`HybridOutput` and the stiffness estimate [N/m]."""
+
+    stiffness: float = 0.0
+
+    def diagnostics(self) -> dict[str, float | np.ndarray]:
+        """The hybrid controller's, and ``stiffness``."""
+        return {**HybridOutput.diagnostics(self), "stiffness": self.stiffness}

@@ -120,6 +120,12 @@ def _run(args: argparse.Namespace) -> int:
     out = output_dir(args.out or Path("out") / Path(args.scenario).stem)
     check_duration(scenario, args.duration, "--duration")
     built = build_scenario(scenario)
+    check = built.plant.describe().get("plant", {}).get("contact_check")
+    if check:  # the MuJoCo contact's static stiffness, measured at the start
+        print(
+            f"contact check: {check['force']:.4f} N at {1e3 * check['penetration']:.4f} mm "
+            f"(stiffness x penetration: {check['expected']:.4f} N)"
+        )
     viewer = _live_viewer(args) if args.view else None
     try:
         callback = None

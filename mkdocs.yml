@@ -14,6 +14,7 @@ nav:
   - Any arm: any-arm.md
   - Defaults and the stability check: defaults.md
   - Friction, the 6-axis sensor and MuJoCo: plants.md
+  - Several force directions: force-directions.md
   - Scenario keys: scenario-keys.md
   - Faults, robust learning and sweeps: faults-and-sweeps.md
   - Side by side with the classic controllers: comparison.md

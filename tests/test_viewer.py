@@ -9,6 +9,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -114,8 +115,15 @@ def test_html_replay_renders_in_chromium(short_run, tmp_path) -> None:
     assert abs(ys_early - ys_late) > 5  # the tip slid up the wall: the masses moved on screen
 
 
-def _cdp_screenshot(url: str, out: Path, wait: float = 6.0) -> np.ndarray:
-    """Open ``url`` in headless Chromium, wait in real time, screenshot over DevTools."""
+def _cdp_screenshot(
+    url: str, out: Path, wait: float = 6.0, drawn: Any = None, attempts: int = 5
+) -> np.ndarray:
+    """Open ``url`` in headless Chromium, wait in real time, screenshot over DevTools.
+
+    With ``drawn`` (image -> bool), a screenshot in which the scene is not drawn yet (a
+    loaded machine delivers meshcat's messages late) is retaken, 2 s apart, up to
+    ``attempts`` times; the last one is returned either way.
+    """
     import asyncio
     import base64
     import json
@@ -162,7 +170,11 @@ def _cdp_screenshot(url: str, out: Path, wait: float = 6.0) -> np.ndarray:
                         ws.close()
                         return msg["result"]["data"]
 
-            out.write_bytes(base64.b64decode(asyncio.run(shoot())))
+            for _ in range(attempts):
+                out.write_bytes(base64.b64decode(asyncio.run(shoot())))
+                if drawn is None or drawn(imread(out)[:, :, :3]):
+                    break
+                time.sleep(2.0)
         finally:
             proc.kill()
             proc.wait()
@@ -190,7 +202,7 @@ def test_live_view_renders_in_chromium(short_run, tmp_path) -> None:
             if line.startswith("replayed"):  # the scene is loaded and drawn once
                 break
         assert url is not None and url.startswith("http://127.0.0.1:")
-        img = _cdp_screenshot(url, tmp_path / "live.png")
+        img = _cdp_screenshot(url, tmp_path / "live.png", drawn=lambda im: _orange(im).sum() > 200)
     finally:
         proc.terminate()
         proc.wait(timeout=20)

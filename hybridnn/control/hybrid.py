@@ -39,7 +39,7 @@ from hybridnn.exceptions import ConfigurationError, ShapeError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import orientation_error, rotation_matrix
-from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.surface import Planes, PlaneSurface
 from hybridnn.model.terms import DynamicsModel
 
 Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
@@ -95,7 +95,7 @@ class HybridController(Controller):
     def __init__(
         self,
         robot: RobotModel,
-        surface: PlaneSurface,
+        surface: PlaneSurface | Planes,
         force_ref: Profile,
         motion_ref: Profile,
         *,
@@ -209,7 +209,7 @@ class HybridController(Controller):
         p = surface.p
         self.K = surface.K(robot.task)
         self.K_plus, self.K_minus = force_projectors(self.K)
-        self.force_direction = surface.task_normal(robot.task)
+        self.force_directions = surface.task_normals(robot.task)  # (p, m)
         self.orientation: np.ndarray | None = (
             rotation_matrix(orientation, "a pose task's desired orientation")
             if robot.task == "pose"
@@ -331,7 +331,7 @@ class HybridController(Controller):
 
         # Eq. (25)-(26) and their derivatives; F' = K J q' while in contact (Assumption 2).
         fd = self.force_ref(t)
-        F_dot = self.K @ xdot if F[0] > 0.0 else np.zeros_like(F)
+        F_dot = np.where(F > 0.0, self.K @ xdot, 0.0)  # each direction in contact
         vf = fd.rate - lam * (F - fd.value)
         vf_dot = fd.accel - lam * (F_dot - fd.rate)
         xd = self.motion_ref(t)
@@ -378,7 +378,7 @@ class HybridController(Controller):
         if w is not None and self.wrench_feedforward:  # normal force and friction drag
             tau_e = J.T @ w[: robot.m]
         else:
-            tau_e = J.T @ (self.force_direction * F[0])  # Eq. (2)
+            tau_e = J.T @ (self.force_directions.T @ F)  # Eq. (2): Fbar = sum n_i F_i
         tau = tau_e + h_hat - self.Kd @ r  # Eq. (28)
         tau, saturated = self.limits.apply(tau)
         if saturated:

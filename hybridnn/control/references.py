@@ -261,3 +261,33 @@ class Circle:
             R * dphi * tangent,
             R * ddphi * tangent - R * dphi**2 * radial,
         )
+
+
+class ForceProfiles:
+    """One :class:`Sinusoid` per force direction, stacked: values ``(p,)`` [N].
+
+    Args:
+        profiles: The profile of each direction, in the contact's plane order.
+    """
+
+    def __init__(self, profiles: list[Sinusoid] | tuple[Sinusoid, ...]) -> None:
+        self.profiles = tuple(profiles)
+
+    @property
+    def minimum(self) -> float:
+        """The smallest value any direction takes."""
+        return min(p.minimum for p in self.profiles)
+
+    @property
+    def maximum(self) -> float:
+        """The largest value any direction takes."""
+        return max(p.maximum for p in self.profiles)
+
+    def __call__(self, t: float) -> Reference:
+        """Values, rates and accelerations of every direction at ``t`` [s]."""
+        refs = [p(t) for p in self.profiles]
+        return Reference(
+            np.concatenate([r.value for r in refs]),
+            np.concatenate([r.rate for r in refs]),
+            np.concatenate([r.accel for r in refs]),
+        )

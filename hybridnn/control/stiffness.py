@@ -24,6 +24,7 @@ import numpy as np
 from hybridnn._checks import positive
 from hybridnn.control.hybrid import HybridController, HybridOutput
 from hybridnn.control.interface import ControlOutput, Measurement
+from hybridnn.exceptions import ConfigurationError
 
 
 class StiffnessEstimator:
@@ -79,6 +80,10 @@ class StiffnessAdaptiveController(HybridController):
     def __init__(self, *args: Any, stiffness_tau: float = 0.5, **kwargs: Any) -> None:
         """Set up the controller and the estimator (prior: the surface's stiffness)."""
         super().__init__(*args, **kwargs)
+        if self.p != 1:
+            raise ConfigurationError(
+                "the stiffness estimate is for one force direction", param="stiffness_estimate"
+            )
         self.sampled_only = True
         self.estimator = StiffnessEstimator(self.surface.stiffness, self.period, stiffness_tau)
         self._K0, self._K_plus0 = self.K.copy(), self.K_plus.copy()
@@ -91,7 +96,7 @@ class StiffnessAdaptiveController(HybridController):
 
     def step(self, measurement: Measurement) -> ControlOutput:
         """Update the stiffness from this sample, then the hybrid controller's step."""
-        depth = self.surface.penetration(self.robot.kinematics(measurement.q)[0])
+        depth = self.surface.planes[0].penetration(self.robot.kinematics(measurement.q)[0])
         k = self.estimator.update(float(measurement.force[0]), depth)
         ratio = k / self.estimator.k0
         self.K = ratio * self._K0

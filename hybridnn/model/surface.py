@@ -88,7 +88,8 @@ class PlaneSurface:
         if task == "planar":
             if abs(self.normal[2]) > 1e-9:
                 raise ConfigurationError(
-                    f"a planar task needs a normal in the x-y plane, got {self.normal.tolist()}"
+                    f"a planar task needs a normal in the x-y plane, got {self.normal.tolist()}",
+                    param="normal",
                 )
             return self.normal[:2].copy()
         out = np.zeros(m)
@@ -98,6 +99,25 @@ class PlaneSurface:
     def K(self, task: str) -> np.ndarray:
         """The paper's ``K`` (Eq. 6): ``(1, m)``, so that ``F = K (x - x_e)`` in contact."""
         return self.stiffness * self.task_normal(task)[None, :]
+
+    # The vectorised view every surface has (one row per force direction, p = 1 here).
+    @property
+    def planes(self) -> tuple[PlaneSurface, ...]:
+        """The planes of the contact: this one."""
+        return (self,)
+
+    def forces(self, position: np.ndarray) -> np.ndarray:
+        """Contact force along each direction ``(p,)`` [N]."""
+        return np.array([self.force(position)])
+
+    def task_normals(self, task: str) -> np.ndarray:
+        """The normals in task coordinates ``(p, m)``."""
+        return self.task_normal(task)[None, :]
+
+    @property
+    def normals(self) -> np.ndarray:
+        """The world normals ``(p, 3)``."""
+        return self.normal[None, :]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able description."""
@@ -112,3 +132,96 @@ class PlaneSurface:
     def from_dict(cls, d: dict[str, Any]) -> PlaneSurface:
         """Inverse of :meth:`to_dict`."""
         return cls(d["point"], d["normal"], d["stiffness"])
+
+
+#: Normals whose smallest singular value is below this are refused as dependent.
+MIN_NORMAL_SPREAD = 0.1
+
+
+class Planes:
+    """A contact of several compliant planes (a corner, a groove), each unilateral on its own.
+
+    The force along plane ``i`` is ``k_i max(n_i . (p - point_i), 0)`` (Eq. 5 per row), so
+    ``K`` (Eq. 6) is ``(p, m)`` with rows ``k_i n_i^T``: the paper's ``F = K (x - x_e)`` for
+    ``p`` force directions. A plane the tool leaves has no force while the others hold.
+
+    Args:
+        planes: Two or three planes (one is a :class:`PlaneSurface`).
+
+    Raises:
+        ConfigurationError: for more than three planes or normals that are (almost)
+            dependent (their smallest singular value below :data:`MIN_NORMAL_SPREAD`).
+    """
+
+    def __init__(self, planes: list[PlaneSurface] | tuple[PlaneSurface, ...]) -> None:
+        planes = tuple(planes)
+        if not 1 <= len(planes) <= 3:
+            raise ConfigurationError(
+                f"a contact has 1 to 3 planes (force directions), got {len(planes)}",
+                param="normal",
+            )
+        N = np.array([pl.normal for pl in planes])
+        spread = float(np.linalg.svd(N, compute_uv=False)[-1])
+        if spread < MIN_NORMAL_SPREAD:
+            raise ConfigurationError(
+                f"the planes' normals {N.round(3).tolist()} are almost dependent (smallest "
+                f"singular value {spread:.3g} < {MIN_NORMAL_SPREAD:g}): their forces cannot be "
+                "told apart; use fewer planes or normals further apart",
+                param="normal",
+            )
+        self._planes = planes
+        self.p = len(planes)
+
+    @property
+    def planes(self) -> tuple[PlaneSurface, ...]:
+        """The planes."""
+        return self._planes
+
+    @property
+    def normals(self) -> np.ndarray:
+        """The world normals ``(p, 3)``."""
+        return np.array([pl.normal for pl in self._planes])
+
+    @property
+    def stiffness(self) -> float:
+        """The stiffest plane's stiffness [N/m] (for the checks that take one)."""
+        return max(pl.stiffness for pl in self._planes)
+
+    def forces(self, position: np.ndarray) -> np.ndarray:
+        """Contact force along each plane's normal ``(p,)`` [N]."""
+        return np.array([pl.force(position) for pl in self._planes])
+
+    def task_normals(self, task: str) -> np.ndarray:
+        """The normals in task coordinates ``(p, m)``."""
+        return np.array([pl.task_normal(task) for pl in self._planes])
+
+    def K(self, task: str) -> np.ndarray:
+        """``K`` (Eq. 6): ``(p, m)``, rows ``k_i n_i^T``."""
+        return np.array([pl.K(task)[0] for pl in self._planes])
+
+    def project(self, point: np.ndarray) -> np.ndarray:
+        """The point where every plane holds that is nearest to ``point`` (their meet)."""
+        N = self.normals
+        b = np.array([pl.normal @ pl.point for pl in self._planes])
+        return point - N.T @ np.linalg.solve(N @ N.T, N @ point - b)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able description."""
+        return {"type": "planes", "planes": [pl.to_dict() for pl in self._planes]}
+
+
+#: A contact: one plane, or several.
+Surface = PlaneSurface | Planes
+
+
+def surface_from_dict(d: dict[str, Any]) -> PlaneSurface | Planes:
+    """A surface from its :meth:`to_dict` (a plane or several)."""
+    if d.get("type") == "planes":
+        return Planes([PlaneSurface.from_dict(x) for x in d["planes"]])
+    return PlaneSurface.from_dict(d)
+
+
+def tangent_projector(surface: PlaneSurface | Planes) -> np.ndarray:
+    """``(3, 3)`` projector onto the directions free of force (the planes' meet)."""
+    N = surface.normals
+    return np.eye(3) - N.T @ np.linalg.solve(N @ N.T, N)

@@ -62,12 +62,22 @@ def _log_error(ax: plt.Axes, t: np.ndarray, err: np.ndarray, label: str, **kw: o
 def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     """Measured and desired force, and the force error on a log scale."""
     fig, (a, b) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-    a.plot(traj.t, traj.force[:, 0], label="F (measured)", lw=1.6)
-    a.plot(traj.t, traj.force_desired[:, 0], "--", label="$F_d$ (desired)", lw=1.4)
+    p = traj.force.shape[1]
+    for i in range(p):  # one pair of curves per force direction (plane)
+        tag = f"$_{i + 1}$" if p > 1 else ""
+        a.plot(traj.t, traj.force[:, i], label=f"F{tag} (measured)", lw=1.6, color=f"C{2 * i}")
+        a.plot(
+            traj.t,
+            traj.force_desired[:, i],
+            "--",
+            label=f"$F_d${tag} (desired)",
+            lw=1.4,
+            color=f"C{2 * i + 1}",
+        )
     a.set_ylabel("force [N]")
     a.legend(loc="best")
     a.grid(True, alpha=0.4)
-    values = np.r_[traj.force[:, 0], traj.force_desired[:, 0]]
+    values = np.r_[traj.force.ravel(), traj.force_desired.ravel()]
     lo, hi = np.percentile(values, [1, 99]) if values.size else (0.0, 1.0)
     pad = max(2.0, 0.15 * (hi - lo))
     a.set_ylim(min(lo, 0) - pad, hi + pad)

@@ -115,6 +115,8 @@ class RunScene:
         self.visual = visual_model(self.robot)
         self.visual_data = self.visual.createData()
         self.data = self.robot.model.createData()
+        if surface.get("type") == "planes":  # drawn: the first plane, the total force
+            surface = surface["planes"][0]
         self.point = np.asarray(surface["point"], dtype=float)
         self.normal = np.asarray(surface["normal"], dtype=float)
         self.planar = self.robot.task == "planar"

@@ -19,13 +19,12 @@ import numpy as np
 
 from hybridnn._checks import positive, vector
 from hybridnn.control.hybrid import HybridController
-from hybridnn.control.references import Sinusoid
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.arms import robots_dir
 from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import tool_axis_rotation
-from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.surface import Surface
 from hybridnn.scenarios.controller import (
     build_controller,
     check_scenario_stability,
@@ -48,6 +47,7 @@ from hybridnn.scenarios.schema import (
     schema_markdown,
     section_kwargs,
 )
+from hybridnn.scenarios.surfaces import mean_normal, scenario_force, scenario_surface
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import Plant
@@ -120,13 +120,17 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
     effort_limits = urdf_effort_limits(robot)
     if effort_limits is not None:  # a run that commands more is never "ok"
         limits = dataclasses.replace(limits, effort=tuple(effort_limits.tolist()))
+    surface = scenario_surface(scenario)
     with blame(scenario, "surface"):
-        surface = PlaneSurface(
-            s["surface"]["point"], s["surface"]["normal"], s["surface"]["stiffness"]
-        )
         nx = 2 if robot.task == "planar" else 3
-        if robot.task == "planar":
-            surface.task_normal("planar")  # refuses a normal out of the x-y plane
+        for plane in surface.planes:
+            plane.task_normal(robot.task)  # a planar task refuses a normal out of the x-y plane
+        if surface.p > robot.m:
+            raise ConfigurationError(
+                f"{surface.p} force directions on a {robot.task!r} task of {robot.m} rows: "
+                "at most one plane per task row",
+                param="normal",
+            )
     with blame(scenario, "faults"):
         positive(s["faults"]["start_offset"], "start_offset", allow_zero=True)
         faults = Faults(**section_kwargs(scenario, "faults", exclude=("start_offset",)))
@@ -134,17 +138,17 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
         q0, start, Rd = _start(scenario, robot, surface, nx)
     with blame(scenario, "motion"):
         motion = motion_profile(s["motion"], start, surface, nx)
+    force = scenario_force(scenario, surface.p)
     with blame(scenario, "force"):
-        force = Sinusoid(**section_kwargs(scenario, "force"))
         if force.minimum < 0.0:  # a push-only contact cannot pull
             raise ConfigurationError(
                 f"Fd = desired + amplitude sin(omega t + phase) goes down to "
                 f"{force.minimum:g} N; a push-only contact needs Fd >= 0 throughout "
                 "(desired >= |amplitude|)",
-                param="amplitude" if force.amplitude else "mean",
+                param="amplitude" if scenario["force"]["amplitude"] else "mean",
             )
     with blame(scenario, "robot"):
-        _check_start_on_surface(scenario, robot, surface, q0, force.mean + abs(force.amplitude))
+        _check_start_on_surface(scenario, robot, surface, q0, force.maximum)
     friction = scenario_friction(scenario, robot, surface, q0, force.maximum)
     armature = scenario_armature(scenario, robot)
     ctrl = build_controller(
@@ -162,13 +166,14 @@ MAX_START_GAP = 0.01
 
 
 def _check_start_on_surface(
-    scenario: Scenario, robot: RobotModel, surface: PlaneSurface, q0: np.ndarray, f_max: float
+    scenario: Scenario, robot: RobotModel, surface: Surface, q0: np.ndarray, f_max: float
 ) -> None:
     """Refuse a given ``q0`` whose tool is far off the surface or pressed deep into it."""
     if scenario["robot"]["q0"] is None:
         return
-    depth = surface.penetration(robot.kinematics(q0)[0])
-    deepest = 10.0 * f_max / surface.stiffness + 1e-3
+    position = robot.kinematics(q0)[0]
+    depth = min(pl.penetration(position) for pl in surface.planes)  # the least pressed plane
+    deepest = 10.0 * f_max / min(pl.stiffness for pl in surface.planes) + 1e-3
     if -MAX_START_GAP <= depth <= deepest:
         return
     where = f"{100 * -depth:.3g} cm off" if depth < 0 else f"{1e3 * depth:.3g} mm into"
@@ -192,7 +197,7 @@ _LOOP_KEYS = ("dt", "mode", "control_period", "plant")
 
 
 def _start(
-    scenario: Scenario, robot: RobotModel, surface: PlaneSurface, nx: int
+    scenario: Scenario, robot: RobotModel, surface: Surface, nx: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The start configuration, the path's start point and the desired tool rotation."""
     s = scenario.sections
@@ -202,14 +207,15 @@ def _start(
         start = surface.project(np.asarray(m["start"] + [0.0] * (3 - len(m["start"])), float))
     else:
         start = surface.project(ref_pos)
-    Rd = tool_axis_rotation(surface.normal, ref_rot[:, 0]) if robot.task == "pose" else None
+    axis = mean_normal(surface)  # the tool's axis and approach: the normals' mean
+    Rd = tool_axis_rotation(axis, ref_rot[:, 0]) if robot.task == "pose" else None
     if s["robot"]["q0"] is not None:
         q0 = vector(s["robot"]["q0"], robot.nq, "q0")
         if Rd is not None:
-            Rd = tool_axis_rotation(surface.normal, robot.kinematics(q0)[1][:, 0])
+            Rd = tool_axis_rotation(axis, robot.kinematics(q0)[1][:, 0])
     else:
         seed = s["robot"]["ik_seed"]
-        tool = start - s["faults"]["start_offset"] * surface.normal  # on the arm's side
+        tool = start - s["faults"]["start_offset"] * axis  # on the arm's side
         q0 = solve_start(robot, tool if nx == 3 else tool[:2], Rd, seed_configuration=seed).q
     return q0, start, Rd
 

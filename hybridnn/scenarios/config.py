@@ -31,7 +31,7 @@ from hybridnn.simulation.mujoco_plant import INTEGRATORS, MujocoPlant
 #: The plants a scenario can run on.
 PLANTS = ("pinocchio", "mujoco")
 #: The surface types a scenario can name.
-SURFACES = ("plane",)
+SURFACES = ("plane", "planes")
 #: How the network's output is scaled: the paper's, or by the nominal inertia ``M(q0)``.
 OUTPUT_SCALES = ("none", "inertia")
 #: How the network's inputs are scaled: the force entries by 1 / max Fd, or not at all.
@@ -104,10 +104,16 @@ class RobotSection:
 class SurfaceSection:
     """``[surface]``: the compliant plane (Eq. 5)."""
 
-    type: str = key("plane", "surface type", choices=SURFACES)
-    point: list[float] = key(REQUIRED, "a point of the undeformed surface [m]")
-    normal: list[float] = key(REQUIRED, "direction the tool pushes into the surface (normalised)")
-    stiffness: float = key(REQUIRED, "surface stiffness [N/m]")
+    type: str = key("plane", '"plane", or "planes" (lists: one per plane)', choices=SURFACES)
+    point: list[float] | list[list[float]] = key(
+        REQUIRED, "a point of the undeformed surface [m] (planes: one per plane, or one for all)"
+    )
+    normal: list[float] | list[list[float]] = key(
+        REQUIRED, "direction the tool pushes into the surface (planes: one per plane)"
+    )
+    stiffness: float | list[float] = key(
+        REQUIRED, "surface stiffness [N/m] (planes: one per plane, or one for all)"
+    )
     friction: float = key(0.0, "Coulomb friction coefficient mu of the surface (0: the paper's)")
     slip_speed: float | None = key(
         None,
@@ -120,14 +126,19 @@ class SurfaceSection:
 class ForceSection:
     """``[force]``: the desired force profile."""
 
-    desired: float = key(REQUIRED, "mean desired force [N]", param="mean")
-    amplitude: float = key(
-        default_of(Sinusoid, "amplitude"), "Fd = desired + amplitude sin(omega t + phase) [N]"
+    desired: float | list[float] = key(
+        REQUIRED, "mean desired force [N] (several planes: one per plane)", param="mean"
     )
-    omega: float = key(
+    amplitude: float | list[float] = key(
+        default_of(Sinusoid, "amplitude"),
+        "Fd = desired + amplitude sin(omega t + phase) [N] (a number, or one per plane)",
+    )
+    omega: float | list[float] = key(
         default_of(Sinusoid, "omega"), "angular frequency of the force profile [rad/s]"
     )
-    phase: float = key(default_of(Sinusoid, "phase"), "phase of the force profile [rad]")
+    phase: float | list[float] = key(
+        default_of(Sinusoid, "phase"), "phase of the force profile [rad]"
+    )
 
 
 @dataclass(kw_only=True)

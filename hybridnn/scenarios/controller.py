@@ -16,14 +16,14 @@ from hybridnn._checks import gain_matrix, positive
 from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, HybridController
 from hybridnn.control.network import Network
-from hybridnn.control.references import Profile, Sinusoid
+from hybridnn.control.references import ForceProfiles, Profile, Sinusoid
 from hybridnn.control.stiffness import StiffnessAdaptiveController
 from hybridnn.control.tuning import Loop, check_stability, derive_defaults
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
 from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.surface import Planes, PlaneSurface, Surface
 from hybridnn.scenarios.schema import SCHEMA, Scenario, blame, section_kwargs
 
 #: Nominal models shipped with the library (``[controller] nominal_urdf``).
@@ -85,8 +85,8 @@ def _limit(value: Any, urdf: np.ndarray | None, key: str) -> Any:
 def build_controller(
     scenario: Scenario,
     robot: RobotModel,
-    surface: PlaneSurface,
-    force: Sinusoid,
+    surface: Surface,
+    force: Sinusoid | ForceProfiles,
     motion: Profile,
     q0: np.ndarray,
     orientation: np.ndarray | None,
@@ -144,9 +144,11 @@ def build_controller(
                     param="torque_rate_limit",
                 )
             rate_limit = None  # the default envelope: a continuous run has no period to limit
-        known_surface = PlaneSurface(
-            surface.point, surface.normal, surface.stiffness * c["stiffness_scale"]
-        )
+        scaled = [  # the controller's surface: the stiffness times stiffness_scale
+            PlaneSurface(pl.point, pl.normal, pl.stiffness * c["stiffness_scale"])
+            for pl in surface.planes
+        ]
+        known_surface: Surface = scaled[0] if isinstance(surface, PlaneSurface) else Planes(scaled)
     network = None
     if c["compensator"] in USES_NETWORK:
         net = s["network"]
@@ -203,7 +205,7 @@ def check_scenario_stability(
     scenario: Scenario,
     ctrl: HybridController,
     robot: RobotModel,
-    surface: PlaneSurface,
+    surface: Surface,
     q0: np.ndarray,
 ) -> None:
     """Refuse a scenario whose gains and steps cannot give a stable loop (before simulating).
@@ -215,23 +217,27 @@ def check_scenario_stability(
     rest = np.zeros(robot.nv)
     M0 = robot.terms(q0, rest).M
     J = robot.task_kinematics(q0, rest)[0]
-    n = surface.task_normal(robot.task)
     net = ctrl.network
-    loop = Loop(
-        M0=M0,
-        kd=ctrl.Kd,
-        lam=ctrl.lam,
-        period=ctrl.period if sim["mode"] == "sampled" else None,
-        dt=float(sim["dt"]),
-        normal_row=n @ J,
-        stiffness=surface.stiffness,
-        fw=None if net is None else float(np.linalg.eigvalsh(net.Fw)[-1]),
-        hidden=5 if net is None else net.hidden,
-        output_gain=None if net is None else net.output_gain,
-        joint_names=tuple(robot.joint_names),
-    )
+    fw = None if net is None else float(np.linalg.eigvalsh(net.Fw)[-1])
+    loops = [  # one per plane: its normal's contact mode, its stiffness
+        Loop(
+            M0=M0,
+            kd=ctrl.Kd,
+            lam=ctrl.lam,
+            period=ctrl.period if sim["mode"] == "sampled" else None,
+            dt=float(sim["dt"]),
+            normal_row=pl.task_normal(robot.task) @ J,
+            stiffness=pl.stiffness,
+            fw=fw,
+            hidden=5 if net is None else net.hidden,
+            output_gain=None if net is None else net.output_gain,
+            joint_names=tuple(robot.joint_names),
+        )
+        for pl in surface.planes
+    ]
     with blame(scenario, "controller", "network", "surface", "simulation"):
-        check_stability(loop)
+        for loop in loops:
+            check_stability(loop)
     with blame(scenario, "controller"):
         _check_first_step(ctrl, robot, surface, q0)
 
@@ -244,7 +250,7 @@ MAX_LIMITED_STEPS = 10
 
 
 def _check_first_step(
-    ctrl: HybridController, robot: RobotModel, surface: PlaneSurface, q0: np.ndarray
+    ctrl: HybridController, robot: RobotModel, surface: Surface, q0: np.ndarray
 ) -> None:
     """Refuse a start whose first torque steps further than the rate limit can follow.
 
@@ -254,7 +260,7 @@ def _check_first_step(
     rate = ctrl.torque_rate_limit
     if rate is None or ctrl.soft_start > 0.0:
         return
-    m = ctrl.measurement(0.0, q0, np.zeros(robot.nv), [surface.force(robot.kinematics(q0)[0])])
+    m = ctrl.measurement(0.0, q0, np.zeros(robot.nv), surface.forces(robot.kinematics(q0)[0]))
     tau = ctrl.evaluate(m).tau
     ctrl.soft_start = 1.0  # evaluated at its start: s = 0, the holding command
     try:

@@ -23,9 +23,11 @@ from hybridnn.control.references import (
 )
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.rotations import tool_axis_rotation
-from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.surface import Planes, PlaneSurface, tangent_projector
 
-Builder = Callable[[dict[str, Any], np.ndarray, PlaneSurface], Profile]
+#: A contact: one plane or several.
+Surface = PlaneSurface | Planes
+Builder = Callable[[dict[str, Any], np.ndarray, Surface], Profile]
 
 
 @dataclass(frozen=True)
@@ -45,32 +47,35 @@ def _xyz(v: list[float]) -> np.ndarray:
     return np.asarray(v + [0.0] * (3 - len(v)), dtype=float)
 
 
-def _tangent(v: list[float], surface: PlaneSurface) -> np.ndarray:
-    """``v`` projected on the surface's plane, unit length."""
-    n = surface.normal
-    a = _xyz(v)
-    a = a - (a @ n) * n
+def _tangent(v: list[float], surface: Surface) -> np.ndarray:
+    """``v`` projected on the directions free of force (the plane, or the planes' edge)."""
+    a = tangent_projector(surface) @ _xyz(v)
     if np.linalg.norm(a) < 1e-12:
-        raise ConfigurationError(f"direction {v} is along the surface normal", param="direction")
+        raise ConfigurationError(
+            f"direction {v} has no part along the surface (it is along the normal(s))",
+            param="direction",
+        )
     return a / np.linalg.norm(a)
 
 
-def _axes(surface: PlaneSurface, hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    R = tool_axis_rotation(surface.normal, hint)
+def _axes(surface: Surface, hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if surface.p != 1:
+        raise ConfigurationError("a circle needs one plane (two free directions)", param="type")
+    R = tool_axis_rotation(surface.normals[0], hint)
     return R[:, 0], R[:, 1]
 
 
-def _hold(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Profile:
+def _hold(m: dict[str, Any], start: np.ndarray, surface: Surface) -> Profile:
     return Hold(start)
 
 
-def _line(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Profile:
+def _line(m: dict[str, Any], start: np.ndarray, surface: Surface) -> Profile:
     if m["direction"] is not None:
         return Line(start, _tangent(m["direction"], surface), m["speed"], m["ramp"])
     return Line.to_point(start, surface.project(_xyz(m["end"])), m["time"])
 
 
-def _circle(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Profile:
+def _circle(m: dict[str, Any], start: np.ndarray, surface: Surface) -> Profile:
     hint = _tangent(m["axis"], surface) if m["axis"] is not None else np.array([1.0, 0.0, 0.0])
     a1, a2 = _axes(surface, hint)
     if m["center"] is None:
@@ -82,7 +87,7 @@ def _circle(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Prof
     return Circle(center, m["radius"], m["period"], a1, a2, m["ramp"])
 
 
-def _exponential(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface) -> Profile:
+def _exponential(m: dict[str, Any], start: np.ndarray, surface: Surface) -> Profile:
     return ExponentialApproach(start, surface.project(_xyz(m["target"])), m["rate"])
 
 
@@ -107,7 +112,7 @@ class _Planar:
         return Reference(ref.value[:2], ref.rate[:2], ref.accel[:2])
 
 
-def motion_profile(m: dict[str, Any], start: np.ndarray, surface: PlaneSurface, nx: int) -> Profile:
+def motion_profile(m: dict[str, Any], start: np.ndarray, surface: Surface, nx: int) -> Profile:
     """The desired path of a ``[motion]`` section, in the first ``nx`` world coordinates."""
     profile = MOTION_KINDS[m["type"]].build(m, start, surface)
     return profile if nx == 3 else _Planar(profile)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -10,7 +11,7 @@ from hybridnn._checks import positive, vector
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.surface import PlaneSurface, Surface
 from hybridnn.scenarios.schema import Scenario, blame, section_kwargs
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.plant import PinocchioPlant, Plant
@@ -37,7 +38,7 @@ def _per_joint(value: Any, urdf: np.ndarray, robot: RobotModel, key: str) -> np.
 
 
 def scenario_friction(
-    scenario: Scenario, robot: RobotModel, surface: PlaneSurface, q0: np.ndarray, force_max: float
+    scenario: Scenario, robot: RobotModel, surface: Surface, q0: np.ndarray, force_max: float
 ) -> Friction:
     """The surface's and the joints' friction of a scenario.
 
@@ -67,15 +68,16 @@ def scenario_friction(
         )
 
 
-def tangent_mass(robot: RobotModel, surface: PlaneSurface, q0: np.ndarray) -> float:
+def tangent_mass(robot: RobotModel, surface: Surface, q0: np.ndarray) -> float:
     """The tool's lightest inertia along the surface at ``q0`` [kg]."""
     rest = np.zeros(robot.nv)
     J = robot.task_kinematics(q0, rest)[0]
-    n = surface.task_normal(robot.task)
-    P = np.eye(len(n)) - np.outer(n, n)
+    N = surface.task_normals(robot.task)
+    P = np.eye(N.shape[1]) - N.T @ np.linalg.pinv(N.T)
     P[3:, :] = 0.0  # translations only
     inv = P @ J @ np.linalg.solve(robot.terms(q0, rest).M, J.T) @ P
-    return 1.0 / float(np.linalg.eigvalsh(inv)[-1])
+    largest = float(np.linalg.eigvalsh(inv)[-1])
+    return 1.0 / largest if largest > 1e-12 else math.inf  # inf: no direction left to slide
 
 
 def scenario_armature(scenario: Scenario, robot: RobotModel) -> np.ndarray | None:
@@ -94,7 +96,7 @@ def scenario_armature(scenario: Scenario, robot: RobotModel) -> np.ndarray | Non
 def build_plant(
     scenario: Scenario,
     robot: RobotModel,
-    surface: PlaneSurface,
+    surface: Surface,
     faults: Faults,
     friction: Friction,
     armature: np.ndarray | None,
@@ -109,6 +111,13 @@ def build_plant(
     if sim["plant"] == "pinocchio":
         return PinocchioPlant(arm, surface, faults, friction)
     from hybridnn.simulation.mujoco_plant import MujocoPlant
+
+    if not isinstance(surface, PlaneSurface):
+        with blame(scenario, "simulation"):
+            raise ConfigurationError(
+                "the mujoco plant has one plane; several planes run on the built-in plant",
+                param="plant",
+            )
 
     with blame(scenario, "mujoco", "simulation", "faults"):
         return MujocoPlant(
@@ -125,7 +134,7 @@ def build_plant(
 def check_slip_step(
     scenario: Scenario,
     robot: RobotModel,
-    surface: PlaneSurface,
+    surface: Surface,
     q0: np.ndarray,
     friction: Friction,
     force_max: float,

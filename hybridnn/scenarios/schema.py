@@ -35,6 +35,7 @@ _KIND_NAMES = {
     "integer": "an integer",
     "string": "a string",
     "vector": "a list of numbers",
+    "matrix": "a list of lists of numbers",
     "strings": "a list of strings",
     "table": "a table of numbers",
 }
@@ -80,6 +81,8 @@ def _kinds(tp: Any) -> tuple[tuple[str, ...], bool]:
             kinds.append("integer")
         elif a is str:
             kinds.append("string")
+        elif origin is list and inner and typing.get_origin(inner[0]) is list:
+            kinds.append("matrix")
         elif origin is list:
             kinds.append("strings" if inner == (str,) else "vector")
         elif origin is dict:
@@ -179,6 +182,12 @@ def _fits(kind: str, value: Any) -> bool:
         return isinstance(value, str)
     if kind == "vector":
         return isinstance(value, list) and all(_is_number(v) for v in value)
+    if kind == "matrix":
+        return (
+            isinstance(value, list)
+            and bool(value)
+            and all(isinstance(r, list) and all(_is_number(v) for v in r) for r in value)
+        )
     if kind == "strings":
         return isinstance(value, list) and all(isinstance(v, str) for v in value)
     return isinstance(value, dict) and all(_is_number(v) for v in value.values())

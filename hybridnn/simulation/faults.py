@@ -78,7 +78,7 @@ class Faults:
         )
 
     def sensor(self, normal: np.ndarray) -> ForceSensor:
-        """A fresh sensor with this noise, bias and delay, for a surface of ``normal``."""
+        """A fresh sensor with this noise, bias and delay, for a contact's normal(s) ``(p, 3)``."""
         return ForceSensor(
             self.force_noise,
             self.force_bias,
@@ -95,7 +95,8 @@ class ForceSensor:
     Called once per control step with the true normal force ``(p,)`` and the true wrench
     ``(6,)`` (the wrench the tool exerts on the environment, force first); returns the
     measured normal force and, for a 6-axis sensor, the measured wrench (else None). With
-    a wrench, the measured normal force is ``normal . wrench[:3]``.
+    a wrench, the measured normal forces are its force split along the contact's normals
+    (``normal . wrench[:3]`` for one plane); the bias is along each normal.
     """
 
     def __init__(
@@ -111,7 +112,9 @@ class ForceSensor:
         """Store the noise [N], the bias [N], the delay [steps] and seed the noise."""
         self.noise, self.bias = noise, bias
         self.rng = np.random.default_rng(seed)
-        self.normal = np.array([1.0, 0.0, 0.0]) if normal is None else np.asarray(normal)
+        # The contact's normals (p, 3): a wrench's force splits into their directions.
+        self.normals = np.atleast_2d(np.array([1.0, 0.0, 0.0]) if normal is None else normal)
+        self._split = np.linalg.pinv(self.normals.T)  # F = pinv(N^T) f
         self.wrench = wrench
         self.delay = delay
         self._queue: deque[tuple[np.ndarray, np.ndarray | None]] = deque()
@@ -123,11 +126,11 @@ class ForceSensor:
         if self.wrench:
             true = np.zeros(6) if wrench is None else wrench
             w = true.copy()
-            w[:3] += self.bias * self.normal
+            w[:3] += self.bias * self.normals.sum(axis=0)
             if self.noise:
                 w[:3] += self.noise * self.rng.standard_normal(3)
             sample: tuple[np.ndarray, np.ndarray | None] = (
-                np.array([self.normal @ w[:3]]),
+                self._split @ w[:3],
                 w,
             )
         else:

@@ -23,11 +23,18 @@ def _max(x: np.ndarray | None) -> float | None:
     return float(x.max()) if x is not None and x.size else None
 
 
+def _normals(surface: dict[str, Any], nx: int) -> np.ndarray:
+    """The contact's normals ``(p, nx)`` from a run's surface description."""
+    planes = surface["planes"] if surface.get("type") == "planes" else [surface]
+    return np.array([np.asarray(pl["normal"], dtype=float)[:nx] for pl in planes])
+
+
 def position_error(traj: Trajectory) -> np.ndarray:
-    """``|K- (x - xd)|`` per sample [m]: the error in the surface's tangent directions."""
-    n = np.asarray(traj.meta["surface"]["normal"], dtype=float)[: traj.x.shape[1]]
+    """``|K- (x - xd)|`` per sample [m]: the error in the directions free of force."""
+    N = _normals(traj.meta["surface"], traj.x.shape[1])
     e = traj.x - traj.x_desired
-    return np.linalg.norm(e - np.outer(e @ n, n), axis=1)
+    along = np.linalg.lstsq(N.T, e.T, rcond=None)[0].T @ N  # the part along the normals
+    return np.linalg.norm(e - along, axis=1)
 
 
 def force_error(traj: Trajectory) -> np.ndarray:
@@ -64,7 +71,8 @@ def compute_metrics(
     Returns:
         ``status`` (``"ok"``, ``"failed"``, or ``"off-target"`` for a bounded run whose
         errors are far beyond its target: see :data:`OFF_TARGET_FORCE`), ``reason``,
-        ``duration``, ``force_error_final``/``_rms``/``_max`` [N],
+        ``duration``, ``force_error_final``/``_rms``/``_max`` [N] (of ``abs(F - Fd)`` over
+        every direction), ``force_error_rms_per_direction`` (one per plane) [N],
         ``position_error_final``/``_rms`` [m], ``torque_peak`` [N m],
         ``saturated_fraction`` (of the control steps), ``torque_rate_peak`` (the largest
         change of a torque from one control step to the next, per second) [N m/s],
@@ -108,6 +116,10 @@ def compute_metrics(
         "simulated": float(traj.t[-1]) if len(traj) else 0.0,
         "force_error_final": float(fe[-1]) if len(fe) else None,
         "force_error_rms": force_rms,
+        "force_error_rms_per_direction": [
+            _rms(traj.force[win, i] - traj.force_desired[win, i])
+            for i in range(traj.force.shape[1])
+        ],
         "force_error_max": float(fe[after].max()) if after.any() else None,
         "position_error_final": float(pe[-1]) if len(pe) else None,
         "position_error_rms": position_rms,

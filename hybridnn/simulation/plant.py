@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.surface import Planes, PlaneSurface
 from hybridnn.simulation.faults import NO_FAULTS, Faults
 
 #: A force sensor, called once per control step: the true compressive force ``(p,)`` [N]
@@ -153,7 +153,7 @@ class PinocchioPlant(Plant):
     def __init__(
         self,
         robot: RobotModel,
-        surface: PlaneSurface,
+        surface: PlaneSurface | Planes,
         faults: Faults = NO_FAULTS,
         friction: Friction = NO_FRICTION,
     ) -> None:
@@ -184,19 +184,21 @@ class PinocchioPlant(Plant):
         r = self.robot
         J = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)[:3]
         position = r.data.oMf[r.frame_id].translation.copy()
-        s = self.surface
-        depth = s.penetration(position) - self.faults.surface_offset(t)
-        half = self.faults.surface_half_size
-        if half is not None:
-            along = position - s.point - (s.normal @ (position - s.point)) * s.normal
-            if np.abs(along).max() > half:  # off the edge of the square surface
-                depth = 0.0
-        F = s.stiffness * max(depth, 0.0)
+        offset, half = self.faults.surface_offset(t), self.faults.surface_half_size
+        forces = np.zeros(self.p)
         wrench = np.zeros(6)
-        wrench[:3] = F * s.normal
-        if v is not None and F > 0.0 and self.friction.mu > 0.0:
-            wrench[:3] += self.friction.surface_drag(F, J @ v, s.normal)
-        return Contact(np.array([F]), position, J, wrench)
+        for i, pl in enumerate(self.surface.planes):  # each plane unilateral on its own
+            depth = pl.penetration(position) - offset
+            if half is not None:
+                along = position - pl.point - (pl.normal @ (position - pl.point)) * pl.normal
+                if np.abs(along).max() > half:  # off the edge of the square surface
+                    depth = 0.0
+            F = pl.stiffness * max(depth, 0.0)
+            forces[i] = F
+            wrench[:3] += F * pl.normal
+            if v is not None and F > 0.0 and self.friction.mu > 0.0:
+                wrench[:3] += self.friction.surface_drag(F, J @ v, pl.normal)
+        return Contact(forces, position, J, wrench)
 
     def acceleration(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, contact: Contact
@@ -213,7 +215,7 @@ class PinocchioPlant(Plant):
         f = (
             contact.wrench[:3]
             if contact.wrench is not None
-            else self.surface.normal * contact.force[0]
+            else self.surface.normals.T @ contact.force
         )
         tau_e = J.T @ f  # the surface pushes back
         if self.friction.has_joint_friction:
@@ -228,7 +230,7 @@ class PinocchioPlant(Plant):
 
     def sensor(self) -> Sensor:
         """The faults' sensor (noise, bias, delay, 6-axis or not), freshly seeded."""
-        return self.faults.sensor(self.surface.normal)
+        return self.faults.sensor(self.surface.normals)
 
     def describe(self) -> dict[str, Any]:
         """The arm's spec (if it has a source) and the surface."""

@@ -22,11 +22,13 @@ VARIANTS = {
 }
 
 
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
 @pytest.mark.parametrize("variant", list(VARIANTS))
 @pytest.mark.parametrize("example", ["three_link_corner", "panda_corner", "ur5_table_fence"])
-def test_corner_examples_meet_the_marks(example: str, variant: str) -> None:
+def test_corner_examples_meet_the_marks(example: str, variant: str, plant: str) -> None:
     """1 kHz: force RMS <= 1 % of each direction's Fd, position RMS <= 1 mm, within efforts."""
-    scenario = load_scenario(EXAMPLES / f"{example}.toml", VARIANTS[variant])
+    sets = [*VARIANTS[variant], f"simulation.plant='{plant}'"]
+    scenario = load_scenario(EXAMPLES / f"{example}.toml", sets)
     traj = run_scenario(scenario, duration=3.0)
     m = compute_metrics(traj)
     assert traj.force.shape[1] == 2 and m["status"] == "ok", m["reason"]
@@ -122,3 +124,42 @@ def test_planes_check_their_normals() -> None:
     np.testing.assert_allclose(corner.K("position"), [[1e4, 0, 0], [0, 2e4, 0]])
     np.testing.assert_allclose(corner.project(np.array([0.1, 0.2, 0.3])), [0, 0, 0.3])
     assert ForceProfiles([Sinusoid(10.0, 2.0), constant(5.0)]).minimum == 5.0
+
+
+def test_viewer_draws_a_slab_and_an_arrow_per_plane() -> None:
+    """A corner run's scene has both planes; each arrow points along its own normal."""
+    from hybridnn.reports.scene import RunScene
+
+    traj = run_scenario(load_scenario(EXAMPLES / "panda_corner.toml"), duration=0.3)
+    scene = RunScene.from_trajectory(traj)
+    assert len(scene.planes) == 2
+    for i, (_, normal) in enumerate(scene.planes):
+        T, length = scene.arrow(traj.position[-1], float(traj.force[-1, i]), i)
+        np.testing.assert_allclose(T[:3, 1], normal, atol=1e-12)  # the arrow's axis
+        assert length == pytest.approx(0.01 * traj.force[-1, i], rel=1e-9)
+
+
+def test_baselines_take_several_planes() -> None:
+    """Both baselines hold the panda's corner; the selection projects onto the normals."""
+    from hybridnn.studies.compare import run_controller
+
+    scenario = load_scenario(EXAMPLES / "panda_corner.toml")
+    for name in ("raibert-craig", "impedance"):
+        traj = run_controller(scenario, name, duration=2.0)
+        m = compute_metrics(traj)
+        assert m["status"] == "ok" and traj.force.shape[1] == 2
+        assert np.all(np.asarray(m["force_error_rms_per_direction"]) < 1.0)  # 10 N each
+    built = build_scenario(scenario)
+    from hybridnn import RaibertCraigController
+
+    rc = RaibertCraigController(
+        built.controller.robot,
+        built.controller.surface,
+        built.controller.force_ref,
+        built.controller.motion_ref,
+        built.controller.robot,
+        built.q0,
+    )
+    np.testing.assert_allclose(rc.S @ rc.N.T, rc.N.T, atol=1e-12)  # S keeps the normals
+    np.testing.assert_allclose(rc.S @ rc.P, 0.0, atol=1e-12)
+    assert rc.get_state().shape == (2,)

@@ -19,7 +19,7 @@ from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.references import Profile, Reference
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import orientation_error
-from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.surface import Surface
 from hybridnn.model.terms import DynamicsModel, RobotTerms
 
 
@@ -70,7 +70,7 @@ class CartesianBase(Controller):
     def __init__(
         self,
         robot: RobotModel,
-        surface: PlaneSurface,
+        surface: Surface,
         force_ref: Profile,
         motion_ref: Profile,
         nominal: DynamicsModel,
@@ -93,8 +93,8 @@ class CartesianBase(Controller):
         # self-motion is undamped under J^T f control.
         M0 = robot.terms(self.q0, np.zeros(robot.nv)).M
         self.D_null = 2.0 * self.gains.zeta * self.gains.omega * np.diag(np.diag(M0))
-        self.n = surface.task_normal(robot.task)  # (m,), zero in orientation rows
-        self.S = np.outer(self.n, self.n)  # selection of the force direction
+        self.N = surface.task_normals(robot.task)  # (p, m), zero in orientation rows
+        self.S = self.N.T @ np.linalg.solve(self.N @ self.N.T, self.N)  # the force directions
         self.P = np.eye(robot.m) - self.S  # the motion directions
         self.orientation = None if orientation is None else np.asarray(orientation, float)
         self._nx = 2 if robot.task == "planar" else 3

@@ -44,17 +44,19 @@ class ImpedanceController(CartesianBase):
     def _command(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> CartesianOutput:
         terms, xd, e, ed = self._state(t, q, v)
         fd = self.force_ref(t)
-        s = self.surface
         nx = self._nx
-        # The set point's depth along the normal: surface + Fd/kappa + Fd/k (springs in series).
-        depth = fd.value[0] * (1.0 / s.stiffness + 1.0 / self.k)
-        depth_rate = fd.rate[0] * (1.0 / s.stiffness + 1.0 / self.k)
-        n3 = self.n[:nx]
-        plane = float(n3 @ s.point[:nx])
+        # Each set point's depth along its normal: surface + Fd/kappa + Fd/k (springs in
+        # series); the offset from xd along the normals that puts every plane there.
+        kappa = np.array([pl.stiffness for pl in self.surface.planes])
+        depth = fd.value * (1.0 / kappa + 1.0 / self.k)
+        depth_rate = fd.rate * (1.0 / kappa + 1.0 / self.k)
+        N3 = self.N[:, :nx]
+        planes = np.array([pl.normal[:nx] @ pl.point[:nx] for pl in self.surface.planes])
+        NNt = N3 @ N3.T
         e0 = e.copy()
-        e0[:nx] -= n3 * (plane + depth - float(n3 @ xd.value))
+        e0[:nx] -= N3.T @ np.linalg.solve(NNt, planes + depth - N3 @ xd.value)
         ed0 = ed.copy()
-        ed0[:nx] -= n3 * (depth_rate - float(n3 @ xd.rate))
+        ed0[:nx] -= N3.T @ np.linalg.solve(NNt, depth_rate - N3 @ xd.rate)
         f = -(self.Kp @ e0) - self.Kd @ ed0
         G = self.nominal.terms(q, v).G
         tau = terms.J.T @ f + G + self._null_damping(terms, v)

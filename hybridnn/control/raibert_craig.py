@@ -41,48 +41,47 @@ class RaibertCraigController(CartesianBase):
         super().__init__(*args, **kwargs)
         self.kf = positive(kf, "kf", allow_zero=True)
         self.ki = positive(ki, "ki", allow_zero=True)
-        self._integral = np.zeros(1)
+        self._integral = np.zeros(self.p)
 
     def reset_state(self) -> None:
         """Clear the force integrator."""
-        self._integral = np.zeros(1)
+        self._integral = np.zeros(self.p)
 
     def get_state(self) -> np.ndarray:
-        """The force-error integral ``(1,)`` [N s]."""
+        """The force-error integral, one per force direction ``(p,)`` [N s]."""
         return self._integral.copy()
 
     def set_state(self, state: np.ndarray) -> None:
         """Set the force-error integral.
 
         Raises:
-            ShapeError: for a vector that is not of size 1.
+            ShapeError: for a vector that is not of size ``p``.
         """
-        self._integral = vector(state, 1, "force integral").copy()
+        self._integral = vector(state, self.p, "force integral").copy()
 
     def monitor(self) -> dict[str, float]:
-        """The magnitude of the force integral [N s]."""
-        return {"force_integral": abs(float(self._integral[0]))}
+        """The largest magnitude of the force integral [N s]."""
+        return {"force_integral": float(np.abs(self._integral).max())}
 
     def _command(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> CartesianOutput:
         terms, xd, e, ed = self._state(t, q, v)
         fd = self.force_ref(t)
-        err = float(fd.value[0] - F[0])
+        err = fd.value - F  # one per force direction
         # The integral also runs off contact (it then pushes the tool back to the surface);
         # its contribution is clamped to 5 |Fd| + 10 N, and it stops integrating outward at
         # the clamp (anti-windup), leaving room to cancel a gravity model error. As in a
         # discrete PI, the command uses the integral including this sample's error (one
         # sample less lag than the stored state: 0.013 N instead of 0.031 N on the paper's
         # wall with these gains).
-        integral = float(self._integral[0]) + err * self.period
-        rate = err
+        integral = self._integral + err * self.period
+        rate = err.copy()
         if self.ki > 0.0:
-            cap = (5.0 * abs(float(fd.value[0])) + 10.0) / self.ki
-            if abs(integral) >= cap and integral * err > 0.0:
-                rate = 0.0
-            integral = min(max(integral, -cap), cap)
-        f_normal = fd.value[0] + self.kf * err + self.ki * integral
+            cap = (5.0 * np.abs(fd.value) + 10.0) / self.ki
+            rate[(np.abs(integral) >= cap) & (integral * err > 0.0)] = 0.0
+            integral = np.clip(integral, -cap, cap)
+        f_normal = fd.value + self.kf * err + self.ki * integral
         xdot = terms.J @ v
-        f = self.n * f_normal - self.S @ (self.Kd @ xdot) - self.P @ (self.Kp @ e + self.Kd @ ed)
+        f = self.N.T @ f_normal - self.S @ (self.Kd @ xdot) - self.P @ (self.Kp @ e + self.Kd @ ed)
         G = self.nominal.terms(q, v).G
         tau = terms.J.T @ f + G + self._null_damping(terms, v)
-        return self._output(terms, tau, fd.value, xd, state_rate=np.array([rate]))
+        return self._output(terms, tau, fd.value, xd, state_rate=rate)

@@ -28,7 +28,9 @@ class Friction:
     """Coulomb friction on the surface, viscous and Coulomb friction in the joints.
 
     Attributes:
-        mu: Coulomb coefficient of the surface (0: frictionless, the paper).
+        mu: Coulomb coefficient of the surface (0: frictionless, the paper); with several
+            planes, the largest of ``plane_mu``.
+        plane_mu: One coefficient per plane (None: ``mu`` for every plane).
         slip_speed: Regularisation speed of the surface friction [m/s].
         joint_damping: Viscous coefficient per joint [N m s/rad] (None: none).
         joint_coulomb: Coulomb friction torque per joint [N m] (None: none).
@@ -37,12 +39,15 @@ class Friction:
 
     mu: float = 0.0
     slip_speed: float = 1e-3
+    plane_mu: tuple[float, ...] | None = None
     joint_damping: tuple[float, ...] | None = None
     joint_coulomb: tuple[float, ...] | None = None
     joint_slip_speed: float = 0.01
 
     def __post_init__(self) -> None:
         positive(self.mu, "friction", allow_zero=True)
+        for i, x in enumerate(self.plane_mu or ()):
+            positive(x, f"friction[{i}]", allow_zero=True)
         positive(self.slip_speed, "slip_speed")
         positive(self.joint_slip_speed, "joint_slip_speed")
         for name in ("joint_damping", "joint_coulomb"):
@@ -54,8 +59,16 @@ class Friction:
         """Whether any joint has friction."""
         return any(any(x) for x in (self.joint_damping or (), self.joint_coulomb or ()))
 
+    def mu_of(self, plane: int) -> float:
+        """The Coulomb coefficient of plane ``plane``."""
+        return self.mu if self.plane_mu is None else self.plane_mu[plane]
+
     def surface_drag(
-        self, normal_force: float, velocity: np.ndarray, normal: np.ndarray
+        self,
+        normal_force: float,
+        velocity: np.ndarray,
+        normal: np.ndarray,
+        mu: float | None = None,
     ) -> np.ndarray:
         """The tangential force the tool exerts on the surface ``(3,)`` [N] (along its slip).
 
@@ -63,12 +76,14 @@ class Friction:
             normal_force: Compressive normal force [N].
             velocity: The tool point's velocity ``(3,)`` [m/s].
             normal: The surface's unit normal ``(3,)``.
+            mu: This plane's coefficient (default: ``mu``).
         """
-        if self.mu == 0.0 or normal_force <= 0.0:
+        mu = self.mu if mu is None else mu
+        if mu == 0.0 or normal_force <= 0.0:
             return np.zeros(3)
         slip = velocity - (normal @ velocity) * normal
         speed2 = float(slip @ slip)
-        return (self.mu * normal_force / math.sqrt(speed2 + self.slip_speed**2)) * slip
+        return (mu * normal_force / math.sqrt(speed2 + self.slip_speed**2)) * slip
 
     def joint_torque(self, v: np.ndarray) -> np.ndarray:
         """The friction torque the joints resist with ``(nv,)`` [N m] (opposes ``q'``)."""

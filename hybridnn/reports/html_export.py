@@ -119,7 +119,7 @@ def export_html(traj: Trajectory, path: str | Path, *, fps: int = 30, speed: flo
     vis = meshcat.Visualizer(window=window)
     scene.draw_static(vis)
     if len(traj):
-        scene.show(vis, traj.q[0], traj.position[0], float(traj.force[0, 0]))
+        scene.show(vis, traj.q[0], traj.position[0], traj.force[0])
     vis.set_animation(scene.animate(vis, traj, fps=fps, speed=speed), play=True, repetitions=1)
     title = f"hybridnn: {traj.meta.get('case') or 'run'}"
     return atomic_write_text(path, _html(window.commands, title))

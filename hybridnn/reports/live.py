@@ -109,9 +109,17 @@ class LiveViewer:
         return scene
 
     def show(
-        self, q: np.ndarray, position: np.ndarray, force: float, *, force_draw: bool = False
+        self,
+        q: np.ndarray,
+        position: np.ndarray,
+        force: float | np.ndarray,
+        *,
+        force_draw: bool = False,
     ) -> bool:
-        """Draw a state unless the last frame was less than one period ago."""
+        """Draw a state unless the last frame was less than one period ago.
+
+        ``force`` is one value per plane, or a number.
+        """
         now = time.perf_counter()
         if self.scene is None or (not force_draw and now - self._last < self.period):
             return False
@@ -128,9 +136,9 @@ class LiveViewer:
             due = start + float(traj.t[i]) / speed
             if due - time.perf_counter() > self.period:
                 time.sleep(due - time.perf_counter() - self.period / 2)
-            self.show(traj.q[i], traj.position[i], float(traj.force[i, 0]))
+            self.show(traj.q[i], traj.position[i], traj.force[i])
         if len(traj):
-            self.show(traj.q[-1], traj.position[-1], float(traj.force[-1, 0]), force_draw=True)
+            self.show(traj.q[-1], traj.position[-1], traj.force[-1], force_draw=True)
 
     def simulation_callback(self, scene: RunScene) -> Any:
         """A :func:`~hybridnn.simulation.simulate` callback that draws the arm as it moves.
@@ -147,7 +155,7 @@ class LiveViewer:
                 return
             position = robot.kinematics(q)[0]
             trace.append(position)
-            self.show(q, position, float(F[0]), force_draw=True)
+            self.show(q, position, F, force_draw=True)
             if len(trace) % 10 == 0:
                 scene.draw_trace(self.vis, np.array(trace))
 

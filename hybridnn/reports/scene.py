@@ -115,10 +115,13 @@ class RunScene:
         self.visual = visual_model(self.robot)
         self.visual_data = self.visual.createData()
         self.data = self.robot.model.createData()
-        if surface.get("type") == "planes":  # drawn: the first plane, the total force
-            surface = surface["planes"][0]
-        self.point = np.asarray(surface["point"], dtype=float)
-        self.normal = np.asarray(surface["normal"], dtype=float)
+        planes = surface["planes"] if surface.get("type") == "planes" else [surface]
+        #: Each plane's point and normal: one slab and one force arrow per plane.
+        self.planes = [
+            (np.asarray(pl["point"], dtype=float), np.asarray(pl["normal"], dtype=float))
+            for pl in planes
+        ]
+        self.point, self.normal = self.planes[0]  # the camera's reference plane
         self.planar = self.robot.task == "planar"
         self.path = (
             np.c_[path, np.zeros((len(path), 3 - path.shape[1]))] if path.shape[1] < 3 else path
@@ -189,23 +192,25 @@ class RunScene:
         size = max(0.4, 1.6 * span + 0.2)
         thickness = 0.01
         slab = mg.Box([size, size, thickness])
-        vis[f"{ROOT}/surface"].set_object(
-            slab, mg.MeshLambertMaterial(color=SURFACE_COLOR, opacity=0.45, transparent=True)
-        )
-        R = tool_axis_rotation(self.normal)
-        center = self._surface_center(pos)
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = center + 0.5 * thickness * self.normal  # the slab lies behind the surface
-        vis[f"{ROOT}/surface"].set_transform(T)
+        for i, (point, normal) in enumerate(self.planes):
+            node = f"{ROOT}/surface" if i == 0 else f"{ROOT}/surface_{i}"
+            vis[node].set_object(
+                slab, mg.MeshLambertMaterial(color=SURFACE_COLOR, opacity=0.45, transparent=True)
+            )
+            center = self._surface_center(pos, point, normal)
+            T = np.eye(4)
+            T[:3, :3] = tool_axis_rotation(normal)
+            T[:3, 3] = center + 0.5 * thickness * normal  # the slab lies behind the surface
+            vis[node].set_transform(T)
         if len(path) > 1:
             vis[f"{ROOT}/path"].set_object(_line(path, PATH_COLOR, 3.0))
         self.draw_trace(vis, pos)
         shaft = mg.Cylinder(1.0, radius=0.006)
         head = mg.Cylinder(0.04, radiusTop=0.0, radiusBottom=0.016)
         material = mg.MeshLambertMaterial(color=ARROW_COLOR)
-        vis[f"{ROOT}/force/shaft"].set_object(shaft, material)
-        vis[f"{ROOT}/force/head"].set_object(head, material)
+        for i in range(len(self.planes)):
+            vis[f"{self._arrow_node(i)}/shaft"].set_object(shaft, material)
+            vis[f"{self._arrow_node(i)}/head"].set_object(head, material)
         self.set_camera(vis)
 
     def draw_trace(self, vis: meshcat.Visualizer, positions: np.ndarray) -> None:
@@ -213,10 +218,19 @@ class RunScene:
         if len(positions) > 1:
             vis[f"{ROOT}/trace"].set_object(_line(positions, TRACE_COLOR, 2.0))
 
-    def _surface_center(self, pos: np.ndarray) -> np.ndarray:
+    def _surface_center(
+        self, pos: np.ndarray, point: np.ndarray | None = None, normal: np.ndarray | None = None
+    ) -> np.ndarray:
+        point = self.point if point is None else point
+        normal = self.normal if normal is None else normal
         pts = np.r_[pos, self.path]
-        c = pts.mean(axis=0) if len(pts) else self.point
-        return c - float(self.normal @ (c - self.point)) * self.normal
+        c = pts.mean(axis=0) if len(pts) else point
+        return c - float(normal @ (c - point)) * normal
+
+    @staticmethod
+    def _arrow_node(i: int) -> str:
+        """The force arrow of plane ``i`` (``force`` for the first: one plane, one arrow)."""
+        return f"{ROOT}/force" if i == 0 else f"{ROOT}/force_{i}"
 
     def _joint_points(self) -> np.ndarray:
         """Joint origins in the framed configurations (so the whole arm is in view)."""
@@ -267,27 +281,30 @@ class RunScene:
             out.append((node, T, np.asarray(g.meshScale)))
         return out
 
-    def arrow(self, position: np.ndarray, force: float) -> tuple[np.ndarray, float]:
-        """Transform and length of the arrow: the force the tool applies, into the surface.
+    def arrow(self, position: np.ndarray, force: float, plane: int = 0) -> tuple[np.ndarray, float]:
+        """Transform and length of a plane's arrow: the force the tool applies, into it.
 
-        It starts at the tool point and points along the normal, so it shows through the
-        translucent surface instead of hiding inside the tool.
+        It starts at the tool point and points along that plane's normal, so it shows
+        through the translucent surface instead of hiding inside the tool.
         """
-        return _frame_to(self.normal, position), max(FORCE_SCALE * abs(force), 1e-4)
+        normal = self.planes[plane][1]
+        return _frame_to(normal, position), max(FORCE_SCALE * abs(force), 1e-4)
 
-    def show(self, vis: Any, q: np.ndarray, position: np.ndarray, force: float) -> None:
-        """Set the state on a live visualizer."""
+    def show(self, vis: Any, q: np.ndarray, position: np.ndarray, force: Any) -> None:
+        """Set the state on a live visualizer (``force``: one per plane, or a number)."""
         for node, T, scale in self.placements(q):
             vis[node].set_transform(T @ np.diag([*scale, 1.0]))
-        T, length = self.arrow(position, force)
-        vis[f"{ROOT}/force"].set_transform(T)
-        vis[f"{ROOT}/force/shaft"].set_transform(
-            mtf.translation_matrix([0, length / 2, 0]) @ np.diag([1.0, length, 1.0, 1.0])
-        )
-        head = 1.0 if force > 0 else 1e-4
-        vis[f"{ROOT}/force/head"].set_transform(
-            mtf.translation_matrix([0, length + 0.02, 0]) @ np.diag([head, head, head, 1.0])
-        )
+        for i, F in enumerate(np.atleast_1d(np.asarray(force, dtype=float))):
+            T, length = self.arrow(position, float(F), i)
+            node = self._arrow_node(i)
+            vis[node].set_transform(T)
+            vis[f"{node}/shaft"].set_transform(
+                mtf.translation_matrix([0, length / 2, 0]) @ np.diag([1.0, length, 1.0, 1.0])
+            )
+            head = 1.0 if F > 0 else 1e-4
+            vis[f"{node}/head"].set_transform(
+                mtf.translation_matrix([0, length + 0.02, 0]) @ np.diag([head, head, head, 1.0])
+            )
 
     def animate(
         self, vis: meshcat.Visualizer, traj: Trajectory, fps: int = 30, speed: float = 1.0
@@ -303,14 +320,13 @@ class RunScene:
                     frame[node].set_transform(T)
                     if np.any(scale != 1.0):
                         frame[node].set_property("scale", "vector3", scale.tolist())
-                F = float(traj.force[i, 0])
-                T, length = self.arrow(traj.position[i], F)
-                frame[f"{ROOT}/force"].set_transform(T)
-                frame[f"{ROOT}/force/shaft"].set_property("position", "vector3", [0, length / 2, 0])
-                frame[f"{ROOT}/force/shaft"].set_property("scale", "vector3", [1.0, length, 1.0])
-                head = 1.0 if F > 0 else 1e-4
-                frame[f"{ROOT}/force/head"].set_property(
-                    "position", "vector3", [0, length + 0.02, 0]
-                )
-                frame[f"{ROOT}/force/head"].set_property("scale", "vector3", [head, head, head])
+                for j, F in enumerate(traj.force[i]):
+                    T, length = self.arrow(traj.position[i], float(F), j)
+                    node = self._arrow_node(j)
+                    frame[node].set_transform(T)
+                    frame[f"{node}/shaft"].set_property("position", "vector3", [0, length / 2, 0])
+                    frame[f"{node}/shaft"].set_property("scale", "vector3", [1.0, length, 1.0])
+                    head = 1.0 if F > 0 else 1e-4
+                    frame[f"{node}/head"].set_property("position", "vector3", [0, length + 0.02, 0])
+                    frame[f"{node}/head"].set_property("scale", "vector3", [head, head, head])
         return anim

@@ -114,7 +114,9 @@ class SurfaceSection:
     stiffness: float | list[float] = key(
         REQUIRED, "surface stiffness [N/m] (planes: one per plane, or one for all)"
     )
-    friction: float = key(0.0, "Coulomb friction coefficient mu of the surface (0: the paper's)")
+    friction: float | list[float] = key(
+        0.0, "Coulomb friction coefficient mu (0: the paper's; planes: one per plane)"
+    )
     slip_speed: float | None = key(
         None,
         "built-in plant: regularisation speed of that friction [m/s] (default: the smallest, "

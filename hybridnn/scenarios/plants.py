@@ -11,7 +11,7 @@ from hybridnn._checks import positive, vector
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.surface import PlaneSurface, Surface
+from hybridnn.model.surface import Surface
 from hybridnn.scenarios.schema import Scenario, blame, section_kwargs
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.plant import PinocchioPlant, Plant
@@ -54,13 +54,23 @@ def scenario_friction(
         coulomb = _per_joint(j["friction"], robot.model.friction, robot, "friction")
         positive(j["slip_speed"], "joint_slip_speed")
     with blame(scenario, "surface"):
-        mu = positive(s["friction"], "friction", allow_zero=True)
+        plane_mu = None
+        if isinstance(s["friction"], list):  # one per plane
+            if len(s["friction"]) != surface.p:
+                raise ConfigurationError(
+                    f"{len(s['friction'])} values for {surface.p} planes (one per plane, or "
+                    "a number)",
+                    param="friction",
+                )
+            plane_mu = tuple(positive(x, "friction", allow_zero=True) for x in s["friction"])
+        mu = max(plane_mu) if plane_mu else positive(s["friction"], "friction", allow_zero=True)
         slip = s["slip_speed"]
         if slip is None:
             dt = float(scenario["simulation"]["dt"])
             slip = max(MIN_SLIP_SPEED, mu * force_max * dt / tangent_mass(robot, surface, q0))
         return Friction(
             mu=mu,
+            plane_mu=plane_mu,
             slip_speed=slip,
             joint_damping=None if damping is None else tuple(damping.tolist()),
             joint_coulomb=None if coulomb is None else tuple(coulomb.tolist()),
@@ -111,13 +121,6 @@ def build_plant(
     if sim["plant"] == "pinocchio":
         return PinocchioPlant(arm, surface, faults, friction)
     from hybridnn.simulation.mujoco_plant import MujocoPlant
-
-    if not isinstance(surface, PlaneSurface):
-        with blame(scenario, "simulation"):
-            raise ConfigurationError(
-                "the mujoco plant has one plane; several planes run on the built-in plant",
-                param="plant",
-            )
 
     with blame(scenario, "mujoco", "simulation", "faults"):
         return MujocoPlant(

@@ -33,7 +33,7 @@ import pinocchio as pin
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.surface import Surface
 from hybridnn.simulation.faults import NO_FAULTS, Faults
 from hybridnn.simulation.plant import Contact, Plant, Sensor
 
@@ -41,6 +41,8 @@ from hybridnn.simulation.plant import Contact, Plant, Sensor
 INTEGRATORS = ("RK4", "Euler", "implicitfast")
 #: Damping ratio of the contact's normal spring (MuJoCo's friction needs some damping).
 CONTACT_DAMPING = 0.05
+#: The tool's solmix: a contact takes its plane's solref (each plane has its stiffness).
+SOLMIX_TOOL = 1e-6
 #: Radius of the tool's contact sphere [m] (the plane is shifted by it).
 TOOL_RADIUS = 1e-3
 #: Rotational inertias and masses below these are raised to them (MuJoCo refuses zero).
@@ -75,7 +77,7 @@ class MujocoPlant(Plant):
 
     Args:
         robot: The arm (its URDF source is read; locked joints are welded).
-        surface: The surface: point, normal, stiffness.
+        surface: The surface: a plane or several (one plane geom each, its own stiffness).
         faults: Only the sensor's faults (noise, bias, delay, a 6-axis sensor); the
             surface step, a finite surface and a payload are refused.
         friction: The surface's ``mu`` and the joints' viscous and Coulomb friction.
@@ -94,7 +96,7 @@ class MujocoPlant(Plant):
     def __init__(
         self,
         robot: RobotModel,
-        surface: PlaneSurface,
+        surface: Surface,
         faults: Faults = NO_FAULTS,
         friction: Friction = NO_FRICTION,
         *,
@@ -163,24 +165,29 @@ class MujocoPlant(Plant):
         tool.size = [TOOL_RADIUS, 0.0, 0.0]
         tool.pos = frame.placement.translation
         tool.name = "hybridnn_tool"
-        plane = spec.worldbody.add_geom()
-        plane.type = mj.mjtGeom.mjGEOM_PLANE
-        plane.size = [0.0, 0.0, 1.0]
-        plane.name = "hybridnn_surface"
-        # The plane's z axis is -n (out of the solid), shifted by the sphere's radius so
-        # that MuJoCo's penetration is the tool point's depth.
-        plane.pos = s.point + TOOL_RADIUS * s.normal
-        z = -s.normal
-        quat = pin.Quaternion(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), z))
-        plane.quat = [quat.w, quat.x, quat.y, quat.z]
+        planes = []
+        for i, pl in enumerate(s.planes):
+            plane = spec.worldbody.add_geom()
+            plane.type = mj.mjtGeom.mjGEOM_PLANE
+            plane.size = [0.0, 0.0, 1.0]
+            plane.name = f"hybridnn_surface_{i}"
+            # The plane's z axis is -n (out of the solid), shifted by the sphere's radius
+            # so that MuJoCo's penetration is the tool point's depth.
+            plane.pos = pl.point + TOOL_RADIUS * pl.normal
+            z = -pl.normal
+            quat = pin.Quaternion(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), z))
+            plane.quat = [quat.w, quat.x, quat.y, quat.z]
+            planes.append(plane)
         mu = self.friction.mu
-        for g in (tool, plane):
+        for i, g in enumerate((tool, *planes)):  # a contact takes the larger: the plane's
             g.condim = 3 if mu > 0.0 else 1
-            g.friction = [mu, 0.0, 0.0]
+            g.friction = [0.0 if g is tool else self.friction.mu_of(i - 1), 0.0, 0.0]
             g.solimp = [self.impedance, self.impedance, 0.001, 0.5, 2.0]
             g.margin = 0.0
+            g.solmix = 1.0 if g is not tool else SOLMIX_TOOL  # each plane's solref rules
+        ours = {"hybridnn_tool", *(f"hybridnn_surface_{i}" for i in range(s.p))}
         for g in spec.geoms:  # only the tool touches the surface
-            if g.name not in ("hybridnn_tool", "hybridnn_surface"):
+            if g.name not in ours:
                 g.contype, g.conaffinity = 0, 0
         spec.option.timestep = dt
         spec.option.gravity = robot.gravity
@@ -193,17 +200,16 @@ class MujocoPlant(Plant):
         spec.option.impratio = self.impratio
         model = spec.compile()
         self._tool_geom = model.geom("hybridnn_tool").id
-        self._plane_geom = model.geom("hybridnn_surface").id
+        self._plane_geoms = [model.geom(f"hybridnn_surface_{i}").id for i in range(s.p)]
         self._tool_body = int(model.geom_bodyid[self._tool_geom])
         # k_s = K (1 - d) A: the static stiffness of the contact is K (module docstring);
         # b_s: a light normal damping (zeta = CONTACT_DAMPING on the inertia 1 / A), which is
         # also what lets MuJoCo's friction rows brake a slip (their reference is -B v).
         A = float(model.body_invweight0[self._tool_body, 0])
-        k_s = s.stiffness * (1.0 - self.impedance) * A
-        c = 2.0 * CONTACT_DAMPING * np.sqrt(s.stiffness / A)
-        b_s = c * (1.0 - self.impedance) * A
-        for g in (self._tool_geom, self._plane_geom):
-            model.geom_solref[g] = [-k_s, -b_s]
+        for g, pl in zip(self._plane_geoms, s.planes, strict=True):
+            k_s = pl.stiffness * (1.0 - self.impedance) * A
+            c = 2.0 * CONTACT_DAMPING * np.sqrt(pl.stiffness / A)
+            model.geom_solref[g] = [-k_s, -c * (1.0 - self.impedance) * A]
         self._dof_settings(model, armature)
         return model
 
@@ -252,22 +258,32 @@ class MujocoPlant(Plant):
                 q[iq], q[iq + 1] = np.cos(d.qpos[adr]), np.sin(d.qpos[adr])
         return q, d.qvel[self._dofs].copy()
 
-    def _contact_wrench(self) -> np.ndarray:
-        """The wrench the tool exerts on the surface, from MuJoCo's contacts ``(6,)``."""
+    def _contact_wrenches(self) -> np.ndarray:
+        """The force the tool exerts on each plane ``(p, 3)``, from MuJoCo's contacts."""
         mj, m, d = self.mj, self.model, self.data
-        w = np.zeros(6)
+        out = np.zeros((len(self._plane_geoms), 3))
         f6 = np.zeros(6)
-        pair = {self._tool_geom, self._plane_geom}
         for i in range(d.ncon):
             c = d.contact[i]
-            if {int(c.geom1), int(c.geom2)} != pair:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if self._tool_geom not in (g1, g2):
+                continue
+            other = g2 if g1 == self._tool_geom else g1
+            if other not in self._plane_geoms:
                 continue
             mj.mj_contactForce(m, d, i, f6)
             frame = np.asarray(c.frame, dtype=float).reshape(3, 3)
             world = frame.T @ f6[:3]  # on geom2 from geom1, the normal from 1 to 2
-            w[:3] += world if int(c.geom1) == self._tool_geom else -world
-        if w[:3] @ self.surface.normal < 0.0:
-            w[:3] = -w[:3]
+            out[self._plane_geoms.index(other)] += world if g1 == self._tool_geom else -world
+        for row, pl in zip(out, self.surface.planes, strict=True):
+            if row @ pl.normal < 0.0:  # it pushes into the plane
+                row *= -1.0
+        return out
+
+    def _contact_wrench(self) -> np.ndarray:
+        """The wrench the tool exerts on the surface(s) ``(6,)``, force first."""
+        w = np.zeros(6)
+        w[:3] = self._contact_wrenches().sum(axis=0)
         return w
 
     # ------------------------------------------------------------------ the interface
@@ -275,9 +291,14 @@ class MujocoPlant(Plant):
         """MuJoCo's contact force at ``(q, v)`` under the last torque (one ``mj_forward``)."""
         self._set(q, np.zeros(self.nv) if v is None else v, self._tau)
         self.mj.mj_forward(self.model, self.data)
-        w = self._contact_wrench()
+        per_plane = self._contact_wrenches()
+        forces = np.array(
+            [max(f @ pl.normal, 0.0) for f, pl in zip(per_plane, self.surface.planes, strict=True)]
+        )
+        w = np.zeros(6)
+        w[:3] = per_plane.sum(axis=0)
         position = self.data.geom_xpos[self._tool_geom].copy()
-        return Contact(np.array([max(w[:3] @ self.surface.normal, 0.0)]), position, None, w)
+        return Contact(forces, position, None, w)
 
     def acceleration(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, contact: Contact
@@ -310,7 +331,7 @@ class MujocoPlant(Plant):
 
     def sensor(self) -> Sensor:
         """The faults' sensor (noise, bias, delay, 6-axis or not), freshly seeded."""
-        return self.faults.sensor(self.surface.normal)
+        return self.faults.sensor(self.surface.normals)
 
     def describe(self) -> dict[str, Any]:
         """The arm, the surface and the plant: engine, integrator, the contact's check."""
@@ -331,33 +352,38 @@ class MujocoPlant(Plant):
 
     # ------------------------------------------------------------------ calibration
     def _calibrate(self, depth: float = 2e-3) -> None:
-        """Check the static stiffness: at ``depth`` into the plane, pushed with ``K depth``.
+        """Check each plane's static stiffness: ``depth`` in, pushed with ``K depth``.
 
-        The plane is moved for the check (not the arm), then put back.
+        In static equilibrium, with the other planes moved away. The planes are moved for
+        the check (not the arm), then put back; the worst plane gives ``force``,
+        ``expected`` and ``relative_error``.
         """
-        mj, m, d, s = self.mj, self.model, self.data, self.surface
+        mj, m, d = self.mj, self.model, self.data
         q = self.robot.reference_configuration
         zero = np.zeros(self.nv)
         self._set(q, zero, zero)
         mj.mj_forward(m, d)
         tool = d.geom_xpos[self._tool_geom].copy()
-        saved = m.geom_pos[self._plane_geom].copy()
-        expected = s.stiffness * depth
-        # The plane through the tool point moved back by depth; push with K depth.
-        point = tool - depth * s.normal
-        m.geom_pos[self._plane_geom] = point + TOOL_RADIUS * s.normal
+        saved = m.geom_pos[self._plane_geoms].copy()
         J = np.zeros((3, m.nv))
         mj.mj_jacGeom(m, d, J, None, self._tool_geom)
-        mj.mj_forward(m, d)
-        push = d.qfrc_bias.copy() + J.T @ (expected * s.normal)
-        d.qfrc_applied[:] = push
-        mj.mj_forward(m, d)
-        force = float(self._contact_wrench()[:3] @ s.normal)
-        m.geom_pos[self._plane_geom] = saved
+        checks = []
+        for i, pl in enumerate(self.surface.planes):
+            for j, other in enumerate(self.surface.planes):  # the others 1 m out of reach
+                m.geom_pos[self._plane_geoms[j]] = saved[j] + other.normal
+            expected = pl.stiffness * depth
+            m.geom_pos[self._plane_geoms[i]] = tool - depth * pl.normal + TOOL_RADIUS * pl.normal
+            mj.mj_forward(m, d)
+            d.qfrc_applied[:] = d.qfrc_bias + J.T @ (expected * pl.normal)
+            mj.mj_forward(m, d)
+            force = float(self._contact_wrenches()[i] @ pl.normal)
+            checks.append((abs(force - expected) / expected, force, expected))
+        m.geom_pos[self._plane_geoms] = saved
         d.qfrc_applied[:] = 0.0
+        error, force, expected = max(checks)
         self.calibration = {
             "penetration": depth,
             "force": force,
             "expected": expected,
-            "relative_error": abs(force - expected) / expected,
+            "relative_error": error,
         }

@@ -196,8 +196,9 @@ class PinocchioPlant(Plant):
             F = pl.stiffness * max(depth, 0.0)
             forces[i] = F
             wrench[:3] += F * pl.normal
-            if v is not None and F > 0.0 and self.friction.mu > 0.0:
-                wrench[:3] += self.friction.surface_drag(F, J @ v, pl.normal)
+            mu = self.friction.mu_of(i)
+            if v is not None and F > 0.0 and mu > 0.0:
+                wrench[:3] += self.friction.surface_drag(F, J @ v, pl.normal, mu)
         return Contact(forces, position, J, wrench)
 
     def acceleration(

@@ -76,11 +76,6 @@ def run_controller(scenario: Scenario, name: str, duration: float | None = None)
     meta = {"case": name, "scenario": ran, "window_start": settle_window(scenario, run)}
     if name.startswith("hybridnn"):
         return simulate(plant, hyb, run, q0, dt=dt, mode=mode, limits=limits, meta=meta)
-    if hyb.p != 1:
-        raise ConfigurationError(
-            f"{name} takes one plane (its selection matrix or set point comes from one "
-            f"normal); this scenario has {hyb.p}: compare hybridnn and hybridnn-continuous"
-        )
     robot = hyb.robot  # the true kinematics (and dynamics, for the known model)
     known = c["compensator"] == "known"
     nominal = robot if known else scenario_nominal(scenario, robot)

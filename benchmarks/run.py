@@ -110,8 +110,7 @@ def controller(
     rot = robot.kinematics(q)[1] if robot.task == "pose" else None
     x0 = robot.kinematics(q)[0][: 2 if robot.task == "planar" else 3]
     nominal = perturbed(robot, 0.7) if comp in ("nominal", "nominal-nn") else None
-    # The examples' gains: Kd = 50 M(q0) (200 I on the paper's arm), lambda = 50.
-    kd = 200.0 if robot.task == "planar" else 50.0 * robot.terms(q, np.zeros(robot.nv)).M
+    # The library's defaults: Kd = k M(q0), lambda = k, the network derived, a soft start.
     return HybridController(
         robot.copy(),
         surface,
@@ -120,8 +119,7 @@ def controller(
         compensator=comp,  # type: ignore[arg-type]
         nominal=nominal,
         orientation=rot,
-        kd=kd,
-        lam=50.0,
+        rest_posture=q,
     )
 
 

@@ -35,7 +35,7 @@ from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Surface
 from hybridnn.simulation.faults import NO_FAULTS, Faults
-from hybridnn.simulation.plant import Contact, Plant, Sensor
+from hybridnn.simulation.plant import ArmPlant, Contact
 
 #: MuJoCo integrators by scenario name.
 INTEGRATORS = ("RK4", "Euler", "implicitfast")
@@ -72,7 +72,7 @@ def _bare_urdf(xml: str) -> str:
     return etree.tostring(root).decode()
 
 
-class MujocoPlant(Plant):
+class MujocoPlant(ArmPlant):
     """The arm simulated by MuJoCo against a plane, the contact calibrated to ``K``.
 
     Args:
@@ -325,20 +325,10 @@ class MujocoPlant(Plant):
         self.mj.mj_step(self.model, self.data)
         return self._get()
 
-    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """``q (+) dq`` on the arm's configuration manifold (Pinocchio)."""
-        return self.robot.integrate(q, dq)
-
-    def sensor(self) -> Sensor:
-        """The faults' sensor (noise, bias, delay, 6-axis or not), freshly seeded."""
-        return self.faults.sensor(self.surface.normals)
-
     def describe(self) -> dict[str, Any]:
         """The arm, the surface and the plant: engine, integrator, the contact's check."""
-        robot = self.robot.spec() if self.robot.source is not None else None
         return {
-            "robot": robot,
-            "surface": self.surface.to_dict(),
+            **super().describe(),
             "plant": {
                 "engine": "mujoco",
                 "mujoco": self.mj.__version__,

@@ -139,7 +139,32 @@ def _perfect(
     return force, None
 
 
-class PinocchioPlant(Plant):
+class ArmPlant(Plant):
+    """What the plants of an arm against a surface share.
+
+    The arm's configuration manifold, the faults' sensor, the description of the arm and
+    the surface. A subclass sets ``robot`` (:class:`RobotModel`), ``surface`` and ``faults``.
+    """
+
+    robot: RobotModel
+    surface: PlaneSurface | Planes
+    faults: Faults
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``q (+) dq`` on the arm's configuration manifold (Pinocchio)."""
+        return self.robot.integrate(q, dq)
+
+    def sensor(self) -> Sensor:
+        """The faults' sensor (noise, bias, delay, 6-axis or not), freshly seeded."""
+        return self.faults.sensor(self.surface.normals)
+
+    def describe(self) -> dict[str, Any]:
+        """The arm's spec (if it has a source) and the surface; a subclass adds ``plant``."""
+        robot = self.robot.spec() if self.robot.source is not None else None
+        return {"robot": robot, "surface": self.surface.to_dict()}
+
+
+class PinocchioPlant(ArmPlant):
     """The true arm (Pinocchio, ABA) in contact with a compliant plane, with optional faults.
 
     Args:
@@ -225,18 +250,9 @@ class PinocchioPlant(Plant):
             return pin.aba(self._payload, self._payload_data, q, v, tau - tau_e).copy()
         return self.robot.forward_dynamics(q, v, tau - tau_e)
 
-    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """``q (+) dq`` on the arm's configuration manifold (Pinocchio)."""
-        return self.robot.integrate(q, dq)
-
-    def sensor(self) -> Sensor:
-        """The faults' sensor (noise, bias, delay, 6-axis or not), freshly seeded."""
-        return self.faults.sensor(self.surface.normals)
-
     def describe(self) -> dict[str, Any]:
-        """The arm's spec (if it has a source) and the surface."""
-        robot = self.robot.spec() if self.robot.source is not None else None
-        out: dict[str, Any] = {"robot": robot, "surface": self.surface.to_dict()}
+        """The arm's spec (if it has a source), the surface and the plant's settings."""
+        out = super().describe()
         out["plant"] = {
             "engine": "pinocchio",
             "friction": self.friction.mu,

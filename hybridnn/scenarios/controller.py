@@ -24,6 +24,7 @@ from hybridnn.model.arms import perturbed, robots_dir
 from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Planes, PlaneSurface, Surface
+from hybridnn.scenarios.plants import urdf_or_value
 from hybridnn.scenarios.schema import SCHEMA, Scenario, blame, section_kwargs
 
 #: Nominal models shipped with the library (``[controller] nominal_urdf``).
@@ -69,17 +70,6 @@ def _check_links(robot: RobotModel, link_scales: dict[str, float]) -> None:
             f"links: {', '.join(sorted(links))}",
             param="link_scales",
         )
-
-
-def _limit(value: Any, urdf: np.ndarray | None, key: str) -> Any:
-    """A limit key's value: a number or list as given, ``"urdf"`` -> ``urdf``, ``"none"``."""
-    if not isinstance(value, str):
-        return value
-    if value not in ("urdf", "none"):
-        raise ConfigurationError(
-            f'{value!r}: a number, a list of numbers, "urdf" or "none"', param=key
-        )
-    return urdf if value == "urdf" else None
 
 
 def build_controller(
@@ -134,8 +124,8 @@ def build_controller(
             kd=kd,
             hidden=s["network"]["hidden"],
         )
-        torque_limit = _limit(c["torque_limit"], effort, "torque_limit")
-        rate_limit = _limit(c["torque_rate_limit"], d.torque_rate_limit, "torque_rate_limit")
+        torque_limit = urdf_or_value(c["torque_limit"], effort, "torque_limit")
+        rate_limit = urdf_or_value(c["torque_rate_limit"], d.torque_rate_limit, "torque_rate_limit")
         if not sampled and rate_limit is not None:
             if c["torque_rate_limit"] != "urdf":
                 raise ConfigurationError(

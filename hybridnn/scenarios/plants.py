@@ -23,14 +23,26 @@ MAX_SLIP_STEP = 2.0
 MIN_SLIP_SPEED = 1e-3
 
 
+def urdf_or_value(value: Any, urdf: Any, key: str) -> Any:
+    """A per-joint key's value: a number or list as given, ``"urdf"`` -> ``urdf``, ``"none"``.
+
+    Raises:
+        ConfigurationError: for another string.
+    """
+    if not isinstance(value, str):
+        return value
+    if value not in ("urdf", "none"):
+        raise ConfigurationError(
+            f'{value!r}: a number, a list of numbers, "urdf" or "none"', param=key
+        )
+    return urdf if value == "urdf" else None
+
+
 def _per_joint(value: Any, urdf: np.ndarray, robot: RobotModel, key: str) -> np.ndarray | None:
-    """A joint key's values: a number or list, ``"urdf"`` (the URDF's), or ``"none"``."""
-    if isinstance(value, str):
-        if value not in ("urdf", "none"):
-            raise ConfigurationError(
-                f'{value!r}: a number, a list of numbers, "urdf" or "none"', param=key
-            )
-        return np.asarray(urdf, dtype=float).copy() if value == "urdf" else None
+    """A joint key's values ``(nv,)``, each >= 0 (see :func:`urdf_or_value`), or None."""
+    value = urdf_or_value(value, urdf, key)
+    if value is None:
+        return None
     out = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy()
     for i, x in enumerate(out):
         positive(x, f"{key}[{i}]", allow_zero=True)

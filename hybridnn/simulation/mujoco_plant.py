@@ -280,12 +280,6 @@ class MujocoPlant(ArmPlant):
                 row *= -1.0
         return out
 
-    def _contact_wrench(self) -> np.ndarray:
-        """The wrench the tool exerts on the surface(s) ``(6,)``, force first."""
-        w = np.zeros(6)
-        w[:3] = self._contact_wrenches().sum(axis=0)
-        return w
-
     # ------------------------------------------------------------------ the interface
     def contact(self, q: np.ndarray, t: float, v: np.ndarray | None = None) -> Contact:
         """MuJoCo's contact force at ``(q, v)`` under the last torque (one ``mj_forward``)."""

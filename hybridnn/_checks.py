@@ -21,8 +21,9 @@ def vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
         arr = arr.reshape(1)
     if arr.shape != (size,):
         raise ShapeError(f"expected {name} of shape ({size},), got {arr.shape}", param=name)
-    # A finite sum is the cheap common case; only then is each entry looked at.
-    if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
+    # A finite sum is the cheap common case (Python's sum of a short list costs less than
+    # a NumPy reduction); only otherwise is each entry looked at.
+    if not math.isfinite(sum(arr.tolist())) and not np.isfinite(arr).all():
         raise ShapeError(f"{name} has non-finite entries: {arr}", param=name)
     return arr
 

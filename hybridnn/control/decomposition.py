@@ -13,9 +13,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dsyev as _dsyev
 
 from hybridnn._checks import positive
+from hybridnn._jit import kernel, mm, mv
 
 
 @dataclass(slots=True)
@@ -62,10 +62,7 @@ class Damping:
 
     def mu2(self, smallest_singular_value: float) -> float:
         """The squared damping for a given smallest singular value."""
-        s = smallest_singular_value
-        if s >= self.threshold or self.threshold == 0.0:
-            return 0.0
-        return self.max_damping**2 * (1.0 - (s / self.threshold) ** 2)
+        return float(damping_squared(smallest_singular_value, self.threshold, self.max_damping))
 
 
 def task_projection(
@@ -82,51 +79,47 @@ def task_projection(
         damping: Damping rule; the default :class:`Damping` if omitted.
     """
     damping = damping or _DEFAULT_DAMPING
+    J = np.ascontiguousarray(J, dtype=float)
+    Jdot = np.ascontiguousarray(Jdot, dtype=float)
+    return TaskProjection(*projection(J, Jdot, damping.threshold, damping.max_damping))
+
+
+@kernel
+def damping_squared(smallest: float, threshold: float, max_damping: float) -> float:
+    """``mu^2`` of :class:`Damping` for the smallest singular value of ``J``."""
+    if smallest >= threshold or threshold == 0.0:
+        return 0.0
+    return max_damping**2 * (1.0 - (smallest / threshold) ** 2)
+
+
+@kernel
+def projection(
+    J: np.ndarray, Jdot: np.ndarray, threshold: float, max_damping: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """The arithmetic of :func:`task_projection`: ``(J+, J-, d(J+)/dt, d(J-)/dt, cond, mu)``.
+
+    One symmetric eigendecomposition of ``J J^T`` gives the conditioning and
+    ``A = (J J^T + mu^2 I)^-1``; a square undamped ``J`` has ``J+ = J^-1``,
+    ``d(J^-1)/dt = -J^-1 J' J^-1`` (the general formula reduces to it) and no null space.
+    """
     m, n = J.shape
-    # One symmetric eigendecomposition (LAPACK dsyev, called directly: numpy's wrapper
-    # costs more than the 6x6 problem) gives the conditioning and A = (J J^T + mu^2 I)^-1.
-    eig, vec, info = _dsyev(J @ J.T)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"eigendecomposition of J J^T failed (info {info})")
+    eig, vec = np.linalg.eigh(mm(J, J.T))
     smin = math.sqrt(max(eig[0], 0.0))
     smax = math.sqrt(max(eig[-1], 0.0))
-    mu2 = damping.mu2(smin)
-    A = (vec / (eig + mu2)) @ vec.T
-    Jp = J.T @ A  # Eq. (9)
+    mu2 = damping_squared(smin, threshold, max_damping)
+    A = mm(vec / (eig + mu2), vec.T)
+    Jp = mm(J.T, A)  # Eq. (9)
     if m == n and mu2 == 0.0:
-        # Square, undamped: J+ = J^-1, d(J^-1)/dt = -J^-1 J' J^-1 (the general formula
-        # reduces to this), and J- = I - J^-1 J and its rate vanish.
-        Jp_dot = -(Jp @ Jdot @ Jp)
-        Jm = Jm_dot = _zeros(n)
+        Jp_dot = -mm(mm(Jp, Jdot), Jp)
+        Jm = np.zeros((n, n))
+        Jm_dot = np.zeros((n, n))
     else:
-        JdJt = Jdot @ J.T
-        Jp_dot = Jdot.T @ A - Jp @ (JdJt + JdJt.T) @ A
-        Jm = _eye(n) - Jp @ J  # Eq. (11)
-        Jm_dot = -(Jp_dot @ J + Jp @ Jdot)
-    condition = smax / smin if smin > 0 else float("inf")
-    return TaskProjection(Jp, Jm, Jp_dot, Jm_dot, condition, math.sqrt(mu2))
-
-
-_EYES: dict[int, np.ndarray] = {}
-_ZEROS: dict[int, np.ndarray] = {}
-
-
-def _zeros(n: int) -> np.ndarray:
-    """A cached read-only ``n x n`` zero matrix."""
-    if n not in _ZEROS:
-        z = np.zeros((n, n))
-        z.flags.writeable = False
-        _ZEROS[n] = z
-    return _ZEROS[n]
-
-
-def _eye(n: int) -> np.ndarray:
-    """A cached read-only identity."""
-    if n not in _EYES:
-        eye = np.eye(n)
-        eye.flags.writeable = False
-        _EYES[n] = eye
-    return _EYES[n]
+        JdJt = mm(Jdot, J.T)
+        Jp_dot = mm(Jdot.T, A) - mm(mm(Jp, JdJt + JdJt.T), A)
+        Jm = np.eye(n) - mm(Jp, J)  # Eq. (11)
+        Jm_dot = -(mm(Jp_dot, J) + mm(Jp, Jdot))
+    condition = smax / smin if smin > 0.0 else math.inf
+    return Jp, Jm, Jp_dot, Jm_dot, condition, math.sqrt(mu2)
 
 
 _DEFAULT_DAMPING = Damping()
@@ -168,11 +161,44 @@ def reference_motion(
     Returns:
         ``(qr', qr'')``, each ``(n,)``.
     """
-    u = K_plus @ vf + K_minus @ vx
-    du = K_plus @ vf_dot + K_minus @ vx_dot
-    qr_dot = proj.Jp @ u
-    qr_ddot = proj.Jp_dot @ u + proj.Jp @ du
-    if qd_dot is not None and qd_ddot is not None:
-        qr_dot = qr_dot + proj.Jm @ qd_dot
-        qr_ddot = qr_ddot + proj.Jm_dot @ qd_dot + proj.Jm @ qd_ddot
+    none = np.zeros(0)
+    return reference_rates(
+        proj.Jp,
+        proj.Jm,
+        proj.Jp_dot,
+        proj.Jm_dot,
+        K_plus,
+        K_minus,
+        vf,
+        vf_dot,
+        vx,
+        vx_dot,
+        none if qd_dot is None or qd_ddot is None else qd_dot,
+        none if qd_dot is None or qd_ddot is None else qd_ddot,
+    )
+
+
+@kernel
+def reference_rates(
+    Jp: np.ndarray,
+    Jm: np.ndarray,
+    Jp_dot: np.ndarray,
+    Jm_dot: np.ndarray,
+    K_plus: np.ndarray,
+    K_minus: np.ndarray,
+    vf: np.ndarray,
+    vf_dot: np.ndarray,
+    vx: np.ndarray,
+    vx_dot: np.ndarray,
+    qd_dot: np.ndarray,
+    qd_ddot: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The arithmetic of :func:`reference_motion`; empty ``qd_dot``: no null-space term."""
+    u = mv(K_plus, vf) + mv(K_minus, vx)
+    du = mv(K_plus, vf_dot) + mv(K_minus, vx_dot)
+    qr_dot = mv(Jp, u)
+    qr_ddot = mv(Jp_dot, u) + mv(Jp, du)
+    if qd_dot.size > 0:
+        qr_dot = qr_dot + mv(Jm, qd_dot)
+        qr_ddot = qr_ddot + mv(Jm_dot, qd_dot) + mv(Jm, qd_ddot)
     return qr_dot, qr_ddot

@@ -16,7 +16,6 @@ time, the measured ``q``, ``q'`` and contact force, and returns the torques.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -24,21 +23,17 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import gain_matrix, positive, vector
-from hybridnn.control.decomposition import (
-    Damping,
-    force_projectors,
-    reference_motion,
-    task_projection,
-)
+from hybridnn.control.decomposition import Damping, force_projectors
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
-from hybridnn.control.network import Network
+from hybridnn.control.kernels import hybrid_command, hybrid_reference
+from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.references import Profile
 from hybridnn.control.shaping import CommandLimits, ForceFilter, soft_ramp
 from hybridnn.control.tuning import derive_defaults
 from hybridnn.exceptions import ConfigurationError, ShapeError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.rotations import orientation_error, rotation_matrix
+from hybridnn.model.rotations import rotation_matrix
 from hybridnn.model.surface import Planes, PlaneSurface
 from hybridnn.model.terms import DynamicsModel
 
@@ -48,7 +43,19 @@ COMPENSATORS: tuple[str, ...] = get_args(Compensator)
 USES_NOMINAL = frozenset({"nominal", "nominal-nn"})
 USES_NETWORK = frozenset({"nn", "nominal-nn"})
 _NO_STATE = np.zeros(0)
-_BIAS = np.ones(1)
+_NO_MATRIX = np.zeros((0, 0))
+_NO_NETWORK = (
+    _NO_MATRIX,
+    _NO_MATRIX,
+    _NO_STATE,
+    _NO_MATRIX,
+    0.0,
+    _NO_MATRIX,
+    0.0,
+    _NO_MATRIX,
+    0,
+    0.0,
+)
 
 
 @dataclass(slots=True, kw_only=True)
@@ -234,7 +241,7 @@ class HybridController(Controller):
                 )
         else:
             self.network = None
-        self._nx = 2 if robot.task == "planar" else 3
+        self._zero_h = np.zeros(robot.nv)  # h of no model (the kernel copies it)
         self.limits = CommandLimits(robot.nv, self.period, torque_limit, torque_rate_limit)
         self.torque_limit = self.limits.torque_limit
         self.torque_rate_limit = self.limits.torque_rate_limit
@@ -307,94 +314,79 @@ class HybridController(Controller):
         model = self.nominal if self.compensator in USES_NOMINAL else None
         model = self.robot if self.compensator == "known" else model
         if model is None:
-            return np.zeros(self.robot.nv)
+            return self._zero_h
         if isinstance(model, RobotModel):
             return model.h(q, v, w, a, check=False)
         t = model.terms(q, v)
         return t.M @ a + t.C @ w + t.G
 
-    def _nullspace_error(self, Jm: np.ndarray, v: np.ndarray, qd_dot: np.ndarray | None) -> float:
-        """``|J- (q' - qd')|`` (zero without redundancy)."""
-        if self.robot.nv == self.robot.m:
-            return 0.0
-        w = Jm @ (v if qd_dot is None else v - qd_dot)
-        return math.sqrt(float(w @ w))
-
     def evaluate(self, measurement: Measurement) -> HybridOutput:
         """The torques of Eq. (28) and the weight rates of Eq. (38); nothing changes."""
         t, q, v, F = measurement.t, measurement.q, measurement.v, measurement.force
-        robot, lam = self.robot, self.lam
+        robot = self.robot
         J, Jdot, position, rotation = robot.task_kinematics(q, v)
         x = position[:2] if robot.task == "planar" else position
-        xdot = J @ v
-        nx = self._nx
-
-        # Eq. (25)-(26) and their derivatives; F' = K J q' while in contact (Assumption 2).
         fd = self.force_ref(t)
-        F_dot = np.where(F > 0.0, self.K @ xdot, 0.0)  # each direction in contact
-        vf = fd.rate - lam * (F - fd.value)
-        vf_dot = fd.accel - lam * (F_dot - fd.rate)
         xd = self.motion_ref(t)
-        vx = np.zeros(robot.m)
-        vx_dot = np.zeros(robot.m)
-        vx[:nx] = xd.rate - lam * (x - xd.value)
-        vx_dot[:nx] = xd.accel - lam * (xdot[:nx] - xd.rate)
-        if self.orientation is not None:
-            e_R, D = orientation_error(rotation, self.orientation)
-            vx[3:] = -lam * e_R
-            vx_dot[3:] = -lam * (D @ xdot[3:])
-
-        proj = task_projection(J, Jdot, self.damping)
-        qd_dot: np.ndarray | None
-        qd_ddot: np.ndarray | None
-        if self.posture_gain > 0.0:
-            qd_dot = -self.posture_gain * robot.difference(self.rest_posture, q)
-            qd_ddot = -self.posture_gain * v
-        else:
-            qd_dot = qd_ddot = None  # no null-space objective: the J- terms vanish
-        qr_dot, qr_ddot = reference_motion(
-            proj, self.K_plus, self.K_minus, vf, vf_dot, vx, vx_dot, qd_dot, qd_ddot
+        R, Rd = (
+            (_NO_MATRIX, _NO_MATRIX) if self.orientation is None else (rotation, self.orientation)
         )
+        qd_dot = qd_ddot = _NO_STATE  # no null-space objective: the J- terms vanish
+        if self.posture_gain > 0.0:
+            g = self.posture_gain
+            qd_dot, qd_ddot = -g * robot.difference(self.rest_posture, q), -g * v
+        s, s_dot = 1.0, 0.0
         if self.soft_start > 0.0:
             s, s_dot = soft_ramp(t - (self._t0 or 0.0), self.soft_start)
-            if s < 1.0:
-                qr_ddot = s * qr_ddot + s_dot * qr_dot
-                qr_dot = s * qr_dot
-        r = v - qr_dot  # Eq. (49)
-
-        # h_hat: the estimate of h = M qr'' + C qr' + G (Eq. 27).
-        h_hat = self._model_h(q, v, qr_dot, qr_ddot)
-        rate = _NO_STATE
-        if self.network is not None:
-            # y = [1, r, F, q, q'] (Sec. 4, with the bias entry of Sec. 3)
-            net = self.network.forward_augmented(np.concatenate((_BIAS, r, F, q, v)))
-            h_hat += net.output
-            dW, dV = self.network.rates(net, r)  # Eq. (38)
-            rate = self.network.flat_rates(dW, dV)
-
+        # Eq. (24)-(26), (48)-(49) and their rates; F' = K J q' in contact (Assumption 2).
+        nv = robot.nv
+        net = self.network  # the kernel's view of it (empty weights: none)
+        settings = NO_NETWORK if net is None else net.kernel_settings
+        last, max_change, torque_limit = self.limits.bounds
+        # The step's buffer: qr', qr'', r, tau, h_hat, then the weight rates.
+        buf = np.empty(5 * nv + (0 if net is None else net.size))
+        condition, mu, nullspace = hybrid_reference(
+            J, Jdot, v, x, F, fd.value, fd.rate, fd.accel, xd.value, xd.rate, xd.accel, R, Rd,
+            self.K, self.K_plus, self.K_minus,
+            float(self.lam), self.damping.threshold, self.damping.max_damping,
+            qd_dot, qd_ddot, s, s_dot, buf,
+        )  # fmt: skip
+        qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]
+        # h_hat = M qr'' + C qr' + G (Eq. 27) of the model, plus the network's (Eq. 23).
+        h_model = self._model_h(q, v, qr_dot, qr_ddot)
         if self.joint_friction is not None:  # the model's joint friction, at qr'
-            h_hat = h_hat + self.joint_friction.joint_torque(qr_dot)
+            h_model = h_model + self.joint_friction.joint_torque(qr_dot)
         w = measurement.wrench
-        if w is not None and self.wrench_feedforward:  # normal force and friction drag
-            tau_e = J.T @ w[: robot.m]
-        else:
-            tau_e = J.T @ (self.force_directions.T @ F)  # Eq. (2): Fbar = sum n_i F_i
-        tau = tau_e + h_hat - self.Kd @ r  # Eq. (28)
-        tau, saturated = self.limits.apply(tau)
-        if saturated:
-            rate = np.zeros_like(rate)  # anti-windup: no learning from r now
+        wrench = w if w is not None and self.wrench_feedforward else _NO_STATE
+        # Eq. (2), (28), (38): tau = J^T Fbar + h_hat - Kd r within the limits, W' and V'.
+        saturated = hybrid_command(
+            J,
+            h_model,
+            self.Kd,
+            F,
+            self.force_directions,
+            wrench,
+            q,
+            v,
+            last,
+            max_change,
+            torque_limit,
+            *settings,
+            buf,
+        )
+        tau = buf[3 * nv : 4 * nv]
         return HybridOutput(
             tau=tau,
-            state_rate=rate,
-            r=r,
+            state_rate=buf[5 * nv :],
+            r=buf[2 * nv : 3 * nv],
             qr_dot=qr_dot,
             qr_ddot=qr_ddot,
-            h_hat=h_hat,
+            h_hat=buf[4 * nv : 5 * nv],
             force_desired=fd.value,
             x=x,
             x_desired=xd.value,
-            condition=proj.condition,
-            damping=proj.damping,
-            nullspace_error=self._nullspace_error(proj.Jm, v, qd_dot),
+            condition=condition,
+            damping=mu,
+            nullspace_error=nullspace,
             saturated=saturated,
         )

@@ -33,12 +33,14 @@ sigmoids at comparable sizes.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import gain_matrix, positive, vector
+from hybridnn._jit import kernel, mm, mv
 from hybridnn.exceptions import ConfigurationError, ShapeError
 
 #: Tuning laws: the paper's Eq. (38), sigma-modification, e-modification.
@@ -51,9 +53,20 @@ def _scalar_of(mat: np.ndarray) -> float | None:
     return c if np.array_equal(mat, c * np.eye(mat.shape[0])) else None
 
 
+@kernel
 def sigmoid(z: np.ndarray) -> np.ndarray:
     """``1 / (1 + exp(-z))`` (Eq. 20), overflow-safe."""
     return 0.5 * (1.0 + np.tanh(0.5 * z))
+
+
+#: What :func:`hybridnn.control.kernels.hybrid_command` takes of a network:
+#: ``(W, V, scale_aug, Gamma, fw, Fw, gv, Gv, law, kappa)``.
+KernelSettings = tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float, np.ndarray, int, float
+]
+_EMPTY, _EMPTY2 = np.zeros(0), np.zeros((0, 0))
+#: The settings of no network (empty weights).
+NO_NETWORK: KernelSettings = (_EMPTY2, _EMPTY2, _EMPTY, _EMPTY2, 0.0, _EMPTY2, 0.0, _EMPTY2, 0, 0.0)
 
 
 class NetworkOutput(NamedTuple):
@@ -140,6 +153,18 @@ class Network:
         # Isotropic rates (the paper's 100 I) multiply as scalars: same law, less work.
         self._fw = _scalar_of(self.Fw)
         self._gv = _scalar_of(self.Gv)
+        # The kernels' view of the settings: empty arrays stand for "none" (a scalar rate
+        # for an isotropic one).
+        self._kernel_gains = (
+            _EMPTY if self._scale_aug is None else self._scale_aug,
+            _EMPTY2 if self.output_gain is None else self.output_gain,
+            0.0 if self._fw is None else self._fw,
+            self.Fw if self._fw is None else _EMPTY2,
+            0.0 if self._gv is None else self._gv,
+            self.Gv if self._gv is None else _EMPTY2,
+            LAWS.index(law),
+            self.kappa,
+        )
         self.init_scale = positive(init_scale, "init_scale", allow_zero=True)
         self.seed = seed
         self.reset()
@@ -148,10 +173,13 @@ class Network:
         """Back to the initial weights (zero ``W``; zero or seeded random ``V``)."""
         rng = np.random.default_rng(self.seed)
         nW = (self.hidden + 1) * self.n_outputs
-        # One flat buffer holds the weights (the adaptive state); W and V are views of it.
-        self._theta = np.zeros(nW + (self.n_inputs + 1) * self.hidden)
-        self._W = self._theta[:nW].reshape(self.hidden + 1, self.n_outputs)
-        self._V = self._theta[nW:].reshape(self.n_inputs + 1, self.hidden)
+        # One flat buffer holds the weights (the adaptive state); W and V are views of it,
+        # kept for the network's life (a controller's kernels hold them).
+        if not hasattr(self, "_theta"):
+            self._theta = np.zeros(nW + (self.n_inputs + 1) * self.hidden)
+            self._W = self._theta[:nW].reshape(self.hidden + 1, self.n_outputs)
+            self._V = self._theta[nW:].reshape(self.n_inputs + 1, self.hidden)
+        self._W[:] = 0.0
         self._V[:] = self.init_scale * rng.standard_normal((self.n_inputs + 1, self.hidden))
 
     @property
@@ -201,16 +229,9 @@ class Network:
 
         The input scale, if any, is applied here: ``y_aug`` is the unscaled input.
         """
-        if self._scale_aug is not None:
-            y_aug = y_aug * self._scale_aug
-        sigma_aug = np.empty(self.hidden + 1)
-        sigma_aug[0] = 1.0
-        hidden = sigma_aug[1:]
-        hidden[:] = sigmoid(self.V.T @ y_aug)
-        out = self.W.T @ sigma_aug
-        if self.output_gain is not None:
-            out = self.output_gain @ out
-        return NetworkOutput(out, y_aug, hidden, sigma_aug)
+        y_aug = np.ascontiguousarray(y_aug, dtype=float)
+        out, y_scaled, sigma_aug = forward_pass(self._W, self._V, y_aug, *self._kernel_gains[:2])
+        return NetworkOutput(out, y_scaled, sigma_aug[1:], sigma_aug)
 
     @staticmethod
     def hidden_jacobian(hidden: np.ndarray) -> np.ndarray:
@@ -228,29 +249,24 @@ class Network:
             ``W'`` and ``V'``: views of one vector in :meth:`get_state`'s layout
             (:meth:`flat_rates` gives it back without a copy).
         """
-        rate = np.empty(self._theta.size)
+        rate = tuning_rates(
+            self._W,
+            self._V,
+            out.y_aug,
+            out.sigma_aug,
+            np.ascontiguousarray(r, dtype=float),
+            *self._kernel_gains[1:],
+        )
         nW = self._W.size
-        dW = rate[:nW].reshape(self._W.shape)
-        dV = rate[nW:].reshape(self._V.shape)
-        gW = out.sigma_aug[:, None] * r  # sigma r^T
-        if self.output_gain is not None:
-            r = self.output_gain @ r  # the input layer sees Gamma r (Gamma symmetric)
-        # sigma'^T W r without forming sigma': the first (bias) row of sigma' is zero.
-        back = out.hidden * (1.0 - out.hidden) * (self.W[1:] @ r)
-        gV = out.y_aug[:, None] * back  # y (sigma'^T W r)^T
-        if self.law != "paper" and self.kappa > 0.0:
-            k = self.kappa * (float(np.linalg.norm(r)) if self.law == "e" else 1.0)
-            gW = gW + k * self.W
-            gV = gV + k * self.V
-        if self._fw is not None:
-            np.multiply(-self._fw, gW, out=dW)
-        else:
-            np.matmul(-self.Fw, gW, out=dW)
-        if self._gv is not None:
-            np.multiply(-self._gv, gV, out=dV)
-        else:
-            np.matmul(-self.Gv, gV, out=dV)
-        return dW, dV
+        return rate[:nW].reshape(self._W.shape), rate[nW:].reshape(self._V.shape)
+
+    @property
+    def kernel_settings(self) -> KernelSettings:
+        """``(W, V, scale_aug, Gamma, fw, Fw, gv, Gv, law, kappa)`` as the kernels take them.
+
+        Empty arrays stand for none; an isotropic rate is the scalar (``Fw`` then empty).
+        """
+        return (self._W, self._V, *self._kernel_gains)
 
     @property
     def size(self) -> int:
@@ -302,3 +318,69 @@ class Network:
     def norms(self) -> tuple[float, float]:
         """Frobenius norms ``(|W|, |V|)``."""
         return float(np.linalg.norm(self.W)), float(np.linalg.norm(self.V))
+
+
+@kernel
+def forward_pass(
+    W: np.ndarray, V: np.ndarray, y_aug: np.ndarray, scale_aug: np.ndarray, gamma: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Gamma W^T sigma_aug, s * y_aug, sigma_aug)`` (Eq. 21); empty ``s``, ``Gamma``: none."""
+    y = y_aug * scale_aug if scale_aug.size > 0 else y_aug.copy()
+    sigma_aug = np.empty(V.shape[1] + 1)
+    sigma_aug[0] = 1.0
+    sigma_aug[1:] = sigmoid(mv(V.T, y))
+    out = mv(W.T, sigma_aug)
+    if gamma.size > 0:
+        out = mv(gamma, out)
+    return out, y, sigma_aug
+
+
+@kernel
+def tuning_rates(
+    W: np.ndarray,
+    V: np.ndarray,
+    y_aug: np.ndarray,
+    sigma_aug: np.ndarray,
+    r: np.ndarray,
+    gamma: np.ndarray,
+    fw: float,
+    Fw: np.ndarray,
+    gv: float,
+    Gv: np.ndarray,
+    law: int,
+    kappa: float,
+) -> np.ndarray:
+    """``W'`` then ``V'`` of Eq. (38), flat; ``Fw`` (``Gv``) empty: the scalar ``fw`` (``gv``).
+
+    ``sigma'^T W Gamma r`` is formed without ``sigma'``: its first (bias) row is zero.
+    ``law``: the index in :data:`LAWS`.
+    """
+    gW = np.outer(sigma_aug, r)  # sigma r^T
+    if gamma.size > 0:
+        r = mv(gamma, r)  # the input layer sees Gamma r (Gamma symmetric)
+    hidden = sigma_aug[1:]
+    back = hidden * (1.0 - hidden) * mv(W[1:], r)
+    gV = np.outer(y_aug, back)  # y (sigma'^T W r)^T
+    if law != 0 and kappa > 0.0:
+        k = kappa * (math.sqrt(r @ r) if law == 2 else 1.0)
+        gW = gW + k * W
+        gV = gV + k * V
+    dW = -fw * gW if Fw.size == 0 else mm(-Fw, gW)
+    dV = -gv * gV if Gv.size == 0 else mm(-Gv, gV)
+    rate = np.empty(W.size + V.size)
+    rate[: W.size] = dW.ravel()
+    rate[W.size :] = dV.ravel()
+    return rate
+
+
+@kernel
+def network_input(r: np.ndarray, force: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The controller's network input ``y_aug = [1, r, F, q, q']`` (Sec. 4, with the bias)."""
+    nr, nf, nq = r.size, force.size, q.size
+    y_aug = np.empty(1 + nr + nf + nq + v.size)
+    y_aug[0] = 1.0
+    y_aug[1 : 1 + nr] = r
+    y_aug[1 + nr : 1 + nr + nf] = force
+    y_aug[1 + nr + nf : 1 + nr + nf + nq] = q
+    y_aug[1 + nr + nf + nq :] = v
+    return y_aug

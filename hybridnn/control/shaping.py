@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive
+from hybridnn._jit import kernel
 from hybridnn.exceptions import ConfigurationError
 
 
@@ -27,6 +28,28 @@ def _per_joint(value: npt.ArrayLike, nv: int, name: str) -> np.ndarray:
     if np.any(np.isnan(out)) or np.any(out <= 0):  # inf: no limit on that joint
         raise ConfigurationError(f"{name} must be > 0, got {value!r}", param=name)
     return out
+
+
+@kernel
+def limit_command(
+    tau: np.ndarray, last: np.ndarray, max_change: np.ndarray, torque_limit: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """``tau`` within ``last +- max_change`` then ``+- torque_limit``, and whether it was cut.
+
+    An empty ``last`` or ``max_change`` means no rate limit, an empty ``torque_limit`` none.
+    """
+    out = tau.copy()
+    if last.size > 0 and max_change.size > 0:
+        for i in range(out.size):
+            out[i] = min(max(out[i], last[i] - max_change[i]), last[i] + max_change[i])
+    if torque_limit.size > 0:
+        for i in range(out.size):
+            out[i] = min(max(out[i], -torque_limit[i]), torque_limit[i])
+    cut = False
+    for i in range(out.size):
+        if out[i] != tau[i]:
+            cut = True
+    return out, cut
 
 
 class CommandLimits:
@@ -61,26 +84,33 @@ class CommandLimits:
         self._max_change = (
             None if self.torque_rate_limit is None else self.torque_rate_limit * period
         )
-        self._last: np.ndarray | None = None
+        none = np.zeros(0)
+        self._bounds = (
+            none if self._max_change is None else self._max_change,
+            none if self.torque_limit is None else self.torque_limit,
+        )
+        self.last = none
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(last command, largest change, torque limit)`` for :func:`limit_command`.
+
+        An empty array stands for none (no previous command, no rate limit, no limit).
+        """
+        return self.last, *self._bounds
 
     def apply(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
         """The command within the limits, and whether it was cut."""
-        limited = tau
-        if self._max_change is not None and self._last is not None:
-            limited = np.clip(limited, self._last - self._max_change, self._last + self._max_change)
-        if self.torque_limit is not None:
-            limited = np.clip(limited, -self.torque_limit, self.torque_limit)
-        if limited is tau or np.array_equal(limited, tau):
-            return tau, False
-        return limited, True
+        limited, cut = limit_command(np.ascontiguousarray(tau, dtype=float), *self.bounds)
+        return (limited, True) if cut else (tau, False)
 
     def record(self, tau: np.ndarray) -> None:
         """The command sent this period (the rate limit's reference for the next)."""
-        self._last = tau
+        self.last = tau
 
     def reset(self) -> None:
         """Forget the previous command."""
-        self._last = None
+        self.last = np.zeros(0)
 
 
 class ForceFilter:

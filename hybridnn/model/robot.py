@@ -360,10 +360,10 @@ class RobotModel:
         """``(J, J', position, rotation)`` at a state, no checks: one kinematic pass."""
         model, data, fid = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        pin.updateFramePlacement(model, data, fid)
-        J = pin.getFrameJacobian(model, data, fid, self._ref)[self._rows]
-        Jdot = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[self._rows]
-        oMf = data.oMf[fid]
+        oMf = pin.updateFramePlacement(model, data, fid)
+        rows, c = self._rows, np.ascontiguousarray  # the kernels take C-ordered arrays
+        J = c(pin.getFrameJacobian(model, data, fid, self._ref)[rows])
+        Jdot = c(pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[rows])
         return J, Jdot, oMf.translation.copy(), oMf.rotation.copy()
 
     def kinematics(self, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

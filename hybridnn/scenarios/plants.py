@@ -43,7 +43,21 @@ def _per_joint(value: Any, urdf: np.ndarray, robot: RobotModel, key: str) -> np.
     value = urdf_or_value(value, urdf, key)
     if value is None:
         return None
-    out = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy()
+    return _joint_values(value, robot, key)
+
+
+def _joint_values(value: Any, robot: RobotModel, key: str) -> np.ndarray:
+    """A number or one per joint, as ``(nv,)`` values >= 0.
+
+    Raises:
+        ConfigurationError: naming ``key``, for a list of the wrong length or a bad value.
+    """
+    try:
+        out = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy()
+    except ValueError as exc:
+        raise ConfigurationError(
+            f"{key} must be a number or {robot.nv} numbers, got {value!r}", param=key
+        ) from exc
     for i, x in enumerate(out):
         positive(x, f"{key}[{i}]", allow_zero=True)
     return out
@@ -108,10 +122,8 @@ def scenario_armature(scenario: Scenario, robot: RobotModel) -> np.ndarray | Non
     if value is None:
         return None
     with blame(scenario, "joints"):
-        arm = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy()
-        vector(arm, robot.nv, "armature")
-        for i, x in enumerate(arm):
-            positive(x, f"armature[{i}]", allow_zero=True)
+        arm = _joint_values(value, robot, "armature")
+        vector(arm, robot.nv, "armature")  # finite
     return arm
 
 

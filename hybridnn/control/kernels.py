@@ -1,0 +1,200 @@
+"""The hybrid controller's per-step arithmetic, fused into two compiled calls.
+
+:meth:`HybridController.evaluate <hybridnn.control.hybrid.HybridController.evaluate>`
+calls Pinocchio for the kinematics (and the model's RNEA), the profiles for the
+references, and these two kernels for everything else, so that one step is a handful of
+calls instead of some fifty small NumPy operations:
+
+- :func:`hybrid_reference`: ``v_f``, ``v_x`` (Eq. 25-26) and their rates, ``J+``, ``J-``
+  (Eq. 9, 11) and their rates, ``qr'``, ``qr''`` (Eq. 24, 48), the soft start, and the
+  filtered error ``r = q' - qr'`` (Eq. 49);
+- :func:`hybrid_command`: ``tau = J^T Fbar + h_hat - Kd r`` (Eq. 2, 28) within the torque
+  and rate limits.
+
+An empty array stands for "none" (no orientation rows, no null-space objective, no
+measured wrench, no limit). Compiled with numba where available (:mod:`hybridnn._jit`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hybridnn._jit import kernel, mv
+from hybridnn.control.decomposition import projection, reference_rates
+from hybridnn.control.network import forward_pass, network_input, tuning_rates
+from hybridnn.control.shaping import limit_command
+from hybridnn.model.rotations import log_error
+
+
+@kernel
+def hybrid_reference(
+    J: np.ndarray,
+    Jdot: np.ndarray,
+    v: np.ndarray,
+    x: np.ndarray,
+    force: np.ndarray,
+    fd: np.ndarray,
+    fd_rate: np.ndarray,
+    fd_accel: np.ndarray,
+    xd: np.ndarray,
+    xd_rate: np.ndarray,
+    xd_accel: np.ndarray,
+    R: np.ndarray,
+    Rd: np.ndarray,
+    K: np.ndarray,
+    K_plus: np.ndarray,
+    K_minus: np.ndarray,
+    lam: float,
+    threshold: float,
+    max_damping: float,
+    qd_dot: np.ndarray,
+    qd_ddot: np.ndarray,
+    s: float,
+    s_dot: float,
+    out: np.ndarray,
+) -> tuple[float, float, float]:
+    """``qr'``, ``qr''``, ``r`` into ``out[:3n]``; returns ``(cond J, damping, |J- (q' - qd')|)``.
+
+    Args:
+        J: Task Jacobian ``(m, n)``.
+        Jdot: Its rate.
+        v: Joint velocity ``q'``.
+        x: Tool position ``(nx,)`` (the translational task rows).
+        force: Measured force along each direction ``(p,)``; ``F' = K J q'`` where
+            positive (Assumption 2), zero out of contact.
+        fd: ``Fd`` ``(p,)``.
+        fd_rate: ``Fd'``.
+        fd_accel: ``Fd''``.
+        xd: ``xd`` ``(nx,)``.
+        xd_rate: ``xd'``.
+        xd_accel: ``xd''``.
+        R: The tool's rotation ``(3, 3)`` (pose task), or empty (no orientation rows).
+        Rd: The desired rotation, or empty: the error is ``e_R = log3(R Rd^T)``, its rate
+            ``Jlog3(E) E^T omega`` (:func:`~hybridnn.model.rotations.orientation_error`).
+        K: Stiffness ``(p, m)``.
+        K_plus: ``K+`` (Eq. 10).
+        K_minus: ``K-`` (Eq. 12).
+        lam: ``lambda`` [1/s].
+        threshold: The damped ``J+``'s threshold (:class:`Damping`).
+        max_damping: Its largest damping.
+        qd_dot: The null-space velocity ``qd'``, or empty (none).
+        qd_ddot: Its rate, or empty.
+        s: The soft start's ``s``: ``qr' <- s qr'``, ``qr'' <- s qr'' + s' qr'``.
+        s_dot: Its rate ``s'``.
+        out: The step's buffer; ``qr'``, ``qr''``, ``r`` fill its first ``3 n`` entries
+            (returning arrays would cost more than the arithmetic).
+    """
+    nx = x.size
+    m = J.shape[0]
+    xdot = mv(J, v)
+    F_dot = mv(K, xdot)
+    for i in range(force.size):
+        if not force[i] > 0.0:  # out of contact along this direction
+            F_dot[i] = 0.0
+    vf = fd_rate - lam * (force - fd)
+    vf_dot = fd_accel - lam * (F_dot - fd_rate)
+    vx = np.zeros(m)
+    vx_dot = np.zeros(m)
+    vx[:nx] = xd_rate - lam * (x - xd)
+    vx_dot[:nx] = xd_accel - lam * (xdot[:nx] - xd_rate)
+    if Rd.size > 0:
+        e_R, D = log_error(R, Rd)
+        vx[3:] = -lam * e_R
+        vx_dot[3:] = -lam * mv(D, xdot[3:])
+    Jp, Jm, Jp_dot, Jm_dot, condition, mu = projection(J, Jdot, threshold, max_damping)
+    qr_dot, qr_ddot = reference_rates(
+        Jp, Jm, Jp_dot, Jm_dot, K_plus, K_minus, vf, vf_dot, vx, vx_dot, qd_dot, qd_ddot
+    )
+    if s < 1.0:
+        qr_ddot = s * qr_ddot + s_dot * qr_dot
+        qr_dot = s * qr_dot
+    drift = 0.0
+    if J.shape[1] > m:
+        w = mv(Jm, v - qd_dot) if qd_dot.size > 0 else mv(Jm, v)
+        drift = math.sqrt(w @ w)
+    n = v.size
+    out[:n] = qr_dot
+    out[n : 2 * n] = qr_ddot
+    out[2 * n : 3 * n] = v - qr_dot
+    return condition, mu, drift
+
+
+@kernel
+def hybrid_command(
+    J: np.ndarray,
+    h_model: np.ndarray,
+    Kd: np.ndarray,
+    force: np.ndarray,
+    normals: np.ndarray,
+    wrench: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    last: np.ndarray,
+    max_change: np.ndarray,
+    torque_limit: np.ndarray,
+    W: np.ndarray,
+    V: np.ndarray,
+    scale_aug: np.ndarray,
+    gamma: np.ndarray,
+    fw: float,
+    Fw: np.ndarray,
+    gv: float,
+    Gv: np.ndarray,
+    law: int,
+    kappa: float,
+    out: np.ndarray,
+) -> bool:
+    """``tau = tau_e + h_hat - Kd r`` (Eq. 28) within the limits; whether it was cut.
+
+    ``h_hat`` is ``h_model`` plus, with weights (``W`` not empty), the network's
+    ``Gamma W^T sigma(V^T y)`` at ``y = [1, r, F, q, q']`` (Eq. 23, Sec. 4); its weight
+    rates (Eq. 38, zero while the command is cut: anti-windup) follow in ``out``.
+    ``tau_e = J^T w`` for a measured wrench ``w`` (its first ``m`` rows), else
+    ``J^T sum_i n_i F_i`` (Eq. 2) with the task normals ``(p, m)``.
+
+    Args:
+        J: Task Jacobian ``(m, n)``.
+        h_model: The model's ``M qr'' + C qr' + G`` (zeros without one).
+        Kd: ``Kd`` ``(n, n)``.
+        force: Measured force ``(p,)``.
+        normals: Task normals ``(p, m)``.
+        wrench: Measured wrench ``(6,)``, or empty.
+        q: Configuration (the network's input).
+        v: Joint velocity (the network's input).
+        last: The previous command, or empty (:attr:`CommandLimits.bounds
+            <hybridnn.control.shaping.CommandLimits.bounds>` gives these three).
+        max_change: The largest change per period, or empty.
+        torque_limit: The torque limit, or empty.
+        W: Output weights, or empty (no network).
+        V: Input weights.
+        scale_aug: The network's input scale with the bias entry, or empty.
+        gamma: The output gain, or empty.
+        fw: The output layer's rate, a scalar (``Fw`` empty) ...
+        Fw: ... or a matrix (:func:`~hybridnn.control.network.tuning_rates`).
+        gv: The input layer's rate, a scalar (``Gv`` empty) ...
+        Gv: ... or a matrix.
+        law: The tuning law's index in :data:`~hybridnn.control.network.LAWS`.
+        kappa: Its leakage gain.
+        out: The step's buffer: ``qr'``, ``qr''``, ``r`` in, then ``tau``, ``h_hat`` and
+            the weight rates written after them.
+    """
+    n = v.size
+    r = out[2 * n : 3 * n]
+    h_hat = h_model.copy()
+    rate = out[5 * n :]
+    if W.size > 0:
+        net, y, sigma_aug = forward_pass(W, V, network_input(r, force, q, v), scale_aug, gamma)
+        h_hat += net
+        rate[:] = tuning_rates(W, V, y, sigma_aug, r, gamma, fw, Fw, gv, Gv, law, kappa)
+    if wrench.size > 0:
+        tau_e = mv(J.T, wrench[: J.shape[0]])
+    else:
+        tau_e = mv(J.T, mv(normals.T, force))
+    tau, cut = limit_command(tau_e + h_hat - mv(Kd, r), last, max_change, torque_limit)
+    if cut:
+        rate[:] = 0.0
+    out[3 * n : 4 * n] = tau
+    out[4 * n : 5 * n] = h_hat
+    return cut

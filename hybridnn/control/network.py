@@ -54,6 +54,15 @@ def _scalar_of(mat: np.ndarray) -> float | None:
 
 
 @kernel
+def frobenius(x: np.ndarray) -> float:
+    """``sqrt(sum x_i^2)`` of a flat array (a weight matrix's Frobenius norm)."""
+    total = 0.0
+    for i in range(x.size):
+        total += x[i] * x[i]
+    return math.sqrt(total)
+
+
+@kernel
 def sigmoid(z: np.ndarray) -> np.ndarray:
     """``1 / (1 + exp(-z))`` (Eq. 20), overflow-safe."""
     return 0.5 * (1.0 + np.tanh(0.5 * z))
@@ -317,7 +326,8 @@ class Network:
     @property
     def norms(self) -> tuple[float, float]:
         """Frobenius norms ``(|W|, |V|)``."""
-        return float(np.linalg.norm(self.W)), float(np.linalg.norm(self.V))
+        nW = self._W.size
+        return frobenius(self._theta[:nW]), frobenius(self._theta[nW:])
 
 
 @kernel

@@ -103,17 +103,20 @@ class ExponentialApproach:
     start: np.ndarray
     target: np.ndarray
     rate: float = 1.0
+    _terms: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __init__(self, start: npt.ArrayLike, target: npt.ArrayLike, rate: float = 1.0) -> None:
         object.__setattr__(self, "start", np.asarray(start, dtype=float))
         object.__setattr__(self, "target", np.asarray(target, dtype=float))
         object.__setattr__(self, "rate", positive(rate, "rate"))
+        d = self.target - self.start
+        object.__setattr__(self, "_terms", (d, d * self.rate, -d * self.rate**2))
 
     def __call__(self, t: float) -> Reference:
         """Value, rate and acceleration at time ``t`` [s]."""
         e = math.exp(-self.rate * t)
-        d = self.target - self.start
-        return Reference(self.start + d * (1 - e), d * self.rate * e, -d * self.rate**2 * e)
+        d, d_rate, d_accel = self._terms  # (target - start), times rate, times -rate^2
+        return Reference(self.start + d * (1 - e), d_rate * e, d_accel * e)
 
 
 def _ramped(t: float, rate: float, ramp: float) -> tuple[float, float, float]:

@@ -28,6 +28,7 @@ import numpy.typing as npt
 from hybridnn._checks import positive, vector
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.exceptions import ConfigurationError, Interrupted
+from hybridnn.simulation.kernels import axpy, breach, rk4_increment
 from hybridnn.simulation.plant import Contact, Plant
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -154,7 +155,7 @@ def simulate(
     bar = _progress(steps, progress, meta)
     tick = max(1, steps // 100)
     sensor = plant.sensor()
-    effort = None if limits.effort is None else np.asarray(limits.effort)
+    effort = None if limits.effort is None else np.asarray(limits.effort, dtype=float)
     k = -1
     interrupted = 0
     try:
@@ -219,6 +220,9 @@ def _progress(steps: int, enabled: bool, meta: dict[str, Any] | None) -> Any:
     return tqdm(total=steps, desc=str(label), unit="step", leave=False)
 
 
+_NO_EFFORT = np.zeros(0)
+
+
 def _check(
     q: np.ndarray,
     v: np.ndarray,
@@ -227,22 +231,22 @@ def _check(
     limits: SafetyLimits,
     effort: np.ndarray | None,
 ) -> str:
-    if not math.isfinite(float(q.sum() + v.sum() + out.tau.sum())):
+    code, j, value = breach(
+        q,
+        v,
+        out.tau,
+        _NO_EFFORT if effort is None else effort,
+        limits.max_torque,
+        limits.max_velocity,
+    )
+    if code == 1:
         return "NaN in the state or the torques"
-    tau_max = float(np.abs(out.tau).max())
-    if tau_max > limits.max_torque:
-        return f"torque {tau_max:.3g} N m beyond {limits.max_torque:g}"
-    if effort is not None:
-        over = np.abs(out.tau) - effort * (1.0 + 1e-9)
-        if over.max() > 0.0:
-            j = int(over.argmax())
-            return (
-                f"torque {abs(out.tau[j]):.4g} N m on joint {j + 1} beyond its effort limit "
-                f"{effort[j]:g} N m"
-            )
-    v_max = float(np.abs(v).max())
-    if v_max > limits.max_velocity:
-        return f"joint speed {v_max:.3g} rad/s beyond {limits.max_velocity:g}"
+    if code == 2:
+        return f"torque {value:.3g} N m beyond {limits.max_torque:g}"
+    if code == 3 and effort is not None:
+        return f"torque {value:.4g} N m on joint {j + 1} beyond its effort limit {effort[j]:g} N m"
+    if code == 4:
+        return f"joint speed {value:.3g} rad/s beyond {limits.max_velocity:g}"
     for name, value in monitored.items():
         if not math.isfinite(value) or value > limits.max_weight_norm:
             return f"{name.replace('_', ' ')} {value:.3g} beyond {limits.max_weight_norm:g}"
@@ -283,24 +287,25 @@ def _rk4_closed_loop(
 
     def trial(step: float, out: ControlOutput) -> None:
         if adaptive:
-            ctrl.set_state(x0 + step * out.state_rate)
+            ctrl.set_state(axpy(x0, step, out.state_rate))
 
+    half = 0.5 * h
     out1, a1 = stage(t, q, v, contact)
-    v2 = v + 0.5 * h * a1
-    trial(0.5 * h, out1)
-    out2, a2 = stage(t + 0.5 * h, integ(q, 0.5 * h * v), v2)
-    v3 = v + 0.5 * h * a2
-    trial(0.5 * h, out2)
-    out3, a3 = stage(t + 0.5 * h, integ(q, 0.5 * h * v2), v3)
-    v4 = v + h * a3
+    v2 = axpy(v, half, a1)
+    trial(half, out1)
+    out2, a2 = stage(t + half, integ(q, half * v), v2)
+    v3 = axpy(v, half, a2)
+    trial(half, out2)
+    out3, a3 = stage(t + half, integ(q, half * v2), v3)
+    v4 = axpy(v, h, a3)
     trial(h, out3)
     out4, a4 = stage(t + h, integ(q, h * v3), v4)
     if adaptive:
         ctrl.set_state(x0)
         k = (out1.state_rate, out2.state_rate, out3.state_rate, out4.state_rate)
-        ctrl.advance(k[0] + 2 * k[1] + 2 * k[2] + k[3], h / 6)
-    q_next = integ(q, h / 6 * (v + 2 * v2 + 2 * v3 + v4))
-    return out1, q_next, v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        ctrl.advance(rk4_increment(*k, 6.0), h / 6)  # the weighted sum (6 / 6 = 1 exactly)
+    q_next = integ(q, rk4_increment(v, v2, v3, v4, h))
+    return out1, q_next, v + rk4_increment(a1, a2, a3, a4, h)
 
 
 class _Log:

@@ -24,11 +24,15 @@ from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Planes, PlaneSurface
 from hybridnn.simulation.faults import NO_FAULTS, Faults
+from hybridnn.simulation.kernels import axpy, net_torque, plane_contact, rk4_increment
 
 #: A force sensor, called once per control step: the true compressive force ``(p,)`` [N]
 #: and the true contact wrench ``(6,)`` (or None) -> the measured force and the measured
 #: wrench (None without a 6-axis sensor).
 Sensor = Callable[[np.ndarray, np.ndarray | None], tuple[np.ndarray, np.ndarray | None]]
+
+
+_NO_VELOCITY = np.zeros(0)
 
 
 class Contact(NamedTuple):
@@ -112,14 +116,15 @@ class Plant(ABC):
 
         c1 = contact if contact is not None else self.contact(q, t, v)
         a1 = self.acceleration(q, v, tau, t, c1)
-        v2 = v + 0.5 * dt * a1
-        a2 = accel(integ(q, 0.5 * dt * v), v2, t + 0.5 * dt)
-        v3 = v + 0.5 * dt * a2
-        a3 = accel(integ(q, 0.5 * dt * v2), v3, t + 0.5 * dt)
-        v4 = v + dt * a3
+        half = 0.5 * dt
+        v2 = axpy(v, half, a1)
+        a2 = accel(integ(q, half * v), v2, t + half)
+        v3 = axpy(v, half, a2)
+        a3 = accel(integ(q, half * v2), v3, t + half)
+        v4 = axpy(v, dt, a3)
         a4 = accel(integ(q, dt * v3), v4, t + dt)
-        q_next = integ(q, dt / 6 * (v + 2 * v2 + 2 * v3 + v4))
-        return q_next, v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        q_next = integ(q, rk4_increment(v, v2, v3, v4, dt))
+        return q_next, v + rk4_increment(a1, a2, a3, a4, dt)
 
     def sensor(self) -> Sensor:
         """A fresh force sensor for one run (a perfect one by default)."""
@@ -188,6 +193,26 @@ class PinocchioPlant(ArmPlant):
         self.friction = friction
         self.nq, self.nv, self.p = robot.nq, robot.nv, surface.p
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        planes = surface.planes
+        # The kernels' view of the planes and the friction (empty arrays: none).
+        self._planes = (
+            np.array([pl.point for pl in planes], dtype=float).reshape(-1, 3),
+            np.array([pl.normal for pl in planes], dtype=float).reshape(-1, 3),
+            np.array([pl.stiffness for pl in planes], dtype=float),
+            np.array([friction.mu_of(i) for i in range(len(planes))], dtype=float),
+        )
+        self._half = -1.0 if faults.surface_half_size is None else faults.surface_half_size
+        joints = friction.has_joint_friction
+        none = np.zeros(0)
+        self._joint_friction = (
+            np.asarray(friction.joint_damping, dtype=float)
+            if joints and friction.joint_damping
+            else none,
+            np.asarray(friction.joint_coulomb, dtype=float)
+            if joints and friction.joint_coulomb
+            else none,
+            friction.joint_slip_speed,
+        )
         self._payload: pin.Model | None = None
         if faults.payload_mass > 0.0:
             # The same arm with a point mass at the tool: its own model and data.
@@ -208,22 +233,19 @@ class PinocchioPlant(ArmPlant):
         """
         r = self.robot
         J = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)[:3]
-        position = r.data.oMf[r.frame_id].translation.copy()
-        offset, half = self.faults.surface_offset(t), self.faults.surface_half_size
-        forces = np.zeros(self.p)
-        wrench = np.zeros(6)
-        for i, pl in enumerate(self.surface.planes):  # each plane unilateral on its own
-            depth = pl.penetration(position) - offset
-            if half is not None:
-                along = position - pl.point - (pl.normal @ (position - pl.point)) * pl.normal
-                if np.abs(along).max() > half:  # off the edge of the square surface
-                    depth = 0.0
-            F = pl.stiffness * max(depth, 0.0)
-            forces[i] = F
-            wrench[:3] += F * pl.normal
-            mu = self.friction.mu_of(i)
-            if v is not None and F > 0.0 and mu > 0.0:
-                wrench[:3] += self.friction.surface_drag(F, J @ v, pl.normal, mu)
+        position = pin.updateFramePlacement(r.model, r.data, r.frame_id).homogeneous[:3, 3]
+        out = np.empty(self.p + 6)
+        plane_contact(
+            position,
+            J,
+            _NO_VELOCITY if v is None else v,
+            *self._planes,
+            self.faults.surface_offset(t),
+            self._half,
+            self.friction.slip_speed,
+            out,
+        )
+        forces, wrench = out[: self.p], out[self.p :]
         return Contact(forces, position, J, wrench)
 
     def acceleration(
@@ -243,12 +265,10 @@ class PinocchioPlant(ArmPlant):
             if contact.wrench is not None
             else self.surface.normals.T @ contact.force
         )
-        tau_e = J.T @ f  # the surface pushes back
-        if self.friction.has_joint_friction:
-            tau_e = tau_e + self.friction.joint_torque(v)
+        drive = net_torque(tau, J, f, v, *self._joint_friction)  # the surface pushes back
         if self._payload is not None and t >= self.faults.payload_time:
-            return pin.aba(self._payload, self._payload_data, q, v, tau - tau_e).copy()
-        return self.robot.forward_dynamics(q, v, tau - tau_e)
+            return pin.aba(self._payload, self._payload_data, q, v, drive).copy()
+        return self.robot.forward_dynamics(q, v, drive)
 
     def describe(self) -> dict[str, Any]:
         """The arm's spec (if it has a source), the surface and the plant's settings."""

@@ -1,0 +1,141 @@
+"""The simulation's per-stage arithmetic, compiled: the planes' contact, the net torque, RK4.
+
+:class:`~hybridnn.simulation.plant.PinocchioPlant` calls Pinocchio for the tool's
+Jacobian and pose and for forward dynamics (ABA), and these kernels for the rest, so
+that one RK4 stage is a few calls (compiled with numba where available,
+:mod:`hybridnn._jit`):
+
+- :func:`plane_contact`: each plane unilateral on its own, ``F_i = k_i max(n_i . (x - p_i)
+  - offset, 0)`` (Eq. 5), zero off a finite square; the wrench ``sum_i F_i n_i`` plus the
+  regularised Coulomb drag ``mu_i F_i v_t / sqrt(|v_t|^2 + s^2)`` of
+  :meth:`Friction.surface_drag <hybridnn.model.friction.Friction.surface_drag>`;
+- :func:`net_torque`: ``tau - J^T f - tau_friction(q')`` (Eq. 1-2, with
+  :meth:`Friction.joint_torque <hybridnn.model.friction.Friction.joint_torque>`);
+- :func:`axpy`, :func:`rk4_increment`: the classical RK4's stage states and increment,
+  for the plant's integrator and the closed loop's (:mod:`hybridnn.simulation.loop`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hybridnn._jit import kernel, mv
+
+
+@kernel
+def plane_contact(
+    position: np.ndarray,
+    J: np.ndarray,
+    v: np.ndarray,
+    points: np.ndarray,
+    normals: np.ndarray,
+    stiffness: np.ndarray,
+    mu: np.ndarray,
+    offset: float,
+    half: float,
+    slip_speed: float,
+    out: np.ndarray,
+) -> None:
+    """The planes' forces into ``out[:p]`` and the wrench (force, then zero torque) after.
+
+    Args:
+        position: The tool point ``(3,)`` [m].
+        J: Its linear Jacobian ``(3, nv)``.
+        v: Joint velocity, or empty (no friction drag).
+        points: A point of each plane ``(p, 3)``.
+        normals: Each plane's unit normal ``(p, 3)``, pointing into the surface.
+        stiffness: Each plane's stiffness ``(p,)`` [N/m].
+        mu: Each plane's Coulomb coefficient ``(p,)``.
+        offset: The surfaces' displacement along their normals [m] (a fault).
+        half: Half the side of a finite square surface [m], negative for an infinite one.
+        slip_speed: The drag's regularisation speed ``s`` [m/s].
+        out: ``(p + 6,)``, written.
+    """
+    p = normals.shape[0]
+    out[:] = 0.0
+    xdot = mv(J, v) if v.size > 0 else np.zeros(3)
+    for i in range(p):
+        n = normals[i]
+        d = position - points[i]
+        along_n = n @ d
+        depth = along_n - offset
+        if half >= 0.0:
+            along = d - along_n * n
+            if np.abs(along).max() > half:  # off the edge of the square surface
+                depth = 0.0
+        F = stiffness[i] * max(depth, 0.0)
+        out[i] = F
+        out[p : p + 3] += F * n
+        if v.size > 0 and F > 0.0 and mu[i] > 0.0:
+            slip = xdot - (n @ xdot) * n
+            out[p : p + 3] += (mu[i] * F / math.sqrt(slip @ slip + slip_speed**2)) * slip
+
+
+@kernel
+def net_torque(
+    tau: np.ndarray,
+    J: np.ndarray,
+    f: np.ndarray,
+    v: np.ndarray,
+    damping: np.ndarray,
+    coulomb: np.ndarray,
+    slip_speed: float,
+) -> np.ndarray:
+    """``tau - J^T f - (b q' + c tanh(q' / s))``, what drives the joints (empty b, c: none)."""
+    friction = np.zeros(v.size)
+    if damping.size > 0:
+        friction += damping * v
+    if coulomb.size > 0:
+        friction += coulomb * np.tanh(v / slip_speed)
+    return tau - (mv(J.T, f) + friction)
+
+
+@kernel
+def axpy(x: np.ndarray, a: float, y: np.ndarray) -> np.ndarray:
+    """``x + a y``: an RK4 stage's trial state."""
+    return x + a * y
+
+
+@kernel
+def rk4_increment(
+    k1: np.ndarray, k2: np.ndarray, k3: np.ndarray, k4: np.ndarray, h: float
+) -> np.ndarray:
+    """``h / 6 (k1 + 2 k2 + 2 k3 + k4)``: classical RK4's increment, in NumPy's order."""
+    return h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+@kernel
+def breach(
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    effort: np.ndarray,
+    max_torque: float,
+    max_velocity: float,
+) -> tuple[int, int, float]:
+    """The first safety limit a step breaks: ``(code, joint, value)``, code 0 for none.
+
+    Codes: 1 a NaN in ``q``, ``q'`` or ``tau``; 2 ``max|tau| > max_torque`` (value: the
+    largest torque); 3 ``|tau_j|`` beyond ``effort_j (1 + 1e-9)`` (the joint with the
+    largest excess; ``effort`` empty: no effort limits); 4 ``max|q'| > max_velocity``.
+    """
+    total = 0.0
+    for x in (q, v, tau):
+        for i in range(x.size):
+            total += x[i]
+    if not math.isfinite(total):
+        return 1, -1, math.nan
+    tau_max = np.abs(tau).max()
+    if tau_max > max_torque:
+        return 2, -1, tau_max
+    if effort.size > 0:
+        over = np.abs(tau) - effort * (1.0 + 1e-9)
+        j = int(over.argmax())
+        if over[j] > 0.0:
+            return 3, j, abs(tau[j])
+    v_max = np.abs(v).max()
+    if v_max > max_velocity:
+        return 4, -1, v_max
+    return 0, -1, 0.0

@@ -54,6 +54,13 @@ def _scalar_of(mat: np.ndarray) -> float | None:
 
 
 @kernel
+def euler_step(x: np.ndarray, dt: float, rate: np.ndarray) -> None:
+    """``x += dt * rate`` in place (the weights' explicit Euler step)."""
+    for i in range(x.size):
+        x[i] += dt * rate[i]
+
+
+@kernel
 def frobenius(x: np.ndarray) -> float:
     """``sqrt(sum x_i^2)`` of a flat array (a weight matrix's Frobenius norm)."""
     total = 0.0
@@ -311,7 +318,7 @@ class Network:
             rate: Weight rates in :meth:`get_state`'s layout (:meth:`flat_rates`).
             dt: Step [s].
         """
-        self._theta += dt * rate
+        euler_step(self._theta, dt, np.ascontiguousarray(rate, dtype=float))
         self.project()
 
     def project(self) -> None:

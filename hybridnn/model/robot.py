@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from hybridnn._checks import vector
 from hybridnn.exceptions import ConfigurationError, RobotLoadError
-from hybridnn.model.terms import TASK_DIMS, RobotTerms, Task
+from hybridnn.model.terms import TASK_DIMS, RobotTerms, Task, polarization
 from hybridnn.model.urdf import (
     LoadedURDF,
     RobotSource,
@@ -348,11 +348,11 @@ class RobotModel:
         if check:
             q, v = self.check_state(q, v)
             w, a = vector(w, self.nv, "w"), vector(a, self.nv, "a")
-        q, v, w, a = np.asarray(q), np.asarray(v), np.asarray(w), np.asarray(a)
-        s, d = 0.5 * (v + w), 0.5 * (v - w)
-        out = pin.rnea(self.model, self.data, q, s, a).copy()
-        out -= pin.rnea(self._model_no_g, self._data_no_g, q, d, self._zero_v)
-        return out
+        s, d = polarization(np.asarray(v, dtype=float), np.asarray(w, dtype=float))
+        # Two Pinocchio data: the first result is not overwritten by the second call.
+        return pin.rnea(self.model, self.data, q, s, a) - pin.rnea(
+            self._model_no_g, self._data_no_g, q, d, self._zero_v
+        )
 
     def task_kinematics(
         self, q: np.ndarray, v: np.ndarray
@@ -360,11 +360,11 @@ class RobotModel:
         """``(J, J', position, rotation)`` at a state, no checks: one kinematic pass."""
         model, data, fid = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        oMf = pin.updateFramePlacement(model, data, fid)
+        H = pin.updateFramePlacement(model, data, fid).homogeneous  # a new array: one copy
         rows, c = self._rows, np.ascontiguousarray  # the kernels take C-ordered arrays
         J = c(pin.getFrameJacobian(model, data, fid, self._ref)[rows])
         Jdot = c(pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[rows])
-        return J, Jdot, oMf.translation.copy(), oMf.rotation.copy()
+        return J, Jdot, H[:3, 3], H[:3, :3]
 
     def kinematics(self, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tool position ``(3,)``, rotation ``(3, 3)`` and task Jacobian ``(m, nv)`` at ``q``."""

@@ -13,6 +13,8 @@ from typing import Literal, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from hybridnn._jit import kernel
+
 Task = Literal["planar", "position", "pose"]
 #: Task dimension ``m`` of each task: planar (x, y), 3-D position, 6-D pose.
 TASK_DIMS: dict[str, int] = {"planar": 2, "position": 3, "pose": 6}
@@ -53,3 +55,12 @@ class DynamicsModel(Protocol):
     def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms:
         """``M``, ``C``, ``G`` (and the task kinematics) at ``(q, q')``."""
         ...
+
+
+@kernel
+def polarization(v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``((v + w) / 2, (v - w) / 2)``: ``C(q, v) w = Gamma(s) - Gamma(d)`` by RNEA.
+
+    See :meth:`RobotModel.h <hybridnn.model.robot.RobotModel.h>`.
+    """
+    return 0.5 * (v + w), 0.5 * (v - w)

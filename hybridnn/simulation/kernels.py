@@ -139,3 +139,64 @@ def breach(
     if v_max > max_velocity:
         return 4, -1, v_max
     return 0, -1, 0.0
+
+
+@kernel
+def contact_drive(
+    H: np.ndarray,
+    J6: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    points: np.ndarray,
+    normals: np.ndarray,
+    stiffness: np.ndarray,
+    mu: np.ndarray,
+    offset: float,
+    half: float,
+    slip_speed: float,
+    damping: np.ndarray,
+    coulomb: np.ndarray,
+    joint_slip_speed: float,
+) -> np.ndarray:
+    """:func:`plane_contact` then :func:`net_torque` at one RK4 stage, in one call.
+
+    ``H`` is the tool's pose ``(4, 4)``, ``J6`` its frame Jacobian ``(6, nv)`` (world-aligned).
+    """
+    p = normals.shape[0]
+    out = np.empty(p + 6)
+    J = J6[:3]
+    plane_contact(H[:3, 3], J, v, points, normals, stiffness, mu, offset, half, slip_speed, out)
+    return net_torque(tau, J, out[p : p + 3], v, damping, coulomb, joint_slip_speed)
+
+
+@kernel
+def stage_state(
+    q: np.ndarray, v: np.ndarray, v_prev: np.ndarray, a_prev: np.ndarray, c: float
+) -> np.ndarray:
+    """``[q + c v_prev, v + c a_prev]``: an RK4 stage's state on a vector configuration space."""
+    n = q.size
+    out = np.empty(n + v.size)
+    out[:n] = q + c * v_prev
+    out[n:] = v + c * a_prev
+    return out
+
+
+@kernel
+def rk4_finish(
+    q: np.ndarray,
+    v: np.ndarray,
+    v2: np.ndarray,
+    v3: np.ndarray,
+    v4: np.ndarray,
+    a1: np.ndarray,
+    a2: np.ndarray,
+    a3: np.ndarray,
+    a4: np.ndarray,
+    h: float,
+) -> np.ndarray:
+    """``[q + h/6 (v + 2 v2 + 2 v3 + v4), v + h/6 (a1 + 2 a2 + 2 a3 + a4)]`` (vector space)."""
+    n = q.size
+    out = np.empty(n + v.size)
+    out[:n] = q + rk4_increment(v, v2, v3, v4, h)
+    out[n:] = v + rk4_increment(a1, a2, a3, a4, h)
+    return out

@@ -24,7 +24,15 @@ from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Planes, PlaneSurface
 from hybridnn.simulation.faults import NO_FAULTS, Faults
-from hybridnn.simulation.kernels import axpy, net_torque, plane_contact, rk4_increment
+from hybridnn.simulation.kernels import (
+    axpy,
+    contact_drive,
+    net_torque,
+    plane_contact,
+    rk4_finish,
+    rk4_increment,
+    stage_state,
+)
 
 #: A force sensor, called once per control step: the true compressive force ``(p,)`` [N]
 #: and the true contact wrench ``(6,)`` (or None) -> the measured force and the measured
@@ -247,6 +255,45 @@ class PinocchioPlant(ArmPlant):
         )
         forces, wrench = out[: self.p], out[self.p :]
         return Contact(forces, position, J, wrench)
+
+    def step(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        t: float,
+        dt: float,
+        contact: Contact | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`Plant.step`'s RK4, with fused stages on a vector configuration space.
+
+        Where ``nq = nv`` (no continuous joint), each stage is one kinematic pass, one
+        compiled contact-and-torque call and ABA: the same arithmetic in fewer calls.
+        """
+        if self.nq != self.nv or self._payload is not None:
+            return super().step(q, v, tau, t, dt, contact)
+        c1 = contact if contact is not None else self.contact(q, t, v)
+        a1 = self.acceleration(q, v, tau, t, c1)
+        n, half = self.nq, 0.5 * dt
+        x2 = stage_state(q, v, v, a1, half)
+        a2 = self._stage(x2[:n], x2[n:], tau, t + half)
+        x3 = stage_state(q, v, x2[n:], a2, half)
+        a3 = self._stage(x3[:n], x3[n:], tau, t + half)
+        x4 = stage_state(q, v, x3[n:], a3, dt)
+        a4 = self._stage(x4[:n], x4[n:], tau, t + dt)
+        out = rk4_finish(q, v, x2[n:], x3[n:], x4[n:], a1, a2, a3, a4, dt)
+        return out[:n], out[n:]
+
+    def _stage(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:
+        """``q''`` at an RK4 stage: :meth:`contact` and :meth:`acceleration` fused."""
+        r = self.robot
+        J6 = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)
+        H = pin.updateFramePlacement(r.model, r.data, r.frame_id).homogeneous
+        offset, slip = self.faults.surface_offset(t), self.friction.slip_speed
+        drive = contact_drive(
+            H, J6, v, tau, *self._planes, offset, self._half, slip, *self._joint_friction
+        )
+        return r.forward_dynamics(q, v, drive)
 
     def acceleration(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float, contact: Contact

@@ -17,7 +17,7 @@ import pinocchio as pin
 import pytest
 
 from hybridnn import _jit
-from hybridnn.control import decomposition, kernels, network, shaping
+from hybridnn.control import decomposition, kernels, network, network_kernels, shaping
 from hybridnn.model import rotations, terms
 from hybridnn.simulation import kernels as sim
 
@@ -148,13 +148,13 @@ def test_network_kernels(law: int, matrix_rates: bool) -> None:
     W, V = RNG.standard_normal((N + 1, n)), RNG.standard_normal((n_in + 1, N))
     scale, gamma = RNG.uniform(0.5, 2, n_in + 1), np.diag(RNG.uniform(1, 2, n))
     y = RNG.standard_normal(n_in + 1)
-    _both(network.forward_pass, W, V, y, scale, gamma)
-    _both(network.forward_pass, W, V, y, E0, E00)
-    _, ys, sig = network.forward_pass(W, V, y, scale, gamma)
+    _both(network_kernels.forward_pass, W, V, y, scale, gamma)
+    _both(network_kernels.forward_pass, W, V, y, E0, E00)
+    _, ys, sig = network_kernels.forward_pass(W, V, y, scale, gamma)
     r = RNG.standard_normal(n)
     Fw = np.diag(RNG.uniform(1, 2, N + 1)) if matrix_rates else E00
     Gv = np.diag(RNG.uniform(1, 2, n_in + 1)) if matrix_rates else E00
-    _both(network.tuning_rates, W, V, ys, sig, r, gamma, 3.0, Fw, 2.0, Gv, law, 0.1)
+    _both(network_kernels.tuning_rates, W, V, ys, sig, r, gamma, 3.0, Fw, 2.0, Gv, law, 0.1)
 
 
 @pytest.mark.parametrize("with_network", [False, True])
@@ -221,8 +221,8 @@ def test_plant_kernels() -> None:
     _both(sim.axpy, a[0], 0.3, a[1])
     _both(sim.rk4_increment, a[0], a[1], a[2], a[3], 1e-3)
     _both(terms.polarization, a[0], a[1])
-    _both(network.frobenius, a[0])
-    _both(network.euler_step, a[0].copy(), 1e-3, a[1])
+    _both(network_kernels.frobenius, a[0])
+    _both(network_kernels.euler_step, a[0].copy(), 1e-3, a[1])
 
 
 @pytest.mark.parametrize(

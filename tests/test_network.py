@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from hybridnn import ConfigurationError, ShapeError
-from hybridnn.control.network import Network, sigmoid
+from hybridnn.control.network import Network
+from hybridnn.control.network_kernels import sigmoid
 
 
 def test_shapes_and_zero_start() -> None:

@@ -23,7 +23,7 @@ import numpy as np
 
 from hybridnn._jit import kernel, mv
 from hybridnn.control.decomposition import projection, reference_rates
-from hybridnn.control.network import forward_pass, network_input, tuning_rates
+from hybridnn.control.network_kernels import forward_pass, network_input, tuning_rates
 from hybridnn.control.shaping import limit_command
 from hybridnn.model.rotations import log_error
 

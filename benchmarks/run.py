@@ -1,14 +1,18 @@
-"""hybridnn benchmarks: the control step against the Pinocchio floor, the plant, the loop.
+"""hybridnn benchmarks: each timed step against the Pinocchio calls it needs (the floor).
 
-Measures, in one run, on the two-link arm, ur5 and panda:
+Measures, in one run, on the two-link arm, ur5, panda and a 30-joint planar chain:
 
-- the floor: the Pinocchio calls one control step cannot avoid for one state
-  (M, C, G, frame Jacobian and its time variation, tool pose), timed as one batch;
-- the controller update for each compensator and its ratio to the floor;
-- the plant step (forward dynamics + contact, one RK4 step = 4 evaluations);
-- the closed-loop real-time factor at a 1 kHz control rate (sampled mode, 1 ms RK4)
-  and in the paper's continuous mode;
-- the whole paper reproduction (``hybridnn reproduce``) wall time;
+- the controller update (``HybridController.update``, each compensator) against its
+  floor: the Pinocchio calls one update makes (the task Jacobian and its rate with the
+  tool pose; two RNEA passes for a compensator with a model), timed as one batch;
+- the plant's RK4 step (4 stages of contact and forward dynamics) against its floor
+  (4 x frame Jacobian, tool pose and ABA);
+- the closed-loop real-time factor at a 1 kHz control rate (sampled mode, 1 ms RK4) and
+  in the paper's continuous mode (the controller in each RK4 stage), beside the real-time
+  factor of the floors alone (the controller's floor once or four times per step, plus
+  the plant's);
+- the paper reproduction (``hybridnn reproduce``, six cases with figures) wall time;
+- the kernels' first-call compile time (an empty numba cache) and the cached load;
 - per-step cost against the number of joints (planar chains of 2 to 30 links), as a PNG;
 - sweep throughput (short paper runs) with 1 and 2 worker processes.
 
@@ -33,12 +37,20 @@ import numpy as np
 import pinocchio as pin
 
 from hybridnn import RobotModel, perturbed, planar_chain, two_link_planar
-from hybridnn.control.hybrid import HybridController
+from hybridnn.control.hybrid import COMPENSATORS, HybridController
 from hybridnn.control.references import Hold, constant
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.scenarios.paper import run_case
 from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.plant import PinocchioPlant
+
+
+def _numba_version() -> str:
+    try:
+        import numba
+    except ImportError:
+        return "not installed"
+    return str(numba.__version__)
 
 
 def timeit(fn: Callable[[], object], repeat: int = 15, min_time: float = 0.05) -> dict[str, float]:
@@ -80,32 +92,69 @@ def arms() -> dict[str, tuple[RobotModel, PlaneSurface, np.ndarray]]:
     q = panda.reference_configuration
     p = panda.kinematics(q)[0]
     out["panda"] = (panda, PlaneSurface(p - [0, 0, -0.001], [0, 0, -1.0], 1e4), q)
+    out["chain30"] = _chain(30)
     return out
 
 
-def floor_call(robot: RobotModel, q: np.ndarray, v: np.ndarray) -> Callable[[], object]:
-    """The unavoidable Pinocchio calls of one control step, as one batch."""
+def _chain(n: int) -> tuple[RobotModel, PlaneSurface, np.ndarray]:
+    """A planar chain of ``n`` links, a wall just touched at a bent posture."""
+    robot = planar_chain(n)
+    q = np.full(n, 0.3)
+    q[0] = -0.5
+    p = robot.kinematics(q)[0]
+    return robot, PlaneSurface(p[:2] - [0.001, 0.0], [1.0, 0.0], 1e4), q
+
+
+def floor_call(robot: RobotModel, q: np.ndarray, v: np.ndarray, comp: str) -> Callable[[], object]:
+    """The Pinocchio calls of one controller update, as one batch.
+
+    The task Jacobian, its time variation and the tool pose (one kinematic pass); for a
+    compensator with a model (known, nominal) two RNEA passes for ``M qr'' + C qr' + G``.
+    """
     model, data, fid, ref = (
         robot.model,
         robot.model.createData(),
         robot.frame_id,
         pin.LOCAL_WORLD_ALIGNED,
     )
+    model_h = comp != "nn"
+    no_g = robot.model.copy()
+    no_g.gravity.setZero()
+    data_no_g = no_g.createData()
 
     def call() -> None:
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         pin.updateFramePlacement(model, data, fid)
         pin.getFrameJacobian(model, data, fid, ref)
         pin.getFrameJacobianTimeVariation(model, data, fid, ref)
-        pin.crba(model, data, q)
-        pin.computeCoriolisMatrix(model, data, q, v)
-        pin.computeGeneralizedGravity(model, data, q)
+        if model_h:
+            pin.rnea(model, data, q, v, v)
+            pin.rnea(no_g, data_no_g, q, v, v)
+
+    return call
+
+
+def plant_floor_call(robot: RobotModel, q: np.ndarray, v: np.ndarray) -> Callable[[], object]:
+    """The Pinocchio calls of one RK4 plant step: 4 x (frame Jacobian, tool pose, ABA)."""
+    model, data, fid, ref = (
+        robot.model,
+        robot.model.createData(),
+        robot.frame_id,
+        pin.LOCAL_WORLD_ALIGNED,
+    )
+    tau = np.zeros(robot.nv)
+
+    def call() -> None:
+        for _ in range(4):
+            pin.computeFrameJacobian(model, data, q, fid, ref)
+            pin.updateFramePlacement(model, data, fid)
+            pin.aba(model, data, q, v, tau)
 
     return call
 
 
 def controller(
-    robot: RobotModel, surface: PlaneSurface, q: np.ndarray, comp: str
+    robot: RobotModel, surface: PlaneSurface, q: np.ndarray, comp: str, posture_gain: float = 0.0
 ) -> HybridController:
     rot = robot.kinematics(q)[1] if robot.task == "pose" else None
     x0 = robot.kinematics(q)[0][: 2 if robot.task == "planar" else 3]
@@ -120,19 +169,53 @@ def controller(
         nominal=nominal,
         orientation=rot,
         rest_posture=q,
+        posture_gain=posture_gain,
     )
 
 
 def rtf(
     robot: RobotModel, surface: PlaneSurface, q: np.ndarray, mode: str, seconds: float
 ) -> float:
-    ctrl = controller(robot, surface, q, "nominal-nn")
+    # The 30-link chain's 28-dimensional null space needs a posture: without one the
+    # network's run leaves the speed limit within a second (a limit of the defaults).
+    ctrl = controller(robot, surface, q, "nominal-nn", 20.0 if robot.nv > 7 else 0.0)
+    plant = PinocchioPlant(robot, surface)
+    simulate(plant, ctrl, 0.01, q, dt=1e-3, mode=mode)  # type: ignore[arg-type]  # warm up
     t0 = time.perf_counter()
-    traj = simulate(PinocchioPlant(robot, surface), ctrl, seconds, q, dt=1e-3, mode=mode)  # type: ignore[arg-type]
+    traj = simulate(plant, ctrl, seconds, q, dt=1e-3, mode=mode)  # type: ignore[arg-type]
     wall = time.perf_counter() - t0
     if traj.meta["status"] != "ok":
         raise RuntimeError(f"benchmark run failed: {traj.meta['reason']}")
     return seconds / wall
+
+
+_COMPILE = """
+import time
+t0 = time.perf_counter()
+from hybridnn.scenarios.paper import run_case
+for mode in ("continuous", "sampled"):
+    for case in ("known", "nominal-nn"):
+        run_case(case, duration=0.01, mode=mode)
+print(time.perf_counter() - t0)
+"""
+
+
+def compile_times() -> dict[str, float]:
+    """Import and two short runs of each mode: empty numba cache, then cached, then pure."""
+    import subprocess
+    import sys
+
+    def run(env: dict[str, str]) -> float:
+        done = subprocess.run(
+            [sys.executable, "-c", _COMPILE], env={**os.environ, **env}, check=True,
+            capture_output=True, text=True,
+        )  # fmt: skip
+        return float(done.stdout.split()[-1])
+
+    with tempfile.TemporaryDirectory() as cache:
+        cold = run({"NUMBA_CACHE_DIR": cache})
+        warm = run({"NUMBA_CACHE_DIR": cache})
+    return {"cold_s": cold, "cached_s": warm, "pure_s": run({"HYBRIDNN_JIT": "0"})}
 
 
 def _short_run(i: int) -> float:
@@ -163,6 +246,7 @@ def main() -> None:
         "python": platform.python_version(),
         "pinocchio": pin.__version__,
         "numpy": np.__version__,
+        "numba": _numba_version(),
     }
     rng = np.random.default_rng(0)
     per_arm: dict[str, dict[str, object]] = {}
@@ -170,47 +254,54 @@ def main() -> None:
         v = rng.uniform(-0.5, 0.5, robot.nv)
         F = np.array([surface.force(robot.kinematics(q)[0]) or 5.0])
         row: dict[str, object] = {"nv": robot.nv, "m": robot.m}
-        floor = timeit(floor_call(robot, q, v))
-        row["floor"] = floor
-        for comp in ("known", "nominal", "nn", "nominal-nn"):
+        for comp in COMPENSATORS:
+            floor = timeit(floor_call(robot, q, v, comp))["median_us"]
             ctrl = controller(robot, surface, q, comp)
             t = timeit(lambda c=ctrl, q=q, v=v, F=F: c.update(0.1, q, v, F))
-            t["ratio_to_floor"] = t["median_us"] / floor["median_us"]
+            t.update(floor_us=floor, ratio_to_floor=t["median_us"] / floor)
             row[f"update_{comp}"] = t
         plant = PinocchioPlant(robot, surface)
         tau = np.zeros(robot.nv)
-        row["plant_rk4_step"] = timeit(
-            lambda p=plant, q=q, v=v, tau=tau: p.step(q, v, tau, 0.0, 1e-3)
-        )
+        step = timeit(lambda p=plant, q=q, v=v, tau=tau: p.step(q, v, tau, 0.0, 1e-3))
+        step["floor_us"] = timeit(plant_floor_call(robot, q, v))["median_us"]
+        step["ratio_to_floor"] = step["median_us"] / step["floor_us"]
+        row["plant_rk4_step"] = step
         seconds = 0.5 if args.quick else 2.0
-        row["rtf_sampled_1kHz"] = rtf(robot, surface, q, "sampled", seconds)
-        row["rtf_continuous_1ms"] = rtf(robot, surface, q, "continuous", seconds)
+        ctrl_floor = row["update_nominal-nn"]["floor_us"]  # type: ignore[index]
+        for mode, calls in (("sampled", 1), ("continuous", 4)):
+            got = rtf(robot, surface, q, mode, seconds)
+            floor_rtf = 1e3 / (calls * ctrl_floor + step["floor_us"])
+            row[f"rtf_{mode}"] = {"rtf": got, "floor_rtf": floor_rtf, "fraction": got / floor_rtf}
         per_arm[name] = row
         print(
-            f"{name}: floor {floor['median_us']:.1f} us, update nn "
-            f"{row['update_nn']['median_us']:.1f} us",
+            f"{name}: update nn {row['update_nn']['median_us']:.1f} us "  # type: ignore[index]
+            f"({row['update_nn']['ratio_to_floor']:.1f}x floor), RTF sampled "  # type: ignore[index]
+            f"{row['rtf_sampled']['rtf']:.1f}x",  # type: ignore[index]
             flush=True,
-        )  # type: ignore[index]
+        )
     result["arms"] = per_arm
 
-    dofs = [2, 3, 5, 8, 12, 16, 20, 25, 30]
     cost = []
-    for n in dofs:
-        robot = planar_chain(n)
-        q = np.full(n, 0.3)
-        q[0] = -0.5
-        p = robot.kinematics(q)[0]
-        surface = PlaneSurface(p[:2] - [0.001, 0.0], [1.0, 0.0], 1e4)
+    for n in [2, 3, 5, 8, 12, 16, 20, 25, 30]:
+        robot, surface, q = _chain(n)
         ctrl = controller(robot, surface, q, "nn")
         v = np.zeros(n)
-        upd = timeit(lambda c=ctrl, q=q, v=v: c.update(0.1, q, v, [10.0]), repeat=15)
+        upd = timeit(lambda c=ctrl, q=q, v=v: c.update(0.1, q, v, [10.0]), repeat=9)
         plant = PinocchioPlant(robot, surface)
-        step = timeit(
-            lambda p=plant, q=q, v=v: p.step(q, v, np.zeros(len(q)), 0.0, 1e-3), repeat=15
+        tau = np.zeros(n)
+        step = timeit(lambda p=plant, q=q, v=v, tau=tau: p.step(q, v, tau, 0.0, 1e-3), repeat=9)
+        cost.append(
+            {
+                "n": n,
+                "update_us": upd["median_us"],
+                "update_floor_us": timeit(floor_call(robot, q, v, "nn"), repeat=9)["median_us"],
+                "plant_rk4_us": step["median_us"],
+                "plant_floor_us": timeit(plant_floor_call(robot, q, v), repeat=9)["median_us"],
+            }
         )
-        cost.append({"n": n, "update_us": upd["median_us"], "plant_rk4_us": step["median_us"]})
     result["cost_vs_dof"] = cost
     _plot_cost(cost, out / "cost_vs_dof.png")
+    result["compile"] = compile_times()
 
     runs = 6 if args.quick else 16
     one = sweep_throughput(1, runs)
@@ -235,15 +326,19 @@ def _plot_cost(cost: list[dict[str, float]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     n = [c["n"] for c in cost]
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    ax.plot(n, [c["update_us"] for c in cost], "o-", label="controller update (nn)")
-    ax.plot(n, [c["plant_rk4_us"] for c in cost], "s-", label="plant RK4 step (4 ABA)")
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    ax.plot(n, [c["update_us"] for c in cost], "o-", color="C0", label="controller update (nn)")
+    ax.plot(n, [c["update_floor_us"] for c in cost], "o--", color="C0", alpha=0.6,
+            label="its Pinocchio floor")  # fmt: skip
+    ax.plot(n, [c["plant_rk4_us"] for c in cost], "s-", color="C1", label="plant RK4 step")
+    ax.plot(n, [c["plant_floor_us"] for c in cost], "s--", color="C1", alpha=0.6,
+            label="its Pinocchio floor (4 x Jacobian + ABA)")  # fmt: skip
     ax.set_xlabel("number of joints n (planar chain)")
     ax.set_ylabel("time per call [us]")
     ax.set_ylim(bottom=0)
     ax.grid(True, alpha=0.4)
-    ax.legend()
-    ax.set_title("Cost against degrees of freedom")
+    ax.legend(fontsize=9)
+    ax.set_title("Cost against degrees of freedom (solid) and the Pinocchio floor (dashed)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -252,38 +347,60 @@ def _plot_cost(cost: list[dict[str, float]], path: Path) -> None:
 def table(result: dict) -> str:
     lines = [
         f"machine: {result['machine']}; Python {result['python']}, Pinocchio "
-        f"{result['pinocchio']}, NumPy {result['numpy']}",
+        f"{result['pinocchio']}, NumPy {result['numpy']}, numba {result.get('numba', '-')}",
         "",
-        "| arm | n | floor [us] | update known [us] (x floor) | update nominal-nn [us] (x floor) "
-        "| update nn [us] (x floor) | plant RK4 step [us] | RTF 1 kHz sampled | RTF continuous |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "Controller update [us] and its ratio to the Pinocchio calls it makes (the floor):",
+        "",
+        "| arm | n | " + " | ".join(COMPENSATORS) + " |",
+        "|---|---|" + "---|" * len(COMPENSATORS),
     ]
     for name, r in result["arms"].items():
-
-        def u(key: str, r: dict = r) -> str:
-            t = r[key]
-            return f"{t['median_us']:.0f} +- {t['iqr_us']:.0f} ({t['ratio_to_floor']:.1f}x)"
-
+        cells = []
+        for comp in COMPENSATORS:
+            t = r[f"update_{comp}"]
+            cells.append(
+                f"{t['median_us']:.1f} +- {t['iqr_us']:.1f} ({t['ratio_to_floor']:.1f}x of "
+                f"{t['floor_us']:.1f})"
+            )
+        lines.append(f"| {name} | {r['nv']} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Plant RK4 step and the closed loop (nominal-nn), real-time factor against the floors':",
+        "",
+        "| arm | plant RK4 step [us] (x floor) | RTF 1 kHz sampled (floor's, fraction) "
+        "| RTF continuous (floor's, fraction) |",
+        "|---|---|---|---|",
+    ]
+    for name, r in result["arms"].items():
+        p, s, c = r["plant_rk4_step"], r["rtf_sampled"], r["rtf_continuous"]
         lines.append(
-            f"| {name} | {r['nv']} | {r['floor']['median_us']:.1f} +- {r['floor']['iqr_us']:.1f} | "
-            f"{u('update_known')} | {u('update_nominal-nn')} | {u('update_nn')} | "
-            f"{r['plant_rk4_step']['median_us']:.0f} | {r['rtf_sampled_1kHz']:.1f}x | "
-            f"{r['rtf_continuous_1ms']:.1f}x |"
+            f"| {name} | {p['median_us']:.0f} ({p['ratio_to_floor']:.1f}x of {p['floor_us']:.1f}) "
+            f"| {s['rtf']:.1f}x ({s['floor_rtf']:.0f}x, {100 * s['fraction']:.0f} %) "
+            f"| {c['rtf']:.1f}x ({c['floor_rtf']:.0f}x, {100 * c['fraction']:.0f} %) |"
         )
-    s = result["sweep"]
+    sw = result["sweep"]
     lines.append("")
     lines.append(
-        f"sweep ({s['runs']} runs of 0.5 s): {s['runs_per_s_1']:.2f} runs/s with 1 process, "
-        f"{s['runs_per_s_2']:.2f} with 2 ({s['speedup']:.2f}x)"
+        f"sweep ({sw['runs']} runs of 0.5 s): {sw['runs_per_s_1']:.2f} runs/s with 1 process, "
+        f"{sw['runs_per_s_2']:.2f} with 2 ({sw['speedup']:.2f}x)"
     )
     if "reproduction_wall_s" in result:
         lines.append(
             f"paper reproduction (6 cases, figures): {result['reproduction_wall_s']:.1f} s"
         )
+    cp = result["compile"]
+    lines.append(
+        f"import + 4 short runs: {cp['cold_s']:.1f} s with an empty numba cache (compiling), "
+        f"{cp['cached_s']:.1f} s cached, {cp['pure_s']:.1f} s with HYBRIDNN_JIT=0"
+    )
     c = result["cost_vs_dof"]
     lines.append(
-        "cost vs n (update nn / plant RK4, us): "
-        + ", ".join(f"n={x['n']}: {x['update_us']:.0f}/{x['plant_rk4_us']:.0f}" for x in c)
+        "cost vs n (update nn / its floor / plant RK4 / its floor, us): "
+        + ", ".join(
+            f"n={x['n']}: {x['update_us']:.0f}/{x['update_floor_us']:.0f}/"
+            f"{x['plant_rk4_us']:.0f}/{x['plant_floor_us']:.0f}"
+            for x in c
+        )
     )
     return "\n".join(lines)
 

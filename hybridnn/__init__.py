@@ -40,7 +40,7 @@ from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
 from hybridnn.simulation.recorder import Recorder
 from hybridnn.simulation.trajectory import Trajectory
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 __all__ = [
     "ConfigurationError",

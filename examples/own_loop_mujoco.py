@@ -108,6 +108,7 @@ def main() -> None:
         period=DT,
         rest_posture=q0,  # where the default gains are derived: Kd = k M(q0)
     )
+    ctrl.warm_up(q0)  # build (or load) the compiled step now, not in the loop's first period
     data.qpos[:] = q0  # at rest
     rec = Recorder(wall, case="own_loop_mujoco", window_start=1.0, plant={"engine": "mujoco"})
     for k in range(round(args.duration / DT)):

@@ -16,7 +16,11 @@ def vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
     Raises:
         ShapeError: if the shape is not ``(size,)`` or an entry is not finite.
     """
-    arr = np.asarray(value, dtype=float)
+    # Contiguous and writeable, as the compiled kernels were built for: another kind of
+    # array would compile another version of them in the middle of a control loop.
+    arr = np.ascontiguousarray(value, dtype=float)
+    if not arr.flags.writeable:
+        arr = arr.copy()
     if arr.ndim == 0 and size == 1:
         arr = arr.reshape(1)
     if arr.shape != (size,):

@@ -157,3 +157,17 @@ def test_interface_refuses_mismatched_sizes_and_bad_measurements() -> None:
         ctrl.measurement(float("nan"), [0.1], [0.0], [0.0])
     with pytest.raises(ShapeError, match="expected wrench of shape"):
         ctrl.measurement(0.0, [0.1], [0.0], [0.0], wrench=[1.0, 2.0])
+
+
+def test_warm_up_changes_nothing() -> None:
+    """warm_up evaluates once (and advances by zero): the next updates are a fresh controller's."""
+    plant, a, _ = build_case("nn")
+    _, b, _ = build_case("nn")
+    q0 = plant.robot.reference_configuration
+    b.warm_up(q0)
+    np.testing.assert_array_equal(a.get_state(), b.get_state())
+    for k in range(3):
+        args = (k * 1e-3, q0 + 0.01 * k, np.full(2, 0.1 * k), [20.0 - k])
+        np.testing.assert_array_equal(a.update(*args).tau, b.update(*args).tau)
+    with pytest.raises(ShapeError, match=r"expected q of shape \(2,\)"):
+        b.warm_up([0.1, 0.2, 0.3])

@@ -272,3 +272,21 @@ def test_the_pure_path_runs_the_same_numbers() -> None:
                 continue
             scale = max(abs(a[key]), abs(b[key]))
             assert abs(a[key] - b[key]) <= 1e-9 * scale + 1e-15, (mode, key, a[key], b[key])
+
+
+def test_odd_arrays_from_a_user_compile_nothing_new() -> None:
+    """A strided, read-only or float32 q (a user's own buffers) reaches the kernels as the
+    contiguous float64 they were built for: no new version compiled mid-loop.
+    """
+    from hybridnn.scenarios.paper import build_case
+
+    _, ctrl, _ = build_case("nn")
+    q0 = np.array([-0.787, 1.574])
+    ctrl.update(0.0, q0, np.zeros(2), [20.0])
+    known = {k: len(k.signatures) for k in (kernels.hybrid_reference, kernels.hybrid_command)}
+    strided = np.zeros(4)[::2] + q0
+    frozen = q0.copy()
+    frozen.flags.writeable = False
+    for k, q in enumerate((strided, frozen, q0.astype(np.float32))):
+        ctrl.update(1e-3 * (k + 1), q, np.zeros(2, dtype=np.float32), np.array([20.0]))
+    assert {k: len(k.signatures) for k in known} == known

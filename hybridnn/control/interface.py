@@ -178,6 +178,20 @@ class Controller(ABC):
             w,
         )
 
+    def warm_up(self, q: npt.ArrayLike) -> None:
+        """One :meth:`evaluate` (and a zero :meth:`advance`) at ``q`` at rest; nothing changes.
+
+        The first call of a process builds the compiled kernels of the step, or loads them
+        from the cache (about 0.4 s; some 20 s the first time after an install): call this
+        before a real-time loop, so that its first period does not pay for it.
+
+        Raises:
+            ShapeError: for a configuration of the wrong shape.
+        """
+        out = self.evaluate(self.measurement(0.0, q, np.zeros(self.nv), np.zeros(self.p)))
+        if out.state_rate.size:
+            self.advance(np.zeros_like(out.state_rate), 0.0)  # the same path, no change
+
     def reset(self) -> None:
         """Back to the initial adaptive state, with the clock of :meth:`update` restarted."""
         self._last_t = -math.inf

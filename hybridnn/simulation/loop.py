@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive, vector
+from hybridnn._jit import COMPILED
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.exceptions import ConfigurationError, Interrupted
 from hybridnn.simulation.kernels import axpy, breach, rk4_increment
@@ -204,6 +205,7 @@ def simulate(
         control_period=period,
         mode=mode,
         compensator=controller.name,
+        compiled=COMPILED,  # whether the kernels ran compiled (numba) or as Python
         wall_time=time.perf_counter() - wall,
         interrupted=interrupted,
         effort_limits=None if effort is None else [e if math.isfinite(e) else None for e in effort],

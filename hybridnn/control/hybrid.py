@@ -44,18 +44,6 @@ USES_NOMINAL = frozenset({"nominal", "nominal-nn"})
 USES_NETWORK = frozenset({"nn", "nominal-nn"})
 _NO_STATE = np.zeros(0)
 _NO_MATRIX = np.zeros((0, 0))
-_NO_NETWORK = (
-    _NO_MATRIX,
-    _NO_MATRIX,
-    _NO_STATE,
-    _NO_MATRIX,
-    0.0,
-    _NO_MATRIX,
-    0.0,
-    _NO_MATRIX,
-    0,
-    0.0,
-)
 
 
 @dataclass(slots=True, kw_only=True)

@@ -83,7 +83,12 @@ def jlog3(R: np.ndarray) -> np.ndarray:
 
     ``w = log3(R)``, ``theta = |w|``; the coefficient tends to ``1/12`` at ``theta = 0``.
     """
-    w = log3(R)
+    return jlog3_of(log3(R))
+
+
+@kernel
+def jlog3_of(w: np.ndarray) -> np.ndarray:
+    """:func:`jlog3` from the rotation vector ``w = log3(R)`` itself."""
     theta = math.sqrt(w @ w)
     if theta < 1e-4:
         alpha = 1.0 / 12.0 + theta * theta / 720.0
@@ -98,7 +103,8 @@ def jlog3(R: np.ndarray) -> np.ndarray:
 def log_error(R: np.ndarray, Rd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The arithmetic of :func:`orientation_error`: ``E = R Rd^T``, ``(log3 E, Jlog3(E) E^T)``."""
     E = mm(R, Rd.T)
-    return log3(E), mm(jlog3(E), E.T)
+    e = log3(E)
+    return e, mm(jlog3_of(e), E.T)
 
 
 def tool_axis_rotation(axis: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:

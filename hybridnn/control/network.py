@@ -132,7 +132,7 @@ class Network:
                 )
         self.n_inputs, self.n_outputs, self.hidden = int(n_inputs), int(n_outputs), int(hidden)
         self.input_scale: np.ndarray | None = None
-        self._scale_aug: np.ndarray | None = None
+        scale_aug = _EMPTY  # the input scale with the bias entry's 1 (empty: none)
         if input_scale is not None:
             scale = np.broadcast_to(np.asarray(input_scale, dtype=float), (self.n_inputs,))
             if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
@@ -140,21 +140,19 @@ class Network:
                     f"input_scale must be > 0, got {input_scale!r}", param="input_scale"
                 )
             self.input_scale = scale.copy()
-            self._scale_aug = np.concatenate([[1.0], scale])
+            scale_aug = np.concatenate([[1.0], scale])
         self.Fw = gain_matrix(Fw, self.hidden + 1, "Fw")
         self.Gv = gain_matrix(Gv, self.n_inputs + 1, "Gv")
-        # Isotropic rates (the paper's 100 I) multiply as scalars: same law, less work.
-        self._fw = _scalar_of(self.Fw)
-        self._gv = _scalar_of(self.Gv)
-        # The kernels' view of the settings: empty arrays stand for "none" (a scalar rate
-        # for an isotropic one).
+        # The kernels' view of the settings: empty arrays stand for "none". Isotropic
+        # rates (the paper's 100 I) go as scalars, their matrix empty: same law, less work.
+        fw, gv = _scalar_of(self.Fw), _scalar_of(self.Gv)
         self._kernel_gains = (
-            _EMPTY if self._scale_aug is None else self._scale_aug,
+            scale_aug,
             _EMPTY2 if self.output_gain is None else self.output_gain,
-            0.0 if self._fw is None else self._fw,
-            self.Fw if self._fw is None else _EMPTY2,
-            0.0 if self._gv is None else self._gv,
-            self.Gv if self._gv is None else _EMPTY2,
+            0.0 if fw is None else fw,
+            self.Fw if fw is None else _EMPTY2,
+            0.0 if gv is None else gv,
+            self.Gv if gv is None else _EMPTY2,
             LAWS.index(law),
             self.kappa,
         )

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybridnn._checks import positive
+from hybridnn._jit import kernel
 
 
 @dataclass(frozen=True)
@@ -79,20 +80,23 @@ class Friction:
             mu: This plane's coefficient (default: ``mu``).
         """
         mu = self.mu if mu is None else mu
-        if mu == 0.0 or normal_force <= 0.0:
-            return np.zeros(3)
-        slip = velocity - (normal @ velocity) * normal
-        speed2 = float(slip @ slip)
-        return (mu * normal_force / math.sqrt(speed2 + self.slip_speed**2)) * slip
+        return coulomb_drag(
+            mu,
+            float(normal_force),
+            np.ascontiguousarray(velocity, dtype=float),
+            np.ascontiguousarray(normal, dtype=float),
+            self.slip_speed,
+        )
 
     def joint_torque(self, v: np.ndarray) -> np.ndarray:
         """The friction torque the joints resist with ``(nv,)`` [N m] (opposes ``q'``)."""
-        tau = np.zeros_like(v)
-        if self.joint_damping is not None:
-            tau += np.asarray(self.joint_damping) * v
-        if self.joint_coulomb is not None:
-            tau += np.asarray(self.joint_coulomb) * np.tanh(v / self.joint_slip_speed)
-        return tau
+        none = np.zeros(0)
+        return joint_friction(
+            np.ascontiguousarray(v, dtype=float),
+            none if self.joint_damping is None else np.asarray(self.joint_damping, dtype=float),
+            none if self.joint_coulomb is None else np.asarray(self.joint_coulomb, dtype=float),
+            self.joint_slip_speed,
+        )
 
     def slip_rate(self, normal_force: float, mass: float) -> float:
         """The decay rate of a slip below the slip speed [1/s]: ``mu F / (s m)``."""
@@ -101,3 +105,30 @@ class Friction:
 
 #: No friction anywhere (the paper's plant).
 NO_FRICTION = Friction()
+
+
+@kernel
+def coulomb_drag(
+    mu: float, normal_force: float, velocity: np.ndarray, normal: np.ndarray, slip_speed: float
+) -> np.ndarray:
+    """``mu F v_t / sqrt(|v_t|^2 + s^2)`` ``(3,)``, ``v_t`` the velocity along the surface.
+
+    Zero for ``mu = 0`` or no contact (``F <= 0``).
+    """
+    if mu == 0.0 or normal_force <= 0.0:
+        return np.zeros(3)
+    slip = velocity - (normal @ velocity) * normal
+    return (mu * normal_force / math.sqrt(slip @ slip + slip_speed**2)) * slip
+
+
+@kernel
+def joint_friction(
+    v: np.ndarray, damping: np.ndarray, coulomb: np.ndarray, slip_speed: float
+) -> np.ndarray:
+    """``b q' + c tanh(q' / s)`` per joint; an empty ``b`` or ``c`` is none."""
+    tau = np.zeros(v.size)
+    if damping.size > 0:
+        tau += damping * v
+    if coulomb.size > 0:
+        tau += coulomb * np.tanh(v / slip_speed)
+    return tau

@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from hybridnn._jit import kernel, mv
+from hybridnn.model.friction import coulomb_drag, joint_friction
 
 
 @kernel
@@ -68,9 +69,8 @@ def plane_contact(
         F = stiffness[i] * max(depth, 0.0)
         out[i] = F
         out[p : p + 3] += F * n
-        if v.size > 0 and F > 0.0 and mu[i] > 0.0:
-            slip = xdot - (n @ xdot) * n
-            out[p : p + 3] += (mu[i] * F / math.sqrt(slip @ slip + slip_speed**2)) * slip
+        if v.size > 0:
+            out[p : p + 3] += coulomb_drag(mu[i], F, xdot, n, slip_speed)
 
 
 @kernel
@@ -84,12 +84,7 @@ def net_torque(
     slip_speed: float,
 ) -> np.ndarray:
     """``tau - J^T f - (b q' + c tanh(q' / s))``, what drives the joints (empty b, c: none)."""
-    friction = np.zeros(v.size)
-    if damping.size > 0:
-        friction += damping * v
-    if coulomb.size > 0:
-        friction += coulomb * np.tanh(v / slip_speed)
-    return tau - (mv(J.T, f) + friction)
+    return tau - (mv(J.T, f) + joint_friction(v, damping, coulomb, slip_speed))
 
 
 @kernel

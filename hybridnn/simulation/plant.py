@@ -205,7 +205,7 @@ class PinocchioPlant(ArmPlant):
         # The kernels' view of the planes and the friction (empty arrays: none).
         self._planes = (
             np.array([pl.point for pl in planes], dtype=float).reshape(-1, 3),
-            np.array([pl.normal for pl in planes], dtype=float).reshape(-1, 3),
+            np.ascontiguousarray(surface.normals, dtype=float),
             np.array([pl.stiffness for pl in planes], dtype=float),
             np.array([friction.mu_of(i) for i in range(len(planes))], dtype=float),
         )

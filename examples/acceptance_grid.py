@@ -1,8 +1,9 @@
 """The acceptance grid: every fixed-base arm of example-robot-data, with the defaults.
 
 Each arm (6 or 7 joints, gripper locked) presses on a table, a wall and a tilted plane
-while tracing a 3 cm circle, with the known model and with a nominal model 30 % light
-plus the network, as a 1 kHz digital controller, with no gain given (see
+while tracing a 3 cm circle, with the known model, with a nominal model 30 % light
+plus the network and with the network alone, from rest on the surface and from 1 cm and
+5 cm off it, as a 1 kHz digital controller, with no gain given (see
 ``hybridnn.studies.acceptance``); the shipped planar arms too. Writes
 ``out/acceptance/table.md`` and ``rows.json`` and exits 1 if a cell fails.
 
@@ -21,6 +22,7 @@ from hybridnn.files import atomic_write_text
 from hybridnn.studies.acceptance import (
     COMPENSATORS,
     PLANES,
+    STARTS,
     fixed_base_arms,
     grid_markdown,
     planar_arms,
@@ -36,6 +38,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", nargs="*", help="only these arms (default: all)")
     parser.add_argument("--planes", nargs="*", default=list(PLANES), choices=PLANES)
+    parser.add_argument("--compensators", nargs="*", default=list(COMPENSATORS))
+    parser.add_argument("--starts", nargs="*", default=list(STARTS), choices=list(STARTS))
     parser.add_argument("--duration", type=float, default=4.0, help="per run [s]")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--out", default="out/acceptance", help="output folder")
@@ -46,14 +50,21 @@ def main() -> int:
         if unknown:
             parser.error(f"unknown arms {sorted(unknown)}; known: {[a.name for a in arms]}")
         arms = [a for a in arms if a.name in args.arms]
-    cells = [(a, p, c, args.duration) for a in arms for p in args.planes for c in COMPENSATORS]
+    cells = [
+        (a, p, c, args.duration, s)
+        for a in arms
+        for p in args.planes
+        for c in args.compensators
+        for s in args.starts
+    ]
     rows = []
     with ProcessPoolExecutor(args.jobs) as pool:
         for i, row in enumerate(pool.map(_cell, cells), 1):
             rows.append(row)
             mark = "pass" if row["passed"] else f"FAIL ({row['status']}: {row.get('reason')})"
             print(
-                f"[{i}/{len(cells)}] {row['arm']} {row['plane']} {row['compensator']}: {mark}",
+                f"[{i}/{len(cells)}] {row['arm']} {row['plane']} {row['compensator']} "
+                f"{row['start']}: {mark}",
                 flush=True,
             )
     out = Path(args.out)

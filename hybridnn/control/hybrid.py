@@ -110,6 +110,7 @@ class HybridController(Controller):
         soft_start: float | None = None,
         wrench_feedforward: bool = True,
         joint_friction: Friction | None = None,
+        held_torque: npt.ArrayLike | str | None = "gravity",
     ) -> None:
         """Set up the controller.
 
@@ -156,6 +157,13 @@ class HybridController(Controller):
                 does not reach the position loop; False keeps the paper's ``J^T (n F)``.
             joint_friction: The model's joint friction (viscous and Coulomb), added to
                 ``h_hat`` at ``qr'`` (None: the model has none).
+            held_torque: The torque that holds the arm when the controller takes over
+                [N m] (a real arm's measured joint torque, one per joint), or
+                ``"gravity"``: the controller's model's gravity at ``rest_posture`` (the
+                start). A network starts with this output less the model's share
+                (:meth:`Network.start_at`), so the arm is held from the first step
+                instead of falling while the network learns gravity. None: the network
+                starts at zero (the paper's Sec. 5).
 
         Raises:
             ConfigurationError: for an unknown compensator, a missing nominal model,
@@ -227,6 +235,11 @@ class HybridController(Controller):
                     f"network must have {n_in} inputs and {robot.nv} outputs, got "
                     f"{self.network.n_inputs} and {self.network.n_outputs}"
                 )
+            if held_torque is not None:  # the model's share at rest is its gravity
+                held = self.held_torque(held_torque)
+                model = nominal if compensator == "nominal-nn" else None
+                share = model.terms(self.rest_posture, rest).G if model is not None else rest
+                self.network.start_at(held - share)
         else:
             self.network = None
         self._zero_h = np.zeros(robot.nv)  # h of no model (the kernel copies it)
@@ -244,6 +257,22 @@ class HybridController(Controller):
             else positive(soft_start, "soft_start", allow_zero=True)
         )
         self._t0: float | None = None
+
+    def held_torque(self, held: npt.ArrayLike | str) -> np.ndarray:
+        """``held_torque`` as torques [N m]: ``"gravity"`` is the model's at ``rest_posture``.
+
+        Raises:
+            ConfigurationError: for a word other than ``"gravity"``.
+            ShapeError: for torques of the wrong size or with NaN.
+        """
+        if isinstance(held, str):
+            if held != "gravity":
+                raise ConfigurationError(
+                    f'held_torque must be torques, "gravity" or None, got {held!r}',
+                    param="held_torque",
+                )
+            return self.robot.terms(self.rest_posture, np.zeros(self.robot.nv)).G
+        return vector(held, self.robot.nv, "held_torque")
 
     # ------------------------------------------------------------------ steps
     def reset_state(self) -> None:

@@ -158,10 +158,34 @@ class Network:
         )
         self.init_scale = positive(init_scale, "init_scale", allow_zero=True)
         self.seed = seed
+        self._start_bias = np.zeros(self.n_outputs)
         self.reset()
 
+    def start_at(self, output: npt.ArrayLike) -> None:
+        """Start (now and after every :meth:`reset`) with this output [N m] at any input.
+
+        The bias row of ``W`` (the weights of ``sigma_aug``'s constant 1) is set to
+        ``Gamma^-1 output``, the other rows of ``W`` stay zero, so ``h_hat = output``
+        whatever ``V`` is. A controller starts its network at the torque that holds the arm
+        (less its model's share), so the first command does not drop the arm while the
+        network has learned nothing; the tuning law (Eq. 38) moves the bias as any weight.
+
+        Raises:
+            ShapeError: for an output of the wrong size or with NaN.
+        """
+        out = vector(output, self.n_outputs, "output")
+        gain = self.output_gain
+        self._start_bias = out if gain is None else np.linalg.solve(gain, out)
+        self.reset()
+
+    @property
+    def start_output(self) -> np.ndarray:
+        """The output the network starts at (:meth:`start_at`; zero by default) [N m]."""
+        gain = self.output_gain
+        return self._start_bias.copy() if gain is None else gain @ self._start_bias
+
     def reset(self) -> None:
-        """Back to the initial weights (zero ``W``; zero or seeded random ``V``)."""
+        """Back to the initial weights (``W`` zero but its start bias; zero or random ``V``)."""
         rng = np.random.default_rng(self.seed)
         nW = (self.hidden + 1) * self.n_outputs
         # One flat buffer holds the weights (the adaptive state); W and V are views of it,
@@ -171,6 +195,7 @@ class Network:
             self._W = self._theta[:nW].reshape(self.hidden + 1, self.n_outputs)
             self._V = self._theta[nW:].reshape(self.n_inputs + 1, self.hidden)
         self._W[:] = 0.0
+        self._W[0] = self._start_bias
         self._V[:] = self.init_scale * rng.standard_normal((self.n_inputs + 1, self.hidden))
 
     @property

@@ -19,6 +19,7 @@ import numpy as np
 
 from hybridnn._checks import positive, vector
 from hybridnn.control.hybrid import HybridController
+from hybridnn.control.references import ForceProfiles, Sinusoid
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.arms import robots_dir
 from hybridnn.model.ik import solve_start
@@ -49,7 +50,7 @@ from hybridnn.scenarios.schema import (
 )
 from hybridnn.scenarios.surfaces import mean_normal, scenario_force, scenario_surface
 from hybridnn.simulation.faults import Faults
-from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.loop import FORCE_BOUND, SafetyLimits, simulate
 from hybridnn.simulation.plant import Plant
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -147,6 +148,9 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
                 "(desired >= |amplitude|)",
                 param="amplitude" if scenario["force"]["amplitude"] else "mean",
             )
+    with blame(scenario, "simulation"):
+        bound = force_bound(s["simulation"]["max_force"], force, surface.p)
+    limits = dataclasses.replace(limits, max_force=bound, joint_names=tuple(robot.joint_names))
     with blame(scenario, "robot"):
         _check_start_on_surface(scenario, robot, surface, q0, force.maximum)
     friction = scenario_friction(scenario, robot, surface, q0, force.maximum)
@@ -192,8 +196,39 @@ def urdf_effort_limits(robot: RobotModel) -> np.ndarray | None:
     return effort if np.any(np.isfinite(effort)) else None
 
 
-#: [simulation] keys that are not safety limits.
-_LOOP_KEYS = ("dt", "mode", "control_period", "plant")
+#: [simulation] keys that are not safety limits (or not as the file gives them).
+_LOOP_KEYS = ("dt", "mode", "control_period", "plant", "max_force")
+
+
+def force_bound(
+    value: float | list[float] | str, force: Sinusoid | ForceProfiles, p: int
+) -> tuple[float, ...] | None:
+    """``[simulation] max_force`` per force direction [N] (None for ``"none"``).
+
+    Raises:
+        ConfigurationError: for a word other than "derived" or "none", a bound that is not
+            positive, or a list of the wrong length.
+    """
+    if value == "none":
+        return None
+    if value == "derived":
+        peaks = (
+            [f.maximum for f in force.profiles]
+            if isinstance(force, ForceProfiles)
+            else [force.maximum]
+        )
+        return tuple(FORCE_BOUND * float(f) for f in peaks)
+    if isinstance(value, str):
+        raise ConfigurationError(
+            f'max_force must be a number, one per plane, "derived" or "none", got {value!r}',
+            param="max_force",
+        )
+    values = [float(value)] * p if np.isscalar(value) else [float(v) for v in value]
+    if len(values) != p:
+        raise ConfigurationError(
+            f"max_force needs one value per plane ({p}), got {len(values)}", param="max_force"
+        )
+    return tuple(positive(v, "max_force") for v in values)
 
 
 def _start(

@@ -25,7 +25,7 @@ from hybridnn.model.terms import TASK_DIMS
 from hybridnn.scenarios.keys import REQUIRED, default_of, key
 from hybridnn.scenarios.motions import MOTIONS
 from hybridnn.simulation.faults import Faults
-from hybridnn.simulation.loop import MODES, SafetyLimits, simulate
+from hybridnn.simulation.loop import FORCE_BOUND, MODES, SafetyLimits, simulate
 from hybridnn.simulation.mujoco_plant import INTEGRATORS, MujocoPlant
 
 #: The plants a scenario can run on.
@@ -73,6 +73,12 @@ class SimulationSection:
     max_weight_norm: float = key(
         default_of(SafetyLimits, "max_weight_norm"),
         "a run whose network weights exceed this stops as failed",
+    )
+    max_force: float | list[float] | str = key(
+        "derived",
+        "a run whose contact force exceeds this stops as failed, as a collision reflex "
+        f'would [N]: a number, one per plane, "derived" ({FORCE_BOUND:g} x the largest '
+        'desired force of each plane) or "none"',
     )
 
 
@@ -224,6 +230,12 @@ class ControllerSection:
         None,
         "ramp time of the reference velocity so the first torque holds the arm [s] "
         "(default: 20 / k, 0.2 s at 1 kHz; 0: none, the paper)",
+    )
+    held_torque: list[float] | str = key(
+        "gravity",
+        "the torque that holds the arm at the start [N m], where a network starts (less "
+        "the model's share): one per joint, \"gravity\" (the URDF's gravity at the start) "
+        'or "none" (zero weights, the paper)',
     )
     wrench_feedforward: bool = key(
         default_of(HybridController, "wrench_feedforward"),

@@ -186,6 +186,7 @@ def build_controller(
             force_filter=c["force_filter"],
             soft_start=c["soft_start"],
             wrench_feedforward=c["wrench_feedforward"],
+            held_torque=None if c["held_torque"] == "none" else c["held_torque"],
             joint_friction=friction if in_model and friction.has_joint_friction else None,
             **extra,
         )

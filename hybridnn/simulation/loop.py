@@ -52,12 +52,18 @@ class SafetyLimits:
         max_velocity: Largest allowed joint speed [rad/s].
         effort: Per-joint effort limits [N m] (a URDF's), or None: a command beyond them
             stops the run, so a run reported ``ok`` never commanded more.
+        max_force: Largest allowed contact force per force direction [N] (a scenario's
+            default: :data:`FORCE_BOUND` times the largest desired force), or None: a
+            run whose force goes beyond it stops, as a real arm's collision reflex would.
+        joint_names: Names of the joints, for the messages (default: 1, 2, ...).
     """
 
     max_torque: float = 1e5
     max_weight_norm: float = 1e6
     max_velocity: float = 1e3
     effort: tuple[float, ...] | None = None
+    max_force: tuple[float, ...] | None = None
+    joint_names: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         positive(self.max_torque, "max_torque")
@@ -67,6 +73,16 @@ class SafetyLimits:
             for i, e in enumerate(self.effort):
                 if e != math.inf:  # a joint without a limit
                     positive(e, f"effort[{i}]")
+        for i, f in enumerate(self.max_force or ()):
+            positive(f, f"max_force[{i}]")
+
+    def joint(self, j: int) -> str:
+        """Joint ``j``'s name (its number from 1 if the names are not known)."""
+        return repr(self.joint_names[j]) if j < len(self.joint_names) else str(j + 1)
+
+
+#: A scenario's default force bound: this many times the largest desired force.
+FORCE_BOUND = 1.5
 
 
 def simulate(
@@ -157,6 +173,7 @@ def simulate(
     tick = max(1, steps // 100)
     sensor = plant.sensor()
     effort = None if limits.effort is None else np.asarray(limits.effort, dtype=float)
+    max_force = None if limits.max_force is None else np.asarray(limits.max_force, dtype=float)
     k = -1
     interrupted = 0
     try:
@@ -179,6 +196,11 @@ def simulate(
             if callback is not None:
                 callback(k, t, q, v, contact.force, out)
             bad = _check(q, v, out, log_.monitored, limits, effort)
+            if not bad and max_force is not None and np.any(contact.force > max_force):
+                i = int(np.argmax(contact.force - max_force))
+                bad = (
+                    f"contact force {contact.force[i]:.4g} N beyond its bound {max_force[i]:.4g} N"
+                )
             if bad:
                 status, reason = "failed", f"t = {t:.4f} s: {bad}"
                 log.warning("run stopped: %s", reason)
@@ -209,6 +231,7 @@ def simulate(
         wall_time=time.perf_counter() - wall,
         interrupted=interrupted,
         effort_limits=None if effort is None else [e if math.isfinite(e) else None for e in effort],
+        max_force=None if max_force is None else max_force.tolist(),
     )
     return traj
 
@@ -246,7 +269,10 @@ def _check(
     if code == 2:
         return f"torque {value:.3g} N m beyond {limits.max_torque:g}"
     if code == 3 and effort is not None:
-        return f"torque {value:.4g} N m on joint {j + 1} beyond its effort limit {effort[j]:g} N m"
+        return (
+            f"torque {value:.4g} N m on joint {limits.joint(j)} beyond its effort limit "
+            f"{effort[j]:g} N m"
+        )
     if code == 4:
         return f"joint speed {value:.3g} rad/s beyond {limits.max_velocity:g}"
     for name, value in monitored.items():

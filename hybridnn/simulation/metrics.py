@@ -13,6 +13,8 @@ from hybridnn.simulation.trajectory import Trajectory
 #: with status "off-target" (not "ok"), with the reason.
 OFF_TARGET_FORCE = 0.1
 OFF_TARGET_POSITION = 0.01
+#: The force is settled once it stays within this fraction of the desired force.
+SETTLE_BAND = 0.01
 
 
 def _rms(x: np.ndarray) -> float:
@@ -49,12 +51,78 @@ def _torque_rate_peak(traj: Trajectory) -> float | None:
     return float(np.abs(np.diff(traj.tau, axis=0)).max() / period)
 
 
-def _effort_used(traj: Trajectory) -> float | None:
+def _effort_limits(traj: Trajectory) -> np.ndarray | None:
     effort = traj.meta.get("effort_limits")
     if effort is None or not len(traj):
         return None
-    limits = np.array([np.inf if e is None else e for e in effort], dtype=float)
-    return float((np.abs(traj.tau) / limits).max())
+    return np.array([np.inf if e is None else e for e in effort], dtype=float)
+
+
+def _effort_used(traj: Trajectory) -> float | None:
+    limits = _effort_limits(traj)
+    return None if limits is None else float((np.abs(traj.tau) / limits).max())
+
+
+def force_peak(traj: Trajectory) -> dict[str, Any]:
+    """The largest contact force of the whole run, first contact included.
+
+    Returns:
+        ``force_peak`` [N] (the largest ``F_i`` over every direction and sample),
+        ``force_peak_time`` [s], ``force_peak_ratio`` (the largest ``max_t F_i / max_t Fd_i``
+        over the directions), ``force_overshoot`` (``force_peak_ratio - 1``, at least 0)
+        and ``settle_time`` [s] (from when ``|F - Fd|`` stays within ``SETTLE_BAND`` of the
+        largest ``Fd``; None if it never does). None each for an empty run.
+    """
+    if not len(traj):
+        keys = ("force_peak", "force_peak_time", "force_peak_ratio", "force_overshoot")
+        return dict.fromkeys((*keys, "settle_time"))
+    k, i = np.unravel_index(int(np.argmax(traj.force)), traj.force.shape)
+    fd_max = np.abs(traj.force_desired).max(axis=0)
+    ratio = float(np.max(traj.force.max(axis=0) / np.maximum(fd_max, 1e-12)))
+    outside = force_error(traj) > SETTLE_BAND * max(float(fd_max.max()), 1e-12)
+    last_out = np.flatnonzero(outside)
+    if not last_out.size:
+        settle: float | None = float(traj.t[0])
+    elif last_out[-1] + 1 < len(traj):
+        settle = float(traj.t[last_out[-1] + 1])
+    else:
+        settle = None
+    return {
+        "force_peak": float(traj.force[k, i]),
+        "force_peak_time": float(traj.t[k]),
+        "force_peak_ratio": ratio,
+        "force_overshoot": max(0.0, ratio - 1.0),
+        "settle_time": settle,
+    }
+
+
+def limit_breach(traj: Trajectory) -> str:
+    """Why a run's record breaks its limits (effort, force bound), or ``""``.
+
+    A library run stops at the breach; a user's own loop (a :class:`Recorder`) is checked
+    here, so that neither reports ``ok`` beyond the arm's limits.
+    """
+    limits = _effort_limits(traj)
+    if limits is not None:
+        used = np.abs(traj.tau) / limits
+        k, j = np.unravel_index(int(np.argmax(used)), used.shape)
+        if used[k, j] > 1.0 + 1e-9:
+            names = traj.meta.get("joint_names") or []
+            name = repr(names[j]) if j < len(names) else str(j + 1)
+            return (
+                f"t = {traj.t[k]:.4f} s: torque {traj.tau[k, j]:.4g} N m on joint {name} "
+                f"beyond its effort limit {limits[j]:g} N m ({used[k, j]:.0%} of it)"
+            )
+    bound = traj.meta.get("max_force")
+    if bound is not None and len(traj):
+        over = traj.force - np.asarray(bound, dtype=float)
+        k, i = np.unravel_index(int(np.argmax(over)), over.shape)
+        if over[k, i] > 0.0:
+            return (
+                f"t = {traj.t[k]:.4f} s: contact force {traj.force[k, i]:.4g} N beyond "
+                f"its bound {np.atleast_1d(bound)[i]:.4g} N"
+            )
+    return ""
 
 
 def compute_metrics(
@@ -69,14 +137,16 @@ def compute_metrics(
         transient: Time after which ``force_error_max`` is taken [s].
 
     Returns:
-        ``status`` (``"ok"``, ``"failed"``, or ``"off-target"`` for a bounded run whose
-        errors are far beyond its target: see :data:`OFF_TARGET_FORCE`), ``reason``,
+        ``status`` (``"ok"``, ``"failed"`` for a run that left its limits, stopped or
+        recorded beyond them (:func:`limit_breach`), or ``"off-target"`` for a bounded run
+        whose errors are far beyond its target: see :data:`OFF_TARGET_FORCE`), ``reason``,
         ``duration``, ``force_error_final``/``_rms``/``_max`` [N] (of ``abs(F - Fd)`` over
         every direction), ``force_error_rms_per_direction`` (one per plane) [N],
         ``position_error_final``/``_rms`` [m], ``torque_peak`` [N m],
         ``saturated_fraction`` (of the control steps), ``torque_rate_peak`` (the largest
         change of a torque from one control step to the next, per second) [N m/s],
         ``effort_used`` (the peak of ``|tau_j| / effort_j``; None without effort limits),
+        the peak force of the whole run (:func:`force_peak`),
         ``weight_norm_max`` (None without a network), ``condition_max``,
         ``damping_max``, ``wall_time`` [s].
     """
@@ -94,6 +164,9 @@ def compute_metrics(
     w = np.fmax(*norms) if len(norms) == 2 else np.full(len(traj), np.nan)
     has_net = bool(np.any(np.isfinite(w)))
     status, reason = traj.meta.get("status", "ok"), traj.meta.get("reason", "")
+    breach = limit_breach(traj) if status != "failed" else ""
+    if breach:
+        status, reason = "failed", breach
     force_rms, position_rms = _rms(fe[win]), _rms(pe[win])
     fd = float(np.mean(np.abs(traj.force_desired[win]))) if win.any() else 0.0
     if status == "ok" and force_rms > OFF_TARGET_FORCE * max(fd, 1e-9):
@@ -121,6 +194,7 @@ def compute_metrics(
             for i in range(traj.force.shape[1])
         ],
         "force_error_max": float(fe[after].max()) if after.any() else None,
+        **force_peak(traj),
         "position_error_final": float(pe[-1]) if len(pe) else None,
         "position_error_rms": position_rms,
         "torque_peak": float(np.abs(traj.tau).max()) if len(traj) else None,

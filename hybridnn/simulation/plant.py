@@ -172,9 +172,16 @@ class ArmPlant(Plant):
         return self.faults.sensor(self.surface.normals)
 
     def describe(self) -> dict[str, Any]:
-        """The arm's spec (if it has a source) and the surface; a subclass adds ``plant``."""
+        """The arm's spec (if it has a source), its joints' names and the surface.
+
+        A subclass adds ``plant``.
+        """
         robot = self.robot.spec() if self.robot.source is not None else None
-        return {"robot": robot, "surface": self.surface.to_dict()}
+        return {
+            "robot": robot,
+            "surface": self.surface.to_dict(),
+            "joint_names": self.robot.joint_names,
+        }
 
 
 class PinocchioPlant(ArmPlant):

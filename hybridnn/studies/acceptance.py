@@ -50,10 +50,17 @@ PLANES = ("table", "wall", "tilted")
 COMPENSATORS: dict[str, dict[str, Any]] = {
     "known": {"compensator": "known"},
     "nominal 0.7 + nn": {"compensator": "nominal-nn", "mass_scale": 0.7},
+    "nn": {"compensator": "nn"},
 }
-#: Pass marks: force RMS as a fraction of Fd, position RMS [m].
+#: The starts of the grid: label -> distance off the surface [m] (0: at rest on it; else
+#: an approach from free space at the default approach speed ``lambda Fd / k``).
+STARTS: dict[str, float] = {"rest": 0.0, "1 cm": 0.01, "5 cm": 0.05}
+#: Pass marks: force RMS as a fraction of Fd, position RMS [m], and the peak force of the
+#: whole run as a multiple of Fd, from rest and after an approach from free space.
 FORCE_TOLERANCE = 0.01
 POSITION_TOLERANCE = 1e-3
+PEAK_FROM_REST = 1.2
+PEAK_AFTER_APPROACH = 1.5
 #: The largest desired force [N], and the share of the effort left beside gravity at the
 #: start that it may take.
 MAX_FORCE = 10.0
@@ -166,8 +173,14 @@ def plane_normal(plane: str, tool: np.ndarray, down: np.ndarray) -> np.ndarray:
     raise ValueError(f"unknown plane {plane!r}; valid: {', '.join(PLANES)}")
 
 
-def cell_scenario(arm: Arm, plane: str, compensator: str, duration: float = 4.0) -> dict[str, Any]:
-    """The scenario of one cell, as the dict a TOML file would give."""
+def cell_scenario(
+    arm: Arm, plane: str, compensator: str, duration: float = 4.0, start: str = "rest"
+) -> dict[str, Any]:
+    """The scenario of one cell, as the dict a TOML file would give.
+
+    An approach cell runs longer by the approach's time (the gap at ``lambda Fd / k``,
+    the default approach speed), and its errors are taken from a second after contact.
+    """
     if arm.planar:  # stretched at its reference: the plane at 70 % of the reach
         robot = RobotModel.from_urdf(robots_dir() / f"{arm.name}.urdf", "tool", "planar")
         q = robot.reference_configuration
@@ -201,25 +214,37 @@ def cell_scenario(arm: Arm, plane: str, compensator: str, duration: float = 4.0)
     gravity = np.abs(robot.terms(q, np.zeros(robot.nv)).G)
     effort = np.where(robot.effort_limits > 0, robot.effort_limits, np.inf)
     room = (effort - gravity) / np.maximum(per_newton, 1e-9)  # what gravity leaves
-    force = min(MAX_FORCE, EFFORT_SHARE * float(room.min()))
+    force = round(min(MAX_FORCE, EFFORT_SHARE * float(room.min())), 1)
     n = 2 if arm.planar else 3
+    offset = STARTS[start]
+    speed = 0.1 / 1e-3 * force / 1e4  # lambda Fd / k with the default lambda at 1 kHz
+    approach = round(offset / speed, 2) if offset else 0.0
+    extra = {"faults": {"start_offset": offset}} if offset else {}
     return {
-        "name": f"{arm.name} {plane} {compensator}",
-        "duration": duration,
-        "settle": 1.0,
+        "name": f"{arm.name} {plane} {compensator} {start}",
+        "duration": duration + approach,
+        "settle": 1.0 + approach,
         "robot": spec,
         "surface": {"point": tool[:n].tolist(), "normal": normal[:n].tolist(), "stiffness": 1e4},
-        "force": {"desired": round(force, 1)},
+        "force": {"desired": force},
         "motion": motion,
         "controller": dict(COMPENSATORS[compensator]),
+        **extra,
     }
 
 
-def run_cell(arm: Arm, plane: str, compensator: str, duration: float = 4.0) -> dict[str, Any]:
+def run_cell(
+    arm: Arm, plane: str, compensator: str, duration: float = 4.0, start: str = "rest"
+) -> dict[str, Any]:
     """Run one cell; its row: the metrics, the pass mark, or the error that refused it."""
-    row: dict[str, Any] = {"arm": arm.name, "plane": plane, "compensator": compensator}
+    row: dict[str, Any] = {
+        "arm": arm.name,
+        "plane": plane,
+        "compensator": compensator,
+        "start": start,
+    }
     try:
-        data = cell_scenario(arm, plane, compensator, duration)
+        data = cell_scenario(arm, plane, compensator, duration, start)
         row["force_desired"] = data["force"]["desired"]
         traj = run_scenario(parse_scenario(data, f"{arm.name}/{plane}"))
     except Exception as exc:  # noqa: BLE001 - a refused cell is a row of the table
@@ -227,14 +252,17 @@ def run_cell(arm: Arm, plane: str, compensator: str, duration: float = 4.0) -> d
         return row
     m = compute_metrics(traj)
     fd = row["force_desired"]
+    peak_bound = PEAK_FROM_REST if STARTS[start] == 0.0 else PEAK_AFTER_APPROACH
     passed = (
         m["status"] == "ok"
         and m["force_error_rms"] <= FORCE_TOLERANCE * fd
         and m["position_error_rms"] <= POSITION_TOLERANCE
         and (m["effort_used"] is None or m["effort_used"] <= 1.0 + 1e-9)
+        and m["force_peak_ratio"] <= peak_bound
     )
+    keys = ("status", "reason", "force_error_rms", "position_error_rms", "force_peak_ratio")
     row.update(
-        {k: m[k] for k in ("status", "reason", "force_error_rms", "position_error_rms")},
+        {k: m[k] for k in keys},
         effort_used=m["effort_used"],
         torque_rate_peak=m["torque_rate_peak"],
         wall_time=m["wall_time"],
@@ -246,22 +274,22 @@ def run_cell(arm: Arm, plane: str, compensator: str, duration: float = 4.0) -> d
 def grid_markdown(rows: list[dict[str, Any]]) -> str:
     """The grid as a Markdown table."""
     lines = [
-        "| arm | plane | compensator | Fd [N] | status | force RMS [N] | position RMS [mm] | "
-        "peak abs(tau) / effort | pass |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| arm | plane | compensator | start | Fd [N] | status | force RMS [N] | "
+        "position RMS [mm] | peak force / Fd | peak abs(tau) / effort | pass |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        head = f"| {r['arm']} | {r['plane']} | {r['compensator']} | {r.get('start', 'rest')} | "
         if r["status"] == "refused":
             lines.append(
-                f"| {r['arm']} | {r['plane']} | {r['compensator']} | "
-                f"{r.get('force_desired', '')} | refused: {r['reason']} | | | | no |"
+                f"{head}{r.get('force_desired', '')} | refused: {r['reason']} | | | | | no |"
             )
             continue
         used = "-" if r["effort_used"] is None else f"{r['effort_used']:.2f}"
         lines.append(
-            f"| {r['arm']} | {r['plane']} | {r['compensator']} | {r['force_desired']:g} | "
+            f"{head}{r['force_desired']:g} | "
             f"{r['status']} | {r['force_error_rms']:.2g} | "
-            f"{1e3 * r['position_error_rms']:.2g} | {used} | "
+            f"{1e3 * r['position_error_rms']:.2g} | {r['force_peak_ratio']:.3f} | {used} | "
             f"{'yes' if r['passed'] else 'no'} |"
         )
     return "\n".join(lines) + "\n"

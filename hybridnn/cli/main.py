@@ -119,7 +119,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.set)
     out = output_dir(args.out or Path("out") / Path(args.scenario).stem)
     check_duration(scenario, args.duration, "--duration")
-    built = build_scenario(scenario)
+    built = build_scenario(scenario, args.duration)
     check = built.plant.describe().get("plant", {}).get("contact_check")
     if check:  # the MuJoCo contact's static stiffness, measured at the start
         print(

@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from hybridnn._checks import gain_matrix, positive, vector
 from hybridnn.control.decomposition import Damping, force_projectors
+from hybridnn.control.feasibility import check_path_on_surface
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.kernels import hybrid_command, hybrid_reference
 from hybridnn.control.network import NO_NETWORK, Network
@@ -42,6 +43,8 @@ Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
 COMPENSATORS: tuple[str, ...] = get_args(Compensator)
 USES_NOMINAL = frozenset({"nominal", "nominal-nn"})
 USES_NETWORK = frozenset({"nn", "nominal-nn"})
+#: How far ahead the constructor checks that the desired path stays on the surface [s].
+PATH_HORIZON = 10.0
 _NO_STATE = np.zeros(0)
 _NO_MATRIX = np.zeros((0, 0))
 
@@ -168,6 +171,8 @@ class HybridController(Controller):
         Raises:
             ConfigurationError: for an unknown compensator, a missing nominal model,
                 non-positive gains, a task with fewer rows than force directions.
+            InfeasibleTaskError: for a desired path that moves off the surface (along a
+                normal) within :data:`PATH_HORIZON`.
         """
         if compensator not in COMPENSATORS:
             raise ConfigurationError(
@@ -175,6 +180,7 @@ class HybridController(Controller):
             )
         if compensator in USES_NOMINAL and nominal is None:
             raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
+        check_path_on_surface(motion_ref, surface, PATH_HORIZON, robot.task)
         super().__init__(robot.nq, robot.nv, surface.p, period)
         self.robot = robot
         self.surface = surface

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from hybridnn._checks import positive, vector
+from hybridnn.control.feasibility import check_task
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import ForceProfiles, Sinusoid
 from hybridnn.exceptions import ConfigurationError, ScenarioError
@@ -101,15 +102,17 @@ class BuiltScenario:
     limits: SafetyLimits
 
 
-def build_scenario(scenario: Scenario) -> BuiltScenario:
+def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltScenario:
     """The plant, the controller and the start configuration of a scenario.
 
     Every value is checked by the constructor it feeds; an error names the file (or the
-    ``--set`` option), the section and the key.
+    ``--set`` option), the section and the key. The task is checked along its whole path
+    over ``duration`` (default: the scenario's) before anything is simulated
+    (:func:`hybridnn.control.feasibility.check_task`).
 
     Raises:
-        ScenarioError: for a value a constructor refuses, an arm that does not load, or
-            an unreachable start.
+        ScenarioError: for a value a constructor refuses, an arm that does not load, an
+            unreachable start, or a task the arm cannot do along its path.
     """
     s = scenario.sections
     with blame(scenario, "", "simulation"):
@@ -158,6 +161,18 @@ def build_scenario(scenario: Scenario) -> BuiltScenario:
     ctrl = build_controller(
         scenario, robot, surface, force, motion, q0, Rd, effort_limits, friction, armature
     )
+    with blame(scenario, "surface", "motion", "robot"):
+        check_task(
+            robot,
+            surface,
+            force,
+            motion,
+            q0,
+            scenario.duration if duration is None else duration,
+            orientation=Rd,
+            effort=_task_effort(effort_limits, ctrl.torque_limit),
+            damping=ctrl.damping,
+        )
     check_scenario_stability(scenario, ctrl, robot, surface, q0)
     check_slip_step(scenario, robot, surface, q0, friction, force.maximum)
     plant = build_plant(scenario, robot, surface, faults, friction, armature)
@@ -187,6 +202,13 @@ def _check_start_on_surface(
         "the surface, or use [faults] start_offset for an approach from free space",
         param="q0",
     )
+
+
+def _task_effort(effort: np.ndarray | None, torque_limit: np.ndarray | None) -> np.ndarray | None:
+    """What a joint may give: the smaller of its effort limit and the controller's limit."""
+    if effort is None or torque_limit is None:
+        return torque_limit if effort is None else effort
+    return np.minimum(effort, torque_limit)
 
 
 def urdf_effort_limits(robot: RobotModel) -> np.ndarray | None:
@@ -317,7 +339,7 @@ def run_scenario(
             f"{type(scenario).__name__}"
         )
     run = check_duration(scenario, duration, "duration")
-    b = built or build_scenario(scenario)
+    b = built or build_scenario(scenario, run)
     sim = scenario["simulation"]
     ran = scenario.to_dict()
     ran["duration"] = run  # what actually ran

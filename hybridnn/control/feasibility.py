@@ -35,7 +35,7 @@ from hybridnn.model.surface import Planes, PlaneSurface
 SAMPLE_TIME = 0.02
 MAX_SAMPLES = 400
 #: A path point counts as reached within this distance [m] (and this angle [rad]).
-REACH_TOLERANCE = 1e-4
+REACH_TOLERANCE = 1e-3
 
 
 class InfeasibleTaskError(ConfigurationError):
@@ -63,9 +63,17 @@ class TaskCheck:
 def _track(
     robot: RobotModel, q: np.ndarray, target: np.ndarray, rotation: np.ndarray | None
 ) -> tuple[np.ndarray, float]:
-    """Damped Gauss-Newton from ``q`` to the target; the configuration and the residual."""
+    """Damped Gauss-Newton from ``q`` to the target; the configuration and the residual.
+
+    A redundant arm's null space pulls toward the middle of the joint ranges, as a
+    posture objective would, so that it does not run into a limit it could avoid.
+    """
     model, data, fid = robot.model, robot.data, robot.frame_id
     lo, hi = robot.lower_limits, robot.upper_limits
+    vector_space = robot.nq == robot.nv
+    mask = vector_space & np.isfinite(lo) & np.isfinite(hi)
+    mid = np.where(mask, 0.5 * (lo + hi), 0.0)
+    span = np.where(mask, hi - lo, 1.0)
     rows = 2 if robot.task == "planar" else 3
     err = np.zeros(rows)
     for _ in range(60):
@@ -76,14 +84,17 @@ def _track(
         if rotation is not None:
             err = np.r_[err, pin.log3(oMf.rotation @ rotation.T)]
             J = J6
-        if np.linalg.norm(err) < 0.1 * REACH_TOLERANCE:
+        if np.linalg.norm(err) < 0.01 * REACH_TOLERANCE:
             break
-        dq = -J.T @ np.linalg.solve(J @ J.T + 1e-8 * np.eye(J.shape[0]), err)
+        Jp = J.T @ np.linalg.inv(J @ J.T + 1e-8 * np.eye(J.shape[0]))
+        dq = -Jp @ err
+        if vector_space and J.shape[0] < robot.nv:
+            dq += (np.eye(robot.nv) - Jp @ J) @ (-0.05 * np.where(mask, (q - mid) / span, 0.0))
         step = float(np.linalg.norm(dq))
         if step > 0.2:
             dq *= 0.2 / step
         q = robot.integrate(q, dq)
-        q = np.clip(q, lo, hi) if robot.nq == robot.nv else q
+        q = np.clip(q, lo, hi) if vector_space else q
     return q, float(np.linalg.norm(err))
 
 
@@ -156,7 +167,8 @@ def check_path_on_surface(
             if abs(off) > 1e-9 + 1e-6 * float(np.linalg.norm(rate)):
                 which = f"plane {i + 1}" if surface.p > 1 else "the surface"
                 raise InfeasibleTaskError(
-                    f"the desired path leaves {which}: at t = {t:.3f} s it moves at {off:.3g} m/s along the normal "
+                    f"the desired path leaves {which}: at t = {t:.3f} s it moves at {off:.3g} m/s "
+                    "along the normal "
                     f"{np.round(plane.normal, 4).tolist()}; give a direction in the surface "
                     "(remove its normal component, e.g. with PlaneSurface.project)",
                     param="motion_ref",

@@ -29,7 +29,13 @@ from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.kernels import hybrid_command, hybrid_reference
 from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.references import Profile
-from hybridnn.control.shaping import CommandLimits, ForceFilter, soft_ramp
+from hybridnn.control.shaping import (
+    BRAKING,
+    TOUCH_SPEED,
+    CommandLimits,
+    ForceFilter,
+    soft_ramp,
+)
 from hybridnn.control.tuning import derive_defaults
 from hybridnn.exceptions import ConfigurationError, ShapeError
 from hybridnn.model.friction import Friction
@@ -114,6 +120,8 @@ class HybridController(Controller):
         wrench_feedforward: bool = True,
         joint_friction: Friction | None = None,
         held_torque: npt.ArrayLike | str | None = "gravity",
+        touch_speed: float | None = TOUCH_SPEED,
+        braking: float = BRAKING,
     ) -> None:
         """Set up the controller.
 
@@ -167,6 +175,14 @@ class HybridController(Controller):
                 (:meth:`Network.start_at`), so the arm is held from the first step
                 instead of falling while the network learns gravity. None: the network
                 starts at zero (the paper's Sec. 5).
+            touch_speed: The largest speed into the surface at the first touch [m/s]:
+                toward a plane the force error's rate ``v_f`` is capped at
+                ``k sqrt(touch_speed^2 + 2 braking gap)`` (the gap from the surface as
+                the controller knows it), so an approach from free space brakes before
+                the touch and the reference stays smooth through it (the paper's law
+                steps ``qr''`` at contact by ``lambda`` times the speed, a torque step no
+                rate limit follows). None: the paper's law, no cap.
+            braking: The deceleration of that approach [m/s^2].
 
         Raises:
             ConfigurationError: for an unknown compensator, a missing nominal model,
@@ -263,6 +279,13 @@ class HybridController(Controller):
             else positive(soft_start, "soft_start", allow_zero=True)
         )
         self._t0: float | None = None
+        self.touch_speed = None if touch_speed is None else positive(touch_speed, "touch_speed")
+        self.braking = positive(braking, "braking")
+        self._offsets = (
+            _NO_STATE
+            if touch_speed is None
+            else np.array([pl.normal @ pl.point for pl in surface.planes])
+        )
 
     def held_torque(self, held: npt.ArrayLike | str) -> np.ndarray:
         """``held_torque`` as torques [N m]: ``"gravity"`` is the model's at ``rest_posture``.
@@ -372,7 +395,7 @@ class HybridController(Controller):
             J, Jdot, v, x, F, fd.value, fd.rate, fd.accel, xd.value, xd.rate, xd.accel, R, Rd,
             self.K, self.K_plus, self.K_minus,
             float(self.lam), self.damping.threshold, self.damping.max_damping,
-            qd_dot, qd_ddot, s, s_dot, buf,
+            qd_dot, qd_ddot, s, s_dot, self._offsets, self.touch_speed or 0.0, self.braking, buf,
         )  # fmt: skip
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]
         # h_hat = M qr'' + C qr' + G (Eq. 27) of the model, plus the network's (Eq. 23).

@@ -53,6 +53,9 @@ def hybrid_reference(
     qd_ddot: np.ndarray,
     s: float,
     s_dot: float,
+    offsets: np.ndarray,
+    touch_speed: float,
+    braking: float,
     out: np.ndarray,
 ) -> tuple[float, float, float]:
     """``qr'``, ``qr''``, ``r`` into ``out[:3n]``; returns ``(cond J, damping, |J- (q' - qd')|)``.
@@ -83,6 +86,14 @@ def hybrid_reference(
         qd_ddot: Its rate, or empty.
         s: The soft start's ``s``: ``qr' <- s qr'``, ``qr'' <- s qr'' + s' qr'``.
         s_dot: Its rate ``s'``.
+        offsets: ``n_i . x_e,i`` of each plane ``(p,)`` (the surface as the controller
+            knows it), or empty: no approach-speed limit (the paper).
+        touch_speed: With ``offsets``: the largest normal speed into a plane at contact
+            [m/s]; ``v_f,i`` is capped at ``k_i sqrt(touch_speed^2 + 2 braking g_i)``,
+            ``g_i`` the gap to plane ``i`` (0 in contact), and ``v_f,i'`` is the cap's rate
+            where it binds, so the reference velocity and acceleration stay continuous
+            through the first touch.
+        braking: The deceleration of that cap's approach [m/s^2].
         out: The step's buffer; ``qr'``, ``qr''``, ``r`` fill its first ``3 n`` entries
             (returning arrays would cost more than the arithmetic).
     """
@@ -95,6 +106,14 @@ def hybrid_reference(
             F_dot[i] = 0.0
     vf = fd_rate - lam * (force - fd)
     vf_dot = fd_accel - lam * (F_dot - fd_rate)
+    for i in range(offsets.size):  # the approach and the first touch at a bounded speed
+        k = math.sqrt(K[i, :nx] @ K[i, :nx])
+        gap = offsets[i] - (K[i, :nx] @ x) / k
+        g = max(gap, 0.0)
+        cap_speed = math.sqrt(touch_speed * touch_speed + 2.0 * braking * g)
+        if vf[i] > k * cap_speed:
+            vf[i] = k * cap_speed
+            vf_dot[i] = -k * braking * (K[i, :nx] @ xdot[:nx]) / k / cap_speed if g > 0 else 0.0
     vx = np.zeros(m)
     vx_dot = np.zeros(m)
     vx[:nx] = xd_rate - lam * (x - xd)

@@ -16,6 +16,10 @@ from hybridnn._checks import positive
 from hybridnn._jit import kernel
 from hybridnn.exceptions import ConfigurationError
 
+#: The default touch speed [m/s] and braking [m/s^2] of the approach (HybridController).
+TOUCH_SPEED = 0.01
+BRAKING = 1.0
+
 
 def _per_joint(value: npt.ArrayLike, nv: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)

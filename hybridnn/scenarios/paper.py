@@ -126,6 +126,7 @@ def build_case(
         period=period,
         soft_start=0.0,  # the paper's start: r(0) = -qr'(0)
         held_torque=None,  # and the network's: zero weights
+        touch_speed=None,  # and its law at the first touch
     )
     if case.compensator in USES_NETWORK:  # the paper's: 5 hidden units, Fw = Gv = 100 I, zero
         kwargs["network"] = Network(2 * robot.nv + robot.nq + wall.p, robot.nv)

@@ -97,7 +97,7 @@ def force_peak(traj: Trajectory) -> dict[str, Any]:
 
 
 def limit_breach(traj: Trajectory) -> str:
-    """Why a run's record breaks its limits (effort, force bound), or ``""``.
+    """Why a run's record breaks its limits (effort, joint range, force bound), or ``""``.
 
     A library run stops at the breach; a user's own loop (a :class:`Recorder`) is checked
     here, so that neither reports ``ok`` beyond the arm's limits.
@@ -112,6 +112,18 @@ def limit_breach(traj: Trajectory) -> str:
             return (
                 f"t = {traj.t[k]:.4f} s: torque {traj.tau[k, j]:.4g} N m on joint {name} "
                 f"beyond its effort limit {limits[j]:g} N m ({used[k, j]:.0%} of it)"
+            )
+    joint_limits = traj.meta.get("joint_limits")
+    if joint_limits is not None and len(traj):
+        lo, hi = (np.array([np.nan if v is None else v for v in b], float) for b in joint_limits)
+        beyond = np.fmax(lo - traj.q, traj.q - hi)  # > 0 past a limit, NaN without one
+        if np.any(beyond > 1e-6):
+            k, j = np.unravel_index(int(np.nanargmax(beyond)), beyond.shape)
+            names = traj.meta.get("joint_names") or []
+            name = repr(names[j]) if j < len(names) else str(j + 1)
+            return (
+                f"t = {traj.t[k]:.4f} s: joint {name} at {traj.q[k, j]:.4g} rad, "
+                f"{beyond[k, j]:.3g} rad beyond its limit [{lo[j]:.4g}, {hi[j]:.4g}]"
             )
     bound = traj.meta.get("max_force")
     if bound is not None and len(traj):

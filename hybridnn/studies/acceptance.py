@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from hybridnn.model.arms import robots_dir
+from hybridnn.model.ik import limit_margin
 from hybridnn.model.robot import RobotModel
 from hybridnn.scenarios.build import parse_scenario, run_scenario
 from hybridnn.simulation.metrics import compute_metrics
@@ -71,6 +72,8 @@ _GRIPPER_WORDS = ("finger", "gripper")
 #: best of WORK_SAMPLES postures around it (a task is not placed at a singularity, nor
 #: where the arm can barely hold itself).
 MAX_CONDITION = 30.0
+#: ... nor within this share of a joint's range from its limit (the circle keeps it inside).
+MIN_LIMIT_MARGIN = 0.15
 MAX_GRAVITY_SHARE = 0.6
 WORK_SAMPLES = 400
 
@@ -135,20 +138,22 @@ def work_posture(robot: RobotModel) -> np.ndarray:
     """The reference posture, or a better one near it (deterministic).
 
     Postures within 0.5 rad of the reference (inside the joint limits) are sampled; the
-    kept one has the smallest condition number of the translational Jacobian among those
-    whose gravity takes at most ``MAX_GRAVITY_SHARE`` of each effort limit (or, if none
-    does, the least gravity share).
+    kept one is at least ``MIN_LIMIT_MARGIN`` of each range from the joint limits (or, if
+    none is, the furthest), and has the smallest condition number of the translational
+    Jacobian among those whose gravity takes at most ``MAX_GRAVITY_SHARE`` of each effort
+    limit (or, if none does, the least gravity share).
     """
     q_ref = robot.reference_configuration
     effort = np.where(robot.effort_limits > 0, robot.effort_limits, np.inf)
     zero = np.zeros(robot.nv)
 
-    def score(q: np.ndarray) -> tuple[float, float]:
+    def score(q: np.ndarray) -> tuple[float, float, float]:
         share = float(np.max(np.abs(robot.terms(q, zero).G) / effort))
         cond = float(np.linalg.cond(robot.task_kinematics(q, zero)[0][:3]))
-        return (max(share, MAX_GRAVITY_SHARE), cond)
+        margin = min(limit_margin(robot, q), MIN_LIMIT_MARGIN)
+        return (-margin, max(share, MAX_GRAVITY_SHARE), cond)
 
-    if score(q_ref) <= (MAX_GRAVITY_SHARE, MAX_CONDITION):
+    if score(q_ref) <= (-MIN_LIMIT_MARGIN, MAX_GRAVITY_SHARE, MAX_CONDITION):
         return q_ref
     rng = np.random.default_rng(0)
     samples = q_ref + rng.uniform(-0.5, 0.5, (WORK_SAMPLES, robot.nq))

@@ -107,16 +107,19 @@ def main() -> None:
         compensator="known",
         period=DT,
         rest_posture=q0,  # where the default gains are derived: Kd = k M(q0)
-    )
+    )  # torque and torque-rate limits: the URDF's efforts, as in a scenario run
     ctrl.warm_up(q0)  # build (or load) the compiled step now, not in the loop's first period
     data.qpos[:] = q0  # at rest
-    rec = Recorder(wall, case="own_loop_mujoco", window_start=1.0, plant={"engine": "mujoco"})
+    # The recorder takes the surface, the arm, its limits and the force bound from the
+    # controller: the loop is held to what a library run is held to.
+    rec = Recorder(ctrl, case="own_loop_mujoco", window_start=1.0, plant={"engine": "mujoco"})
     for k in range(round(args.duration / DT)):
         t = k * DT
         mujoco.mj_forward(model, data)
         w = contact_wrench(model, data, tool)
         force = max(w[0], 0.0)  # the compressive normal force, n = +x
         out = ctrl.step(ctrl.measurement(t, data.qpos, data.qvel, [force], w))
+        # (data.geom_xpos is a view MuJoCo overwrites each step: the recorder copies it)
         rec.record(t, data.qpos, data.qvel, out, force=force, position=data.geom_xpos[tool])
         data.qfrc_applied[:] = out.tau
         mujoco.mj_step(model, data)
@@ -124,7 +127,7 @@ def main() -> None:
     print(
         f"{m['status']}: force error RMS {m['force_error_rms']:.3g} N, position error RMS "
         f"{m['position_error_rms']:.3g} m (from t = {m['window_start']:g} s); "
-        f"wrote {args.out}/metrics.json"
+        f"wrote {args.out}/ (metrics.json, trajectory.npz, figures; hybridnn view draws it)"
     )
 
 

@@ -5,6 +5,7 @@ Hybrid Force/Position Control for Robot Manipulators", IJPEM 12(3), 2011, on
 Pinocchio models of any URDF.
 """
 
+from hybridnn.control.feasibility import InfeasibleTaskError, TaskCheck, check_task
 from hybridnn.control.hybrid import HybridController, HybridOutput
 from hybridnn.control.impedance import ImpedanceController
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
@@ -34,13 +35,14 @@ from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.model.terms import RobotTerms
 from hybridnn.scenarios.build import load_scenario, run_scenario
+from hybridnn.scenarios.task import ScenarioTask, scenario_task
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
-from hybridnn.simulation.recorder import Recorder
 from hybridnn.simulation.trajectory import Trajectory
+from hybridnn.studies.recorder import Recorder
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
 
 __all__ = [
     "ConfigurationError",
@@ -53,6 +55,7 @@ __all__ = [
     "HybridNNError",
     "HybridOutput",
     "ImpedanceController",
+    "InfeasibleTaskError",
     "InvalidFrameError",
     "InvalidJointError",
     "Measurement",
@@ -67,16 +70,20 @@ __all__ = [
     "RobotTerms",
     "SafetyLimits",
     "ScenarioError",
+    "ScenarioTask",
     "ShapeError",
+    "TaskCheck",
     "Trajectory",
     "TwoLinkClosedForm",
     "UnknownRobotError",
     "UnreachableStartError",
+    "check_task",
     "load_scenario",
     "perturb_urdf",
     "perturbed",
     "planar_chain",
     "run_scenario",
+    "scenario_task",
     "simulate",
     "three_link_planar",
     "two_link_planar",

@@ -1,10 +1,12 @@
 """The ``hybridnn`` command line.
 
-Exit codes: 0 done (every run within its limits: ``ok``, or ``off-target`` with a
-warning line); 1 a run failed (it left its limits; its files are written, its reason
-printed); 2 bad input (one ``hybridnn: error:`` line, nothing simulated); 130
-interrupted by SIGINT and 143 by SIGTERM (what was done is kept; a sweep says how to
-resume).
+Exit codes (:data:`EXIT_CODES`): 0 ok (every run within its limits and on target); 1 a
+run failed (it left its limits: effort, joint range, force bound, speed; its files are
+written, its reason printed); 2 refused (bad input or a task the arm cannot do: one
+``hybridnn: error:`` line, nothing simulated); 3 off target (every run within its limits,
+one far from its target, with a warning line; ``reproduce`` exits 0 for the paper's own
+off-target case); 130 interrupted by SIGINT and 143 by SIGTERM (what was done is kept; a
+sweep says how to resume).
 """
 
 from __future__ import annotations
@@ -21,6 +23,16 @@ from typing import Any, NoReturn
 
 from hybridnn.exceptions import HybridNNError, Interrupted
 from hybridnn.simulation.loop import MODES
+
+#: What ``hybridnn``'s exit codes mean (the package documentation and ``--help`` show it).
+EXIT_CODES = {
+    0: "ok: every run within its limits and on target",
+    1: "failed: a run left its limits (effort, joint range, force bound, speed)",
+    2: "refused: bad input, or a task the arm cannot do (nothing simulated)",
+    3: "off target: within its limits, but far from its target",
+    130: "interrupted (SIGINT; 143 for SIGTERM): what was done is kept",
+}
+OFF_TARGET = 3
 
 
 class _Parser(argparse.ArgumentParser):
@@ -113,7 +125,7 @@ def _run(args: argparse.Namespace) -> int:
         load_scenario,
         run_scenario,
     )
-    from hybridnn.simulation.recorder import write_run
+    from hybridnn.simulation.run_folder import write_run
     from hybridnn.studies.reproduce import summary_table
 
     scenario = load_scenario(args.scenario, args.set)
@@ -156,7 +168,7 @@ def _run(args: argparse.Namespace) -> int:
     elif metrics["status"] == "off-target":
         print(f"hybridnn: warning: run off target: {metrics['reason']}", file=sys.stderr)
     print(f"wrote {out}/ (metrics.json, trajectory.npz, force/position/joints/torques.png)")
-    return 1 if metrics["status"] == "failed" else 0
+    return {"failed": 1, "off-target": OFF_TARGET}.get(metrics["status"], 0)
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -258,6 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="hybridnn",
         description="Neural-network hybrid force/position control (Kumar et al., IJPEM 2011).",
+        epilog="exit codes: " + "; ".join(f"{c} {m}" for c, m in EXIT_CODES.items()),
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     sub = parser.add_subparsers(dest="command", required=True)

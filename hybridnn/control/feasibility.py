@@ -8,8 +8,8 @@ naming the first point and why:
 - a point where the task Jacobian's smallest singular value is below the damping
   threshold of ``J+`` (a singularity: the law would hold there only damped);
 - a joint whose effort limit is below what the task needs there: gravity ``G(q)``, the
-  desired force ``J^T (n Fd)`` (Eq. 2) and the path's motion ``M(q) q''`` (``q''`` by
-  central differences of the samples);
+  desired force ``J^T (n Fd)`` (Eq. 2) and the path's motion ``M q'' + C q'`` (with
+  ``q' = J+ xd'`` and ``q'' = J+ (xd'' - J' q')``);
 - a surface whose normal points toward the arm: the tool would push from the far side.
 
 It also checks that the desired path moves along the surface (its velocity has no
@@ -251,7 +251,8 @@ def check_task(
                 raise InfeasibleTaskError(side, param="normal")
     used = np.zeros(times.size)
     if effort is not None:
-        used = _check_effort(robot, surface, force_ref, times, qs, np.asarray(effort, float))
+        effort = np.asarray(effort, dtype=float)
+        used = _check_effort(robot, surface, force_ref, motion_ref, times, qs, effort)
     return TaskCheck(times, qs, sv, used)
 
 
@@ -269,33 +270,44 @@ def _check_effort(
     robot: RobotModel,
     surface: PlaneSurface | Planes,
     force_ref: Profile,
+    motion_ref: Profile,
     times: np.ndarray,
     qs: np.ndarray,
     effort: np.ndarray,
 ) -> np.ndarray:
-    """Peak share of the effort the task needs at each sample; refuse one beyond it."""
+    """Peak share of the effort the task needs at each sample; refuse one beyond it.
+
+    The motion's share is the path's own: ``q' = J+ xd'``, ``q'' = J+ (xd'' - J' q')``,
+    torques ``M q'' + C q'`` (orientation rows held still), by RNEA.
+    """
     rest = np.zeros(robot.nv)
-    h = float(times[1] - times[0])
+    rows = 2 if robot.task == "planar" else 3
+    normals = surface.task_normals(robot.task)  # (p, m)
     used = np.zeros(times.size)
     for k, t in enumerate(times):
-        terms = robot.terms(qs[k], rest)
-        J = terms.J
-        normals = surface.task_normals(robot.task)  # (p, m)
+        q = qs[k]
+        xd = motion_ref(t)
+        rate, accel = np.zeros(robot.m), np.zeros(robot.m)
+        rate[:rows] = np.asarray(xd.rate, dtype=float)[:rows]
+        accel[:rows] = np.asarray(xd.accel, dtype=float)[:rows]
+        J = robot.task_kinematics(q, rest)[0]
+        Jp = np.linalg.pinv(J)
+        v = Jp @ rate
+        Jdot = robot.task_kinematics(q, v)[1]
+        a = Jp @ (accel - Jdot @ v)
+        gravity = robot.terms(q, rest).G
+        motion = robot.h(q, v, v, a) - gravity
         push = J.T @ (normals.T @ np.atleast_1d(force_ref(t).value))
-        motion = rest
-        if 0 < k < times.size - 1:  # q'' by central differences of the tracked path
-            a = robot.difference(qs[k], qs[k + 1]) - robot.difference(qs[k - 1], qs[k])
-            motion = terms.M @ (a / h**2)
-        need = terms.G + push + motion
+        need = gravity + push + motion
         share = np.abs(need) / effort
         j = int(np.argmax(share))
         used[k] = share[j]
         if share[j] > 1.0:
             raise InfeasibleTaskError(
                 f"joint {robot.joint_names[j]!r} needs {abs(need[j]):.3g} N m at t = {t:.3f} s "
-                f"(gravity {terms.G[j]:.3g}, force {push[j]:.3g}, motion {motion[j]:.3g}), "
+                f"(gravity {gravity[j]:.3g}, force {push[j]:.3g}, motion {motion[j]:.3g}), "
                 f"beyond its effort limit {effort[j]:.3g} N m; lower the force or the "
                 "speed, move the path closer to the arm, or raise the limit",
-                param="effort",
+                param="torque_limit",
             )
     return used

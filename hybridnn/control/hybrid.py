@@ -90,6 +90,23 @@ class HybridOutput(ControlOutput):
         }
 
 
+def _is_word(value: object) -> bool:
+    return isinstance(value, str)
+
+
+def _urdf_word(value: object, name: str, urdf: np.ndarray | None) -> np.ndarray | None:
+    """A limit given as ``"urdf"``: the URDF's (None where it has none).
+
+    Raises:
+        ConfigurationError: for another word.
+    """
+    if value != "urdf":
+        raise ConfigurationError(
+            f'{name} must be numbers, "urdf" or None, got {value!r}', param=name
+        )
+    return urdf
+
+
 class HybridController(Controller):
     """Neural-network hybrid force/position controller (Kumar et al. 2011, Eq. 28).
 
@@ -113,9 +130,9 @@ class HybridController(Controller):
         posture_gain: float = 0.0,
         rest_posture: npt.ArrayLike | None = None,
         damping: Damping | None = None,
-        torque_limit: npt.ArrayLike | None = None,
+        torque_limit: npt.ArrayLike | str | None = "urdf",
         force_filter: float | None = None,
-        torque_rate_limit: npt.ArrayLike | None = None,
+        torque_rate_limit: npt.ArrayLike | str | None = "urdf",
         soft_start: float | None = None,
         wrench_feedforward: bool = True,
         joint_friction: Friction | None = None,
@@ -149,11 +166,16 @@ class HybridController(Controller):
             damping: Damping of ``J+`` near singularities.
             torque_limit: Saturation of the command [N m], a scalar or one per joint;
                 while a torque saturates, the network does not learn (anti-windup).
+                ``"urdf"`` (the default, as in a scenario): the URDF's effort limits on
+                the joints that have one; None: no saturation.
             force_filter: Cutoff of a first-order low-pass filter on the measured force
                 [Hz], applied by :meth:`update` (None: no filter). The force rate needs
                 no filter: it is ``K J q'`` (Assumption 2), not a derivative of the sensor.
             torque_rate_limit: Largest change of the command per second [N m/s], a scalar
-                or one per joint (None: no limit). Each command stays within
+                or one per joint (None: no limit); ``"urdf"`` (the default, as in a
+                scenario): the effort range in 50 control periods where the URDF has
+                efforts, applied by :meth:`step` (a continuous-time run has no period to
+                limit, and runs without it). Each command stays within
                 ``period * torque_rate_limit`` of the previous :meth:`step`'s; the first
                 command after :meth:`reset` is not limited (with ``soft_start`` it is the
                 torque that holds the arm). Limited steps count as saturated (anti-windup).
@@ -219,6 +241,7 @@ class HybridController(Controller):
         )
         peak = getattr(force_ref, "maximum", None)
         Kd = None if kd is None else gain_matrix(kd, robot.nv, "kd")
+        effort = robot.effort_bounds()
         self.defaults = derive_defaults(
             robot.terms(self.rest_posture, rest).M,
             period,
@@ -227,6 +250,7 @@ class HybridController(Controller):
             force_max=float(peak if peak is not None else np.max(force_ref(0.0).value)),
             nominal_M0=nominal_M0,
             kd=Kd,
+            effort=effort,
         )
         self.lam = self.defaults.lam if lam is None else positive(lam, "lambda")
         self.Kd = self.defaults.kd
@@ -265,12 +289,18 @@ class HybridController(Controller):
         else:
             self.network = None
         self._zero_h = np.zeros(robot.nv)  # h of no model (the kernel copies it)
+        explicit_rate = torque_rate_limit is not None and not _is_word(torque_rate_limit)
+        if _is_word(torque_limit):
+            torque_limit = _urdf_word(torque_limit, "torque_limit", effort)
+        if _is_word(torque_rate_limit):
+            rate = self.defaults.torque_rate_limit
+            torque_rate_limit = _urdf_word(torque_rate_limit, "torque_rate_limit", rate)
         self.limits = CommandLimits(robot.nv, self.period, torque_limit, torque_rate_limit)
         self.torque_limit = self.limits.torque_limit
         self.torque_rate_limit = self.limits.torque_rate_limit
         self.force_filter = None if force_filter is None else ForceFilter(force_filter, self.period)
         # The filter and the rate limit run once per period: no continuous-time version.
-        self.sampled_only = force_filter is not None or torque_rate_limit is not None
+        self.sampled_only = force_filter is not None or explicit_rate
         self.wrench_feedforward = bool(wrench_feedforward)
         self.joint_friction = joint_friction
         self.soft_start = (

@@ -253,6 +253,12 @@ class RobotModel:
         """Gravity vector [m/s^2]."""
         return np.array(self.model.gravity.linear)
 
+    def effort_bounds(self) -> np.ndarray | None:
+        """The URDF's effort limits [N m], ``inf`` where a joint has none; None if none has."""
+        effort = np.asarray(self.effort_limits, dtype=float).copy()
+        effort[~np.isfinite(effort) | (effort <= 0)] = np.inf
+        return effort if np.any(np.isfinite(effort)) else None
+
     @property
     def joint_names(self) -> list[str]:
         """Names of the (unlocked) joints."""

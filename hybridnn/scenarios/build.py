@@ -17,16 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn._checks import positive, vector
+from hybridnn._checks import positive
 from hybridnn.control.feasibility import check_task
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import ForceProfiles, Sinusoid
 from hybridnn.exceptions import ConfigurationError, ScenarioError
-from hybridnn.model.arms import robots_dir
-from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.rotations import tool_axis_rotation
-from hybridnn.model.surface import Surface
 from hybridnn.scenarios.controller import (
     build_controller,
     check_scenario_stability,
@@ -49,7 +45,7 @@ from hybridnn.scenarios.schema import (
     schema_markdown,
     section_kwargs,
 )
-from hybridnn.scenarios.surfaces import mean_normal, scenario_force, scenario_surface
+from hybridnn.scenarios.task import ScenarioTask, scenario_robot, scenario_task
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import FORCE_BOUND, SafetyLimits, simulate
 from hybridnn.simulation.plant import Plant
@@ -66,29 +62,13 @@ __all__ = [
     "parse_scenario",
     "run_scenario",
     "scenario_nominal",
+    "ScenarioTask",
     "scenario_robot",
+    "scenario_task",
     "schema_markdown",
 ]
 
 # ---------------------------------------------------------------------- building
-SHIPPED = {"two_link_planar", "three_link_planar"}
-
-
-def scenario_robot(scenario: Scenario) -> RobotModel:
-    """The arm a scenario names."""
-    r = scenario["robot"]
-    kw: dict[str, Any] = {"locked_joints": r["locked_joints"]}
-    if r["gravity"] is not None:
-        kw["gravity"] = r["gravity"]
-    if r["name"] is not None:
-        return RobotModel.from_example_robot_data(r["name"], r["frame"], r["task"], **kw)
-    urdf = r["urdf"]
-    if urdf in SHIPPED:
-        path = robots_dir() / f"{urdf}.urdf"
-        kw.setdefault("gravity", (0.0, -9.8, 0.0))
-    else:
-        path = (scenario.base_dir / urdf).resolve()
-    return RobotModel.from_urdf(path, r["frame"], r["task"], **kw)
 
 
 @dataclass
@@ -119,49 +99,29 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
         positive(scenario.duration, "duration")
         positive(s["simulation"]["dt"], "dt")
         limits = SafetyLimits(**section_kwargs(scenario, "simulation", exclude=_LOOP_KEYS))
-    with blame(scenario, "robot"):
-        robot = scenario_robot(scenario)
+    task = scenario_task(scenario)
+    robot, surface, force, motion, q0, Rd = (
+        task.robot,
+        task.surface,
+        task.force,
+        task.motion,
+        task.q0,
+        task.orientation,
+    )
     effort_limits = urdf_effort_limits(robot)
     if effort_limits is not None:  # a run that commands more is never "ok"
         limits = dataclasses.replace(limits, effort=tuple(effort_limits.tolist()))
-    surface = scenario_surface(scenario)
-    with blame(scenario, "surface"):
-        nx = 2 if robot.task == "planar" else 3
-        for plane in surface.planes:
-            plane.task_normal(robot.task)  # a planar task refuses a normal out of the x-y plane
-        if surface.p > robot.m:
-            raise ConfigurationError(
-                f"{surface.p} force directions on a {robot.task!r} task of {robot.m} rows: "
-                "at most one plane per task row",
-                param="normal",
-            )
     with blame(scenario, "faults"):
-        positive(s["faults"]["start_offset"], "start_offset", allow_zero=True)
         faults = Faults(**section_kwargs(scenario, "faults", exclude=("start_offset",)))
-    with blame(scenario, "robot", "motion", "faults"):
-        q0, start, Rd = _start(scenario, robot, surface, nx)
-    with blame(scenario, "motion"):
-        motion = motion_profile(s["motion"], start, surface, nx)
-    force = scenario_force(scenario, surface.p)
-    with blame(scenario, "force"):
-        if force.minimum < 0.0:  # a push-only contact cannot pull
-            raise ConfigurationError(
-                f"Fd = desired + amplitude sin(omega t + phase) goes down to "
-                f"{force.minimum:g} N; a push-only contact needs Fd >= 0 throughout "
-                "(desired >= |amplitude|)",
-                param="amplitude" if scenario["force"]["amplitude"] else "mean",
-            )
     with blame(scenario, "simulation"):
         bound = force_bound(s["simulation"]["max_force"], force, surface.p)
     limits = dataclasses.replace(limits, max_force=bound, joint_names=tuple(robot.joint_names))
-    with blame(scenario, "robot"):
-        _check_start_on_surface(scenario, robot, surface, q0, force.maximum)
     friction = scenario_friction(scenario, robot, surface, q0, force.maximum)
     armature = scenario_armature(scenario, robot)
     ctrl = build_controller(
         scenario, robot, surface, force, motion, q0, Rd, effort_limits, friction, armature
     )
-    with blame(scenario, "surface", "motion", "robot"):
+    with blame(scenario, "surface", "motion", "robot", "controller"):
         check_task(
             robot,
             surface,
@@ -179,31 +139,6 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     return BuiltScenario(plant, ctrl, q0, scenario, limits)
 
 
-#: How far off the surface a given q0 may put the tool [m] (an approach from further away
-#: is asked for with [faults] start_offset).
-MAX_START_GAP = 0.01
-
-
-def _check_start_on_surface(
-    scenario: Scenario, robot: RobotModel, surface: Surface, q0: np.ndarray, f_max: float
-) -> None:
-    """Refuse a given ``q0`` whose tool is far off the surface or pressed deep into it."""
-    if scenario["robot"]["q0"] is None:
-        return
-    position = robot.kinematics(q0)[0]
-    depth = min(pl.penetration(position) for pl in surface.planes)  # the least pressed plane
-    deepest = 10.0 * f_max / min(pl.stiffness for pl in surface.planes) + 1e-3
-    if -MAX_START_GAP <= depth <= deepest:
-        return
-    where = f"{100 * -depth:.3g} cm off" if depth < 0 else f"{1e3 * depth:.3g} mm into"
-    raise ConfigurationError(
-        f"q0 puts {robot.frame!r} {where} the surface (allowed: from "
-        f"{100 * MAX_START_GAP:g} cm off to {1e3 * deepest:.3g} mm in); omit q0 to start on "
-        "the surface, or use [faults] start_offset for an approach from free space",
-        param="q0",
-    )
-
-
 def _task_effort(effort: np.ndarray | None, torque_limit: np.ndarray | None) -> np.ndarray | None:
     """What a joint may give: the smaller of its effort limit and the controller's limit."""
     if effort is None or torque_limit is None:
@@ -213,9 +148,7 @@ def _task_effort(effort: np.ndarray | None, torque_limit: np.ndarray | None) -> 
 
 def urdf_effort_limits(robot: RobotModel) -> np.ndarray | None:
     """The URDF's effort limits [N m] (``inf`` where a joint has none); None if none has."""
-    effort = np.asarray(robot.effort_limits, dtype=float).copy()
-    effort[~np.isfinite(effort) | (effort <= 0)] = np.inf
-    return effort if np.any(np.isfinite(effort)) else None
+    return robot.effort_bounds()
 
 
 #: [simulation] keys that are not safety limits (or not as the file gives them).
@@ -251,30 +184,6 @@ def force_bound(
             f"max_force needs one value per plane ({p}), got {len(values)}", param="max_force"
         )
     return tuple(positive(v, "max_force") for v in values)
-
-
-def _start(
-    scenario: Scenario, robot: RobotModel, surface: Surface, nx: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """The start configuration, the path's start point and the desired tool rotation."""
-    s = scenario.sections
-    m = s["motion"]
-    ref_pos, ref_rot, _ = robot.kinematics(robot.reference_configuration)
-    if m["start"] is not None:
-        start = surface.project(np.asarray(m["start"] + [0.0] * (3 - len(m["start"])), float))
-    else:
-        start = surface.project(ref_pos)
-    axis = mean_normal(surface)  # the tool's axis and approach: the normals' mean
-    Rd = tool_axis_rotation(axis, ref_rot[:, 0]) if robot.task == "pose" else None
-    if s["robot"]["q0"] is not None:
-        q0 = vector(s["robot"]["q0"], robot.nq, "q0")
-        if Rd is not None:
-            Rd = tool_axis_rotation(axis, robot.kinematics(q0)[1][:, 0])
-    else:
-        seed = s["robot"]["ik_seed"]
-        tool = start - s["faults"]["start_offset"] * axis  # on the arm's side
-        q0 = solve_start(robot, tool if nx == 3 else tool[:2], Rd, seed_configuration=seed).q
-    return q0, start, Rd
 
 
 def check_duration(scenario: Scenario, duration: float | None, option: str) -> float:

@@ -127,6 +127,8 @@ def build_case(
         soft_start=0.0,  # the paper's start: r(0) = -qr'(0)
         held_torque=None,  # and the network's: zero weights
         touch_speed=None,  # and its law at the first touch
+        torque_limit=None,  # no effort envelope
+        torque_rate_limit=None,
     )
     if case.compensator in USES_NETWORK:  # the paper's: 5 hidden units, Fw = Gv = 100 I, zero
         kwargs["network"] = Network(2 * robot.nv + robot.nq + wall.p, robot.nv)

@@ -13,7 +13,7 @@ from hybridnn.exceptions import ConfigurationError
 from hybridnn.files import atomic_write_text, output_dir
 from hybridnn.reports import plots
 from hybridnn.scenarios.paper import CASES, run_case
-from hybridnn.simulation.recorder import write_run
+from hybridnn.simulation.run_folder import write_run
 from hybridnn.simulation.trajectory import Trajectory
 from hybridnn.studies.executors import local_pool
 
@@ -42,10 +42,13 @@ SUMMARY_COLUMNS = [
     ("force_error_rms", "force err RMS [N]", "{:.3g}"),
     ("force_error_final", "force err final [N]", "{:.3g}"),
     ("force_error_max", "force err max after 1 s [N]", "{:.3g}"),
+    ("force_peak", "peak force [N]", "{:.3g}"),
+    ("force_peak_time", "peak at t [s]", "{:.3g}"),
+    ("settle_time", "within 1 % from t [s]", "{:.3g}"),
     ("position_error_rms", "pos err RMS [m]", "{:.3g}"),
     ("torque_peak", "torque peak [N m]", "{:.1f}"),
     ("weight_norm_max", "max weight norm", "{:.3g}"),
-    ("wall_time", "wall [s]", "{:.2f}"),
+    ("wall_time", "run time [s]", "{:.2f}"),
 ]
 
 

@@ -1,0 +1,164 @@
+"""What a scenario asks of its arm, without a plant: the arm, the surface, the start, the path.
+
+:func:`scenario_task` reads it from a scenario (the conventions of a run: the path starts
+at ``[motion] start`` or at the reference posture's tool point, both projected on the
+surface; a pose task's tool axis is the normals' mean; the start posture is found by
+inverse kinematics, ``[faults] start_offset`` back from the surface), so a user's own
+loop can start where a run would and follow the same path::
+
+    task = scenario_task(load_scenario("examples/panda_table_circle.toml"))
+    task.q0, task.motion(t).value, task.orientation
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hybridnn._checks import positive, vector
+from hybridnn.control.references import ForceProfiles, Profile, Sinusoid
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.arms import robots_dir
+from hybridnn.model.ik import solve_start
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.rotations import tool_axis_rotation
+from hybridnn.model.surface import Surface
+from hybridnn.scenarios.motions import motion_profile
+from hybridnn.scenarios.schema import Scenario, blame
+from hybridnn.scenarios.surfaces import mean_normal, scenario_force, scenario_surface
+
+#: The arms shipped with the package (``[robot] urdf``).
+SHIPPED = {"two_link_planar", "three_link_planar"}
+
+
+@dataclass(frozen=True)
+class ScenarioTask:
+    """A scenario's task as a run sees it.
+
+    Attributes:
+        robot: The arm.
+        surface: The surface (as the plant has it).
+        force: The desired force profile ``t -> (Fd, Fd', Fd'')`` [N].
+        motion: The desired path ``t -> (xd, xd', xd'')`` [m].
+        q0: The start configuration.
+        path_start: Where the path starts on the surface [m] ``(3,)``.
+        orientation: The desired tool rotation of a pose task ``(3, 3)``, else None.
+    """
+
+    robot: RobotModel
+    surface: Surface
+    force: Sinusoid | ForceProfiles
+    motion: Profile
+    q0: np.ndarray
+    path_start: np.ndarray
+    orientation: np.ndarray | None
+
+
+def scenario_task(scenario: Scenario) -> ScenarioTask:
+    """The arm, surface, desired force and path, start posture and tool rotation of a run.
+
+    Raises:
+        ScenarioError: naming the key, for an arm that does not load, a normal a planar
+            task cannot have, more planes than task rows, an unreachable start, a force
+            profile that pulls, or a given ``q0`` far off the surface.
+    """
+    s = scenario.sections
+    with blame(scenario, "robot"):
+        robot = scenario_robot(scenario)
+    surface = scenario_surface(scenario)
+    with blame(scenario, "surface"):
+        nx = 2 if robot.task == "planar" else 3
+        for plane in surface.planes:
+            plane.task_normal(robot.task)  # a planar task refuses a normal out of the x-y plane
+        if surface.p > robot.m:
+            raise ConfigurationError(
+                f"{surface.p} force directions on a {robot.task!r} task of {robot.m} rows: "
+                "at most one plane per task row",
+                param="normal",
+            )
+    with blame(scenario, "faults"):
+        positive(s["faults"]["start_offset"], "start_offset", allow_zero=True)
+    with blame(scenario, "robot", "motion", "faults"):
+        q0, start, Rd = _start(scenario, robot, surface, nx)
+    with blame(scenario, "motion"):
+        motion = motion_profile(s["motion"], start, surface, nx)
+    force = scenario_force(scenario, surface.p)
+    with blame(scenario, "force"):
+        if force.minimum < 0.0:  # a push-only contact cannot pull
+            raise ConfigurationError(
+                f"Fd = desired + amplitude sin(omega t + phase) goes down to "
+                f"{force.minimum:g} N; a push-only contact needs Fd >= 0 throughout "
+                "(desired >= |amplitude|)",
+                param="amplitude" if scenario["force"]["amplitude"] else "mean",
+            )
+    with blame(scenario, "robot"):
+        _check_start_on_surface(scenario, robot, surface, q0, force.maximum)
+    return ScenarioTask(robot, surface, force, motion, q0, start, Rd)
+
+
+def scenario_robot(scenario: Scenario) -> RobotModel:
+    """The arm a scenario names."""
+    r = scenario["robot"]
+    kw: dict[str, Any] = {"locked_joints": r["locked_joints"]}
+    if r["gravity"] is not None:
+        kw["gravity"] = r["gravity"]
+    if r["name"] is not None:
+        return RobotModel.from_example_robot_data(r["name"], r["frame"], r["task"], **kw)
+    urdf = r["urdf"]
+    if urdf in SHIPPED:
+        path = robots_dir() / f"{urdf}.urdf"
+        kw.setdefault("gravity", (0.0, -9.8, 0.0))
+    else:
+        path = (scenario.base_dir / urdf).resolve()
+    return RobotModel.from_urdf(path, r["frame"], r["task"], **kw)
+
+
+#: How far off the surface a given q0 may put the tool [m] (an approach from further away
+#: is asked for with [faults] start_offset).
+MAX_START_GAP = 0.01
+
+
+def _check_start_on_surface(
+    scenario: Scenario, robot: RobotModel, surface: Surface, q0: np.ndarray, f_max: float
+) -> None:
+    """Refuse a given ``q0`` whose tool is far off the surface or pressed deep into it."""
+    if scenario["robot"]["q0"] is None:
+        return
+    position = robot.kinematics(q0)[0]
+    depth = min(pl.penetration(position) for pl in surface.planes)  # the least pressed plane
+    deepest = 10.0 * f_max / min(pl.stiffness for pl in surface.planes) + 1e-3
+    if -MAX_START_GAP <= depth <= deepest:
+        return
+    where = f"{100 * -depth:.3g} cm off" if depth < 0 else f"{1e3 * depth:.3g} mm into"
+    raise ConfigurationError(
+        f"q0 puts {robot.frame!r} {where} the surface (allowed: from "
+        f"{100 * MAX_START_GAP:g} cm off to {1e3 * deepest:.3g} mm in); omit q0 to start on "
+        "the surface, or use [faults] start_offset for an approach from free space",
+        param="q0",
+    )
+
+
+def _start(
+    scenario: Scenario, robot: RobotModel, surface: Surface, nx: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The start configuration, the path's start point and the desired tool rotation."""
+    s = scenario.sections
+    m = s["motion"]
+    ref_pos, ref_rot, _ = robot.kinematics(robot.reference_configuration)
+    if m["start"] is not None:
+        start = surface.project(np.asarray(m["start"] + [0.0] * (3 - len(m["start"])), float))
+    else:
+        start = surface.project(ref_pos)
+    axis = mean_normal(surface)  # the tool's axis and approach: the normals' mean
+    Rd = tool_axis_rotation(axis, ref_rot[:, 0]) if robot.task == "pose" else None
+    if s["robot"]["q0"] is not None:
+        q0 = vector(s["robot"]["q0"], robot.nq, "q0")
+        if Rd is not None:
+            Rd = tool_axis_rotation(axis, robot.kinematics(q0)[1][:, 0])
+    else:
+        seed = s["robot"]["ik_seed"]
+        tool = start - s["faults"]["start_offset"] * axis  # on the arm's side
+        q0 = solve_start(robot, tool if nx == 3 else tool[:2], Rd, seed_configuration=seed).q
+    return q0, start, Rd

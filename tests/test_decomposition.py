@@ -88,6 +88,7 @@ def test_qr_ddot_against_finite_differences(arm: str, at: float, request) -> Non
         ExponentialApproach([0.5, 0.0], [0.5, 0.4], 0.8),
         compensator="known",
         posture_gain=2.0 if n > 2 else 0.0,
+        check_path=False,  # a reference across the surface, for the math
     )
     q0 = np.array([-0.6, 1.4, 0.5][:n]) if n == 3 else np.array([-0.7, 1.5])
     v0 = np.array([0.3, -0.2, 0.4][:n])

@@ -117,7 +117,11 @@ def _reference_args(m: int, n: int, pose: bool, posture: bool, s: float) -> list
     qd = (RNG.standard_normal(n), RNG.standard_normal(n)) if posture else (E0, E0)
     refs = [RNG.standard_normal(1) for _ in range(3)] + [RNG.standard_normal(nx) for _ in range(3)]
     v, x, F = RNG.standard_normal(n), RNG.standard_normal(nx), np.array([5.0])
-    return [J, Jd, v, x, F, *refs, R, Rd, K, Kp, Km, 50.0, 0.02, 0.02, *qd, s, 3.0, np.zeros(5 * n)]
+    offsets = np.array([0.6])  # the approach cap: the plane 0.6 m along its normal
+    return [
+        *(J, Jd, v, x, F, *refs, R, Rd, K, Kp, Km, 50.0, 0.02, 0.02, *qd, s, 3.0),
+        *(offsets, 0.01, 1.0, np.zeros(5 * n)),
+    ]
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,10 @@ naming the first point and why:
 - a joint whose effort limit is below what the task needs there: gravity ``G(q)``, the
   desired force ``J^T (n Fd)`` (Eq. 2) and the path's motion ``M q'' + C q'`` (with
   ``q' = J+ xd'`` and ``q'' = J+ (xd'' - J' q')``);
-- a surface whose normal points toward the arm: the tool would push from the far side.
+- a surface whose normal points toward the arm: the tool would push from the far side
+  (a pose task whose tool would turn around, or a planar arm whose elbow is behind the
+  surface; for a 3-D position task, whose tool orientation is free, a wrist behind the
+  surface is a warning: the arm would pass through a solid surface).
 
 It also checks that the desired path moves along the surface (its velocity has no
 component along a normal). A scenario runs it before every run; a user's own loop can call
@@ -19,6 +22,7 @@ it with the same objects it gives the controller.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +38,9 @@ from hybridnn.model.surface import Planes, PlaneSurface
 #: Time between two checked points of the path [s], and the most points checked.
 SAMPLE_TIME = 0.02
 MAX_SAMPLES = 400
+#: A path point is singular where the task Jacobian's smallest singular value is below
+#: this share of the damping threshold of ``J+`` (above it, the damping holds the torques).
+SINGULAR_SHARE = 0.25
 #: A path point counts as reached within this distance [m] (and this angle [rad]).
 REACH_TOLERANCE = 1e-3
 
@@ -234,19 +241,28 @@ def check_task(
             )
         J = robot.task_kinematics(q, np.zeros(robot.nv))[0]
         sv[k] = float(np.linalg.svd(J, compute_uv=False)[-1])
-        if sv[k] < threshold:
+        if sv[k] < SINGULAR_SHARE * threshold:
             raise InfeasibleTaskError(
                 f"the path meets a singularity of {robot.frame!r}: at t = {t:.3f} s, at "
                 f"{np.round(xd[:rows], 4).tolist()} m, the task Jacobian's smallest singular "
-                f"value is {sv[k]:.3g}, below the damping threshold {threshold:g}; move the "
-                "path away from the arm's reach boundary or its base axis",
+                f"value is {sv[k]:.3g}, below a quarter of the damping threshold "
+                f"{threshold:g}; move the path away from the arm's reach boundary or its base axis",
                 param="motion",
             )
         qs[k] = q
         if k == 0:
-            side = _wrong_side(robot, q, surface)
-            if not side and R is not None:
-                side = _turned_tool(robot, surface)
+            side = _turned_tool(robot, surface) if R is not None else ""
+            behind = _wrong_side(robot, q, surface)
+            if behind and robot.task == "position":  # the tool's orientation is free
+                warnings.warn(
+                    behind.replace(
+                        "flip its sign",
+                        "flip its sign, or if the surface is "
+                        "solid use a pose task (the tool upright): the arm would pass through it",
+                    ),
+                    stacklevel=2,
+                )
+            side = side or (behind if robot.task != "position" else "")
             if side:
                 raise InfeasibleTaskError(side, param="normal")
     used = np.zeros(times.size)

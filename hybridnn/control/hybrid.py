@@ -4,19 +4,15 @@
 ``r = q' - qr'`` (Eq. 49) and ``tau_e = J^T Fbar`` (Eq. 2). ``h_hat`` estimates the
 robot function ``h = M qr'' + C qr' + G`` (Eq. 27) by one of four compensators:
 
-- ``"known"``: the controller's own model of the arm;
-- ``"nominal"``: a nominal model with wrong parameters (the paper's "incorrect dynamics");
-  the kinematics ``x`` and ``J`` stay the controller's (true) ones;
-- ``"nn"``: the network of Eq. (23) alone, tuned online by Eq. (38);
-- ``"nominal-nn"``: the nominal model plus the network.
-
-The controller knows nothing of the plant: :meth:`HybridController.update` takes the
-time, the measured ``q``, ``q'`` and contact force, and returns the torques.
+``"known"`` (the controller's model), ``"nominal"`` (a model with wrong parameters, the
+paper's "incorrect dynamics", the kinematics still true), ``"nn"`` (the network of
+Eq. 23 alone, tuned by Eq. 38) or ``"nominal-nn"`` (both). The controller knows nothing
+of the plant: :meth:`HybridController.update` takes the time, the measured ``q``, ``q'``
+and contact force, and returns the torques.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Literal, get_args
 
 import numpy as np
@@ -25,16 +21,17 @@ import numpy.typing as npt
 from hybridnn._checks import gain_matrix, positive, vector
 from hybridnn.control.decomposition import Damping, force_projectors
 from hybridnn.control.feasibility import check_path_on_surface
+from hybridnn.control.hybrid_output import HybridOutput
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.kernels import hybrid_command, hybrid_reference
 from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.references import Profile
 from hybridnn.control.shaping import (
     BRAKING,
-    TOUCH_SPEED,
     CommandLimits,
     ForceFilter,
     soft_ramp,
+    urdf_word,
 )
 from hybridnn.control.tuning import derive_defaults
 from hybridnn.exceptions import ConfigurationError, ShapeError
@@ -53,58 +50,6 @@ USES_NETWORK = frozenset({"nn", "nominal-nn"})
 PATH_HORIZON = 10.0
 _NO_STATE = np.zeros(0)
 _NO_MATRIX = np.zeros((0, 0))
-
-
-@dataclass(slots=True, kw_only=True)
-class HybridOutput(ControlOutput):
-    """One step of the hybrid controller: the common output and its own quantities.
-
-    Attributes:
-        r: Filtered error ``q' - qr'`` (Eq. 49) [rad/s].
-        qr_dot: Reference joint velocity ``qr'`` [rad/s].
-        qr_ddot: Its derivative ``qr''`` [rad/s^2].
-        h_hat: The compensator's estimate of ``h`` [N m].
-        condition: Condition number of ``J``.
-        damping: Damping of the pseudo-inverse.
-        nullspace_error: ``|J- (q' - qd')|`` [rad/s], zero for a non-redundant arm.
-
-    ``state_rate`` holds the weight rates of Eq. (38), ``W'`` then ``V'`` (zero while a
-    torque saturates).
-    """
-
-    r: np.ndarray
-    qr_dot: np.ndarray
-    qr_ddot: np.ndarray
-    h_hat: np.ndarray
-    condition: float
-    damping: float
-    nullspace_error: float = 0.0
-
-    def diagnostics(self) -> dict[str, float | np.ndarray]:
-        """``r``, the condition number and damping of ``J+``, the null-space error."""
-        return {
-            "r": self.r,
-            "condition": self.condition,
-            "damping": self.damping,
-            "nullspace_error": self.nullspace_error,
-        }
-
-
-def _is_word(value: object) -> bool:
-    return isinstance(value, str)
-
-
-def _urdf_word(value: object, name: str, urdf: np.ndarray | None) -> np.ndarray | None:
-    """A limit given as ``"urdf"``: the URDF's (None where it has none).
-
-    Raises:
-        ConfigurationError: for another word.
-    """
-    if value != "urdf":
-        raise ConfigurationError(
-            f'{name} must be numbers, "urdf" or None, got {value!r}', param=name
-        )
-    return urdf
 
 
 class HybridController(Controller):
@@ -130,15 +75,16 @@ class HybridController(Controller):
         posture_gain: float = 0.0,
         rest_posture: npt.ArrayLike | None = None,
         damping: Damping | None = None,
-        torque_limit: npt.ArrayLike | str | None = "urdf",
+        torque_limit: npt.ArrayLike | str | None = None,
         force_filter: float | None = None,
-        torque_rate_limit: npt.ArrayLike | str | None = "urdf",
+        torque_rate_limit: npt.ArrayLike | str | None = None,
         soft_start: float | None = None,
         wrench_feedforward: bool = True,
         joint_friction: Friction | None = None,
-        held_torque: npt.ArrayLike | str | None = "gravity",
-        touch_speed: float | None = TOUCH_SPEED,
+        held_torque: npt.ArrayLike | str | None = None,
+        touch_speed: float | None = None,
         braking: float = BRAKING,
+        check_path: bool = True,
     ) -> None:
         """Set up the controller.
 
@@ -166,25 +112,20 @@ class HybridController(Controller):
             damping: Damping of ``J+`` near singularities.
             torque_limit: Saturation of the command [N m], a scalar or one per joint;
                 while a torque saturates, the network does not learn (anti-windup).
-                ``"urdf"`` (the default, as in a scenario): the URDF's effort limits on
-                the joints that have one; None: no saturation.
+                ``"urdf"``: the URDF's effort limits on the joints that have one (as a
+                scenario's default); None (the default): no saturation.
             force_filter: Cutoff of a first-order low-pass filter on the measured force
                 [Hz], applied by :meth:`update` (None: no filter). The force rate needs
                 no filter: it is ``K J q'`` (Assumption 2), not a derivative of the sensor.
             torque_rate_limit: Largest change of the command per second [N m/s], a scalar
-                or one per joint (None: no limit); ``"urdf"`` (the default, as in a
-                scenario): the effort range in 50 control periods where the URDF has
-                efforts, applied by :meth:`step` (a continuous-time run has no period to
-                limit, and runs without it). Each command stays within
-                ``period * torque_rate_limit`` of the previous :meth:`step`'s; the first
-                command after :meth:`reset` is not limited (with ``soft_start`` it is the
-                torque that holds the arm). Limited steps count as saturated (anti-windup).
+                or one per joint (None, the default: none); ``"urdf"`` (a scenario's):
+                the effort range in 50 periods where the URDF has efforts, applied by
+                :meth:`step` only (a continuous-time run has no period). The first command
+                after :meth:`reset` is not limited; limited steps count as saturated.
             soft_start: Ramp time of the reference [s] (0: none, the paper; default
-                ``20 / k``, 0.2 s at 1 kHz). Over
-                ``[t0, t0 + soft_start]`` (``t0``: the first step's time, 0 in continuous
-                time) the reference velocity is ``s(t) qr'`` with a quintic ``s`` from 0 to
-                1, and ``qr''`` its derivative, so that ``r(t0) = q'(t0)``: an arm at rest
-                starts from the torque that holds it instead of a step of ``Kd qr'(t0)``.
+                ``20 / k``, 0.2 s at 1 kHz): over ``[t0, t0 + soft_start]`` (``t0``: the
+                first step's time) ``qr'`` is ``s(t) qr'`` with a quintic ``s`` from 0 to 1,
+                so an arm at rest starts from the torque that holds it.
             wrench_feedforward: With a measured wrench (a 6-axis sensor), ``tau_e`` is
                 ``J^T`` of the whole measured contact force, friction drag included, so it
                 does not reach the position loop; False keeps the paper's ``J^T (n F)``.
@@ -198,13 +139,11 @@ class HybridController(Controller):
                 instead of falling while the network learns gravity. None: the network
                 starts at zero (the paper's Sec. 5).
             touch_speed: The largest speed into the surface at the first touch [m/s]:
-                toward a plane the force error's rate ``v_f`` is capped at
-                ``k sqrt(touch_speed^2 + 2 braking gap)`` (the gap from the surface as
-                the controller knows it), so an approach from free space brakes before
-                the touch and the reference stays smooth through it (the paper's law
-                steps ``qr''`` at contact by ``lambda`` times the speed, a torque step no
-                rate limit follows). None: the paper's law, no cap.
+                ``v_f`` is capped at ``k sqrt(touch_speed^2 + 2 braking gap)``, so the
+                approach brakes and ``qr''`` does not step at contact (a torque step no
+                rate limit follows). None: the paper's law.
             braking: The deceleration of that approach [m/s^2].
+            check_path: Refuse a path that moves off the surface (False: not checked).
 
         Raises:
             ConfigurationError: for an unknown compensator, a missing nominal model,
@@ -218,7 +157,8 @@ class HybridController(Controller):
             )
         if compensator in USES_NOMINAL and nominal is None:
             raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
-        check_path_on_surface(motion_ref, surface, PATH_HORIZON, robot.task)
+        if check_path:
+            check_path_on_surface(motion_ref, surface, PATH_HORIZON, robot.task)
         super().__init__(robot.nq, robot.nv, surface.p, period)
         self.robot = robot
         self.surface = surface
@@ -289,13 +229,13 @@ class HybridController(Controller):
         else:
             self.network = None
         self._zero_h = np.zeros(robot.nv)  # h of no model (the kernel copies it)
-        explicit_rate = torque_rate_limit is not None and not _is_word(torque_rate_limit)
-        if _is_word(torque_limit):
-            torque_limit = _urdf_word(torque_limit, "torque_limit", effort)
-        if _is_word(torque_rate_limit):
-            rate = self.defaults.torque_rate_limit
-            torque_rate_limit = _urdf_word(torque_rate_limit, "torque_rate_limit", rate)
-        self.limits = CommandLimits(robot.nv, self.period, torque_limit, torque_rate_limit)
+        explicit_rate = torque_rate_limit is not None and not isinstance(torque_rate_limit, str)
+        self.limits = CommandLimits(
+            robot.nv,
+            self.period,
+            urdf_word(torque_limit, "torque_limit", effort),
+            urdf_word(torque_rate_limit, "torque_rate_limit", self.defaults.torque_rate_limit),
+        )
         self.torque_limit = self.limits.torque_limit
         self.torque_rate_limit = self.limits.torque_rate_limit
         self.force_filter = None if force_filter is None else ForceFilter(force_filter, self.period)
@@ -311,26 +251,16 @@ class HybridController(Controller):
         self._t0: float | None = None
         self.touch_speed = None if touch_speed is None else positive(touch_speed, "touch_speed")
         self.braking = positive(braking, "braking")
-        self._offsets = (
-            _NO_STATE
-            if touch_speed is None
-            else np.array([pl.normal @ pl.point for pl in surface.planes])
-        )
+        self._offsets = np.array([pl.normal @ pl.point for pl in surface.planes])
+        if touch_speed is None:
+            self._offsets = _NO_STATE
 
     def held_torque(self, held: npt.ArrayLike | str) -> np.ndarray:
-        """``held_torque`` as torques [N m]: ``"gravity"`` is the model's at ``rest_posture``.
-
-        Raises:
-            ConfigurationError: for a word other than ``"gravity"``.
-            ShapeError: for torques of the wrong size or with NaN.
-        """
-        if isinstance(held, str):
-            if held != "gravity":
-                raise ConfigurationError(
-                    f'held_torque must be torques, "gravity" or None, got {held!r}',
-                    param="held_torque",
-                )
+        """``held_torque`` [N m] (``"gravity"``: the model's at ``rest_posture``); checked."""
+        if held == "gravity":
             return self.robot.terms(self.rest_posture, np.zeros(self.robot.nv)).G
+        if isinstance(held, str):
+            raise ConfigurationError(f"held_torque: {held!r} is not torques", param="held_torque")
         return vector(held, self.robot.nv, "held_torque")
 
     # ------------------------------------------------------------------ steps

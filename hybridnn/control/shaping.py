@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
@@ -148,3 +150,18 @@ def soft_ramp(t: float, duration: float) -> tuple[float, float]:
     if u <= 0.0:
         return 0.0, 0.0
     return u**3 * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * (1.0 - u) ** 2 / duration
+
+
+def urdf_word(value: Any, name: str, urdf: np.ndarray | None) -> Any:
+    """A limit as given, or for ``"urdf"`` the URDF's (None where it has none).
+
+    Raises:
+        ConfigurationError: for another word.
+    """
+    if not isinstance(value, str):
+        return value
+    if value != "urdf":
+        raise ConfigurationError(
+            f'{name} must be numbers, "urdf" or None, got {value!r}', param=name
+        )
+    return urdf

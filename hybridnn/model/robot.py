@@ -254,20 +254,14 @@ class RobotModel:
         return np.array(self.model.gravity.linear)
 
     def effort_bounds(self) -> np.ndarray | None:
-        """The URDF's effort limits [N m], ``inf`` where a joint has none; None if none has."""
-        effort = np.asarray(self.effort_limits, dtype=float).copy()
-        effort[~np.isfinite(effort) | (effort <= 0)] = np.inf
-        return effort if np.any(np.isfinite(effort)) else None
+        """The URDF's effort limits [N m] (``inf`` where none); None if no joint has one."""
+        e = np.where(self.effort_limits > 0, self.effort_limits, np.inf)
+        return e if np.any(np.isfinite(e)) else None
 
     @property
     def joint_names(self) -> list[str]:
         """Names of the (unlocked) joints."""
         return list(self.model.names)[1:]
-
-    @property
-    def frame_names(self) -> list[str]:
-        """Names of all frames."""
-        return [f.name for f in self.model.frames]
 
     @property
     def lower_limits(self) -> np.ndarray:

@@ -60,31 +60,61 @@ def _log_error(ax: plt.Axes, t: np.ndarray, err: np.ndarray, label: str, **kw: o
 
 
 def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
-    """Measured and desired force, and the force error on a log scale."""
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    """Force over the whole run (peak marked), its steady state in detail, the error.
+
+    The top panel shows every sample (the first contact and the peak included, the force
+    bound if the run has one); the middle one the window of the RMS errors; the bottom
+    one ``|F - Fd|`` on a log scale.
+    """
+    fig, (a, d, b) = plt.subplots(
+        3, 1, figsize=(7, 8), sharex=True, gridspec_kw={"height_ratios": [3, 2, 2]}
+    )
     p = traj.force.shape[1]
-    for i in range(p):  # one pair of curves per force direction (plane)
-        tag = f"$_{i + 1}$" if p > 1 else ""
-        a.plot(traj.t, traj.force[:, i], label=f"F{tag} (measured)", lw=1.6, color=f"C{2 * i}")
-        a.plot(
-            traj.t,
-            traj.force_desired[:, i],
-            "--",
-            label=f"$F_d${tag} (desired)",
-            lw=1.4,
-            color=f"C{2 * i + 1}",
-        )
+    for ax in (a, d):
+        for i in range(p):  # one pair of curves per force direction (plane)
+            tag = f"$_{i + 1}$" if p > 1 else ""
+            ax.plot(traj.t, traj.force[:, i], label=f"F{tag} (measured)", lw=1.6, color=f"C{2 * i}")
+            ax.plot(
+                traj.t,
+                traj.force_desired[:, i],
+                "--",
+                label=f"$F_d${tag} (desired)",
+                lw=1.4,
+                color=f"C{2 * i + 1}",
+            )
+        ax.grid(True, alpha=0.4)
     a.set_ylabel("force [N]")
-    a.legend(loc="best")
-    a.grid(True, alpha=0.4)
-    values = np.r_[traj.force.ravel(), traj.force_desired.ravel()]
-    lo, hi = np.percentile(values, [1, 99]) if values.size else (0.0, 1.0)
-    pad = max(2.0, 0.15 * (hi - lo))
-    a.set_ylim(min(lo, 0) - pad, hi + pad)
+    bound = traj.meta.get("max_force")
+    if bound is not None:
+        for i, f in enumerate(np.atleast_1d(bound)):
+            a.axhline(f, color="C3", ls=":", lw=1.2, label="force bound" if i == 0 else None)
+    if len(traj):
+        k, i = np.unravel_index(int(np.argmax(traj.force)), traj.force.shape)
+        peak, when = float(traj.force[k, i]), float(traj.t[k])
+        a.plot([when], [peak], "o", color="C3", ms=5)
+        a.annotate(
+            f"peak {peak:.3g} N at {when:.3g} s",
+            (when, peak),
+            xytext=(8, -4),
+            textcoords="offset points",
+            va="top",
+            fontsize=9,
+        )
+        a.set_ylim(min(0.0, float(traj.force.min())) - 0.5, 1.15 * max(peak, 1e-9) + 0.5)
+    a.legend(loc="lower right", fontsize=8)
+    start = float(traj.meta.get("window_start") or 0.0)
+    late = traj.t >= start
+    values = np.r_[traj.force[late].ravel(), traj.force_desired[late].ravel()]
+    lo, hi = (float(values.min()), float(values.max())) if values.size else (0.0, 1.0)
+    pad = max(1e-6, 0.1 * (hi - lo), 1e-4 * abs(hi))
+    d.set_ylim(lo - pad, hi + pad)
+    d.set_ylabel(f"from t = {start:g} s [N]")
+    d.ticklabel_format(axis="y", useOffset=False)
+    d.axvspan(float(traj.t[0]) if len(traj) else 0.0, start, color="0.9", zorder=0)
     _log_error(b, traj.t, force_error(traj), "$|F - F_d|$", color="C3")
     b.set_ylabel("force error [N]")
     b.set_xlabel("time [s]")
-    b.legend(loc="best")
+    b.legend(loc="upper right", fontsize=8)
     a.set_title(f"Force tracking, {title}" if title else "Force tracking")
     return save_figure(fig, path, {"": traj})
 

@@ -47,7 +47,8 @@ from hybridnn.scenarios.schema import (
 )
 from hybridnn.scenarios.task import ScenarioTask, scenario_robot, scenario_task
 from hybridnn.simulation.faults import Faults
-from hybridnn.simulation.loop import FORCE_BOUND, SafetyLimits, simulate
+from hybridnn.simulation.limits import FORCE_BOUND
+from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import Plant
 from hybridnn.simulation.trajectory import Trajectory
 

@@ -1,13 +1,6 @@
 """The typed configuration classes of a scenario file: one dataclass per section.
 
-Each field is a key: its type (from the annotation), its default and its meaning (from
-:func:`~hybridnn.scenarios.keys.key`), the names it may take (``choices``). Defaults that
-a constructor of the library also has are read from that constructor
-(:func:`~hybridnn.scenarios.keys.default_of`), and lists of valid
-names are the library's own (``COMPENSATORS``, ``LAWS``, ``MODES``, ...), so each is
-written once. Value ranges (a positive gain, a non-zero normal) are checked by the
-constructors when the scenario is built; :mod:`hybridnn.scenarios.schema` turns their
-errors into ones that name the file, the section and the key.
+Each field is a key (:func:`~hybridnn.scenarios.keys.key`); constructors check ranges.
 """
 
 from __future__ import annotations
@@ -18,6 +11,7 @@ from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import COMPENSATORS, HybridController
 from hybridnn.control.network import LAWS, Network
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
+from hybridnn.control.shaping import TOUCH_SPEED
 from hybridnn.control.tuning import INPUT_RATE
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
@@ -25,17 +19,13 @@ from hybridnn.model.terms import TASK_DIMS
 from hybridnn.scenarios.keys import REQUIRED, default_of, key
 from hybridnn.scenarios.motions import MOTIONS
 from hybridnn.simulation.faults import Faults
-from hybridnn.simulation.loop import FORCE_BOUND, MODES, SafetyLimits, simulate
+from hybridnn.simulation.limits import FORCE_BOUND
+from hybridnn.simulation.loop import MODES, SafetyLimits, simulate
 from hybridnn.simulation.mujoco_plant import INTEGRATORS, MujocoPlant
 
-#: The plants a scenario can run on.
-PLANTS = ("pinocchio", "mujoco")
-#: The surface types a scenario can name.
-SURFACES = ("plane", "planes")
-#: How the network's output is scaled: the paper's, or by the nominal inertia ``M(q0)``.
-OUTPUT_SCALES = ("none", "inertia")
-#: How the network's inputs are scaled: the force entries by 1 / max Fd, or not at all.
-INPUT_SCALES = ("none", "force")
+#: The valid names of plants, surface types, network output and input scales.
+PLANTS, SURFACES = ("pinocchio", "mujoco"), ("plane", "planes")
+OUTPUT_SCALES, INPUT_SCALES = ("none", "inertia"), ("none", "force")
 
 
 @dataclass(kw_only=True)
@@ -75,10 +65,9 @@ class SimulationSection:
         "a run whose network weights exceed this stops as failed",
     )
     max_force: float | list[float] | str = key(
-        "derived",
-        "a run whose contact force exceeds this stops as failed, as a collision reflex "
-        f'would [N]: a number, one per plane, "derived" ({FORCE_BOUND:g} x the largest '
-        'desired force of each plane) or "none"',
+        "none",
+        f'a run pressing more stops as failed [N]: a number, one per plane, "derived" '
+        f'({FORCE_BOUND:g} x the largest Fd of each plane) or "none"',
     )
 
 
@@ -123,11 +112,7 @@ class SurfaceSection:
     friction: float | list[float] = key(
         0.0, "Coulomb friction coefficient mu (0: the paper's; planes: one per plane)"
     )
-    slip_speed: float | None = key(
-        None,
-        "built-in plant: regularisation speed of that friction [m/s] (default: the smallest, "
-        "from 1 mm/s, whose drag the integration step resolves)",
-    )
+    slip_speed: float | None = key(None, "built-in plant: that friction's slip speed [m/s]")
 
 
 @dataclass(kw_only=True)
@@ -231,8 +216,11 @@ class ControllerSection:
         "ramp time of the reference velocity so the first torque holds the arm [s] "
         "(default: 20 / k, 0.2 s at 1 kHz; 0: none, the paper)",
     )
+    touch_speed: float | None = key(
+        None, f"cap the speed into the surface at the touch [m/s] (e.g. {TOUCH_SPEED:g})"
+    )
     held_torque: list[float] | str = key(
-        "gravity",
+        "none",
         "the torque that holds the arm at the start [N m], where a network starts (less "
         "the model's share): one per joint, \"gravity\" (the URDF's gravity at the start) "
         'or "none" (zero weights, the paper)',

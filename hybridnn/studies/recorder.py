@@ -38,7 +38,7 @@ from hybridnn.files import output_dir
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Planes, PlaneSurface
 from hybridnn.reports.plots import standard_figures
-from hybridnn.simulation.loop import FORCE_BOUND
+from hybridnn.simulation.limits import FORCE_BOUND
 from hybridnn.simulation.run_folder import write_run
 from hybridnn.simulation.trajectory import Trajectory
 

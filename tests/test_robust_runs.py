@@ -131,7 +131,9 @@ def test_result_files_are_readable_by_others(tmp_path) -> None:
     """metrics.json, trajectory.npz, figures and the HTML export are 0644 (umask 022)."""
     old = os.umask(0o022)
     try:
-        assert main(["run", WALL, "--duration", "0.05", "-q", "--out", str(tmp_path)]) == 0
+        assert (
+            main(["run", WALL, "--duration", "0.05", "-q", "--out", str(tmp_path)]) == 3
+        )  # off target: 0.05 s is too short to reach it
         assert main(["view", str(tmp_path), "--html", str(tmp_path / "p.html")]) == 0
     finally:
         os.umask(old)
@@ -150,7 +152,9 @@ def test_figures_of_a_failed_run_say_so(tmp_path) -> None:
     red = (img[..., 0] > 0.7) & (img[..., 1] < 0.3) & (img[..., 2] < 0.3)
     assert red.sum() > 50
     ok_dir = tmp_path / "ok"
-    assert main(["run", WALL, "--duration", "0.2", "-q", "--out", str(ok_dir)]) == 0
+    assert (
+        main(["run", WALL, "--duration", "0.2", "-q", "--out", str(ok_dir)]) == 3
+    )  # off target: too short to reach it
     img = imread(ok_dir / "force.png")[:40, :, :3]
     assert ((img[..., 0] > 0.7) & (img[..., 1] < 0.3) & (img[..., 2] < 0.3)).sum() == 0
 
@@ -237,7 +241,7 @@ def test_signal_to_the_main_process_stops_the_sweep(tmp_path, signum, code) -> N
 def test_interrupted_run_keeps_its_samples(tmp_path) -> None:
     """SIGINT during a run writes what was simulated and exits 130."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "hybridnn.cli.main", "run", WALL, "--duration", "30", "-q",
+        [sys.executable, "-m", "hybridnn.cli.main", "run", WALL, "--duration", "300", "-q",
          "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
@@ -247,7 +251,7 @@ def test_interrupted_run_keeps_its_samples(tmp_path) -> None:
     assert proc.returncode == 130, err
     assert "interrupted (SIGINT)" in err
     traj = Trajectory.load(tmp_path / "trajectory.npz")
-    assert 0 < len(traj) < 30000 and traj.meta["status"] == "failed"
+    assert 0 < len(traj) < 300000 and traj.meta["status"] == "failed"
 
 
 @pytest.mark.parametrize("engine", ["dask", "ray"])

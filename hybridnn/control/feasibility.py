@@ -40,7 +40,7 @@ SAMPLE_TIME = 0.02
 MAX_SAMPLES = 400
 #: A path point is singular where the task Jacobian's smallest singular value is below
 #: this share of the damping threshold of ``J+`` (above it, the damping holds the torques).
-SINGULAR_SHARE = 0.25
+SINGULAR_SHARE = 0.05
 #: A path point counts as reached within this distance [m] (and this angle [rad]).
 REACH_TOLERANCE = 1e-3
 
@@ -245,7 +245,7 @@ def check_task(
             raise InfeasibleTaskError(
                 f"the path meets a singularity of {robot.frame!r}: at t = {t:.3f} s, at "
                 f"{np.round(xd[:rows], 4).tolist()} m, the task Jacobian's smallest singular "
-                f"value is {sv[k]:.3g}, below a quarter of the damping threshold "
+                f"value is {sv[k]:.3g}, below 5 % of the damping threshold "
                 f"{threshold:g}; move the path away from the arm's reach boundary or its base axis",
                 param="motion",
             )

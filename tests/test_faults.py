@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from hybridnn.cli.main import main
+from hybridnn.exceptions import ScenarioError
 from hybridnn.scenarios.build import parse_scenario, run_scenario
 from hybridnn.simulation.metrics import compute_metrics, force_error
 
@@ -98,15 +99,22 @@ def test_torque_limit_with_network() -> None:
     assert force_error(traj)[-1] == pytest.approx(force_error(free)[-1], rel=0.05)
 
 
-def test_singular_pose_keeps_torques_bounded() -> None:
-    """Into the workspace edge: damping engages, torques stay bounded, condition is recorded."""
-    traj, m = _run(
-        duration=7.0,
-        motion={"type": "line", "start": [0.61, 0.3], "direction": [0.0, 1.0], "speed": 0.05},
-    )
-    assert m["status"] != "failed"  # bounded; the lost contact puts it off target
-    assert m["condition_max"] > 1e3 and m["damping_max"] > 0.0
-    assert m["torque_peak"] < 1000.0
+def test_path_beyond_the_reach_is_refused() -> None:
+    """A line that runs out of the workspace is refused before simulating, naming the point."""
+    with pytest.raises(ScenarioError, match=r"leaves the reach of 'tool': at t = 6\.\d+ s"):
+        _run(
+            duration=7.0,
+            motion={"type": "line", "start": [0.61, 0.3], "direction": [0.0, 1.0], "speed": 0.05},
+        )
+
+
+def test_path_into_the_singularity_is_refused() -> None:
+    """Up to the workspace edge: the effort the motion needs there is refused, named."""
+    with pytest.raises(ScenarioError, match=r"joint 'joint1' needs .* N m at t = 6\.\d+ s"):
+        _run(
+            duration=6.46,
+            motion={"type": "line", "start": [0.61, 0.3], "direction": [0.0, 1.0], "speed": 0.05},
+        )
 
 
 def test_payload_added_mid_run() -> None:

@@ -251,13 +251,15 @@ class HybridController(Controller):
         self._t0: float | None = None
         self.touch_speed = None if touch_speed is None else positive(touch_speed, "touch_speed")
         self.braking = positive(braking, "braking")
-        self._offsets = np.array([pl.normal @ pl.point for pl in surface.planes])
-        if touch_speed is None:
-            self._offsets = _NO_STATE
+        self._offsets = (  # each plane's n . x_e, for the approach's gap (none: no cap)
+            _NO_STATE
+            if touch_speed is None
+            else np.array([pl.normal @ pl.point for pl in surface.planes])
+        )
 
     def held_torque(self, held: npt.ArrayLike | str) -> np.ndarray:
         """``held_torque`` [N m] (``"gravity"``: the model's at ``rest_posture``); checked."""
-        if held == "gravity":
+        if isinstance(held, str) and held == "gravity":
             return self.robot.terms(self.rest_posture, np.zeros(self.robot.nv)).G
         if isinstance(held, str):
             raise ConfigurationError(f"held_torque: {held!r} is not torques", param="held_torque")

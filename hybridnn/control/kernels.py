@@ -113,7 +113,8 @@ def hybrid_reference(
         cap_speed = math.sqrt(touch_speed * touch_speed + 2.0 * braking * g)
         if vf[i] > k * cap_speed:
             vf[i] = k * cap_speed
-            vf_dot[i] = -k * braking * (K[i, :nx] @ xdot[:nx]) / k / cap_speed if g > 0 else 0.0
+            # its rate: k d(cap)/dt = k braking g' / cap, with g' = -n . x' = -(K_i . x') / k
+            vf_dot[i] = -braking * (K[i, :nx] @ xdot[:nx]) / cap_speed if g > 0 else 0.0
     vx = np.zeros(m)
     vx_dot = np.zeros(m)
     vx[:nx] = xd_rate - lam * (x - xd)

@@ -62,6 +62,11 @@ class Sinusoid:
         """The largest value the profile takes."""
         return self.mean + abs(self.amplitude)
 
+    @property
+    def maxima(self) -> tuple[float, ...]:
+        """The largest value per force direction (one)."""
+        return (self.maximum,)
+
     def __call__(self, t: float) -> Reference:
         """Value, rate and acceleration at time ``t`` [s]."""
         if self.amplitude == 0.0:
@@ -285,6 +290,11 @@ class ForceProfiles:
     def maximum(self) -> float:
         """The largest value any direction takes."""
         return max(p.maximum for p in self.profiles)
+
+    @property
+    def maxima(self) -> tuple[float, ...]:
+        """The largest value per force direction."""
+        return tuple(p.maximum for p in self.profiles)
 
     def __call__(self, t: float) -> Reference:
         """Values, rates and accelerations of every direction at ``t`` [s]."""

@@ -86,11 +86,11 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     a.set_ylabel("force [N]")
     bound = traj.meta.get("max_force")
     if bound is not None:
-        for i, f in enumerate(np.atleast_1d(bound)):
-            a.axhline(f, color="C3", ls=":", lw=1.2, label="force bound" if i == 0 else None)
+        for n, f in enumerate(np.atleast_1d(bound)):
+            a.axhline(f, color="C3", ls=":", lw=1.2, label="force bound" if n == 0 else None)
     if len(traj):
-        k, i = np.unravel_index(int(np.argmax(traj.force)), traj.force.shape)
-        peak, when = float(traj.force[k, i]), float(traj.t[k])
+        k, j = np.unravel_index(int(np.argmax(traj.force)), traj.force.shape)
+        peak, when = float(traj.force[k, j]), float(traj.t[k])
         a.plot([when], [peak], "o", color="C3", ms=5)
         a.annotate(
             f"peak {peak:.3g} N at {when:.3g} s",

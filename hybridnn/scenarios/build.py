@@ -47,7 +47,7 @@ from hybridnn.scenarios.schema import (
 )
 from hybridnn.scenarios.task import ScenarioTask, scenario_robot, scenario_task
 from hybridnn.simulation.faults import Faults
-from hybridnn.simulation.limits import FORCE_BOUND
+from hybridnn.simulation.limits import derived_max_force
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import Plant
 from hybridnn.simulation.trajectory import Trajectory
@@ -168,18 +168,14 @@ def force_bound(
     if value == "none":
         return None
     if value == "derived":
-        peaks = (
-            [f.maximum for f in force.profiles]
-            if isinstance(force, ForceProfiles)
-            else [force.maximum]
-        )
-        return tuple(FORCE_BOUND * float(f) for f in peaks)
+        return derived_max_force(force)
     if isinstance(value, str):
         raise ConfigurationError(
             f'max_force must be a number, one per plane, "derived" or "none", got {value!r}',
             param="max_force",
         )
-    values = [float(value)] * p if np.isscalar(value) else [float(v) for v in value]
+    given = np.atleast_1d(np.asarray(value, dtype=float))
+    values = [float(v) for v in (np.repeat(given, p) if np.ndim(value) == 0 else given)]
     if len(values) != p:
         raise ConfigurationError(
             f"max_force needs one value per plane ({p}), got {len(values)}", param="max_force"

@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from hybridnn._checks import positive
+from hybridnn.model.robot import RobotModel
 
 
 @dataclass(frozen=True)
@@ -44,8 +49,47 @@ class SafetyLimits:
 
     def joint(self, j: int) -> str:
         """Joint ``j``'s name (its number from 1 if the names are not known)."""
-        return repr(self.joint_names[j]) if j < len(self.joint_names) else str(j + 1)
+        return joint_label(self.joint_names, j)
+
+
+def joint_label(names: Sequence[str], j: int) -> str:
+    """Joint ``j`` as a message names it: ``'name'``, or its number from 1 without names."""
+    return repr(names[j]) if j < len(names) else str(j + 1)
 
 
 #: A scenario's default force bound: this many times the largest desired force.
 FORCE_BOUND = 1.5
+
+
+def derived_max_force(force_ref: Any) -> tuple[float, ...]:
+    """The default force bound per direction [N]: ``FORCE_BOUND`` times its largest ``Fd``.
+
+    ``force_ref`` is a force profile; one without ``maxima`` (a user's own callable) is
+    bounded by its value at ``t = 0``.
+    """
+    maxima = getattr(force_ref, "maxima", None)
+    if maxima is None:
+        maxima = np.atleast_1d(np.asarray(force_ref(0.0).value, dtype=float))
+    return tuple(FORCE_BOUND * float(f) for f in maxima)
+
+
+def _finite(values: np.ndarray) -> list[float | None]:
+    """JSON-able limits: None where a joint has none."""
+    return [float(v) if math.isfinite(v) else None for v in values]
+
+
+def arm_limits(robot: RobotModel) -> dict[str, Any]:
+    """An arm's joint names, ranges (None off a vector space) and URDF efforts, JSON-able.
+
+    What a run stores, so that :func:`hybridnn.simulation.metrics.limit_breach` can check
+    a record against them.
+    """
+    effort = robot.effort_bounds()
+    vector_space = robot.nq == robot.nv
+    return {
+        "joint_names": robot.joint_names,
+        "joint_limits": [_finite(robot.lower_limits), _finite(robot.upper_limits)]
+        if vector_space
+        else None,
+        "effort_limits": None if effort is None else _finite(effort),
+    }

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from hybridnn.simulation.limits import joint_label
 from hybridnn.simulation.trajectory import Trajectory
 
 #: A run that stays within its limits but whose force error RMS is above this fraction of
@@ -96,40 +97,48 @@ def force_peak(traj: Trajectory) -> dict[str, Any]:
     }
 
 
+def _worst(excess: np.ndarray) -> tuple[int, int] | None:
+    """The sample and column of the largest positive ``excess`` (NaN: no limit), or None."""
+    if not excess.size or not np.any(excess > 0.0):
+        return None
+    k, j = np.unravel_index(int(np.nanargmax(excess)), excess.shape)
+    return int(k), int(j)
+
+
 def limit_breach(traj: Trajectory) -> str:
     """Why a run's record breaks its limits (effort, joint range, force bound), or ``""``.
 
     A library run stops at the breach; a user's own loop (a :class:`Recorder`) is checked
     here, so that neither reports ``ok`` beyond the arm's limits.
     """
+    names = traj.meta.get("joint_names") or ()
     limits = _effort_limits(traj)
     if limits is not None:
         used = np.abs(traj.tau) / limits
-        k, j = np.unravel_index(int(np.argmax(used)), used.shape)
-        if used[k, j] > 1.0 + 1e-9:
-            names = traj.meta.get("joint_names") or []
-            name = repr(names[j]) if j < len(names) else str(j + 1)
+        worst = _worst(used - (1.0 + 1e-9))
+        if worst is not None:
+            k, j = worst
             return (
-                f"t = {traj.t[k]:.4f} s: torque {traj.tau[k, j]:.4g} N m on joint {name} "
-                f"beyond its effort limit {limits[j]:g} N m ({used[k, j]:.0%} of it)"
+                f"t = {traj.t[k]:.4f} s: torque {traj.tau[k, j]:.4g} N m on joint "
+                f"{joint_label(names, j)} beyond its effort limit {limits[j]:g} N m "
+                f"({used[k, j]:.0%} of it)"
             )
     joint_limits = traj.meta.get("joint_limits")
     if joint_limits is not None and len(traj):
         lo, hi = (np.array([np.nan if v is None else v for v in b], float) for b in joint_limits)
         beyond = np.fmax(lo - traj.q, traj.q - hi)  # > 0 past a limit, NaN without one
-        if np.any(beyond > 1e-6):
-            k, j = np.unravel_index(int(np.nanargmax(beyond)), beyond.shape)
-            names = traj.meta.get("joint_names") or []
-            name = repr(names[j]) if j < len(names) else str(j + 1)
+        worst = _worst(beyond - 1e-6)
+        if worst is not None:
+            k, j = worst
             return (
-                f"t = {traj.t[k]:.4f} s: joint {name} at {traj.q[k, j]:.4g} rad, "
-                f"{beyond[k, j]:.3g} rad beyond its limit [{lo[j]:.4g}, {hi[j]:.4g}]"
+                f"t = {traj.t[k]:.4f} s: joint {joint_label(names, j)} at {traj.q[k, j]:.4g} "
+                f"rad, {beyond[k, j]:.3g} rad beyond its limit [{lo[j]:.4g}, {hi[j]:.4g}]"
             )
     bound = traj.meta.get("max_force")
     if bound is not None and len(traj):
-        over = traj.force - np.asarray(bound, dtype=float)
-        k, i = np.unravel_index(int(np.argmax(over)), over.shape)
-        if over[k, i] > 0.0:
+        worst = _worst(traj.force - np.asarray(bound, dtype=float))
+        if worst is not None:
+            k, i = worst
             return (
                 f"t = {traj.t[k]:.4f} s: contact force {traj.force[k, i]:.4g} N beyond "
                 f"its bound {np.atleast_1d(bound)[i]:.4g} N"

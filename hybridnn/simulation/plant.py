@@ -33,6 +33,7 @@ from hybridnn.simulation.kernels import (
     rk4_increment,
     stage_state,
 )
+from hybridnn.simulation.limits import arm_limits
 
 #: A force sensor, called once per control step: the true compressive force ``(p,)`` [N]
 #: and the true contact wrench ``(6,)`` (or None) -> the measured force and the measured
@@ -146,11 +147,6 @@ class Plant(ABC):
         return {}
 
 
-def _finite(values: np.ndarray) -> list[float | None]:
-    """JSON-able limits: None where a joint has none."""
-    return [float(v) if np.isfinite(v) else None for v in values]
-
-
 def _perfect(
     force: np.ndarray, wrench: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -182,13 +178,12 @@ class ArmPlant(Plant):
         A subclass adds ``plant``.
         """
         robot = self.robot.spec() if self.robot.source is not None else None
-        lower, upper = self.robot.lower_limits, self.robot.upper_limits
-        vector_space = self.robot.nq == self.robot.nv
+        limits = arm_limits(self.robot)
         return {
             "robot": robot,
             "surface": self.surface.to_dict(),
-            "joint_names": self.robot.joint_names,
-            "joint_limits": [_finite(lower), _finite(upper)] if vector_space else None,
+            "joint_names": limits["joint_names"],
+            "joint_limits": limits["joint_limits"],
         }
 
 

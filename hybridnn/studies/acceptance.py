@@ -18,12 +18,18 @@ from typing import Any
 
 import numpy as np
 
+from hybridnn.control.tuning import default_rate
 from hybridnn.model.arms import robots_dir
 from hybridnn.model.ik import limit_margin
 from hybridnn.model.robot import RobotModel
 from hybridnn.scenarios.build import parse_scenario, run_scenario
+from hybridnn.scenarios.keys import default_of
+from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.metrics import compute_metrics
 
+#: The surfaces' stiffness [N/m] and the control period of the grid [s] (the default).
+STIFFNESS = 1e4
+PERIOD = default_of(simulate, "dt")
 #: Arms with this many joints (after locking the gripper) are in the grid.
 ARM_JOINTS = (6, 7)
 #: Tool frames of the arms whose last link is not the tool (else: the last body frame).
@@ -222,7 +228,7 @@ def cell_scenario(
     force = round(min(MAX_FORCE, EFFORT_SHARE * float(room.min())), 1)
     n = 2 if arm.planar else 3
     offset = STARTS[start]
-    speed = 0.1 / 1e-3 * force / 1e4  # lambda Fd / k with the default lambda at 1 kHz
+    speed = default_rate(PERIOD) * force / STIFFNESS  # lambda Fd / k, the default lambda
     approach = round(offset / speed, 2) if offset else 0.0
     extra = {"faults": {"start_offset": offset}} if offset else {}
     return {
@@ -230,7 +236,11 @@ def cell_scenario(
         "duration": duration + approach,
         "settle": 1.0 + approach,
         "robot": spec,
-        "surface": {"point": tool[:n].tolist(), "normal": normal[:n].tolist(), "stiffness": 1e4},
+        "surface": {
+            "point": tool[:n].tolist(),
+            "normal": normal[:n].tolist(),
+            "stiffness": STIFFNESS,
+        },
         "force": {"desired": force},
         "motion": motion,
         "controller": dict(COMPENSATORS[compensator]),

@@ -35,31 +35,11 @@ from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Controller, ControlOutput
 from hybridnn.exceptions import ShapeError
 from hybridnn.files import output_dir
-from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Planes, PlaneSurface
 from hybridnn.reports.plots import standard_figures
-from hybridnn.simulation.limits import FORCE_BOUND
+from hybridnn.simulation.limits import arm_limits, derived_max_force
 from hybridnn.simulation.run_folder import write_run
 from hybridnn.simulation.trajectory import Trajectory
-
-
-def _limits_meta(robot: RobotModel) -> dict[str, Any]:
-    """The arm's description, joint names, ranges and effort limits, as a run stores them."""
-    effort = robot.effort_bounds()
-    ranges = None
-    if robot.nq == robot.nv:
-        ranges = [
-            [float(v) if np.isfinite(v) else None for v in bound]
-            for bound in (robot.lower_limits, robot.upper_limits)
-        ]
-    return {
-        "robot": robot.spec() if robot.source is not None else None,
-        "joint_names": robot.joint_names,
-        "joint_limits": ranges,
-        "effort_limits": None
-        if effort is None
-        else [float(e) if math.isfinite(e) else None for e in effort],
-    }
 
 
 class Recorder:
@@ -101,14 +81,10 @@ class Recorder:
             "reason": "",
         }
         if isinstance(source, HybridController):
-            self.meta.update(_limits_meta(source.robot))
+            arm = source.robot
+            self.meta.update(arm_limits(arm), robot=arm.spec() if arm.source else None)
             if max_force == "derived":
-                ref = source.force_ref
-                peaks = [getattr(ref, "maximum", None) or float(np.max(ref(0.0).value))]
-                profiles = getattr(ref, "profiles", None)
-                if profiles is not None:
-                    peaks = [p.maximum for p in profiles]
-                self.meta["max_force"] = [FORCE_BOUND * float(f) for f in peaks]
+                self.meta["max_force"] = list(derived_max_force(source.force_ref))
         if max_force is not None and not isinstance(max_force, str):
             self.meta["max_force"] = np.atleast_1d(np.asarray(max_force, float)).tolist()
         self.meta.update(meta)

@@ -34,16 +34,21 @@ def _run(**sections):
     return traj, compute_metrics(traj, window_start=data.get("settle", 1.0))
 
 
+STEP_AWAY = {"start_offset": 0.01, "step_time": 2.0, "step_duration": 0.3, "step_distance": 0.003}
+
+
 def test_free_space_approach_and_surface_step() -> None:
-    """From 1 cm off, through a 3 mm step-away of the surface: contact is lost and found again."""
-    traj, m = _run(
-        faults={
-            "start_offset": 0.01,
-            "step_time": 2.0,
-            "step_duration": 0.3,
-            "step_distance": 0.003,
-        }
-    )
+    """From 1 cm off, through a 3 mm step-away of the surface: contact is lost and found again.
+
+    The surface's return at 2.3 s is a 3 mm jump into the tool (30 N more at once), which
+    the default force bound (1.5 Fd) stops as a collision reflex would; without the bound
+    the loop recovers.
+    """
+    _, bounded = _run(faults=STEP_AWAY)
+    assert bounded["status"] == "failed"
+    assert bounded["reason"].startswith("t = 2.3000 s: contact force")
+    assert "beyond its bound 30 N" in bounded["reason"]
+    traj, m = _run(faults=STEP_AWAY, simulation={"max_force": "none"})
     assert m["status"] != "failed"  # bounded; the lost contact puts it off target
     assert traj.force[0, 0] == 0.0  # free space at the start
     during = (traj.t > 2.0) & (traj.t < 2.3)
@@ -87,9 +92,11 @@ def test_noise_bias_and_filter() -> None:
 
 def test_torque_limit_with_network() -> None:
     """Torques saturate at the limit; the network pauses learning there and ends as unlimited."""
-    # 125 N m: above the 111 N m the motion needs after 1 s, below the 142 N m transient peak.
-    traj, m = _run(duration=6.0, controller={"compensator": "nn", "torque_limit": 125.0})
-    free, m_free = _run(duration=6.0, controller={"compensator": "nn"})
+    # 125 N m: above the 111 N m the motion needs after 1 s, below the 142 N m transient peak
+    # of a network that starts at zero (a held start has no such transient).
+    cold = {"compensator": "nn", "held_torque": "none"}
+    traj, m = _run(duration=6.0, controller={**cold, "torque_limit": 125.0})
+    free, m_free = _run(duration=6.0, controller=cold)
     assert m["status"] == "ok"
     assert np.abs(traj.tau).max() <= 125.0 + 1e-9
     assert m_free["torque_peak"] > 135.0  # the limit did bite
@@ -212,5 +219,12 @@ def test_inertia_scaled_output_keeps_sampled_learning_stable() -> None:
 
     effort = RobotModel.from_spec(held.meta["robot"]).effort_limits  # 87 and 12 N m
     assert effort.min() == 12.0
+    # it presses past the force bound (1.5 Fd) and is stopped there, named
+    assert held.meta["status"] == "failed" and "beyond its bound 15 N" in held.meta["reason"]
+    assert np.all(np.abs(held.tau) <= effort * (1 + 1e-9))
+    unbounded = load_scenario(example, [*sets, "simulation.max_force='none'"])
+    built = build_scenario(unbounded)
+    built.controller.network = Network(n.n_inputs, n.n_outputs, Fw=1000.0, Gv=1.0)
+    held = run_scenario(unbounded, built=built)
     assert held.meta["status"] != "failed"
     assert np.all(np.abs(held.tau) <= effort * (1 + 1e-9)) and held.saturated.any()

@@ -28,8 +28,10 @@ from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.references import Profile
 from hybridnn.control.shaping import (
     BRAKING,
+    TOUCH_SPEED,
     CommandLimits,
     ForceFilter,
+    held_torques,
     soft_ramp,
     urdf_word,
 )
@@ -75,14 +77,14 @@ class HybridController(Controller):
         posture_gain: float = 0.0,
         rest_posture: npt.ArrayLike | None = None,
         damping: Damping | None = None,
-        torque_limit: npt.ArrayLike | str | None = None,
+        torque_limit: npt.ArrayLike | str | None = "urdf",
         force_filter: float | None = None,
-        torque_rate_limit: npt.ArrayLike | str | None = None,
+        torque_rate_limit: npt.ArrayLike | str | None = "urdf",
         soft_start: float | None = None,
         wrench_feedforward: bool = True,
         joint_friction: Friction | None = None,
-        held_torque: npt.ArrayLike | str | None = None,
-        touch_speed: float | None = None,
+        held_torque: npt.ArrayLike | str | None = "gravity",
+        touch_speed: float | None = TOUCH_SPEED,
         braking: float = BRAKING,
         check_path: bool = True,
     ) -> None:
@@ -112,13 +114,13 @@ class HybridController(Controller):
             damping: Damping of ``J+`` near singularities.
             torque_limit: Saturation of the command [N m], a scalar or one per joint;
                 while a torque saturates, the network does not learn (anti-windup).
-                ``"urdf"``: the URDF's effort limits on the joints that have one (as a
-                scenario's default); None (the default): no saturation.
+                ``"urdf"`` (the default, as in a scenario): the URDF's effort limits on
+                the joints that have one; None: no saturation.
             force_filter: Cutoff of a first-order low-pass filter on the measured force
                 [Hz], applied by :meth:`update` (None: no filter). The force rate needs
                 no filter: it is ``K J q'`` (Assumption 2), not a derivative of the sensor.
             torque_rate_limit: Largest change of the command per second [N m/s], a scalar
-                or one per joint (None, the default: none); ``"urdf"`` (a scenario's):
+                or one per joint (None: none); ``"urdf"`` (the default, as in a scenario):
                 the effort range in 50 periods where the URDF has efforts, applied by
                 :meth:`step` only (a continuous-time run has no period). The first command
                 after :meth:`reset` is not limited; limited steps count as saturated.
@@ -222,7 +224,7 @@ class HybridController(Controller):
                     f"{self.network.n_inputs} and {self.network.n_outputs}"
                 )
             if held_torque is not None:  # the model's share at rest is its gravity
-                held = self.held_torque(held_torque)
+                held = held_torques(held_torque, robot, self.rest_posture)
                 model = nominal if compensator == "nominal-nn" else None
                 share = model.terms(self.rest_posture, rest).G if model is not None else rest
                 self.network.start_at(held - share)
@@ -251,19 +253,11 @@ class HybridController(Controller):
         self._t0: float | None = None
         self.touch_speed = None if touch_speed is None else positive(touch_speed, "touch_speed")
         self.braking = positive(braking, "braking")
-        self._offsets = (  # each plane's n . x_e, for the approach's gap (none: no cap)
-            _NO_STATE
-            if touch_speed is None
-            else np.array([pl.normal @ pl.point for pl in surface.planes])
-        )
-
-    def held_torque(self, held: npt.ArrayLike | str) -> np.ndarray:
-        """``held_torque`` [N m] (``"gravity"``: the model's at ``rest_posture``); checked."""
-        if isinstance(held, str) and held == "gravity":
-            return self.robot.terms(self.rest_posture, np.zeros(self.robot.nv)).G
-        if isinstance(held, str):
-            raise ConfigurationError(f"held_torque: {held!r} is not torques", param="held_torque")
-        return vector(held, self.robot.nv, "held_torque")
+        offsets = np.array([pl.normal @ pl.point for pl in surface.planes])  # n . x_e
+        self._offsets = _NO_STATE if touch_speed is None else offsets  # empty: no cap
+        self._armed = np.ones(surface.p)  # the loading after a touch is capped (see step)
+        # ... and released once lambda (Fd - F) <= k v_t, where the cap stops binding
+        self._release = (self.touch_speed or 0.0) * np.linalg.norm(self.K, axis=1) / self.lam
 
     # ------------------------------------------------------------------ steps
     def reset_state(self) -> None:
@@ -274,6 +268,7 @@ class HybridController(Controller):
             self.force_filter.reset()
         self.limits.reset()
         self._t0 = None
+        self._armed[:] = 1.0
 
     def step(self, measurement: Measurement) -> ControlOutput:
         """One sampled step: the force filter, :meth:`Controller.step`, the last command kept."""
@@ -283,6 +278,10 @@ class HybridController(Controller):
             measurement = measurement._replace(force=self.force_filter(measurement.force))
         out = super().step(measurement)
         self.limits.record(out.tau)
+        if self._offsets.size:  # re-armed out of contact, released near Fd
+            F = measurement.force
+            self._armed[F <= 0.0] = 1.0
+            self._armed[(F > 0.0) & (out.force_desired - F <= self._release)] = 0.0
         return out
 
     def get_state(self) -> np.ndarray:
@@ -357,7 +356,8 @@ class HybridController(Controller):
             J, Jdot, v, x, F, fd.value, fd.rate, fd.accel, xd.value, xd.rate, xd.accel, R, Rd,
             self.K, self.K_plus, self.K_minus,
             float(self.lam), self.damping.threshold, self.damping.max_damping,
-            qd_dot, qd_ddot, s, s_dot, self._offsets, self.touch_speed or 0.0, self.braking, buf,
+            qd_dot, qd_ddot, s, s_dot,
+            self._offsets, self._armed, self.touch_speed or 0.0, self.braking, buf,
         )  # fmt: skip
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]
         # h_hat = M qr'' + C qr' + G (Eq. 27) of the model, plus the network's (Eq. 23).

@@ -54,6 +54,7 @@ def hybrid_reference(
     s: float,
     s_dot: float,
     offsets: np.ndarray,
+    armed: np.ndarray,
     touch_speed: float,
     braking: float,
     out: np.ndarray,
@@ -89,10 +90,14 @@ def hybrid_reference(
         offsets: ``n_i . x_e,i`` of each plane ``(p,)`` (the surface as the controller
             knows it), or empty: no approach-speed limit (the paper).
         touch_speed: With ``offsets``: the largest normal speed into a plane at contact
-            [m/s]; ``v_f,i`` is capped at ``k_i sqrt(touch_speed^2 + 2 braking g_i)``,
-            ``g_i`` the gap to plane ``i`` (0 in contact), and ``v_f,i'`` is the cap's rate
-            where it binds, so the reference velocity and acceleration stay continuous
-            through the first touch.
+            [m/s]. Out of contact ``v_f,i`` is capped at
+            ``k_i sqrt(touch_speed^2 + 2 braking g_i)`` (``g_i`` the gap to plane ``i``),
+            in contact at ``k_i touch_speed`` while ``armed[i]`` (the loading after a
+            touch), and ``v_f,i'`` is the cap's rate where it binds: the reference
+            velocity stays continuous through the first touch and its acceleration does
+            not step by ``lambda`` times the speed.
+        armed: Per plane, 1 while the loading after a touch is capped, 0 once released
+            (the controller releases it when the force first nears ``Fd``).
         braking: The deceleration of that cap's approach [m/s^2].
         out: The step's buffer; ``qr'``, ``qr''``, ``r`` fill its first ``3 n`` entries
             (returning arrays would cost more than the arithmetic).
@@ -108,13 +113,18 @@ def hybrid_reference(
     vf_dot = fd_accel - lam * (F_dot - fd_rate)
     for i in range(offsets.size):  # the approach and the first touch at a bounded speed
         k = math.sqrt(K[i, :nx] @ K[i, :nx])
-        gap = offsets[i] - (K[i, :nx] @ x) / k
-        g = max(gap, 0.0)
-        cap_speed = math.sqrt(touch_speed * touch_speed + 2.0 * braking * g)
-        if vf[i] > k * cap_speed:
-            vf[i] = k * cap_speed
-            # its rate: k d(cap)/dt = k braking g' / cap, with g' = -n . x' = -(K_i . x') / k
-            vf_dot[i] = -braking * (K[i, :nx] @ xdot[:nx]) / cap_speed if g > 0 else 0.0
+        if force[i] > 0.0:  # loading after the touch: at the touch speed, until released
+            if armed[i] == 0.0:
+                continue
+            cap, cap_dot = k * touch_speed, 0.0
+        else:  # free space: brake toward the touch speed over the gap left
+            g = max(offsets[i] - (K[i, :nx] @ x) / k, 0.0)
+            speed = math.sqrt(touch_speed * touch_speed + 2.0 * braking * g)
+            # k d(speed)/dt = k braking g' / speed, with g' = -n . x' = -(K_i . x') / k
+            cap = k * speed
+            cap_dot = -braking * (K[i, :nx] @ xdot[:nx]) / speed if g > 0.0 else 0.0
+        if vf[i] > cap:
+            vf[i], vf_dot[i] = cap, cap_dot
     vx = np.zeros(m)
     vx_dot = np.zeros(m)
     vx[:nx] = xd_rate - lam * (x - xd)

@@ -14,9 +14,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from hybridnn._checks import positive
+from hybridnn._checks import positive, vector
 from hybridnn._jit import kernel
 from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.robot import RobotModel
 
 #: The default touch speed [m/s] and braking [m/s^2] of the approach (HybridController).
 TOUCH_SPEED = 0.01
@@ -165,3 +166,17 @@ def urdf_word(value: Any, name: str, urdf: np.ndarray | None) -> Any:
             f'{name} must be numbers, "urdf" or None, got {value!r}', param=name
         )
     return urdf
+
+
+def held_torques(held: npt.ArrayLike | str, robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    """The torque holding the arm at ``q`` [N m]: given, or ``"gravity"`` (the model's).
+
+    Raises:
+        ConfigurationError: for another word.
+        ShapeError: for torques of the wrong size or with NaN.
+    """
+    if isinstance(held, str) and held == "gravity":
+        return robot.terms(q, np.zeros(robot.nv)).G
+    if isinstance(held, str):
+        raise ConfigurationError(f"held_torque: {held!r} is not torques", param="held_torque")
+    return vector(held, robot.nv, "held_torque")

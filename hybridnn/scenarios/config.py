@@ -11,7 +11,6 @@ from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import COMPENSATORS, HybridController
 from hybridnn.control.network import LAWS, Network
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
-from hybridnn.control.shaping import TOUCH_SPEED
 from hybridnn.control.tuning import INPUT_RATE
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
@@ -65,7 +64,7 @@ class SimulationSection:
         "a run whose network weights exceed this stops as failed",
     )
     max_force: float | list[float] | str = key(
-        "none",
+        "derived",
         f'a run pressing more stops as failed [N]: a number, one per plane, "derived" '
         f'({FORCE_BOUND:g} x the largest Fd of each plane) or "none"',
     )
@@ -216,11 +215,13 @@ class ControllerSection:
         "ramp time of the reference velocity so the first torque holds the arm [s] "
         "(default: 20 / k, 0.2 s at 1 kHz; 0: none, the paper)",
     )
-    touch_speed: float | None = key(
-        None, f"cap the speed into the surface at the touch [m/s] (e.g. {TOUCH_SPEED:g})"
+    touch_speed: float | str = key(
+        default_of(HybridController, "touch_speed"),
+        'largest speed into the surface at the first touch [m/s]; "none": the paper\'s law',
     )
+    braking: float = key(default_of(HybridController, "braking"), "the approach's braking [m/s^2]")
     held_torque: list[float] | str = key(
-        "none",
+        "gravity",
         "the torque that holds the arm at the start [N m], where a network starts (less "
         "the model's share): one per joint, \"gravity\" (the URDF's gravity at the start) "
         'or "none" (zero weights, the paper)',

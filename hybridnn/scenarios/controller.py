@@ -187,7 +187,8 @@ def build_controller(
             soft_start=c["soft_start"],
             wrench_feedforward=c["wrench_feedforward"],
             held_torque=None if c["held_torque"] == "none" else c["held_torque"],
-            touch_speed=c["touch_speed"],
+            touch_speed=None if c["touch_speed"] == "none" else c["touch_speed"],
+            braking=c["braking"],
             joint_friction=friction if in_model and friction.has_joint_friction else None,
             **extra,
         )

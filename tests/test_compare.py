@@ -20,7 +20,20 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 @pytest.fixture(scope="module")
 def paper_short():
-    return load_scenario(EXAMPLES / "paper_wall.toml", ["duration=3.0", "settle=1.5"])
+    # No force bound: both baselines press past 1.5 Fd on first contact (see below).
+    sets = ["duration=3.0", "settle=1.5", "simulation.max_force='none'"]
+    return load_scenario(EXAMPLES / "paper_wall.toml", sets)
+
+
+def test_only_hybridnn_stays_within_the_default_force_bound() -> None:
+    """Under the default bound (1.5 Fd = 30 N) the baselines are stopped on first contact."""
+    scenario = load_scenario(EXAMPLES / "paper_wall.toml", ["duration=1.0"])
+    assert run_controller(scenario, "hybridnn").meta["status"] == "ok"
+    for name in ("raibert-craig", "impedance"):
+        traj = run_controller(scenario, name)
+        assert traj.meta["status"] == "failed"
+        assert "beyond its bound 30 N" in traj.meta["reason"]
+        assert traj.t[-1] < 0.2  # on first contact
 
 
 @pytest.mark.parametrize("name", ["raibert-craig", "impedance"])
@@ -73,6 +86,8 @@ def test_cli_compare(tmp_path, capsys) -> None:
             "hybridnn,impedance",
             "--set",
             "duration=1.0",
+            "--set",
+            "simulation.max_force='none'",
         ]
     )
     assert code == 0

@@ -93,10 +93,15 @@ def test_noise_bias_and_filter() -> None:
 def test_torque_limit_with_network() -> None:
     """Torques saturate at the limit; the network pauses learning there and ends as unlimited."""
     # 125 N m: above the 111 N m the motion needs after 1 s, below the 142 N m transient peak
-    # of a network that starts at zero (a held start has no such transient).
+    # of a network that starts at zero (a held start has no such transient). The cold start
+    # held at 125 N m presses 30.7 N at 0.1 s: past the default force bound (1.5 Fd), which
+    # stops it; without the bound, the learning under saturation is what is tested.
     cold = {"compensator": "nn", "held_torque": "none"}
-    traj, m = _run(duration=6.0, controller={**cold, "torque_limit": 125.0})
-    free, m_free = _run(duration=6.0, controller=cold)
+    _, bounded = _run(duration=6.0, controller={**cold, "torque_limit": 125.0})
+    assert bounded["status"] == "failed" and "beyond its bound 30 N" in bounded["reason"]
+    unbounded = {"max_force": "none"}
+    traj, m = _run(duration=6.0, controller={**cold, "torque_limit": 125.0}, simulation=unbounded)
+    free, m_free = _run(duration=6.0, controller=cold, simulation=unbounded)
     assert m["status"] == "ok"
     assert np.abs(traj.tau).max() <= 125.0 + 1e-9
     assert m_free["torque_peak"] > 135.0  # the limit did bite

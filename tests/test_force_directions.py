@@ -11,7 +11,7 @@ from hybridnn import ConfigurationError, PlaneSurface, ScenarioError, simulate
 from hybridnn.control.references import ForceProfiles, Sinusoid, constant
 from hybridnn.model.surface import Planes
 from hybridnn.scenarios.build import build_scenario, load_scenario, run_scenario
-from hybridnn.scenarios.paper import build_case
+from hybridnn.scenarios.paper import PAPER_LAW, build_case
 from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.simulation.plant import PinocchioPlant
 
@@ -53,8 +53,8 @@ def test_one_plane_through_the_p_path_is_the_p1_run() -> None:
         lam=100.0,
         kd=200.0,
         period=1e-3,
-        soft_start=0.0,
         network=ctrl2.network,
+        **PAPER_LAW,
     )
     new = simulate(PinocchioPlant(plant.robot, wall), ctrl2, 0.5, q0, mode="continuous")
     np.testing.assert_allclose(new.force, ref.force, rtol=1e-12, atol=1e-12)
@@ -143,7 +143,8 @@ def test_baselines_take_several_planes() -> None:
     """Both baselines hold the panda's corner; the selection projects onto the normals."""
     from hybridnn.studies.compare import run_controller
 
-    scenario = load_scenario(EXAMPLES / "panda_corner.toml")
+    # No force bound: Raibert-Craig presses 15.1 N (1.51 Fd) on first contact.
+    scenario = load_scenario(EXAMPLES / "panda_corner.toml", ["simulation.max_force='none'"])
     for name in ("raibert-craig", "impedance"):
         traj = run_controller(scenario, name, duration=2.0)
         m = compute_metrics(traj)

@@ -28,6 +28,7 @@ from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.references import Profile
 from hybridnn.control.shaping import (
     BRAKING,
+    FREE_GAP,
     TOUCH_SPEED,
     CommandLimits,
     ForceFilter,
@@ -255,8 +256,8 @@ class HybridController(Controller):
         self.braking = positive(braking, "braking")
         offsets = np.array([pl.normal @ pl.point for pl in surface.planes])  # n . x_e
         self._offsets = _NO_STATE if touch_speed is None else offsets  # empty: no cap
-        self._armed = np.ones(surface.p)  # the loading after a touch is capped (see step)
-        # ... and released once lambda (Fd - F) <= k v_t, where the cap stops binding
+        self._armed = np.zeros(surface.p)  # loading after a touch capped until lambda
+        # (Fd - F) <= k v_t, where the cap stops binding (see step)
         self._release = (self.touch_speed or 0.0) * np.linalg.norm(self.K, axis=1) / self.lam
 
     # ------------------------------------------------------------------ steps
@@ -268,7 +269,7 @@ class HybridController(Controller):
             self.force_filter.reset()
         self.limits.reset()
         self._t0 = None
-        self._armed[:] = 1.0
+        self._armed[:] = 0.0
 
     def step(self, measurement: Measurement) -> ControlOutput:
         """One sampled step: the force filter, :meth:`Controller.step`, the last command kept."""
@@ -278,9 +279,10 @@ class HybridController(Controller):
             measurement = measurement._replace(force=self.force_filter(measurement.force))
         out = super().step(measurement)
         self.limits.record(out.tau)
-        if self._offsets.size:  # re-armed out of contact, released near Fd
-            F = measurement.force
-            self._armed[F <= 0.0] = 1.0
+        if self._offsets.size:  # armed in free space, released near Fd
+            F, x = measurement.force, out.x
+            gap = self._offsets - self.force_directions[:, : x.size] @ x
+            self._armed[(F <= 0.0) & (gap > FREE_GAP)] = 1.0
             self._armed[(F > 0.0) & (out.force_desired - F <= self._release)] = 0.0
         return out
 

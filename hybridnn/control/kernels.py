@@ -96,8 +96,9 @@ def hybrid_reference(
             touch), and ``v_f,i'`` is the cap's rate where it binds: the reference
             velocity stays continuous through the first touch and its acceleration does
             not step by ``lambda`` times the speed.
-        armed: Per plane, 1 while the loading after a touch is capped, 0 once released
-            (the controller releases it when the force first nears ``Fd``).
+        armed: Per plane, 1 while the loading after a touch from free space is capped, 0
+            otherwise (the controller arms it in free space and releases it when the
+            force first nears ``Fd``; a start at rest on the surface is not capped).
         braking: The deceleration of that cap's approach [m/s^2].
         out: The step's buffer; ``qr'``, ``qr''``, ``r`` fill its first ``3 n`` entries
             (returning arrays would cost more than the arithmetic).
@@ -119,6 +120,8 @@ def hybrid_reference(
             cap, cap_dot = k * touch_speed, 0.0
         else:  # free space: brake toward the touch speed over the gap left
             g = max(offsets[i] - (K[i, :nx] @ x) / k, 0.0)
+            if g == 0.0 and armed[i] == 0.0:  # at rest on the surface: no touch to come
+                continue
             speed = math.sqrt(touch_speed * touch_speed + 2.0 * braking * g)
             # k d(speed)/dt = k braking g' / speed, with g' = -n . x' = -(K_i . x') / k
             cap = k * speed

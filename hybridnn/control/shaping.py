@@ -19,9 +19,9 @@ from hybridnn._jit import kernel
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.robot import RobotModel
 
-#: The default touch speed [m/s] and braking [m/s^2] of the approach (HybridController).
-TOUCH_SPEED = 0.01
-BRAKING = 1.0
+#: The default touch speed [m/s] and braking [m/s^2] of the approach (HybridController),
+#: and the gap beyond which the tool is in free space, arming the touch's cap [m].
+TOUCH_SPEED, BRAKING, FREE_GAP = 0.01, 1.0, 1e-4
 
 
 def _per_joint(value: npt.ArrayLike, nv: int, name: str) -> np.ndarray:

@@ -93,6 +93,17 @@ def start_configuration(x: float = WALL_X, y: float = 0.0) -> np.ndarray:
     return np.array([q1, q2])
 
 
+#: What the paper's Sec. 5 runs that the library's defaults change: its start (r(0) =
+#: -qr'(0), zero network weights), its law at the touch, no torque or rate limits.
+PAPER_LAW: dict[str, Any] = {
+    "soft_start": 0.0,
+    "held_torque": None,
+    "touch_speed": None,
+    "torque_limit": None,
+    "torque_rate_limit": None,
+}
+
+
 def build_case(
     name: str, *, start_offset: float = 0.0, period: float = 1e-3, **controller_kwargs: Any
 ) -> tuple[PinocchioPlant, HybridController, np.ndarray]:
@@ -124,11 +135,7 @@ def build_case(
         lam=LAMBDA,
         kd=KD,
         period=period,
-        soft_start=0.0,  # the paper's start: r(0) = -qr'(0)
-        held_torque=None,  # and the network's: zero weights
-        touch_speed=None,  # and its law at the first touch
-        torque_limit=None,  # no effort envelope
-        torque_rate_limit=None,
+        **PAPER_LAW,
     )
     if case.compensator in USES_NETWORK:  # the paper's: 5 hidden units, Fw = Gv = 100 I, zero
         kwargs["network"] = Network(2 * robot.nv + robot.nq + wall.p, robot.nv)

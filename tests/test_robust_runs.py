@@ -303,7 +303,12 @@ def test_a_run_beyond_the_effort_limits_is_never_ok(tmp_path) -> None:
     failed = run_scenario(load_scenario(scenario, ["controller.torque_limit='none'"]), duration=0.2)
     assert failed.meta["status"] == "failed"
     assert "beyond its effort limit 100 N m" in failed.meta["reason"]
-    held = run_scenario(load_scenario(scenario), duration=0.2)  # default: saturate at the URDF's
+    # Saturated at the URDF's (the default), the weak arm cannot hold its force: it presses
+    # past the default force bound (1.5 Fd), which stops it; without the bound it runs on,
+    # never beyond its effort.
+    bounded = compute_metrics(run_scenario(load_scenario(scenario), duration=0.2))
+    assert bounded["status"] == "failed" and "beyond its bound 30 N" in bounded["reason"]
+    held = run_scenario(load_scenario(scenario, ["simulation.max_force='none'"]), duration=0.2)
     m = compute_metrics(held)
     assert m["status"] != "failed" and np.abs(held.tau).max() <= 100.0 * (1 + 1e-9)
     assert 0.0 < m["saturated_fraction"] <= 1.0

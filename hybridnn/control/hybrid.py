@@ -28,10 +28,10 @@ from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.references import Profile
 from hybridnn.control.shaping import (
     BRAKING,
-    FREE_GAP,
     TOUCH_SPEED,
     CommandLimits,
     ForceFilter,
+    TouchCap,
     held_torques,
     soft_ramp,
     urdf_word,
@@ -252,13 +252,8 @@ class HybridController(Controller):
             else positive(soft_start, "soft_start", allow_zero=True)
         )
         self._t0: float | None = None
-        self.touch_speed = None if touch_speed is None else positive(touch_speed, "touch_speed")
-        self.braking = positive(braking, "braking")
-        offsets = np.array([pl.normal @ pl.point for pl in surface.planes])  # n . x_e
-        self._offsets = _NO_STATE if touch_speed is None else offsets  # empty: no cap
-        self._armed = np.zeros(surface.p)  # loading after a touch capped until lambda
-        # (Fd - F) <= k v_t, where the cap stops binding (see step)
-        self._release = (self.touch_speed or 0.0) * np.linalg.norm(self.K, axis=1) / self.lam
+        self.touch = TouchCap(surface, self.force_directions, self.lam, touch_speed, braking)
+        self.touch_speed = self.touch.speed
 
     # ------------------------------------------------------------------ steps
     def reset_state(self) -> None:
@@ -269,7 +264,7 @@ class HybridController(Controller):
             self.force_filter.reset()
         self.limits.reset()
         self._t0 = None
-        self._armed[:] = 0.0
+        self.touch.reset()
 
     def step(self, measurement: Measurement) -> ControlOutput:
         """One sampled step: the force filter, :meth:`Controller.step`, the last command kept."""
@@ -279,11 +274,7 @@ class HybridController(Controller):
             measurement = measurement._replace(force=self.force_filter(measurement.force))
         out = super().step(measurement)
         self.limits.record(out.tau)
-        if self._offsets.size:  # armed in free space, released near Fd
-            F, x = measurement.force, out.x
-            gap = self._offsets - self.force_directions[:, : x.size] @ x
-            self._armed[(F <= 0.0) & (gap > FREE_GAP)] = 1.0
-            self._armed[(F > 0.0) & (out.force_desired - F <= self._release)] = 0.0
+        self.touch.record(measurement.force, out.force_desired, out.x)
         return out
 
     def get_state(self) -> np.ndarray:
@@ -359,7 +350,7 @@ class HybridController(Controller):
             self.K, self.K_plus, self.K_minus,
             float(self.lam), self.damping.threshold, self.damping.max_damping,
             qd_dot, qd_ddot, s, s_dot,
-            self._offsets, self._armed, self.touch_speed or 0.0, self.braking, buf,
+            *self.touch.kernel_args, buf,
         )  # fmt: skip
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]
         # h_hat = M qr'' + C qr' + G (Eq. 27) of the model, plus the network's (Eq. 23).

@@ -19,7 +19,7 @@ from hybridnn._jit import kernel
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.robot import RobotModel
 
-#: The default touch speed [m/s] and braking [m/s^2] of the approach (HybridController),
+#: The default touch speed [m/s] and braking [m/s^2] of the approach (:class:`TouchCap`),
 #: and the gap beyond which the tool is in free space, arming the touch's cap [m].
 TOUCH_SPEED, BRAKING, FREE_GAP = 0.01, 1.0, 1e-4
 
@@ -141,6 +141,58 @@ class ForceFilter:
     def reset(self) -> None:
         """Empty the filter."""
         self._y = None
+
+
+class TouchCap:
+    """The approach and the first touch at a bounded speed (the kernel applies the cap).
+
+    Toward each plane ``v_f`` is capped at ``k sqrt(v_t^2 + 2 a g)`` in free space (``g``
+    the gap to the plane as the controller knows it) and at ``k v_t`` in the loading after a
+    touch from free space (armed while the tool is more than ``FREE_GAP`` off the plane,
+    released once ``lambda (Fd - F) <= k v_t``, where the cap stops binding), so that the
+    reference velocity is continuous through the touch and ``qr''`` does not step by
+    ``lambda`` times the approach speed. The latch runs once per period (:meth:`record`):
+    a continuous-time run brakes the approach but does not cap the loading.
+
+    Args:
+        surface: The surface as the controller knows it (``planes``, ``K``).
+        normals: The task normals ``(p, m)``.
+        lam: ``lambda`` [1/s].
+        speed: The touch speed ``v_t`` [m/s], or None: no cap (the paper's law).
+        braking: The approach's deceleration ``a`` [m/s^2].
+
+    Raises:
+        ConfigurationError: for a speed or braking that is not positive.
+    """
+
+    def __init__(
+        self, surface: Any, normals: np.ndarray, lam: float, speed: float | None, braking: float
+    ) -> None:
+        self.speed = None if speed is None else positive(speed, "touch_speed")
+        self.braking = positive(braking, "braking")
+        offsets = np.array([pl.normal @ pl.point for pl in surface.planes])  # n . x_e
+        self.offsets = np.zeros(0) if speed is None else offsets  # empty: no cap
+        self.normals = normals
+        self.armed = np.zeros(surface.p)
+        stiffness = np.array([pl.stiffness for pl in surface.planes])
+        self.release = (self.speed or 0.0) * stiffness / lam  # lambda (Fd - F) <= k v_t
+
+    @property
+    def kernel_args(self) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """``(offsets, armed, touch_speed, braking)`` as the reference kernel takes them."""
+        return self.offsets, self.armed, self.speed or 0.0, self.braking
+
+    def record(self, force: np.ndarray, force_desired: np.ndarray, x: np.ndarray) -> None:
+        """After a period: armed in free space, released near ``Fd``."""
+        if not self.offsets.size:
+            return
+        gap = self.offsets - self.normals[:, : x.size] @ x
+        self.armed[(force <= 0.0) & (gap > FREE_GAP)] = 1.0
+        self.armed[(force > 0.0) & (force_desired - force <= self.release)] = 0.0
+
+    def reset(self) -> None:
+        """A new start: nothing armed."""
+        self.armed[:] = 0.0
 
 
 def soft_ramp(t: float, duration: float) -> tuple[float, float]:

@@ -8,7 +8,7 @@ import pytest
 from hybridnn import RobotModel
 from hybridnn.control.decomposition import Damping, force_projectors, task_projection
 from hybridnn.control.hybrid import HybridController
-from hybridnn.control.references import ExponentialApproach, Sinusoid
+from hybridnn.control.references import ExponentialApproach, Sinusoid, constant
 from hybridnn.model.surface import PlaneSurface
 
 
@@ -115,3 +115,42 @@ def test_square_jplus_rate_against_finite_differences(two_link: RobotModel) -> N
     p0, pp, pm = proj(0.0), proj(h), proj(-h)
     np.testing.assert_allclose(p0.Jp_dot, (pp.Jp - pm.Jp) / (2 * h), atol=1e-6)
     assert np.abs(p0.Jp_dot).max() > 0.1
+
+
+@pytest.mark.parametrize("armed", [False, True])
+def test_qr_ddot_with_the_touch_cap_against_finite_differences(two_link, armed: bool) -> None:
+    """With the touch cap binding, qr'' is still the central difference of qr'.
+
+    In free space the cap k sqrt(v_t^2 + 2 a g) changes with the gap g (its rate through
+    g' = -n . x'); in the armed loading after a touch it is the constant k v_t.
+    """
+    q0, v0, a0 = np.array([-0.7, 1.5]), np.array([0.3, -0.2]), np.array([0.5, 0.7])
+    at, h = 0.4, 1e-6
+    q = q0 + v0 * at + 0.5 * a0 * at * at
+    tip = two_link.kinematics(q)[0]  # at the checked time: 1 mm into the wall, or 4 mm short
+    wall_x = tip[0] + (-0.001 if armed else 0.004)
+    surface = PlaneSurface([wall_x, 0.0], [1.0, 0.0], 1e4)
+    ctrl = HybridController(
+        two_link,
+        surface,
+        constant(20.0),
+        ExponentialApproach([wall_x, tip[1]], [wall_x, tip[1] + 0.3], 0.8),
+        compensator="known",
+        touch_speed=0.01,
+        braking=1.0,
+    )
+    assert ctrl.soft_start > 0.0
+    if armed:
+        ctrl.touch.armed[:] = 1.0
+    mid = _qr_along_path(ctrl, two_link, surface, at, q0, v0, a0)
+    plus = _qr_along_path(ctrl, two_link, surface, at + h, q0, v0, a0)
+    minus = _qr_along_path(ctrl, two_link, surface, at - h, q0, v0, a0)
+    # the cap binds: the reference's normal speed is the cap's (below lambda Fd / k)
+    assert (surface.force(tip) > 0) == armed
+    gap = max(wall_x - tip[0], 0.0)
+    cap = np.sqrt(0.01**2 + 2 * 1.0 * gap)
+    normal_speed = (two_link.task_kinematics(q, v0)[0] @ mid.qr_dot)[0]
+    assert normal_speed == pytest.approx(cap, rel=1e-9)
+    assert cap < ctrl.lam * 20.0 / 1e4
+    fd = (plus.qr_dot - minus.qr_dot) / (2 * h)
+    np.testing.assert_allclose(mid.qr_ddot, fd, rtol=1e-5, atol=1e-5)

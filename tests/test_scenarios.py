@@ -221,7 +221,7 @@ def test_nullspace_motion_does_not_disturb_force_or_position(tmp_path) -> None:
         .replace("duration = 0.2", "duration = 3.0")
         # the paper's law at the touch: the touch cap's slower loading under this file's low
         # Kd (20) leaves a transient of 1e-3 N past 1 s, which the posture term shifts
-        .replace("[controller]\n", "[controller]\ntouch_speed = \"none\"\n")
+        .replace("[controller]\n", '[controller]\ntouch_speed = "none"\n')
     )
     runs = {}
     for gain in (0.0, 5.0):

@@ -120,7 +120,7 @@ def _reference_args(m: int, n: int, pose: bool, posture: bool, s: float) -> list
     offsets = np.array([0.6])  # the approach cap: the plane 0.6 m along its normal
     return [
         *(J, Jd, v, x, F, *refs, R, Rd, K, Kp, Km, 50.0, 0.02, 0.02, *qd, s, 3.0),
-        *(offsets, np.ones(1), 0.01, 1.0, np.zeros(5 * n)),  # armed
+        *(offsets, np.ones(1), 0.01, 1.0, np.array([0.3]), 25.0, np.zeros(5 * n)),  # armed, I
     ]
 
 

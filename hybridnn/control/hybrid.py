@@ -25,12 +25,13 @@ from hybridnn.control.hybrid_output import HybridOutput
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.kernels import hybrid_command, hybrid_reference
 from hybridnn.control.network import NO_NETWORK, Network
-from hybridnn.control.references import Profile
+from hybridnn.control.references import Profile, profile_maxima
 from hybridnn.control.shaping import (
     BRAKING,
     TOUCH_SPEED,
     CommandLimits,
     ForceFilter,
+    ForceIntegral,
     TouchCap,
     held_torques,
     soft_ramp,
@@ -86,6 +87,7 @@ class HybridController(Controller):
         joint_friction: Friction | None = None,
         held_torque: npt.ArrayLike | str | None = "gravity",
         touch_speed: float | None = TOUCH_SPEED,
+        force_integral: float | str | None = "derived",
         braking: float = BRAKING,
         check_path: bool = True,
     ) -> None:
@@ -146,6 +148,10 @@ class HybridController(Controller):
                 approach brakes and ``qr''`` does not step at contact (a torque step no
                 rate limit follows). None: the paper's law.
             braking: The deceleration of that approach [m/s^2].
+            force_integral: ``k_i`` [1/s] of an integral action on the force error (the
+                reference ``Fd - k_i int (F - Fd) dt``, :class:`ForceIntegral`), so a wrong
+                model leaves no steady force error; ``"derived"``: ``lambda / 4``; None:
+                none (the paper's law).
             check_path: Refuse a path that moves off the surface (False: not checked).
 
         Raises:
@@ -254,6 +260,8 @@ class HybridController(Controller):
         self._t0: float | None = None
         self.touch = TouchCap(surface, self.force_directions, self.lam, touch_speed, braking)
         self.touch_speed = self.touch.speed
+        maxima = profile_maxima(force_ref)
+        self.integral = ForceIntegral(force_integral, self.lam, self.period, maxima)
 
     # ------------------------------------------------------------------ steps
     def reset_state(self) -> None:
@@ -265,6 +273,7 @@ class HybridController(Controller):
         self.limits.reset()
         self._t0 = None
         self.touch.reset()
+        self.integral.reset()
 
     def step(self, measurement: Measurement) -> ControlOutput:
         """One sampled step: the force filter, :meth:`Controller.step`, the last command kept."""
@@ -274,7 +283,9 @@ class HybridController(Controller):
             measurement = measurement._replace(force=self.force_filter(measurement.force))
         out = super().step(measurement)
         self.limits.record(out.tau)
-        self.touch.record(measurement.force, out.force_desired, out.x)
+        F = measurement.force
+        self.integral.record(F, F - out.force_desired, np.full(F.size, not out.saturated))
+        self.touch.record(F, out.force_desired, out.x)
         return out
 
     def get_state(self) -> np.ndarray:
@@ -350,7 +361,7 @@ class HybridController(Controller):
             self.K, self.K_plus, self.K_minus,
             float(self.lam), self.damping.threshold, self.damping.max_damping,
             qd_dot, qd_ddot, s, s_dot,
-            *self.touch.kernel_args, buf,
+            *self.touch.kernel_args, *self.integral.kernel_args, buf,
         )  # fmt: skip
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]
         # h_hat = M qr'' + C qr' + G (Eq. 27) of the model, plus the network's (Eq. 23).

@@ -57,6 +57,8 @@ def hybrid_reference(
     armed: np.ndarray,
     touch_speed: float,
     braking: float,
+    integral: np.ndarray,
+    ki: float,
     out: np.ndarray,
 ) -> tuple[float, float, float]:
     """``qr'``, ``qr''``, ``r`` into ``out[:3n]``; returns ``(cond J, damping, |J- (q' - qd')|)``.
@@ -100,6 +102,11 @@ def hybrid_reference(
             otherwise (the controller arms it in free space and releases it when the
             force first nears ``Fd``; a start at rest on the surface is not capped).
         braking: The deceleration of that cap's approach [m/s^2].
+        integral: ``I = int (F - Fd) dt`` per direction [N s], or empty (no integral
+            action, the paper): the force reference becomes ``Fd - k_i I``, so the force
+            loop's error obeys ``(s + lambda)(s + k_i) e = 0`` and a steady force error
+            from a wrong model vanishes.
+        ki: ``k_i`` [1/s].
         out: The step's buffer; ``qr'``, ``qr''``, ``r`` fill its first ``3 n`` entries
             (returning arrays would cost more than the arithmetic).
     """
@@ -112,6 +119,9 @@ def hybrid_reference(
             F_dot[i] = 0.0
     vf = fd_rate - lam * (force - fd)
     vf_dot = fd_accel - lam * (F_dot - fd_rate)
+    if integral.size > 0:  # the reference Fd - k_i I, its rate Fd' - k_i (F - Fd)
+        vf = vf - ki * (force - fd) - lam * ki * integral
+        vf_dot = vf_dot - ki * (F_dot - fd_rate)
     for i in range(offsets.size):  # the approach and the first touch at a bounded speed
         k = math.sqrt(K[i, :nx] @ K[i, :nx])
         if force[i] > 0.0:  # loading after the touch: at the touch speed, until released

@@ -304,3 +304,14 @@ class ForceProfiles:
             np.concatenate([r.rate for r in refs]),
             np.concatenate([r.accel for r in refs]),
         )
+
+
+def profile_maxima(profile: Profile) -> np.ndarray:
+    """The largest value per direction of a force profile [N].
+
+    Its ``maxima``, or for a callable of the user's own without them, its value at 0.
+    """
+    maxima = getattr(profile, "maxima", None)
+    if maxima is None:
+        return np.atleast_1d(np.asarray(profile(0.0).value, dtype=float)).copy()
+    return np.asarray(maxima, dtype=float)

@@ -22,6 +22,11 @@ from hybridnn.model.robot import RobotModel
 #: The default touch speed [m/s] and braking [m/s^2] of the approach (:class:`TouchCap`),
 #: and the gap beyond which the tool is in free space, arming the touch's cap [m].
 TOUCH_SPEED, BRAKING, FREE_GAP = 0.01, 1.0, 1e-4
+#: The default rate of the force integral action, as a share of lambda (its poles are then
+#: -lambda and -lambda / 4: no overshoot).
+FORCE_INTEGRAL_SHARE = 0.25
+#: ... which starts integrating once the force is first within this share of Fd.
+ENGAGE_BAND = 0.02
 
 
 def _per_joint(value: npt.ArrayLike, nv: int, name: str) -> np.ndarray:
@@ -193,6 +198,61 @@ class TouchCap:
     def reset(self) -> None:
         """A new start: nothing armed."""
         self.armed[:] = 0.0
+
+
+class ForceIntegral:
+    """``I = int (F - Fd) dt`` per force direction, stepped once a control period.
+
+    The reference kernel turns it into a force reference ``Fd - k_i I``. Against windup it
+    integrates only in contact once the force has first come within ``ENGAGE_BAND`` of
+    ``Fd`` (not the loading after a start or a touch), while the command is not limited,
+    and ``k_i |I|`` stays within half the largest desired force.
+    A continuous-time run has no period to step it: it stays zero.
+
+    Args:
+        ki: ``k_i`` [1/s]; ``"derived"``: ``FORCE_INTEGRAL_SHARE * lam``; None: no
+            integral action (the paper).
+        lam: ``lambda`` [1/s].
+        period: Control period [s].
+        force_max: Largest desired force per direction [N].
+
+    Raises:
+        ConfigurationError: for a ``ki`` that is not positive, or another word.
+    """
+
+    def __init__(
+        self, ki: float | str | None, lam: float, period: float, force_max: np.ndarray
+    ) -> None:
+        if ki == "derived":
+            ki = FORCE_INTEGRAL_SHARE * lam
+        if isinstance(ki, str):
+            raise ConfigurationError(
+                f"force_integral: {ki!r} is not a rate", param="force_integral"
+            )
+        self.ki = None if ki is None else positive(ki, "force_integral")
+        self.period = period
+        self.value = np.zeros(0 if ki is None else force_max.size)
+        self.engaged = np.zeros(self.value.size, dtype=bool)
+        self._bound = 0.5 * force_max / (self.ki or 1.0)
+        self._band = ENGAGE_BAND * force_max
+
+    @property
+    def kernel_args(self) -> tuple[np.ndarray, float]:
+        """``(integral, ki)`` as the reference kernel takes them (empty: none)."""
+        return self.value, self.ki or 0.0
+
+    def record(self, force: np.ndarray, error: np.ndarray, mask: np.ndarray) -> None:
+        """After a period: integrate ``error = F - Fd`` where engaged and ``mask``."""
+        if self.value.size:
+            self.engaged |= np.abs(error) <= self._band
+            self.engaged &= force > 0.0  # a lost contact disengages it
+            step = np.where(self.engaged & mask, self.period * error, 0.0)
+            np.clip(self.value + step, -self._bound, self._bound, out=self.value)
+
+    def reset(self) -> None:
+        """Back to zero, disengaged."""
+        self.value[:] = 0.0
+        self.engaged[:] = False
 
 
 def soft_ramp(t: float, duration: float) -> tuple[float, float]:

@@ -7,14 +7,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hybridnn.control.decomposition import Damping
-from hybridnn.control.hybrid import COMPENSATORS, HybridController
-from hybridnn.control.network import LAWS, Network
+from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
-from hybridnn.control.tuning import INPUT_RATE
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.terms import TASK_DIMS
+from hybridnn.scenarios.controller_keys import ControllerSection, NetworkSection
 from hybridnn.scenarios.keys import REQUIRED, default_of, key
 from hybridnn.scenarios.motions import MOTIONS
 from hybridnn.simulation.faults import Faults
@@ -22,9 +20,8 @@ from hybridnn.simulation.limits import FORCE_BOUND
 from hybridnn.simulation.loop import MODES, SafetyLimits, simulate
 from hybridnn.simulation.mujoco_plant import INTEGRATORS, MujocoPlant
 
-#: The valid names of plants, surface types, network output and input scales.
+#: The valid names of plants and surface types.
 PLANTS, SURFACES = ("pinocchio", "mujoco"), ("plane", "planes")
-OUTPUT_SCALES, INPUT_SCALES = ("none", "inertia"), ("none", "force")
 
 
 @dataclass(kw_only=True)
@@ -161,132 +158,6 @@ class MotionSection:
     )
     ramp: float = key(
         default_of(Line, "ramp"), "line and circle: time constant of the smooth start [s]"
-    )
-
-
-@dataclass(kw_only=True)
-class ControllerSection:
-    """``[controller]``: the hybrid controller of Eq. (28) and its model."""
-
-    lam: float | None = key(
-        None,
-        "lambda of Eq. (25) [1/s] (default: k = 0.1 / control period, 100 at 1 kHz)",
-        name="lambda",
-        param="lambda",
-    )
-    kd: float | list[float] | None = key(
-        None, "Kd of Eq. (28): scalar or one value per joint (default: k M(q0))"
-    )
-    kd_inertia: float | None = key(
-        None,
-        "Kd = kd_inertia * M(q0) [1/s]: the same decay "
-        "rate of r for light and heavy joints (default: k; not with kd)",
-    )
-    compensator: str = key(
-        default_of(HybridController, "compensator"),
-        "the estimate of h: the model, a nominal model, the network, or both",
-        choices=COMPENSATORS,
-    )
-    mass_scale: float = key(1.0, "nominal model: all masses and inertias times this")
-    link_scales: dict[str, float] = key({}, "nominal model: per-link mass factors")
-    nominal_urdf: str | None = key(
-        None,
-        "nominal model from another URDF (relative path, or "
-        "'two_link_planar_incorrect' for the paper's wrong model)",
-    )
-    damping_threshold: float = key(
-        default_of(Damping, "threshold"),
-        "smallest singular value of J below which J+ is damped",
-        param="threshold",
-    )
-    max_damping: float = key(default_of(Damping, "max_damping"), "damping at a singularity")
-    torque_limit: float | list[float] | str | None = key(
-        "urdf",
-        'saturate the torques [N m]: a number, one per joint, "urdf" (the URDF effort '
-        'limits, on the joints that have one) or "none"',
-    )
-    torque_rate_limit: float | list[float] | str = key(
-        "urdf",
-        'largest change of the torque [N m/s] ("sampled" mode): a number, one per joint, '
-        '"urdf" (the effort range in 50 control periods, where the URDF has efforts) or "none"',
-    )
-    soft_start: float | None = key(
-        None,
-        "ramp time of the reference velocity so the first torque holds the arm [s] "
-        "(default: 20 / k, 0.2 s at 1 kHz; 0: none, the paper)",
-    )
-    touch_speed: float | str = key(
-        default_of(HybridController, "touch_speed"),
-        'largest speed into the surface at the first touch [m/s]; "none": the paper\'s law',
-    )
-    braking: float = key(default_of(HybridController, "braking"), "the approach's braking [m/s^2]")
-    held_torque: list[float] | str = key(
-        "gravity",
-        "the torque that holds the arm at the start [N m], where a network starts (less "
-        "the model's share): one per joint, \"gravity\" (the URDF's gravity at the start) "
-        'or "none" (zero weights, the paper)',
-    )
-    wrench_feedforward: bool = key(
-        default_of(HybridController, "wrench_feedforward"),
-        "with a 6-axis sensor, tau_e = J^T of the whole measured contact force (friction "
-        "drag included); false: the paper's J^T (n F)",
-    )
-    force_filter: float | None = key(
-        None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'
-    )
-    stiffness_estimate: bool = key(
-        False,
-        "estimate the surface stiffness online from the force and the penetration rate "
-        '(beyond the paper, whose Assumption 2 takes it known; "sampled" mode)',
-    )
-    stiffness_tau: float = key(0.5, "forgetting time of that estimate [s]")
-    stiffness_scale: float = key(
-        1.0,
-        "the controller's surface stiffness is the true one "
-        "times this (Assumption 2 broken when != 1)",
-    )
-
-
-@dataclass(kw_only=True)
-class NetworkSection:
-    """``[network]``: the two-layer network of Eq. (23) and its tuning law (Eq. 38)."""
-
-    hidden: int = key(default_of(Network, "hidden"), "hidden units")
-    fw: float | None = key(
-        None,
-        f"output-layer learning rate Fw (default: k^2 / (hidden + 1); "
-        f"the paper: {default_of(Network, 'Fw'):g})",
-        param="Fw",
-    )
-    gv: float | None = key(
-        None,
-        f"input-layer learning rate Gv (default: {INPUT_RATE:g}; the paper: "
-        f"{default_of(Network, 'Gv'):g})",
-        param="Gv",
-    )
-    init_scale: float = key(
-        default_of(Network, "init_scale"),
-        "std of the initial input weights (0: all zero, the paper)",
-    )
-    seed: int = key(default_of(Network, "seed"), "seed of the initial weights")
-    law: str = key(
-        default_of(Network, "law"),
-        "tuning law: the paper's Eq. (38), sigma- or e-modification",
-        choices=LAWS,
-    )
-    kappa: float = key(default_of(Network, "kappa"), "leakage gain of the sigma- or e-modification")
-    max_norm: float | None = key(None, "bound on each weight matrix's Frobenius norm (projection)")
-    output_scale: str = key(
-        "inertia",
-        '"inertia": h_hat = M(q0) W^T sigma (the nominal model\'s M(q0) where there is '
-        'one), the same learning rate on light and heavy joints; or "none" (the paper)',
-        choices=OUTPUT_SCALES,
-    )
-    input_scale: str = key(
-        "force",
-        '"force": the force inputs divided by the largest desired force, so they do not '
-        'saturate the sigmoids; or "none" (the paper)',
-        choices=INPUT_SCALES,
     )
 
 

@@ -189,6 +189,7 @@ def build_controller(
             held_torque=None if c["held_torque"] == "none" else c["held_torque"],
             touch_speed=None if c["touch_speed"] == "none" else c["touch_speed"],
             braking=c["braking"],
+            force_integral=None if c["force_integral"] == "none" else c["force_integral"],
             joint_friction=friction if in_model and friction.has_joint_friction else None,
             **extra,
         )

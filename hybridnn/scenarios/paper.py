@@ -99,6 +99,7 @@ PAPER_LAW: dict[str, Any] = {
     "soft_start": 0.0,
     "held_torque": None,
     "touch_speed": None,
+    "force_integral": None,
     "torque_limit": None,
     "torque_rate_limit": None,
 }

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from hybridnn._checks import positive
+from hybridnn.control.references import profile_maxima
 from hybridnn.model.robot import RobotModel
 
 
@@ -67,10 +68,7 @@ def derived_max_force(force_ref: Any) -> tuple[float, ...]:
     ``force_ref`` is a force profile; one without ``maxima`` (a user's own callable) is
     bounded by its value at ``t = 0``.
     """
-    maxima = getattr(force_ref, "maxima", None)
-    if maxima is None:
-        maxima = np.atleast_1d(np.asarray(force_ref(0.0).value, dtype=float))
-    return tuple(FORCE_BOUND * float(f) for f in maxima)
+    return tuple(FORCE_BOUND * float(f) for f in profile_maxima(force_ref))
 
 
 def _finite(values: np.ndarray) -> list[float | None]:

@@ -314,7 +314,7 @@ def test_parse_scenario_dict() -> None:
             "force": {"desired": 20.0},
         }
     )
-    assert s["controller"]["compensator"] == "nn" and s["motion"]["type"] == "hold"
+    assert s["controller"]["compensator"] == "nominal-nn" and s["motion"]["type"] == "hold"
 
 
 def test_docs_document_every_key() -> None:

@@ -69,7 +69,7 @@ class HybridController(Controller):
         force_ref: Profile,
         motion_ref: Profile,
         *,
-        compensator: Compensator = "nn",
+        compensator: Compensator = "nominal-nn",
         nominal: DynamicsModel | None = None,
         network: Network | None = None,
         lam: float | None = None,
@@ -100,7 +100,9 @@ class HybridController(Controller):
             force_ref: Desired force profile ``t -> (Fd, Fd', Fd'')`` [N].
             motion_ref: Desired translational task trajectory ``t -> (xd, xd', xd'')`` [m].
             compensator: ``"known"``, ``"nominal"``, ``"nn"`` or ``"nominal-nn"``.
-            nominal: Nominal dynamics for ``"nominal"`` and ``"nominal-nn"``.
+            nominal: Nominal dynamics for ``"nominal"`` and ``"nominal-nn"`` (for
+                ``"nominal-nn"``, the default compensator, ``robot`` itself if omitted:
+                the URDF's dynamics plus the network).
             network: The network for ``"nn"`` and ``"nominal-nn"``; if omitted, one with
                 the defaults derived from the arm and the period
                 (:func:`hybridnn.control.tuning.derive_defaults`: output gain ``M(q0)``, the
@@ -164,7 +166,9 @@ class HybridController(Controller):
             raise ConfigurationError(
                 f"unknown compensator {compensator!r}; valid: {', '.join(COMPENSATORS)}"
             )
-        if compensator in USES_NOMINAL and nominal is None:
+        if compensator == "nominal-nn" and nominal is None:
+            nominal = robot  # the URDF as the nominal model; the network learns the rest
+        if compensator == "nominal" and nominal is None:
             raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
         if check_path:
             check_path_on_surface(motion_ref, surface, PATH_HORIZON, robot.task)
@@ -188,7 +192,7 @@ class HybridController(Controller):
             if compensator == "nominal-nn" and nominal
             else None
         )
-        peak = getattr(force_ref, "maximum", None)
+        maxima = profile_maxima(force_ref)
         Kd = None if kd is None else gain_matrix(kd, robot.nv, "kd")
         effort = robot.effort_bounds()
         self.defaults = derive_defaults(
@@ -196,7 +200,7 @@ class HybridController(Controller):
             period,
             nq=robot.nq,
             p=surface.p,
-            force_max=float(peak if peak is not None else np.max(force_ref(0.0).value)),
+            force_max=float(maxima.max()),
             nominal_M0=nominal_M0,
             kd=Kd,
             effort=effort,
@@ -216,15 +220,7 @@ class HybridController(Controller):
         self.uses_network = compensator in USES_NETWORK
         if self.uses_network:
             n_in = 2 * robot.nv + robot.nq + p
-            d = self.defaults
-            self.network: Network | None = network or Network(
-                n_in,
-                robot.nv,
-                Fw=d.fw,
-                Gv=d.gv,
-                output_gain=d.output_gain,
-                input_scale=d.input_scale,
-            )
+            self.network: Network | None = network or self.defaults.network(n_in, robot.nv)
             if self.network.n_inputs != n_in or self.network.n_outputs != robot.nv:
                 raise ShapeError(
                     f"network must have {n_in} inputs and {robot.nv} outputs, got "
@@ -260,7 +256,6 @@ class HybridController(Controller):
         self._t0: float | None = None
         self.touch = TouchCap(surface, self.force_directions, self.lam, touch_speed, braking)
         self.touch_speed = self.touch.speed
-        maxima = profile_maxima(force_ref)
         self.integral = ForceIntegral(force_integral, self.lam, self.period, maxima)
 
     # ------------------------------------------------------------------ steps

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from hybridnn.control.network import Network
 from hybridnn.exceptions import ConfigurationError
 
 #: ``k T``: the decay of ``r`` per control period.
@@ -89,6 +90,17 @@ class Defaults:
     input_scale: np.ndarray
     soft_start: float
     torque_rate_limit: np.ndarray | None
+
+    def network(self, n_inputs: int, n_outputs: int) -> Network:
+        """A network with these learning rates, output gain and input scale, zero weights."""
+        return Network(
+            n_inputs,
+            n_outputs,
+            Fw=self.fw,
+            Gv=self.gv,
+            output_gain=self.output_gain,
+            input_scale=self.input_scale,
+        )
 
 
 def derive_defaults(

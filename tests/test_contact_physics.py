@@ -100,10 +100,14 @@ def test_mujoco_scenario_runs_like_the_built_in_plant() -> None:
 def test_friction_with_a_wrench_sensor_meets_the_mark(plant: str) -> None:
     """Mu = 0.3 on the paper's wall, known model, 1 kHz: <= 1e-2 N and 0.1 mm with the sensor."""
     sets = [f"simulation.plant='{plant}'", "surface.friction=0.3"]  # 15 s, errors after 5 s
-    normal_only = compute_metrics(run_scenario(load_scenario(WALL, sets), duration=8.0))
+    paper = [*sets, "controller.force_integral='none'"]
+    normal_only = compute_metrics(run_scenario(load_scenario(WALL, paper), duration=8.0))
+    integral = compute_metrics(run_scenario(load_scenario(WALL, sets), duration=8.0))
     wrench_sets = [*sets, "faults.wrench_sensor=true"]
     wrench = compute_metrics(run_scenario(load_scenario(WALL, wrench_sets)))
-    assert normal_only["force_error_rms"] > 0.1  # the normal-only law feels the drag
+    assert normal_only["force_error_rms"] > 0.1  # the normal-only law feels the drag ...
+    # ... which the default force integral mostly removes, without the sensor
+    assert integral["force_error_rms"] < 0.2 * normal_only["force_error_rms"]
     assert wrench["force_error_rms"] <= 1e-2 and wrench["position_error_rms"] <= 1e-4
 
 

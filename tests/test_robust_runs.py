@@ -315,8 +315,15 @@ def test_a_run_beyond_the_effort_limits_is_never_ok(tmp_path) -> None:
 
 
 def test_off_target_is_reported_not_ok() -> None:
-    """A bounded run far off its target (the nominal model 30 % light) says so and why."""
+    """A bounded run far off its target (the nominal model 30 % light) says so and why.
+
+    That is without the force integral (the paper's law); with it, the default, the same
+    wrong model is on target.
+    """
     sets = ["controller.compensator='nominal'", "controller.mass_scale=0.7"]
+    fixed = compute_metrics(run_scenario(load_scenario(WALL, sets), duration=2.0))
+    assert fixed["status"] == "ok"
+    sets.append("controller.force_integral='none'")
     m = compute_metrics(run_scenario(load_scenario(WALL, sets), duration=2.0))
     assert m["status"] == "off-target"
     assert (

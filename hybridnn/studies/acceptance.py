@@ -144,10 +144,10 @@ def work_posture(robot: RobotModel) -> np.ndarray:
     """The reference posture, or a better one near it (deterministic).
 
     Postures within 0.5 rad of the reference (inside the joint limits) are sampled; the
-    kept one is at least ``MIN_LIMIT_MARGIN`` of each range from the joint limits (or, if
-    none is, the furthest), and has the smallest condition number of the translational
-    Jacobian among those whose gravity takes at most ``MAX_GRAVITY_SHARE`` of each effort
-    limit (or, if none does, the least gravity share).
+    kept one has its gravity within ``MAX_GRAVITY_SHARE`` of each effort limit (or, if none
+    has, the least gravity share), then is at least ``MIN_LIMIT_MARGIN`` of each range from
+    the joint limits (or as far as any), then has the smallest condition number of the
+    translational Jacobian.
     """
     q_ref = robot.reference_configuration
     effort = np.where(robot.effort_limits > 0, robot.effort_limits, np.inf)
@@ -157,9 +157,9 @@ def work_posture(robot: RobotModel) -> np.ndarray:
         share = float(np.max(np.abs(robot.terms(q, zero).G) / effort))
         cond = float(np.linalg.cond(robot.task_kinematics(q, zero)[0][:3]))
         margin = min(limit_margin(robot, q), MIN_LIMIT_MARGIN)
-        return (-margin, max(share, MAX_GRAVITY_SHARE), cond)
+        return (max(share, MAX_GRAVITY_SHARE), -margin, cond)
 
-    if score(q_ref) <= (-MIN_LIMIT_MARGIN, MAX_GRAVITY_SHARE, MAX_CONDITION):
+    if score(q_ref) <= (MAX_GRAVITY_SHARE, -MIN_LIMIT_MARGIN, MAX_CONDITION):
         return q_ref
     rng = np.random.default_rng(0)
     samples = q_ref + rng.uniform(-0.5, 0.5, (WORK_SAMPLES, robot.nq))

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from hybridnn.control.feasibility import InfeasibleTaskError
 from hybridnn.control.tuning import default_rate
 from hybridnn.model.arms import robots_dir
 from hybridnn.model.ik import limit_margin
@@ -72,6 +73,9 @@ PEAK_AFTER_APPROACH = 1.5
 #: start that it may take.
 MAX_FORCE = 10.0
 EFFORT_SHARE = 0.25
+#: A force the path check finds beyond an effort limit somewhere along the circle is
+#: lowered by this factor, at most this many times.
+FORCE_STEP, FORCE_TRIES = 0.8, 4
 _GRIPPER_WORDS = ("finger", "gripper")
 #: A reference posture whose position Jacobian is worse conditioned than this, or whose
 #: gravity torque takes more than MAX_GRAVITY_SHARE of an effort limit, is replaced by the
@@ -185,7 +189,12 @@ def plane_normal(plane: str, tool: np.ndarray, down: np.ndarray) -> np.ndarray:
 
 
 def cell_scenario(
-    arm: Arm, plane: str, compensator: str, duration: float = 4.0, start: str = "rest"
+    arm: Arm,
+    plane: str,
+    compensator: str,
+    duration: float = 4.0,
+    start: str = "rest",
+    force: float | None = None,
 ) -> dict[str, Any]:
     """The scenario of one cell, as the dict a TOML file would give.
 
@@ -225,7 +234,8 @@ def cell_scenario(
     gravity = np.abs(robot.terms(q, np.zeros(robot.nv)).G)
     effort = np.where(robot.effort_limits > 0, robot.effort_limits, np.inf)
     room = (effort - gravity) / np.maximum(per_newton, 1e-9)  # what gravity leaves
-    force = round(min(MAX_FORCE, EFFORT_SHARE * float(room.min())), 1)
+    if force is None:
+        force = round(min(MAX_FORCE, EFFORT_SHARE * float(room.min())), 1)
     n = 2 if arm.planar else 3
     offset = STARTS[start]
     speed = default_rate(PERIOD) * force / STIFFNESS  # lambda Fd / k, the default lambda
@@ -258,12 +268,19 @@ def run_cell(
         "compensator": compensator,
         "start": start,
     }
-    try:
-        data = cell_scenario(arm, plane, compensator, duration, start)
-        row["force_desired"] = data["force"]["desired"]
-        traj = run_scenario(parse_scenario(data, f"{arm.name}/{plane}"))
-    except Exception as exc:  # noqa: BLE001 - a refused cell is a row of the table
-        row.update(status="refused", reason=str(exc), passed=False)
+    force = None
+    for _ in range(FORCE_TRIES):
+        try:
+            data = cell_scenario(arm, plane, compensator, duration, start, force)
+            row["force_desired"] = data["force"]["desired"]
+            traj = run_scenario(parse_scenario(data, f"{arm.name}/{plane}"))
+            break
+        except Exception as exc:  # noqa: BLE001 - a refused cell is a row of the table
+            row.update(status="refused", reason=str(exc), passed=False)
+            if not isinstance(exc.__cause__, InfeasibleTaskError) or " needs " not in str(exc):
+                return row
+            force = round(FORCE_STEP * row["force_desired"], 1)  # the path needs less
+    else:
         return row
     m = compute_metrics(traj)
     fd = row["force_desired"]

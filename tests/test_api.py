@@ -24,8 +24,8 @@ def test_readme_example_runs(capsys) -> None:
     assert x == [0.61, 0.0]
 
 
-def test_readme_own_loop_example_runs() -> None:
-    """The README's own-loop example builds a controller whose update gives finite torques."""
+def test_readme_own_loop_example_runs(tmp_path, monkeypatch) -> None:
+    """The README's own-loop example runs its loop and writes an ok run folder."""
     import re
     from pathlib import Path
 
@@ -35,6 +35,9 @@ def test_readme_own_loop_example_runs() -> None:
 
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     code = re.findall(r"```python\n(.*?)```", readme, re.S)[1]
-    scope = {"t": 0.0, "q": start_configuration(), "qdot": np.zeros(2), "force": 0.0}
+    scope: dict = {}
+    monkeypatch.chdir(tmp_path)  # it writes out/my_loop
     exec(compile(code, "README.md", "exec"), scope)
-    assert scope["tau"].shape == (2,) and np.isfinite(scope["tau"]).all()
+    assert scope["metrics"]["status"] == "ok" and scope["metrics"]["force_error_rms"] < 0.2
+    assert (tmp_path / "out" / "my_loop" / "force.png").is_file()
+    assert np.allclose(scope["q0"], start_configuration())

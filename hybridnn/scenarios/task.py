@@ -159,6 +159,9 @@ def _start(
             Rd = tool_axis_rotation(axis, robot.kinematics(q0)[1][:, 0])
     else:
         seed = s["robot"]["ik_seed"]
-        tool = start - s["faults"]["start_offset"] * axis  # on the arm's side
-        q0 = solve_start(robot, tool if nx == 3 else tool[:2], Rd, seed_configuration=seed).q
+        offset = s["faults"]["start_offset"]
+        if offset > 0.0:  # off the surface: near the posture that touches it (one branch)
+            seed = solve_start(robot, start[:nx], Rd, seed_configuration=seed).q
+        tool = start - offset * axis  # on the arm's side
+        q0 = solve_start(robot, tool[:nx], Rd, seed_configuration=seed).q
     return q0, start, Rd

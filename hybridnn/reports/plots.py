@@ -18,7 +18,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hybridnn.files import atomic_open  # noqa: E402
-from hybridnn.simulation.metrics import force_error, position_error  # noqa: E402
+from hybridnn.simulation.metrics import (  # noqa: E402
+    force_error,
+    position_error,
+    rms_window_start,
+)
 from hybridnn.simulation.trajectory import Trajectory  # noqa: E402
 
 #: Statuses of runs that stayed within their limits.
@@ -102,7 +106,7 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
         )
         a.set_ylim(min(0.0, float(traj.force.min())) - 0.5, 1.15 * max(peak, 1e-9) + 0.5)
     a.legend(loc="lower right", fontsize=8)
-    start = float(traj.meta.get("window_start") or 0.0)
+    start = rms_window_start(traj)
     late = traj.t >= start
     values = np.r_[traj.force[late].ravel(), traj.force_desired[late].ravel()]
     lo, hi = (float(values.min()), float(values.max())) if values.size else (0.0, 1.0)

@@ -146,6 +146,21 @@ def limit_breach(traj: Trajectory) -> str:
     return ""
 
 
+def rms_window_start(traj: Trajectory, window_start: float | None = None) -> float:
+    """Where a run's RMS window starts [s].
+
+    ``window_start``, the run's own ``meta["window_start"]``, else a third of the run (a
+    third of what ran, if shorter).
+    """
+    duration = float(traj.meta.get("duration", traj.t[-1] if len(traj) else 0.0))
+    if window_start is None:
+        window_start = traj.meta.get("window_start")
+    start = duration / 3 if window_start is None else float(window_start)
+    if len(traj) and start >= traj.t[-1]:  # a run shorter than the settling time
+        start = float(traj.t[-1]) / 3
+    return start
+
+
 def compute_metrics(
     traj: Trajectory, window_start: float | None = None, transient: float = 1.0
 ) -> dict[str, Any]:
@@ -172,11 +187,7 @@ def compute_metrics(
         ``damping_max``, ``wall_time`` [s].
     """
     duration = float(traj.meta.get("duration", traj.t[-1] if len(traj) else 0.0))
-    if window_start is None:
-        window_start = traj.meta.get("window_start")
-    start = duration / 3 if window_start is None else window_start
-    if len(traj) and start >= traj.t[-1]:  # a run shorter than the settling time
-        start = float(traj.t[-1]) / 3
+    start = rms_window_start(traj, window_start)
     fe, pe = force_error(traj), position_error(traj)
     win = traj.t >= start
     after = traj.t >= min(transient, start)  # a run shorter than the transient: its window

@@ -74,3 +74,13 @@ def test_interrupted_sweep(tmp_path) -> None:
                "--out", str(tmp_path / "sweep"), cwd=tmp_path)  # fmt: skip
     assert "runs: 40; unique seeds: 40; all of 0..39: True" in out
     assert "| 1 (SIGINT) | 130 |" in out or "| 1 (SIGINT) | 0 |" in out
+
+
+def test_contact_tables(tmp_path) -> None:
+    """The contact tables run (1.2 s each): three tables, the paper's start peaking higher."""
+    out = _run("contact_tables.py", "--duration", "1.2", cwd=tmp_path)
+    rows = [line for line in out.splitlines() if line.startswith("| ") and "---" not in line]
+    assert len(rows) == 3 + 18 + 4 + 10  # three headers and their rows
+    nn_rest = [r for r in rows if r.startswith("| nn | rest |")]
+    held, paper = (float(r.split("|")[5]) for r in nn_rest)  # peak force [N]
+    assert held < 12.0 < 20.0 < paper

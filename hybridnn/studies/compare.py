@@ -135,6 +135,7 @@ def compare(
                 "force_error_rms": m["force_error_rms"],
                 "position_error_rms": m["position_error_rms"],
                 "torque_peak": m["torque_peak"],
+                "force_peak": m["force_peak"],
                 "settling_time": settling_time(traj),
                 "wall_time": wall,
             }
@@ -150,15 +151,15 @@ def compare_table(rows: Sequence[dict[str, Any]]) -> str:
     """The comparison as a Markdown table."""
     lines = [
         "| controller | status | force err RMS [N] | pos err RMS [mm] | torque peak [N m] | "
-        "settling (5 %) [s] | wall [s] |",
-        "|---|---|---|---|---|---|---|",
+        "peak force [N] | settling (5 %) [s] | run time [s] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         st = "never" if r["settling_time"] is None else f"{r['settling_time']:.2f}"
         lines.append(
             f"| {r['controller']} | {r['status']} | {r['force_error_rms']:.3g} | "
-            f"{1e3 * r['position_error_rms']:.3g} | {r['torque_peak']:.1f} | {st} | "
-            f"{r['wall_time']:.1f} |"
+            f"{1e3 * r['position_error_rms']:.3g} | {r['torque_peak']:.1f} | "
+            f"{r['force_peak']:.3g} | {st} | {r['wall_time']:.1f} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -41,7 +41,7 @@ def main() -> None:
     ref_args = (
         J, Jdot, v, x, F, fd.value, fd.rate, fd.accel, xd.value, xd.rate, xd.accel, R, Rd,
         c.K, c.K_plus, c.K_minus, float(c.lam), c.damping.threshold, c.damping.max_damping,
-        none, none, 0.5, 1.0, buf,
+        none, none, 0.5, 1.0, *c.touch.kernel_args, *c.integral.kernel_args, buf,
     )  # fmt: skip
     cmd_args = (
         J, np.zeros(nv), c.Kd, F, c.force_directions, none, q, v,
@@ -77,6 +77,9 @@ def main() -> None:
             saturated=False,
         ),  # fmt: skip
         "  the weights' step (advance)": lambda: c.advance(out.state_rate, 1e-3),
+        "  the command's limits (record)": lambda: c.limits.record(out.tau),
+        "  the touch latch (record)": lambda: c.touch.record(F, out.force_desired, out.x),
+        "  the force integral (record)": lambda: c.integral.record(F, out.force_desired, False),
         "floor (its Pinocchio calls)": floor_call(robot, q, v, comp),
     }
     print(f"{name}, {comp}: median [us] of each part, timed alone")

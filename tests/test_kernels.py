@@ -294,3 +294,45 @@ def test_odd_arrays_from_a_user_compile_nothing_new() -> None:
     for k, q in enumerate((strided, frozen, q0.astype(np.float32))):
         ctrl.update(1e-3 * (k + 1), q, np.zeros(2, dtype=np.float32), np.array([20.0]))
     assert {k: len(k.signatures) for k in known} == known
+
+
+@pytest.mark.parametrize(
+    ("force", "x", "expected"),
+    [
+        ([0.0, 0.0], [0.5, 0.0, 0.2], [1.0, 1.0]),  # 5 cm off plane 1, 20 cm off 2: armed
+        ([9.95, 3.0], [0.55, 0.0, 0.2], [0.0, 1.0]),  # near Fd on 1: released; loading on 2
+    ],
+)
+def test_touch_latch(force, x, expected) -> None:
+    """The touch cap's latch: armed off a plane, released near Fd, kept while loading."""
+    from hybridnn.control.shaping import touch_latch
+
+    args = [
+        np.array([0.0, 1.0]),  # armed before
+        np.array([0.55, 0.0]),  # n . x_e: the planes x = 0.55 (n = x) and z = 0 (n = -z)
+        np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
+        np.array(x),
+        np.array(force),
+        np.array([10.0, 10.0]),
+        np.array([0.1, 0.1]),  # release within 0.1 N of Fd
+    ]
+    _both(touch_latch, *args)
+    touch_latch(*args)
+    np.testing.assert_array_equal(args[0], expected)
+
+
+def test_integrate_force_error() -> None:
+    """The force integral engages near Fd, stops while limited, stays bounded."""
+    from hybridnn.control.shaping import integrate_force_error
+
+    value, engaged = np.array([0.0, 0.0, 0.19]), np.array([False, True, True])
+    args = [value, engaged, np.array([9.9, 8.0, 12.0]), np.array([10.0, 10.0, 10.0])]
+    rest = [np.array([0.2, 0.2, 0.2]), np.array([0.2, 0.2, 0.2]), 1e-3]
+    _both(integrate_force_error, *args, *rest, False)
+    integrate_force_error(*args, *rest, False)
+    np.testing.assert_allclose(value, [-1e-4, -2e-3, 0.2])  # engaged, engaged, bounded
+    np.testing.assert_array_equal(engaged, [True, True, True])
+    integrate_force_error(*args, *rest, True)  # limited: no step
+    np.testing.assert_allclose(value, [-1e-4, -2e-3, 0.2])
+    integrate_force_error(value, engaged, np.array([0.0, 8.0, 12.0]), args[3], *rest, False)
+    assert not engaged[0]  # a lost contact disengages it

@@ -279,7 +279,7 @@ class HybridController(Controller):
         out = super().step(measurement)
         self.limits.record(out.tau)
         F = measurement.force
-        self.integral.record(F, F - out.force_desired, np.full(F.size, not out.saturated))
+        self.integral.record(F, out.force_desired, out.saturated)
         self.touch.record(F, out.force_desired, out.x)
         return out
 

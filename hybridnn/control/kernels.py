@@ -129,7 +129,10 @@ def hybrid_reference(
                 continue
             cap, cap_dot = k * touch_speed, 0.0
         else:  # free space: brake toward the touch speed over the gap left
-            g = max(offsets[i] - (K[i, :nx] @ x) / k, 0.0)
+            reach = 0.0  # K_i . x, written out: x may be a strided view (a planar task's)
+            for j in range(nx):
+                reach += K[i, j] * x[j]
+            g = max(offsets[i] - reach / k, 0.0)
             if g == 0.0 and armed[i] == 0.0:  # at rest on the surface: no touch to come
                 continue
             speed = math.sqrt(touch_speed * touch_speed + 2.0 * braking * g)

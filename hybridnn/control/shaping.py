@@ -148,6 +148,48 @@ class ForceFilter:
         self._y = None
 
 
+@kernel
+def touch_latch(
+    armed: np.ndarray,
+    offsets: np.ndarray,
+    normals: np.ndarray,
+    x: np.ndarray,
+    force: np.ndarray,
+    force_desired: np.ndarray,
+    release: np.ndarray,
+) -> None:
+    """:class:`TouchCap`'s latch, in place: armed off a plane, released near ``Fd``."""
+    for i in range(armed.size):
+        if force[i] > 0.0:
+            if force_desired[i] - force[i] <= release[i]:
+                armed[i] = 0.0
+        else:
+            gap = offsets[i]
+            for j in range(x.size):
+                gap -= normals[i, j] * x[j]
+            if gap > FREE_GAP:
+                armed[i] = 1.0
+
+
+@kernel
+def integrate_force_error(
+    value: np.ndarray,
+    engaged: np.ndarray,
+    force: np.ndarray,
+    force_desired: np.ndarray,
+    band: np.ndarray,
+    bound: np.ndarray,
+    period: float,
+    limited: bool,
+) -> None:
+    """:class:`ForceIntegral`'s step, in place: engaged near ``Fd``, bounded."""
+    for i in range(value.size):
+        error = force[i] - force_desired[i]
+        engaged[i] = force[i] > 0.0 and (engaged[i] or abs(error) <= band[i])
+        if engaged[i] and not limited:
+            value[i] = min(max(value[i] + period * error, -bound[i]), bound[i])
+
+
 class TouchCap:
     """The approach and the first touch at a bounded speed (the kernel applies the cap).
 
@@ -189,11 +231,10 @@ class TouchCap:
 
     def record(self, force: np.ndarray, force_desired: np.ndarray, x: np.ndarray) -> None:
         """After a period: armed in free space, released near ``Fd``."""
-        if not self.offsets.size:
-            return
-        gap = self.offsets - self.normals[:, : x.size] @ x
-        self.armed[(force <= 0.0) & (gap > FREE_GAP)] = 1.0
-        self.armed[(force > 0.0) & (force_desired - force <= self.release)] = 0.0
+        if self.offsets.size:
+            touch_latch(
+                self.armed, self.offsets, self.normals, x, force, force_desired, self.release
+            )
 
     def reset(self) -> None:
         """A new start: nothing armed."""
@@ -241,13 +282,13 @@ class ForceIntegral:
         """``(integral, ki)`` as the reference kernel takes them (empty: none)."""
         return self.value, self.ki or 0.0
 
-    def record(self, force: np.ndarray, error: np.ndarray, mask: np.ndarray) -> None:
-        """After a period: integrate ``error = F - Fd`` where engaged and ``mask``."""
+    def record(self, force: np.ndarray, force_desired: np.ndarray, limited: bool) -> None:
+        """After a period: integrate ``F - Fd`` where engaged, unless the command was limited."""
         if self.value.size:
-            self.engaged |= np.abs(error) <= self._band
-            self.engaged &= force > 0.0  # a lost contact disengages it
-            step = np.where(self.engaged & mask, self.period * error, 0.0)
-            np.clip(self.value + step, -self._bound, self._bound, out=self.value)
+            integrate_force_error(
+                self.value, self.engaged, force, force_desired, self._band, self._bound,
+                self.period, limited,
+            )  # fmt: skip
 
     def reset(self) -> None:
         """Back to zero, disengaged."""

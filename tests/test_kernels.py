@@ -325,10 +325,10 @@ def test_integrate_force_error() -> None:
     """The force integral engages near Fd, stops while limited, stays bounded."""
     from hybridnn.control.shaping import integrate_force_error
 
-    value, engaged = np.array([0.0, 0.0, 0.19]), np.array([False, True, True])
+    value, engaged = np.array([0.0, 0.0, 0.1995]), np.array([False, True, True])
     args = [value, engaged, np.array([9.9, 8.0, 12.0]), np.array([10.0, 10.0, 10.0])]
     rest = [np.array([0.2, 0.2, 0.2]), np.array([0.2, 0.2, 0.2]), 1e-3]
-    _both(integrate_force_error, *args, *rest, False)
+    _both(integrate_force_error, *[a.copy() for a in args], *rest, False)
     integrate_force_error(*args, *rest, False)
     np.testing.assert_allclose(value, [-1e-4, -2e-3, 0.2])  # engaged, engaged, bounded
     np.testing.assert_array_equal(engaged, [True, True, True])

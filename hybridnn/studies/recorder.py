@@ -36,7 +36,6 @@ from hybridnn.control.interface import Controller, ControlOutput
 from hybridnn.exceptions import ShapeError
 from hybridnn.files import output_dir
 from hybridnn.model.surface import Planes, PlaneSurface
-from hybridnn.reports.plots import standard_figures
 from hybridnn.simulation.limits import arm_limits, derived_max_force
 from hybridnn.simulation.run_folder import write_run
 from hybridnn.simulation.trajectory import Trajectory
@@ -165,6 +164,8 @@ class Recorder:
         folder = output_dir(Path(out), "out")
         traj = self.trajectory()
         metrics = write_run(traj, folder)
-        if figures:
+        if figures:  # matplotlib only when figures are asked for, not at `import hybridnn`
+            from hybridnn.reports.plots import standard_figures
+
             standard_figures(traj, folder, str(self.meta.get("case", "")))
         return metrics

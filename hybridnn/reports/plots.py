@@ -104,7 +104,8 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
             va="top",
             fontsize=9,
         )
-        a.set_ylim(min(0.0, float(traj.force.min())) - 0.5, 1.15 * max(peak, 1e-9) + 0.5)
+        top = max(1.15 * peak, 1.05 * float(np.max(bound)) if bound is not None else 0.0)
+        a.set_ylim(min(0.0, float(traj.force.min())) - 0.5, top + 0.5)  # the bound in view
     a.legend(loc="lower right", fontsize=8)
     start = rms_window_start(traj)
     late = traj.t >= start

@@ -5,6 +5,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import re
 import signal
 import stat
 import subprocess
@@ -239,19 +240,28 @@ def test_signal_to_the_main_process_stops_the_sweep(tmp_path, signum, code) -> N
 
 
 def test_interrupted_run_keeps_its_samples(tmp_path) -> None:
-    """SIGINT during a run writes what was simulated and exits 130."""
+    """SIGINT during a run writes what was simulated and exits 130.
+
+    The signal is sent once the progress bar shows the simulation under way (a line of
+    output, not a fixed wait: a loaded machine may take any time to get there).
+    """
     proc = subprocess.Popen(
-        [sys.executable, "-m", "hybridnn.cli.main", "run", WALL, "--duration", "300", "-q",
+        [sys.executable, "-m", "hybridnn.cli.main", "run", WALL, "--duration", "30",
          "--out", str(tmp_path)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )  # fmt: skip
-    time.sleep(4.0)  # past the imports and the build: in the simulation
+    seen, fd = b"", proc.stderr.fileno()  # type: ignore[union-attr]
+    while not re.search(rb"\s[1-9]\d?%\|", seen):  # tqdm's bar past 0 %: simulating
+        chunk = os.read(fd, 4096)
+        assert chunk, f"the run ended before its progress showed: {seen.decode()[-500:]}"
+        seen += chunk
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, rest = proc.communicate(timeout=120)
+    err = (seen + rest).decode()
     assert proc.returncode == 130, err
     assert "interrupted (SIGINT)" in err
     traj = Trajectory.load(tmp_path / "trajectory.npz")
-    assert 0 < len(traj) < 300000 and traj.meta["status"] == "failed"
+    assert 0 < len(traj) < 30000 and traj.meta["status"] == "failed"
 
 
 @pytest.mark.parametrize("engine", ["dask", "ray"])

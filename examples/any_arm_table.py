@@ -53,7 +53,7 @@ def main() -> None:
             sets = [*overrides, f"simulation.mode='{args.mode}'"] if args.mode else overrides
             scenario = load_scenario(HERE / f"{name}.toml", sets)
             traj = run_scenario(scenario, duration=args.duration)
-            m = compute_metrics(traj, window_start=scenario[""]["settle"])
+            m = compute_metrics(traj, window_start=scenario.top.settle)
             row = (
                 f"| {name} | {label} | {m['status']} | {m['force_error_rms']:.2g} | "
                 f"{m['force_error_max']:.2g} | "

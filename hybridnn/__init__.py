@@ -35,6 +35,14 @@ from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.model.terms import RobotTerms
 from hybridnn.scenarios.build import load_scenario, run_scenario
+from hybridnn.scenarios.registry import (
+    ControllerContext,
+    PlantContext,
+    register_controller,
+    register_plant,
+    register_surface,
+)
+from hybridnn.scenarios.scenario import Scenario
 from hybridnn.scenarios.task import ScenarioTask, scenario_task
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
@@ -49,6 +57,7 @@ __all__ = [
     "Contact",
     "ControlOutput",
     "Controller",
+    "ControllerContext",
     "Faults",
     "Friction",
     "HybridController",
@@ -63,12 +72,14 @@ __all__ = [
     "PinocchioPlant",
     "PlaneSurface",
     "Plant",
+    "PlantContext",
     "RaibertCraigController",
     "Recorder",
     "RobotLoadError",
     "RobotModel",
     "RobotTerms",
     "SafetyLimits",
+    "Scenario",
     "ScenarioError",
     "ScenarioTask",
     "ShapeError",
@@ -82,6 +93,9 @@ __all__ = [
     "perturb_urdf",
     "perturbed",
     "planar_chain",
+    "register_controller",
+    "register_plant",
+    "register_surface",
     "run_scenario",
     "scenario_task",
     "simulate",

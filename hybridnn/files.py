@@ -25,6 +25,28 @@ def _umask() -> int:
     return mask
 
 
+def check_output_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
+    """Check that ``path`` can be an output folder, creating nothing.
+
+    A run refused after this check leaves no empty folder behind.
+
+    Raises:
+        OutputError: if it, or one of its parents, is a file, or the nearest folder that
+            exists is not writable.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputError(f"{option} {p}: is a file, not a folder")
+    for parent in p.parents:
+        if parent.exists() and not parent.is_dir():
+            raise OutputError(f"{option} {p}: {parent} is a file, not a folder")
+    existing = next((q for q in (p, *p.parents) if q.exists()), Path.cwd())
+    if not os.access(existing, os.W_OK):
+        what = "the folder" if existing == p else f"{existing}"
+        raise OutputError(f"{option} {p}: {what} is not writable")
+    return p
+
+
 def output_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     """Check that ``path`` can be an output folder and create it.
 
@@ -35,12 +57,7 @@ def output_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     Raises:
         OutputError: if it, or one of its parents, is a file, or it cannot be created.
     """
-    p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise OutputError(f"{option} {p}: is a file, not a folder")
-    for parent in p.parents:
-        if parent.exists() and not parent.is_dir():
-            raise OutputError(f"{option} {p}: {parent} is a file, not a folder")
+    p = check_output_dir(path, option)
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

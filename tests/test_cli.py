@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from hybridnn.cli.main import main
 
 METRIC_KEYS = {
@@ -97,3 +99,36 @@ def test_run_bad_scenario_is_one_clean_line(tmp_path, capsys) -> None:
     assert code == 2
     assert "Traceback" not in err
     assert err.startswith("hybridnn: error:")
+
+
+@pytest.mark.parametrize("arm", ["panda", "two_link_planar"])
+def test_inspect_prints_the_arm_and_a_scenario_that_builds(tmp_path, capsys, arm: str) -> None:
+    """``hybridnn inspect`` lists joints, limits, frames and the tool's pose; its scenario builds."""
+    import re
+
+    from hybridnn.scenarios.build import build_scenario, load_scenario
+
+    assert main(["inspect", arm]) == 0
+    out = capsys.readouterr().out
+    if arm == "panda":
+        assert "| panda_joint4 | -3.07 | -0.0698 | 2.17 | 87 |" in out  # the URDF's limits
+        assert "gripper joints locked: panda_finger_joint1, panda_finger_joint2" in out
+        assert (
+            "tool frame 'panda_hand_tcp'" in out
+            and "panda_hand_tcp" in out.split("body frames:")[1]
+        )
+        assert "position [0.307, 0.000, 0.487] m" in out  # example-robot-data's reference
+    toml = re.search(r"```toml\n(.*?)```", out, re.S)
+    assert toml is not None
+    path = tmp_path / "start.toml"
+    path.write_text(toml.group(1))
+    built = build_scenario(load_scenario(path))  # the task is checked along its path
+    assert built.q0.shape == (built.plant.nq,)
+
+
+def test_inspect_refuses_an_unknown_arm_and_frame(capsys) -> None:
+    """An unknown arm lists the valid names; an unknown frame lists the arm's frames."""
+    assert main(["inspect", "pandax"]) == 2
+    assert "unknown example-robot-data robot 'pandax'; valid names: " in capsys.readouterr().err
+    assert main(["inspect", "panda", "--frame", "nope"]) == 2
+    assert "no frame 'nope' in the model; frames: universe, panda_link0" in capsys.readouterr().err

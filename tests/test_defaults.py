@@ -123,7 +123,7 @@ def test_network_alone_learns_at_1khz_with_no_gains(offset: float, bound: float)
     scenario = load_scenario(
         EXAMPLES / "paper_wall_defaults.toml", [f"faults.start_offset={offset}"]
     )
-    assert scenario["simulation"]["mode"] == "sampled"
+    assert scenario.simulation.mode == "sampled"
     m = compute_metrics(run_scenario(scenario))
     assert m["status"] == "ok" and m["window_start"] == 5.0
     assert m["force_error_rms"] <= bound

@@ -32,7 +32,7 @@ def test_corner_examples_meet_the_marks(example: str, variant: str, plant: str) 
     traj = run_scenario(scenario, duration=3.0)
     m = compute_metrics(traj)
     assert traj.force.shape[1] == 2 and m["status"] == "ok", m["reason"]
-    fd = np.asarray(scenario["force"]["desired"], dtype=float)
+    fd = np.asarray(scenario.force.desired, dtype=float)
     assert np.all(np.asarray(m["force_error_rms_per_direction"]) <= 0.01 * fd)
     assert m["position_error_rms"] <= 1e-3
     assert m["effort_used"] is None or m["effort_used"] <= 1.0

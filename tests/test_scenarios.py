@@ -56,6 +56,7 @@ direction = [0.0, 1.0]
 speed = 0.1
 ramp = 0.2
 [controller]
+type = "hybridnn"
 lambda = 100.0
 kd = [20.0, 20.0, 20.0]
 compensator = "nominal-nn"
@@ -105,8 +106,10 @@ def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
 def test_every_key_is_honoured(tmp_path) -> None:
     """A scenario using every documented key loads, builds and runs (sampled, 2 ms)."""
     scenario = load_scenario(_write(tmp_path, FULL))
+    as_dict = scenario.to_dict()
     for section, keys in SCHEMA.items():
-        assert set(scenario[section]) == set(keys)
+        given = as_dict[section] if section else {k: as_dict[k] for k in keys}
+        assert set(given) == set(keys)
     built = build_scenario(scenario)
     ctrl = built.controller
     assert ctrl.period == 0.002 and ctrl.network is not None and ctrl.network.hidden == 4
@@ -177,7 +180,7 @@ def test_overrides(tmp_path) -> None:
     """--set style overrides are applied before the checks."""
     path = _write(tmp_path, FULL)
     s = load_scenario(path, ["controller.compensator='known'", "duration=0.5"])
-    assert s["controller"]["compensator"] == "known" and s.duration == 0.5
+    assert s.controller.compensator == "known" and s.duration == 0.5
     with pytest.raises(ScenarioError, match="compensator = 'x': allowed"):
         load_scenario(path, ["controller.compensator=x"])
 
@@ -314,7 +317,7 @@ def test_parse_scenario_dict() -> None:
             "force": {"desired": 20.0},
         }
     )
-    assert s["controller"]["compensator"] == "nominal-nn" and s["motion"]["type"] == "hold"
+    assert s.controller.compensator == "nominal-nn" and s.motion.type == "hold"
 
 
 def test_docs_document_every_key() -> None:

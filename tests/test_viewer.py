@@ -115,14 +115,17 @@ def test_html_replay_renders_in_chromium(short_run, tmp_path) -> None:
     assert abs(ys_early - ys_late) > 5  # the tip slid up the wall: the masses moved on screen
 
 
-def _cdp_screenshot(
-    url: str, out: Path, wait: float = 6.0, drawn: Any = None, attempts: int = 5
-) -> np.ndarray:
-    """Open ``url`` in headless Chromium, wait in real time, screenshot over DevTools.
+#: How long a screenshot may take to show the scene on a loaded machine: a bound on a
+#: wait for the scene, not a wait itself (a test returns as soon as the scene is drawn).
+SCENE_TIMEOUT = 180.0
 
-    With ``drawn`` (image -> bool), a screenshot in which the scene is not drawn yet (a
-    loaded machine delivers meshcat's messages late) is retaken, 2 s apart, up to
-    ``attempts`` times; the last one is returned either way.
+
+def _cdp_screenshot(url: str, out: Path, drawn: Any) -> np.ndarray:
+    """Open ``url`` in headless Chromium and screenshot it over DevTools once ``drawn``.
+
+    Screenshots are taken one after another until ``drawn(image)`` holds (meshcat's
+    websocket delivers the scene when the machine gets to it), at most
+    :data:`SCENE_TIMEOUT` seconds; the last one is returned either way.
     """
     import asyncio
     import base64
@@ -157,9 +160,12 @@ def _cdp_screenshot(
                     port = int(m.group(1))
                     break
             assert port is not None, "chromium did not open its DevTools port"
-            time.sleep(wait)  # meshcat's websocket delivers the scene in real time
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
-                pages = [p for p in json.load(r) if p["type"] == "page"]
+            deadline = time.monotonic() + SCENE_TIMEOUT
+            pages: list[dict[str, Any]] = []
+            while not pages and time.monotonic() < deadline:  # until the page is open
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
+                    pages = [p for p in json.load(r) if p["type"] == "page"]
+            assert pages, "chromium opened no page"
 
             async def shoot() -> str:
                 ws = await websocket_connect(pages[0]["webSocketDebuggerUrl"])
@@ -170,11 +176,10 @@ def _cdp_screenshot(
                         ws.close()
                         return msg["result"]["data"]
 
-            for _ in range(attempts):
+            while True:  # each screenshot is itself a round trip to the renderer
                 out.write_bytes(base64.b64decode(asyncio.run(shoot())))
-                if drawn is None or drawn(imread(out)[:, :, :3]):
+                if drawn(imread(out)[:, :, :3]) or time.monotonic() > deadline:
                     break
-                time.sleep(2.0)
         finally:
             proc.kill()
             proc.wait()
@@ -248,7 +253,13 @@ def test_cli_view_html(short_run, tmp_path, capsys) -> None:
 
 
 def test_no_meshcat_server_left() -> None:
-    """No meshcat server process started by these tests is still running."""
+    """A viewer's server is this process's child while open, and gone once closed (nor is
+    any other server started by these tests still running).
+    """
+    with LiveViewer(fps=30.0) as viewer:
+        proc = viewer.server.proc
+        assert _is_child_of(proc.pid, os.getpid())  # what the check below looks for
+    assert proc.poll() is not None
     out = subprocess.run(
         ["pgrep", "-f", "meshcat.servers.zmqserver"], capture_output=True, text=True
     )

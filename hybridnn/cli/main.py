@@ -16,11 +16,11 @@ import logging
 import math
 import os
 import sys
-import time
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
+from hybridnn.cli import commands
 from hybridnn.exceptions import HybridNNError, Interrupted
 from hybridnn.simulation.loop import MODES
 
@@ -32,7 +32,6 @@ EXIT_CODES = {
     3: "off target: within its limits, but far from its target",
     130: "interrupted (SIGINT; 143 for SIGTERM): what was done is kept",
 }
-OFF_TARGET = 3
 
 
 class _Parser(argparse.ArgumentParser):
@@ -73,174 +72,6 @@ def _warn(message: Warning | str, category: type[Warning], *args: Any, **kwargs:
         print(f"hybridnn: warning: {message}", file=sys.stderr)
     else:
         _SHOW(message, category, *args, **kwargs)
-
-
-def _live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from hybridnn.reports.live import LiveViewer
-
-    viewer = LiveViewer(fps=args.fps, open_browser=args.open)
-    print(f"meshcat viewer: {viewer.url}", flush=True)
-    return viewer
-
-
-def _reproduce(args: argparse.Namespace) -> int:
-    from hybridnn.files import output_dir
-    from hybridnn.scenarios.paper import CASES
-    from hybridnn.studies.reproduce import reproduce, summary_table
-
-    t0 = time.perf_counter()
-    output_dir(args.out)
-    viewer = _live_viewer(args) if args.view else None
-    try:
-        rows = reproduce(
-            args.out,
-            args.case or list(CASES),
-            jobs=1 if viewer else args.jobs,
-            progress=not args.quiet,
-            viewer=viewer,
-            duration=args.duration,
-            dt=args.dt,
-            mode=args.mode,
-            start_offset=args.start_offset,
-        )
-    finally:
-        if viewer is not None:
-            viewer.close()
-    print(summary_table(rows))
-    print(
-        f"wrote {args.out}/ (summary.md, figures, one folder per case) "
-        f"in {time.perf_counter() - t0:.1f} s"
-    )
-    return 1 if any(r["status"] == "failed" for r in rows) else 0
-
-
-def _run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from hybridnn.files import output_dir
-    from hybridnn.reports.plots import standard_figures
-    from hybridnn.scenarios.build import (
-        build_scenario,
-        check_duration,
-        load_scenario,
-        run_scenario,
-    )
-    from hybridnn.simulation.run_folder import write_run
-    from hybridnn.studies.reproduce import summary_table
-
-    scenario = load_scenario(args.scenario, args.set)
-    out = output_dir(args.out or Path("out") / Path(args.scenario).stem)
-    check_duration(scenario, args.duration, "--duration")
-    built = build_scenario(scenario, args.duration)
-    check = built.plant.describe().get("plant", {}).get("contact_check")
-    if check:  # the MuJoCo contact's static stiffness, measured at the start
-        print(
-            f"contact check: {check['force']:.4f} N at {1e3 * check['penetration']:.4f} mm "
-            f"(stiffness x penetration: {check['expected']:.4f} N)"
-        )
-    viewer = _live_viewer(args) if args.view else None
-    try:
-        callback = None
-        if viewer is not None:
-            from hybridnn.studies.viewing import scene_for
-
-            duration = args.duration or scenario.duration
-            callback = viewer.simulation_callback(
-                scene_for(built.plant, built.controller, duration)
-            )
-        traj = run_scenario(
-            scenario,
-            duration=args.duration,
-            progress=not args.quiet,
-            built=built,
-            callback=callback,
-        )
-    finally:
-        if viewer is not None:
-            viewer.close()
-    metrics = write_run(traj, out)
-    standard_figures(traj, out, traj.meta.get("title", ""))
-    print(summary_table([metrics]))
-    if traj.meta.get("interrupted"):
-        raise Interrupted(traj.meta["interrupted"], f": {metrics['reason']}; written to {out}/")
-    if metrics["status"] == "failed":
-        print(f"hybridnn: run failed: {metrics['reason']}", file=sys.stderr)
-    elif metrics["status"] == "off-target":
-        print(f"hybridnn: warning: run off target: {metrics['reason']}", file=sys.stderr)
-    print(f"wrote {out}/ (metrics.json, trajectory.npz, force/position/joints/torques.png)")
-    return {"failed": 1, "off-target": OFF_TARGET}.get(metrics["status"], 0)
-
-
-def _view(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from hybridnn.exceptions import RunFileError
-    from hybridnn.files import output_file
-    from hybridnn.reports.html_export import export_html
-    from hybridnn.simulation.trajectory import Trajectory
-
-    src = Path(args.run)
-    path = src / "trajectory.npz" if src.is_dir() else src
-    if not path.is_file():
-        raise RunFileError(f"no trajectory at {path} (give a run folder or a .npz file)")
-    if args.html:
-        output_file(args.html, "--html")
-    traj = Trajectory.load(path)
-    if args.html:
-        out = export_html(traj, args.html, speed=args.speed)
-        print(f"wrote {out} (self-contained; open it in a browser, add #t=SECONDS to pause there)")
-        return 0
-    viewer = _live_viewer(args)
-    try:
-        while True:
-            viewer.replay(traj, speed=args.speed)
-            if args.once:
-                break
-            print("replayed; replaying again (Ctrl-C to stop)", flush=True)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        viewer.close()
-    return 0
-
-
-def _sweep(args: argparse.Namespace) -> int:
-    from hybridnn.studies.executors import make_executor
-    from hybridnn.studies.sweep import Perturbation, summary_markdown, sweep
-
-    executor = make_executor(args.engine, args.address, args.workers)
-    summary = sweep(
-        args.scenario,
-        args.runs,
-        Perturbation.parse(args.perturb),
-        args.out,
-        overrides=args.set,
-        duration=args.duration,
-        workers=args.workers,
-        tolerance=args.tolerance,
-        progress=not args.quiet,
-        force_new=args.force_new,
-        append=args.append,
-        executor=executor,
-    )
-    print(summary_markdown(summary))
-    print(f"wrote {args.out}/ (runs.jsonl, summary.json, summary.md, sweep.png)")
-    return 0
-
-
-def _compare(args: argparse.Namespace) -> int:
-    from hybridnn.files import output_dir
-    from hybridnn.scenarios.build import check_duration, load_scenario
-    from hybridnn.studies.compare import CONTROLLERS, compare, compare_table
-
-    names = args.controllers.split(",") if args.controllers else list(CONTROLLERS)
-    scenario = load_scenario(args.scenario, args.set)
-    output_dir(args.out)
-    check_duration(scenario, args.duration, "--duration")
-    rows = compare(scenario, names, args.out, duration=args.duration)
-    print(compare_table(rows))
-    print(f"wrote {args.out}/ (compare.md, compare.json, compare.png)")
-    return 1 if any(r["status"] == "failed" for r in rows) else 0
 
 
 def _add_scenario_options(p: argparse.ArgumentParser, what: str) -> None:
@@ -294,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--jobs", type=_COUNT, default=None, help="worker processes (>= 1)")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_view_options(rep, True)
-    rep.set_defaults(func=_reproduce)
+    rep.set_defaults(func=commands.reproduce_command)
 
     run = sub.add_parser("run", help="run a scenario file (any arm, any plane)")
     run.add_argument("scenario", help="scenario TOML file")
@@ -302,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_options(run, "e.g. controller.compensator=nn")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_view_options(run, True)
-    run.set_defaults(func=_run)
+    run.set_defaults(func=commands.run_command)
 
     sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep of a scenario")
     sw.add_argument("scenario", help="scenario TOML file")
@@ -345,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="add runs to --out although it holds runs of other settings",
     )
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    sw.set_defaults(func=_sweep)
+    sw.set_defaults(func=commands.sweep_command)
 
     cmp_ = sub.add_parser(
         "compare", help="the paper's controller beside Raibert-Craig and impedance"
@@ -354,11 +185,12 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument(
         "--controllers",
         default=None,
-        help="comma-separated: hybridnn, hybridnn-continuous, raibert-craig, impedance",
+        help="comma-separated: hybridnn, hybridnn-continuous, raibert-craig, impedance "
+        "(the default), or a registered controller",
     )
     cmp_.add_argument("--out", default="out/compare", help="output folder")
     _add_scenario_options(cmp_, "for every controller")
-    cmp_.set_defaults(func=_compare)
+    cmp_.set_defaults(func=commands.compare_command)
 
     view = sub.add_parser("view", help="replay a run in meshcat, or export it as an HTML page")
     view.add_argument("run", help="a run folder (with trajectory.npz) or a trajectory .npz file")
@@ -366,7 +198,16 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--speed", type=_POSITIVE, default=1.0, help="replay speed factor")
     view.add_argument("--once", action="store_true", help="replay once and exit")
     _add_view_options(view, False)
-    view.set_defaults(func=_view)
+    view.set_defaults(func=commands.view_command)
+
+    ins = sub.add_parser(
+        "inspect", help="an arm's joints, limits, frames and tool pose, and a scenario to start"
+    )
+    ins.add_argument(
+        "arm", help="an example-robot-data name (panda, ur5, ...), two_link_planar, or a URDF"
+    )
+    ins.add_argument("--frame", default=None, help="the tool frame (default: the arm's tool)")
+    ins.set_defaults(func=commands.inspect_command)
     return parser
 
 

@@ -42,6 +42,9 @@ from hybridnn._checks import gain_matrix, positive, vector
 from hybridnn.control.network_kernels import euler_step, forward_pass, frobenius, tuning_rates
 from hybridnn.exceptions import ConfigurationError, ShapeError
 
+#: The hidden units of a network unless told (the paper's five).
+HIDDEN_UNITS = 5
+
 #: Tuning laws: the paper's Eq. (38), sigma-modification, e-modification.
 LAWS = ("paper", "sigma", "e")
 
@@ -83,7 +86,7 @@ class Network:
         self,
         n_inputs: int,
         n_outputs: int,
-        hidden: int = 5,
+        hidden: int = HIDDEN_UNITS,
         Fw: npt.ArrayLike = 100.0,
         Gv: npt.ArrayLike = 100.0,
         *,

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from hybridnn.control.network import Network
+from hybridnn.control.network import HIDDEN_UNITS, Network
 from hybridnn.exceptions import ConfigurationError
 
 #: ``k T``: the decay of ``r`` per control period.
@@ -110,7 +110,7 @@ def derive_defaults(
     nq: int,
     p: int = 1,
     force_max: float = 0.0,
-    hidden: int = 5,
+    hidden: int = HIDDEN_UNITS,
     effort: np.ndarray | None = None,
     nominal_M0: np.ndarray | None = None,
     kd: np.ndarray | None = None,
@@ -175,7 +175,7 @@ class Loop:
     normal_row: np.ndarray
     stiffness: float
     fw: float | None = None
-    hidden: int = 5
+    hidden: int = HIDDEN_UNITS
     output_gain: np.ndarray | None = None
     joint_names: tuple[str, ...] = ()
 

@@ -29,6 +29,8 @@ from hybridnn.model.terms import Task
 PAPER_MASSES = (15.61, 11.36)
 PAPER_LENGTHS = (0.432, 0.432)
 PAPER_GRAVITY = 9.8
+#: The gravity of the shipped planar arms: the paper's, along -y [m/s^2].
+PLANAR_GRAVITY = (0.0, -PAPER_GRAVITY, 0.0)
 #: The paper's "incorrect dynamics" parameters for the controller's model (Sec. 5).
 PAPER_INCORRECT_MASSES = (14.0, 10.0)
 PAPER_INCORRECT_LENGTHS = (0.4432, 0.4432)
@@ -168,7 +170,7 @@ def two_link_planar_urdf(
 
 
 def _planar(xml_or_path: str | Path, task: Task, **kwargs: Any) -> RobotModel:
-    kwargs.setdefault("gravity", (0.0, -PAPER_GRAVITY, 0.0))
+    kwargs.setdefault("gravity", PLANAR_GRAVITY)
     if isinstance(xml_or_path, Path):
         return RobotModel.from_urdf(xml_or_path, PLANAR_TOOL_FRAME, task, **kwargs)
     return RobotModel.from_urdf_string(xml_or_path, PLANAR_TOOL_FRAME, task, **kwargs)

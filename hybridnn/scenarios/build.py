@@ -20,6 +20,7 @@ import numpy as np
 from hybridnn._checks import positive
 from hybridnn.control.feasibility import check_task
 from hybridnn.control.hybrid import HybridController
+from hybridnn.control.interface import Controller
 from hybridnn.control.references import ForceProfiles, Sinusoid
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.robot import RobotModel
@@ -29,26 +30,19 @@ from hybridnn.scenarios.controller import (
     scenario_nominal,
 )
 from hybridnn.scenarios.motions import motion_profile
-from hybridnn.scenarios.plants import (
-    build_plant,
-    check_slip_step,
-    scenario_armature,
-    scenario_friction,
-)
+from hybridnn.scenarios.plants import scenario_armature, scenario_friction
+from hybridnn.scenarios.registry import CONTROLLERS, PLANTS, ControllerContext, PlantContext
+from hybridnn.scenarios.scenario import Scenario, blame
 from hybridnn.scenarios.schema import (
     SCHEMA,
-    Scenario,
-    blame,
     load_scenario,
     parse_override,
     parse_scenario,
     schema_markdown,
-    section_kwargs,
 )
 from hybridnn.scenarios.task import ScenarioTask, scenario_robot, scenario_task
-from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.limits import derived_max_force
-from hybridnn.simulation.loop import SafetyLimits, simulate
+from hybridnn.simulation.loop import SafetyLimits, control_steps, simulate
 from hybridnn.simulation.plant import Plant
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -74,13 +68,19 @@ __all__ = [
 
 @dataclass
 class BuiltScenario:
-    """What :func:`build_scenario` makes: the plant, the controller, the start."""
+    """What :func:`build_scenario` makes: the plant, the controller, the start.
+
+    ``controller`` is the one ``[controller] type`` names; ``hybrid`` is the scenario's
+    hybrid controller, the same object for ``type = "hybridnn"`` (the checks before a run
+    are made with its limits).
+    """
 
     plant: Plant
-    controller: HybridController
+    controller: Controller
     q0: np.ndarray
     scenario: Scenario
     limits: SafetyLimits
+    hybrid: HybridController
 
 
 def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltScenario:
@@ -95,11 +95,7 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
         ScenarioError: for a value a constructor refuses, an arm that does not load, an
             unreachable start, or a task the arm cannot do along its path.
     """
-    s = scenario.sections
-    with blame(scenario, "", "simulation"):
-        positive(scenario.duration, "duration")
-        positive(s["simulation"]["dt"], "dt")
-        limits = SafetyLimits(**section_kwargs(scenario, "simulation", exclude=_LOOP_KEYS))
+    limits = scenario.simulation.safety_limits()
     task = scenario_task(scenario)
     robot, surface, force, motion, q0, Rd = (
         task.robot,
@@ -112,14 +108,13 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     effort_limits = urdf_effort_limits(robot)
     if effort_limits is not None:  # a run that commands more is never "ok"
         limits = dataclasses.replace(limits, effort=tuple(effort_limits.tolist()))
-    with blame(scenario, "faults"):
-        faults = Faults(**section_kwargs(scenario, "faults", exclude=("start_offset",)))
+    faults = scenario.faults.faults()
     with blame(scenario, "simulation"):
-        bound = force_bound(s["simulation"]["max_force"], force, surface.p)
+        bound = force_bound(scenario.simulation.max_force, force, surface.p)
     limits = dataclasses.replace(limits, max_force=bound, joint_names=tuple(robot.joint_names))
     friction = scenario_friction(scenario, robot, surface, q0, force.maximum)
     armature = scenario_armature(scenario, robot)
-    ctrl = build_controller(
+    hybrid = build_controller(
         scenario, robot, surface, force, motion, q0, Rd, effort_limits, friction, armature
     )
     with blame(scenario, "surface", "motion", "robot", "controller"):
@@ -131,13 +126,33 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
             q0,
             scenario.duration if duration is None else duration,
             orientation=Rd,
-            effort=_task_effort(effort_limits, ctrl.torque_limit),
-            damping=ctrl.damping,
+            effort=_task_effort(effort_limits, hybrid.torque_limit),
+            damping=hybrid.damping,
         )
-    check_scenario_stability(scenario, ctrl, robot, surface, q0)
-    check_slip_step(scenario, robot, surface, q0, friction, force.maximum)
-    plant = build_plant(scenario, robot, surface, faults, friction, armature)
-    return BuiltScenario(plant, ctrl, q0, scenario, limits)
+    kind = scenario.controller.type
+    if kind == "hybridnn":
+        check_scenario_stability(scenario, hybrid, robot, surface, q0)
+    known = scenario.controller.compensator == "known"
+    context = ControllerContext(
+        scenario,
+        hybrid.robot,
+        hybrid.surface,
+        force,
+        motion,
+        q0,
+        Rd,
+        hybrid.robot if known else scenario_nominal(scenario, hybrid.robot),
+        hybrid.period,
+        hybrid,
+    )
+    with blame(scenario, "controller"):
+        ctrl = CONTROLLERS.builder(kind)(context)
+    plant_context = PlantContext(
+        scenario, robot, surface, faults, friction, armature, q0, force.maximum
+    )
+    with blame(scenario, "simulation"):
+        plant = PLANTS.builder(scenario.simulation.plant)(plant_context)
+    return BuiltScenario(plant, ctrl, q0, scenario, limits, hybrid)
 
 
 def _task_effort(effort: np.ndarray | None, torque_limit: np.ndarray | None) -> np.ndarray | None:
@@ -152,35 +167,26 @@ def urdf_effort_limits(robot: RobotModel) -> np.ndarray | None:
     return robot.effort_bounds()
 
 
-#: [simulation] keys that are not safety limits (or not as the file gives them).
-_LOOP_KEYS = ("dt", "mode", "control_period", "plant", "max_force")
-
-
 def force_bound(
     value: float | list[float] | str, force: Sinusoid | ForceProfiles, p: int
 ) -> tuple[float, ...] | None:
     """``[simulation] max_force`` per force direction [N] (None for ``"none"``).
 
     Raises:
-        ConfigurationError: for a word other than "derived" or "none", a bound that is not
-            positive, or a list of the wrong length.
+        ConfigurationError: for a list of the wrong length (the words and the signs are
+            checked by :class:`~hybridnn.scenarios.config.SimulationSection`).
     """
     if value == "none":
         return None
-    if value == "derived":
+    if value == "derived" or isinstance(value, str):
         return derived_max_force(force)
-    if isinstance(value, str):
-        raise ConfigurationError(
-            f'max_force must be a number, one per plane, "derived" or "none", got {value!r}',
-            param="max_force",
-        )
     given = np.atleast_1d(np.asarray(value, dtype=float))
     values = [float(v) for v in (np.repeat(given, p) if np.ndim(value) == 0 else given)]
     if len(values) != p:
         raise ConfigurationError(
             f"max_force needs one value per plane ({p}), got {len(values)}", param="max_force"
         )
-    return tuple(positive(v, "max_force") for v in values)
+    return tuple(values)
 
 
 def check_duration(scenario: Scenario, duration: float | None, option: str) -> float:
@@ -189,14 +195,15 @@ def check_duration(scenario: Scenario, duration: float | None, option: str) -> f
     Raises:
         ScenarioError: for a duration shorter than one control period.
     """
-    sim = scenario["simulation"]
     run = scenario.duration if duration is None else float(duration)
     where = f"{option} {run:g}" if duration is not None else scenario.where("", "duration")
-    period = max(sim["dt"], sim["control_period"] or 0.0)
-    if not run >= period:
+    period = scenario.simulation.period
+    try:
+        control_steps(positive(run, "duration"), period)
+    except ConfigurationError as exc:
         raise ScenarioError(
             f"{where}: shorter than one control period ({period:g} s)", param="duration"
-        )
+        ) from exc
     return run
 
 
@@ -206,7 +213,7 @@ def settle_window(scenario: Scenario, duration: float) -> float:
     The window used is recorded with the run (``window_start`` in ``metrics.json``), and
     a shortened one is warned of (once per process).
     """
-    settle = float(scenario[""]["settle"])
+    settle = scenario.top.settle
     if settle < duration:
         return settle
     warnings.warn(
@@ -246,26 +253,26 @@ def run_scenario(
         )
     run = check_duration(scenario, duration, "duration")
     b = built or build_scenario(scenario, run)
-    sim = scenario["simulation"]
+    sim = scenario.simulation
     ran = scenario.to_dict()
     ran["duration"] = run  # what actually ran
     meta = {
-        "case": scenario[""]["name"] or (scenario.path.stem if scenario.path else "scenario"),
+        "case": scenario.name,
         "scenario": ran,
         "overrides": list(scenario.overrides.values()),
         "window_start": settle_window(scenario, run),
-        "title": scenario[""]["name"] or (scenario.path.stem if scenario.path else ""),
+        "title": scenario.top.name or (scenario.path.stem if scenario.path else ""),
     }
-    if b.controller.orientation is not None:
-        meta["orientation"] = b.controller.orientation.tolist()
+    if b.hybrid.orientation is not None:
+        meta["orientation"] = b.hybrid.orientation.tolist()
     return simulate(
         b.plant,
         b.controller,
         run,
         b.q0,
-        dt=sim["dt"],
-        control_period=sim["control_period"],
-        mode=sim["mode"],
+        dt=sim.dt,
+        control_period=sim.control_period,
+        mode=sim.mode,
         progress=progress,
         callback=callback,
         meta=meta,

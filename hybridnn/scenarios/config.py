@@ -1,27 +1,29 @@
 """The typed configuration classes of a scenario file: one dataclass per section.
 
-Each field is a key (:func:`~hybridnn.scenarios.keys.key`); constructors check ranges.
+Each field is a key (:func:`~hybridnn.scenarios.keys.key`). A section checks, when it is
+made, everything that needs only the file (ranges, words, keys that go together); what
+needs the arm is checked where the arm is built.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from hybridnn._checks import positive
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
+from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.terms import TASK_DIMS
+from hybridnn.model.terms import TASK_DIMS, Task
 from hybridnn.scenarios.controller_keys import ControllerSection, NetworkSection
-from hybridnn.scenarios.keys import REQUIRED, default_of, key
-from hybridnn.scenarios.motions import MOTIONS
+from hybridnn.scenarios.keys import REQUIRED, constructor_kwargs, default_of, key, word_or_number
+from hybridnn.scenarios.motions import MOTION_KINDS, MOTIONS
+from hybridnn.scenarios.registry import PLANTS, SURFACES
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.limits import FORCE_BOUND
-from hybridnn.simulation.loop import MODES, SafetyLimits, simulate
+from hybridnn.simulation.loop import MODES, Mode, SafetyLimits, control_step, simulate
 from hybridnn.simulation.mujoco_plant import INTEGRATORS, MujocoPlant
-
-#: The valid names of plants and surface types.
-PLANTS, SURFACES = ("pinocchio", "mujoco"), ("plane", "planes")
 
 
 @dataclass(kw_only=True)
@@ -32,13 +34,17 @@ class TopSection:
     name: str = key("", "a label for the run")
     settle: float = key(1.0, "RMS and max errors in metrics.json are taken after this time [s]")
 
+    def __post_init__(self) -> None:
+        positive(self.duration, "duration")
+        positive(self.settle, "settle", allow_zero=True)
+
 
 @dataclass(kw_only=True)
 class SimulationSection:
     """``[simulation]``: the integrator and the run's safety limits."""
 
     dt: float = key(default_of(simulate, "dt"), "integration step [s]")
-    mode: str = key(
+    mode: Mode = key(
         default_of(simulate, "mode"),
         '"sampled": a digital controller, every control period, its torque held between; '
         '"continuous": the controller in every RK4 stage (the paper\'s simulations)',
@@ -49,7 +55,7 @@ class SimulationSection:
         "pinocchio",
         'the simulated arm: "pinocchio" (the built-in plant: ABA and RK4, the spring of Eq. 5) '
         'or "mujoco" (MuJoCo from the same URDF, its contact calibrated to the stiffness; '
-        "the mujoco extra)",
+        "the mujoco extra), or a registered plant",
         choices=PLANTS,
     )
     max_torque: float = key(
@@ -66,6 +72,27 @@ class SimulationSection:
         f'({FORCE_BOUND:g} x the largest Fd of each plane) or "none"',
     )
 
+    def __post_init__(self) -> None:
+        control_step(self.dt, self.control_period, self.mode)
+        self.safety_limits()
+        if isinstance(self.max_force, str) and self.max_force not in ("derived", "none"):
+            raise ConfigurationError(
+                'a number, one per plane, "derived" or "none"', param="max_force"
+            )
+        values = [self.max_force] if isinstance(self.max_force, float | int) else self.max_force
+        if not isinstance(values, str):
+            for v in values:
+                positive(v, "max_force")
+
+    @property
+    def period(self) -> float:
+        """The controller's period [s] (:func:`hybridnn.simulation.loop.control_step`)."""
+        return control_step(self.dt, self.control_period, self.mode)[0]
+
+    def safety_limits(self) -> SafetyLimits:
+        """The run's safety limits from the keys (the force bound and the efforts apart)."""
+        return SafetyLimits(max_torque=self.max_torque, max_weight_norm=self.max_weight_norm)
+
 
 @dataclass(kw_only=True)
 class RobotSection:
@@ -78,7 +105,7 @@ class RobotSection:
         "'three_link_planar' for the shipped arms",
     )
     frame: str = key(REQUIRED, "end-effector frame")
-    task: str = key(default_of(RobotModel, "task"), "task rows", choices=tuple(TASK_DIMS))
+    task: Task = key(default_of(RobotModel, "task"), "task rows", choices=tuple(TASK_DIMS))
     locked_joints: list[str] = key([], "joints locked at their neutral (or reference) value")
     q0: list[float] | None = key(
         None, "start configuration; found by inverse kinematics if omitted"
@@ -90,12 +117,24 @@ class RobotSection:
         None, "gravity [m/s^2]; (0, 0, -9.81) or (0, -9.8, 0) for planar arms"
     )
 
+    def __post_init__(self) -> None:
+        if (self.name is None) == (self.urdf is None):
+            raise ConfigurationError("needs exactly one of name or urdf")
+        if self.gravity is not None and len(self.gravity) != 3:
+            raise ConfigurationError(
+                f"three numbers (x, y, z), got {len(self.gravity)}", param="gravity"
+            )
+
 
 @dataclass(kw_only=True)
 class SurfaceSection:
     """``[surface]``: the compliant plane (Eq. 5)."""
 
-    type: str = key("plane", '"plane", or "planes" (lists: one per plane)', choices=SURFACES)
+    type: str = key(
+        "plane",
+        '"plane", "planes" (lists: one per plane), or a registered surface',
+        choices=SURFACES,
+    )
     point: list[float] | list[list[float]] = key(
         REQUIRED, "a point of the undeformed surface [m] (planes: one per plane, or one for all)"
     )
@@ -160,6 +199,18 @@ class MotionSection:
         default_of(Line, "ramp"), "line and circle: time constant of the smooth start [s]"
     )
 
+    def __post_init__(self) -> None:
+        needs = MOTION_KINDS[self.type].needs
+        given = [all(getattr(self, k) is not None for k in group) for group in needs]
+        if needs and not any(given):
+            options = ", or ".join(" and ".join(group) for group in needs)
+            article = "an" if self.type[0] in "aeiou" else "a"
+            raise ConfigurationError(f"{article} {self.type} needs {options}")
+        if self.type == "line" and all(given):
+            raise ConfigurationError("a line needs direction and speed, or end and time")
+        positive(self.rate, "rate")
+        positive(self.ramp, "ramp", allow_zero=True)
+
 
 @dataclass(kw_only=True)
 class FaultsSection:
@@ -193,6 +244,14 @@ class FaultsSection:
         default_of(Faults, "sensor_delay"), "the measurement is this many control steps old"
     )
 
+    def __post_init__(self) -> None:
+        positive(self.start_offset, "start_offset", allow_zero=True)
+        self.faults()
+
+    def faults(self) -> Faults:
+        """The plant's and the sensor's faults (every key but ``start_offset``)."""
+        return Faults(**constructor_kwargs(self, exclude=("start_offset",)))
+
 
 @dataclass(kw_only=True)
 class JointsSection:
@@ -217,6 +276,11 @@ class JointsSection:
         False,
         "the controller's model (known or nominal) has the same joint friction and armature",
     )
+
+    def __post_init__(self) -> None:
+        for name in ("damping", "friction"):
+            word_or_number(getattr(self, name), name, ("urdf", "none"))
+        positive(self.slip_speed, "joint_slip_speed")
 
 
 @dataclass(kw_only=True)
@@ -267,5 +331,3 @@ SECTIONS: dict[str, type] = {
     "joints": JointsSection,
     "mujoco": MujocoSection,
 }
-#: Sections that every scenario has, even when empty in the file.
-REQUIRED_SECTIONS = ("", "robot", "surface", "force")

@@ -12,10 +12,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from hybridnn._checks import gain_matrix, positive
+from hybridnn._checks import gain_matrix
 from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, HybridController
-from hybridnn.control.network import Network
+from hybridnn.control.network import HIDDEN_UNITS, Network
 from hybridnn.control.references import ForceProfiles, Profile, Sinusoid
 from hybridnn.control.stiffness import StiffnessAdaptiveController
 from hybridnn.control.tuning import Loop, check_stability, derive_defaults
@@ -25,37 +25,27 @@ from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Planes, PlaneSurface, Surface
 from hybridnn.scenarios.plants import urdf_or_value
-from hybridnn.scenarios.schema import SCHEMA, Scenario, blame, section_kwargs
+from hybridnn.scenarios.scenario import Scenario, blame, section_kwargs
 
 #: Nominal models shipped with the library (``[controller] nominal_urdf``).
 SHIPPED_NOMINAL = {"two_link_planar_incorrect"}
-#: [controller] keys other than the damping of J+.
-_NOT_DAMPING = tuple(
-    k for k in SCHEMA["controller"] if k not in ("damping_threshold", "max_damping")
-)
-
-
-def control_period(scenario: Scenario) -> float:
-    """The controller's period: ``control_period`` in sampled mode (default ``dt``), else ``dt``."""
-    sim = scenario["simulation"]
-    if sim["mode"] == "sampled" and sim["control_period"]:
-        return float(sim["control_period"])
-    return float(sim["dt"])
 
 
 def scenario_nominal(scenario: Scenario, robot: RobotModel) -> RobotModel:
     """The nominal model of a scenario: another URDF, or the arm with scaled masses."""
-    c = scenario["controller"]
-    path = c["nominal_urdf"]
+    c = scenario.controller
+    path = c.nominal_urdf
     if path is not None:
         file = (
             robots_dir() / f"{path}.urdf" if path in SHIPPED_NOMINAL else scenario.base_dir / path
         )
         if not file.is_file():
-            raise ScenarioError(f"[controller] nominal_urdf = {path!r}: no such file {file}")
+            raise ScenarioError(
+                f"{scenario.where('controller', 'nominal_urdf')} = {path!r}: no such file {file}"
+            )
         base = robot.with_urdf(file.read_text())
-        return perturbed(base, c["mass_scale"], c["link_scales"] or None)
-    return perturbed(robot, c["mass_scale"], c["link_scales"] or None)
+        return perturbed(base, c.mass_scale, c.link_scales or None)
+    return perturbed(robot, c.mass_scale, c.link_scales or None)
 
 
 def _check_links(robot: RobotModel, link_scales: dict[str, float]) -> None:
@@ -92,27 +82,21 @@ def build_controller(
     Raises:
         ScenarioError: naming the key of a value that a constructor refuses.
     """
-    s = scenario.sections
-    c, sim = s["controller"], s["simulation"]
-    period = control_period(scenario)
-    sampled = sim["mode"] == "sampled"
+    c, sim = scenario.controller, scenario.simulation
+    period = sim.period
     rest = np.zeros(robot.nv)
     with blame(scenario, "controller"):
-        positive(c["mass_scale"], "mass_scale")
-        positive(c["stiffness_scale"], "stiffness_scale")
-        _check_links(robot, c["link_scales"])
-        in_model = s["joints"]["in_model"]
+        _check_links(robot, c.link_scales)
+        in_model = scenario.joints.in_model
         model_arm = armature if in_model else None
-        nominal = scenario_nominal(scenario, robot) if c["compensator"] in USES_NOMINAL else None
+        nominal = scenario_nominal(scenario, robot) if c.compensator in USES_NOMINAL else None
         if nominal is not None and model_arm is not None:
             nominal = nominal.copy(model_arm)
         M0 = robot.terms(q0, rest).M
         nominal_M0 = None if nominal is None else nominal.terms(q0, rest).M
-        if c["kd"] is not None and c["kd_inertia"] is not None:
-            raise ConfigurationError("give kd or kd_inertia, not both", param="kd_inertia")
-        kd = None if c["kd"] is None else gain_matrix(c["kd"], robot.nv, "kd")
-        if c["kd_inertia"] is not None:
-            kd = positive(c["kd_inertia"], "kd_inertia") * M0
+        kd = None if c.kd is None else gain_matrix(c.kd, robot.nv, "kd")
+        if c.kd_inertia is not None:
+            kd = c.kd_inertia * M0
         d = derive_defaults(
             M0,
             period,
@@ -122,77 +106,71 @@ def build_controller(
             effort=effort,
             nominal_M0=nominal_M0,
             kd=kd,
-            hidden=s["network"]["hidden"],
+            hidden=scenario.network.hidden,
         )
-        torque_limit = urdf_or_value(c["torque_limit"], effort, "torque_limit")
-        rate_limit = urdf_or_value(c["torque_rate_limit"], d.torque_rate_limit, "torque_rate_limit")
-        if not sampled and rate_limit is not None:
-            if c["torque_rate_limit"] != "urdf":
-                raise ConfigurationError(
-                    'a torque-rate limit needs [simulation] mode = "sampled" (it limits the '
-                    'change from one control period to the next); use "none"',
-                    param="torque_rate_limit",
-                )
+        torque_limit = urdf_or_value(c.torque_limit, effort, "torque_limit")
+        rate_limit = urdf_or_value(c.torque_rate_limit, d.torque_rate_limit, "torque_rate_limit")
+        if sim.mode != "sampled":
             rate_limit = None  # the default envelope: a continuous run has no period to limit
         scaled = [  # the controller's surface: the stiffness times stiffness_scale
-            PlaneSurface(pl.point, pl.normal, pl.stiffness * c["stiffness_scale"])
+            PlaneSurface(pl.point, pl.normal, pl.stiffness * c.stiffness_scale)
             for pl in surface.planes
         ]
         known_surface: Surface = scaled[0] if isinstance(surface, PlaneSurface) else Planes(scaled)
     network = None
-    if c["compensator"] in USES_NETWORK:
-        net = s["network"]
+    if c.compensator in USES_NETWORK:
+        net = scenario.network
         with blame(scenario, "network"):
-            gain = (
-                (M0 if nominal_M0 is None else nominal_M0)
-                if net["output_scale"] == "inertia"
-                else None
-            )
+            inertia = M0 if nominal_M0 is None else nominal_M0
+            gain = inertia if net.output_scale == "inertia" else None
             kwargs = section_kwargs(
                 scenario, "network", exclude=("output_scale", "input_scale", "fw", "gv")
             )
             network = Network(
                 2 * robot.nv + robot.nq + surface.p,
                 robot.nv,
-                Fw=d.fw if net["fw"] is None else net["fw"],
-                Gv=d.gv if net["gv"] is None else net["gv"],
+                Fw=d.fw if net.fw is None else net.fw,
+                Gv=d.gv if net.gv is None else net.gv,
                 output_gain=gain,
-                input_scale=d.input_scale if net["input_scale"] == "force" else None,
+                input_scale=d.input_scale if net.input_scale == "force" else None,
                 **kwargs,
             )
-    ns = s["nullspace"]
-    cls = StiffnessAdaptiveController if c["stiffness_estimate"] else HybridController
-    extra: dict[str, Any] = {}
-    if c["stiffness_estimate"]:
-        extra["stiffness_tau"] = positive(c["stiffness_tau"], "stiffness_tau")
+    ns = scenario.nullspace
+    cls = StiffnessAdaptiveController if c.stiffness_estimate else HybridController
+    extra: dict[str, Any] = {"stiffness_tau": c.stiffness_tau} if c.stiffness_estimate else {}
     with blame(scenario, "controller", "nullspace", "simulation"):
         return cls(
             robot.copy(model_arm),
             known_surface,
             force,
             motion,
-            compensator=c["compensator"],
+            compensator=c.compensator,
             nominal=nominal,
             network=network,
-            lam=c["lambda"],
+            lam=c.lam,
             kd=d.kd,
             period=period,
             orientation=orientation,
-            posture_gain=ns["gain"],
-            rest_posture=ns["rest"] if ns["rest"] is not None else q0,
-            damping=Damping(**section_kwargs(scenario, "controller", exclude=_NOT_DAMPING)),
+            posture_gain=ns.gain,
+            rest_posture=ns.rest if ns.rest is not None else q0,
+            damping=Damping(threshold=c.damping_threshold, max_damping=c.max_damping),
             torque_limit=torque_limit,
             torque_rate_limit=rate_limit,
-            force_filter=c["force_filter"],
-            soft_start=c["soft_start"],
-            wrench_feedforward=c["wrench_feedforward"],
-            held_torque=None if c["held_torque"] == "none" else c["held_torque"],
-            touch_speed=None if c["touch_speed"] == "none" else c["touch_speed"],
-            braking=c["braking"],
-            force_integral=None if c["force_integral"] == "none" else c["force_integral"],
+            force_filter=c.force_filter,
+            soft_start=c.soft_start,
+            wrench_feedforward=c.wrench_feedforward,
+            held_torque=_none_or(c.held_torque),
+            touch_speed=_none_or(c.touch_speed),
+            braking=c.braking,
+            force_integral=_none_or(c.force_integral),
             joint_friction=friction if in_model and friction.has_joint_friction else None,
             **extra,
         )
+
+
+def _none_or(value: Any) -> Any:
+    """A key's value, with the word ``"none"`` as None."""
+    return None if value == "none" else value
 
 
 def check_scenario_stability(
@@ -207,7 +185,7 @@ def check_scenario_stability(
     Raises:
         ScenarioError: naming the key, the joint, the rate and a value that works.
     """
-    sim = scenario["simulation"]
+    sim = scenario.simulation
     rest = np.zeros(robot.nv)
     M0 = robot.terms(q0, rest).M
     J = robot.task_kinematics(q0, rest)[0]
@@ -218,12 +196,12 @@ def check_scenario_stability(
             M0=M0,
             kd=ctrl.Kd,
             lam=ctrl.lam,
-            period=ctrl.period if sim["mode"] == "sampled" else None,
-            dt=float(sim["dt"]),
+            period=ctrl.period if sim.mode == "sampled" else None,
+            dt=sim.dt,
             normal_row=pl.task_normal(robot.task) @ J,
             stiffness=pl.stiffness,
             fw=fw,
-            hidden=5 if net is None else net.hidden,
+            hidden=HIDDEN_UNITS if net is None else net.hidden,
             output_gain=None if net is None else net.output_gain,
             joint_names=tuple(robot.joint_names),
         )

@@ -1,17 +1,22 @@
 """The typed configuration of a scenario's controller: ``[controller]`` and ``[network]``.
 
-Each field is a key (:func:`~hybridnn.scenarios.keys.key`); constructors check ranges.
+Each field is a key (:func:`~hybridnn.scenarios.keys.key`); a section checks, when it is made,
+what needs only the file.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from hybridnn._checks import positive
 from hybridnn.control.decomposition import Damping
-from hybridnn.control.hybrid import COMPENSATORS, HybridController
+from hybridnn.control.hybrid import COMPENSATORS, Compensator, HybridController
 from hybridnn.control.network import LAWS, Network
+from hybridnn.control.stiffness import StiffnessAdaptiveController
 from hybridnn.control.tuning import INPUT_RATE
-from hybridnn.scenarios.keys import default_of, key
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.scenarios.keys import default_of, key, word_or_number
+from hybridnn.scenarios.registry import CONTROLLERS
 
 #: How the network's output is scaled: the paper's, or by the nominal inertia ``M(q0)``.
 OUTPUT_SCALES = ("none", "inertia")
@@ -23,6 +28,12 @@ INPUT_SCALES = ("none", "force")
 class ControllerSection:
     """``[controller]``: the hybrid controller of Eq. (28) and its model."""
 
+    type: str = key(
+        "hybridnn",
+        'the controller: "hybridnn" (the paper\'s, Eq. 28), "raibert-craig", "impedance" (the '
+        "baselines, with the same nominal model), or a registered controller",
+        choices=CONTROLLERS,
+    )
     lam: float | None = key(
         None,
         "lambda of Eq. (25) [1/s] (default: k = 0.1 / control period, 100 at 1 kHz)",
@@ -37,7 +48,7 @@ class ControllerSection:
         "Kd = kd_inertia * M(q0) [1/s]: the same decay "
         "rate of r for light and heavy joints (default: k; not with kd)",
     )
-    compensator: str = key(
+    compensator: Compensator = key(
         default_of(HybridController, "compensator"),
         "the estimate of h: the model, a nominal model, the network, or both",
         choices=COMPENSATORS,
@@ -99,12 +110,33 @@ class ControllerSection:
         "estimate the surface stiffness online from the force and the penetration rate "
         '(beyond the paper, whose Assumption 2 takes it known; "sampled" mode)',
     )
-    stiffness_tau: float = key(0.5, "forgetting time of that estimate [s]")
+    stiffness_tau: float = key(
+        default_of(StiffnessAdaptiveController, "stiffness_tau"),
+        "forgetting time of that estimate [s]",
+    )
     stiffness_scale: float = key(
         1.0,
         "the controller's surface stiffness is the true one "
         "times this (Assumption 2 broken when != 1)",
     )
+
+    def __post_init__(self) -> None:
+        for name in ("mass_scale", "stiffness_scale", "stiffness_tau", "braking"):
+            positive(getattr(self, name), name)
+        if self.kd is not None and self.kd_inertia is not None:
+            raise ConfigurationError("give kd or kd_inertia, not both", param="kd_inertia")
+        if self.kd_inertia is not None:
+            positive(self.kd_inertia, "kd_inertia")
+        for name in ("lam", "force_filter"):
+            if getattr(self, name) is not None:
+                positive(getattr(self, name), "lambda" if name == "lam" else name)
+        if self.soft_start is not None:
+            positive(self.soft_start, "soft_start", allow_zero=True)
+        word_or_number(self.torque_limit, "torque_limit", ("urdf", "none"))
+        word_or_number(self.torque_rate_limit, "torque_rate_limit", ("urdf", "none"))
+        word_or_number(self.touch_speed, "touch_speed", ("none",))
+        word_or_number(self.force_integral, "force_integral", ("derived", "none"))
+        word_or_number(self.held_torque, "held_torque", ("gravity", "none"))
 
 
 @dataclass(kw_only=True)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -25,9 +25,14 @@ from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.model.surface import Planes, PlaneSurface, tangent_projector
 
+if TYPE_CHECKING:
+    from hybridnn.scenarios.config import MotionSection
+
 #: A contact: one plane or several.
 Surface = PlaneSurface | Planes
-Builder = Callable[[dict[str, Any], np.ndarray, Surface], Profile]
+T = TypeVar("T")
+#: ``(the [motion] section, start point on the surface, surface) -> Profile``.
+Builder = Callable[["MotionSection", np.ndarray, Surface], Profile]
 
 
 @dataclass(frozen=True)
@@ -35,7 +40,7 @@ class MotionKind:
     """A kind of desired path.
 
     Attributes:
-        build: ``(section values, start point on the surface, surface) -> Profile`` (3-D).
+        build: ``(the section, start point on the surface, surface) -> Profile`` (3-D).
         needs: Groups of keys; a section of this kind must give every key of one group.
     """
 
@@ -65,30 +70,38 @@ def _axes(surface: Surface, hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return R[:, 0], R[:, 1]
 
 
-def _hold(m: dict[str, Any], start: np.ndarray, surface: Surface) -> Profile:
+def _given(value: T | None, key_name: str) -> T:
+    """A key the kind needs (:class:`~hybridnn.scenarios.config.MotionSection` checks it)."""
+    if value is None:
+        raise ConfigurationError("needed by this kind of path", param=key_name)
+    return value
+
+
+def _hold(m: MotionSection, start: np.ndarray, surface: Surface) -> Profile:
     return Hold(start)
 
 
-def _line(m: dict[str, Any], start: np.ndarray, surface: Surface) -> Profile:
-    if m["direction"] is not None:
-        return Line(start, _tangent(m["direction"], surface), m["speed"], m["ramp"])
-    return Line.to_point(start, surface.project(_xyz(m["end"])), m["time"])
+def _line(m: MotionSection, start: np.ndarray, surface: Surface) -> Profile:
+    if m.direction is not None:
+        return Line(start, _tangent(m.direction, surface), _given(m.speed, "speed"), m.ramp)
+    end = surface.project(_xyz(_given(m.end, "end")))
+    return Line.to_point(start, end, _given(m.time, "time"))
 
 
-def _circle(m: dict[str, Any], start: np.ndarray, surface: Surface) -> Profile:
-    hint = _tangent(m["axis"], surface) if m["axis"] is not None else np.array([1.0, 0.0, 0.0])
+def _circle(m: MotionSection, start: np.ndarray, surface: Surface) -> Profile:
+    hint = _tangent(m.axis, surface) if m.axis is not None else np.array([1.0, 0.0, 0.0])
     a1, a2 = _axes(surface, hint)
-    if m["center"] is None:
-        center = start - m["radius"] * a1
+    if m.center is None:
+        center = start - _given(m.radius, "radius") * a1
     else:
-        center = surface.project(_xyz(m["center"]))
+        center = surface.project(_xyz(m.center))
         if np.linalg.norm(start - center) > 1e-9:
             a1, a2 = _axes(surface, start - center)
-    return Circle(center, m["radius"], m["period"], a1, a2, m["ramp"])
+    return Circle(center, _given(m.radius, "radius"), _given(m.period, "period"), a1, a2, m.ramp)
 
 
-def _exponential(m: dict[str, Any], start: np.ndarray, surface: Surface) -> Profile:
-    return ExponentialApproach(start, surface.project(_xyz(m["target"])), m["rate"])
+def _exponential(m: MotionSection, start: np.ndarray, surface: Surface) -> Profile:
+    return ExponentialApproach(start, surface.project(_xyz(_given(m.target, "target"))), m.rate)
 
 
 #: Every kind of path a scenario can name.
@@ -112,7 +125,7 @@ class _Planar:
         return Reference(ref.value[:2], ref.rate[:2], ref.accel[:2])
 
 
-def motion_profile(m: dict[str, Any], start: np.ndarray, surface: Surface, nx: int) -> Profile:
+def motion_profile(m: MotionSection, start: np.ndarray, surface: Surface, nx: int) -> Profile:
     """The desired path of a ``[motion]`` section, in the first ``nx`` world coordinates."""
-    profile = MOTION_KINDS[m["type"]].build(m, start, surface)
+    profile = MOTION_KINDS[m.type].build(m, start, surface)
     return profile if nx == 3 else _Planar(profile)

@@ -1,4 +1,4 @@
-"""The plant of a scenario: the built-in one or MuJoCo, with friction and rotor inertias."""
+"""The plants of a scenario (the built-in one, MuJoCo), its friction and its rotor inertias."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Surface
-from hybridnn.scenarios.schema import Scenario, blame, section_kwargs
-from hybridnn.simulation.faults import Faults
+from hybridnn.scenarios.registry import PlantContext
+from hybridnn.scenarios.scenario import Scenario, blame, section_kwargs
 from hybridnn.simulation.plant import PinocchioPlant, Plant
 
 #: The largest ``rate * dt`` accepted for the regularised friction's slip (RK4's real
@@ -74,25 +74,25 @@ def scenario_friction(
     Raises:
         ScenarioError: naming the key of a bad value.
     """
-    j, s = scenario["joints"], scenario["surface"]
+    j, s = scenario.joints, scenario.surface
     with blame(scenario, "joints"):
-        damping = _per_joint(j["damping"], robot.model.damping, robot, "damping")
-        coulomb = _per_joint(j["friction"], robot.model.friction, robot, "friction")
-        positive(j["slip_speed"], "joint_slip_speed")
+        damping = _per_joint(j.damping, robot.model.damping, robot, "damping")
+        coulomb = _per_joint(j.friction, robot.model.friction, robot, "friction")
     with blame(scenario, "surface"):
-        plane_mu = None
-        if isinstance(s["friction"], list):  # one per plane
-            if len(s["friction"]) != surface.p:
+        plane_mu: tuple[float, ...] | None = None
+        if isinstance(s.friction, list):  # one per plane
+            if len(s.friction) != surface.p:
                 raise ConfigurationError(
-                    f"{len(s['friction'])} values for {surface.p} planes (one per plane, or "
-                    "a number)",
+                    f"{len(s.friction)} values for {surface.p} planes (one per plane, or a number)",
                     param="friction",
                 )
-            plane_mu = tuple(positive(x, "friction", allow_zero=True) for x in s["friction"])
-        mu = max(plane_mu) if plane_mu else positive(s["friction"], "friction", allow_zero=True)
-        slip = s["slip_speed"]
+            plane_mu = tuple(positive(x, "friction", allow_zero=True) for x in s.friction)
+            mu = max(plane_mu)
+        else:
+            mu = positive(s.friction, "friction", allow_zero=True)
+        slip = s.slip_speed
         if slip is None:
-            dt = float(scenario["simulation"]["dt"])
+            dt = scenario.simulation.dt
             slip = max(MIN_SLIP_SPEED, mu * force_max * dt / tangent_mass(robot, surface, q0))
         return Friction(
             mu=mu,
@@ -100,7 +100,7 @@ def scenario_friction(
             slip_speed=slip,
             joint_damping=None if damping is None else tuple(damping.tolist()),
             joint_coulomb=None if coulomb is None else tuple(coulomb.tolist()),
-            joint_slip_speed=j["slip_speed"],
+            joint_slip_speed=j.slip_speed,
         )
 
 
@@ -118,7 +118,7 @@ def tangent_mass(robot: RobotModel, surface: Surface, q0: np.ndarray) -> float:
 
 def scenario_armature(scenario: Scenario, robot: RobotModel) -> np.ndarray | None:
     """The rotor inertias of a scenario ``(nv,)`` [kg m^2], or None."""
-    value = scenario["joints"]["armature"]
+    value = scenario.joints.armature
     if value is None:
         return None
     with blame(scenario, "joints"):
@@ -127,34 +127,30 @@ def scenario_armature(scenario: Scenario, robot: RobotModel) -> np.ndarray | Non
     return arm
 
 
-def build_plant(
-    scenario: Scenario,
-    robot: RobotModel,
-    surface: Surface,
-    faults: Faults,
-    friction: Friction,
-    armature: np.ndarray | None,
-) -> Plant:
-    """The scenario's plant (``[simulation] plant``).
+def pinocchio_plant(ctx: PlantContext) -> Plant:
+    """``plant = "pinocchio"``: the built-in plant (ABA and RK4, the spring of Eq. 5).
 
     Raises:
-        ScenarioError: for a fault or setting the plant does not have.
+        ScenarioError: for a surface friction too stiff for the step (:func:`check_slip_step`).
     """
-    sim = scenario["simulation"]
-    arm = robot.copy(armature) if armature is not None else robot
-    if sim["plant"] == "pinocchio":
-        return PinocchioPlant(arm, surface, faults, friction)
+    check_slip_step(ctx.scenario, ctx.robot, ctx.surface, ctx.q0, ctx.friction, ctx.force_max)
+    arm = ctx.robot.copy(ctx.armature) if ctx.armature is not None else ctx.robot
+    return PinocchioPlant(arm, ctx.surface, ctx.faults, ctx.friction)
+
+
+def mujoco_plant(ctx: PlantContext) -> Plant:
+    """``plant = "mujoco"``: MuJoCo from the same URDF (the ``mujoco`` extra)."""
     from hybridnn.simulation.mujoco_plant import MujocoPlant
 
-    with blame(scenario, "mujoco", "simulation", "faults"):
+    with blame(ctx.scenario, "mujoco", "simulation", "faults"):
         return MujocoPlant(
-            robot,
-            surface,
-            faults,
-            friction,
-            dt=sim["dt"],
-            armature=armature,
-            **section_kwargs(scenario, "mujoco"),
+            ctx.robot,
+            ctx.surface,
+            ctx.faults,
+            ctx.friction,
+            dt=ctx.scenario.simulation.dt,
+            armature=ctx.armature,
+            **section_kwargs(ctx.scenario, "mujoco"),
         )
 
 
@@ -174,10 +170,10 @@ def check_slip_step(
     Raises:
         ScenarioError: naming ``[surface] slip_speed`` and a value that works.
     """
-    if friction.mu == 0.0 or scenario["simulation"]["plant"] != "pinocchio":
+    if friction.mu == 0.0 or scenario.simulation.plant != "pinocchio":
         return
     mass = tangent_mass(robot, surface, q0)
-    dt = float(scenario["simulation"]["dt"])
+    dt = scenario.simulation.dt
     rate = friction.slip_rate(force_max, mass)
     if rate * dt >= MAX_SLIP_STEP:
         works = friction.mu * force_max * dt / (0.5 * MAX_SLIP_STEP * mass)

@@ -10,19 +10,21 @@ the file (or the ``--set`` option), the section and the key.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import sys
 import types
 import typing
-from collections.abc import Iterator, Mapping
-from dataclasses import MISSING, dataclass, field, fields
+from collections.abc import Collection, Mapping
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from hybridnn.exceptions import ConfigurationError, ScenarioError
-from hybridnn.scenarios.config import REQUIRED_SECTIONS, SECTIONS
-from hybridnn.scenarios.motions import MOTION_KINDS
+from hybridnn.scenarios.config import (
+    SECTIONS,
+)
+from hybridnn.scenarios.keys import file_key
+from hybridnn.scenarios.scenario import Scenario, key_place, located
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -54,6 +56,7 @@ class KeySpec:
         meaning: One line for the docs.
         choices: The names it may take, if a closed set.
         param: The constructor parameter it feeds.
+        field: Its attribute in the section's object (``lam`` for ``lambda``).
     """
 
     name: str
@@ -61,8 +64,9 @@ class KeySpec:
     optional: bool
     default: Any
     meaning: str
-    choices: tuple[str, ...] | None
+    choices: Collection[str] | None
     param: str
+    field: str
 
 
 def _kinds(tp: Any) -> tuple[tuple[str, ...], bool]:
@@ -79,7 +83,7 @@ def _kinds(tp: Any) -> tuple[tuple[str, ...], bool]:
             kinds.append("number")
         elif a is int:
             kinds.append("integer")
-        elif a is str:
+        elif a is str or origin is typing.Literal:
             kinds.append("string")
         elif origin is list and inner and typing.get_origin(inner[0]) is list:
             kinds.append("matrix")
@@ -107,64 +111,13 @@ def _specs(cls: type) -> dict[str, KeySpec]:
             f.metadata["meaning"],
             f.metadata["choices"],
             f.metadata["param"] or name,
+            f.name,
         )
     return out
 
 
 #: Section (``""`` for top-level keys) -> key -> :class:`KeySpec`.
 SCHEMA: dict[str, dict[str, KeySpec]] = {name: _specs(cls) for name, cls in SECTIONS.items()}
-
-
-@dataclass
-class Scenario:
-    """A checked scenario: one dict per section, with the defaults filled in.
-
-    Attributes:
-        sections: Section name (``""`` for top-level keys) -> key -> value.
-        path: The file it came from (None for a dict).
-        base_dir: Folder that relative paths in the scenario start from.
-        source: How errors name where the scenario came from (the file's path).
-        overrides: ``(section, key) -> "section.key=value"`` for the values set with ``--set``.
-        given: The ``(section, key)`` pairs the file or the overrides set (the rest are
-            defaults).
-    """
-
-    sections: dict[str, dict[str, Any]]
-    path: Path | None = None
-    base_dir: Path = field(default_factory=Path.cwd)
-    source: str = "scenario"
-    overrides: dict[tuple[str, str], str] = field(default_factory=dict)
-    given: set[tuple[str, str]] = field(default_factory=set)
-
-    def __getitem__(self, section: str) -> dict[str, Any]:
-        """The section's keys and values."""
-        return self.sections[section]
-
-    @property
-    def duration(self) -> float:
-        """Simulated time [s]."""
-        return float(self.sections[""]["duration"])
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able copy (the top-level keys at the top)."""
-        out: dict[str, Any] = dict(self.sections[""])
-        out.update({k: dict(v) for k, v in self.sections.items() if k})
-        return out
-
-    def where(self, section: str, key: str) -> str:
-        """How an error names a key: ``file: [section] key`` or ``--set section.key=...``."""
-        return _located(self.source, self.overrides, section, key)
-
-
-def _located(source: str, overrides: Mapping[tuple[str, str], str], section: str, key: str) -> str:
-    """``--set section.key=value: [section] key`` for an override, else the file's."""
-    if (section, key) in overrides:
-        return _where(f"--set {overrides[(section, key)]}", section, key)
-    return _where(source, section, key)
-
-
-def _where(source: str, section: str, key: str) -> str:
-    return f"{source}: [{section}] {key}" if section else f"{source}: {key}"
 
 
 def _is_number(v: Any) -> bool:
@@ -230,17 +183,17 @@ def parse_scenario(
     overrides = dict(overrides or {})
 
     def where(section: str, k: str) -> str:
-        return _located(source, overrides, section, k)
+        return located(source, overrides, section, k)
 
-    sections: dict[str, dict[str, Any]] = {name: {} for name in SCHEMA}
-    given: set[str] = set()
+    values: dict[str, dict[str, Any]] = {name: {} for name in SCHEMA}
     keys_given: set[tuple[str, str]] = set()
     for name, value in data.items():
         section, items = (name, value) if isinstance(value, dict) else ("", {name: value})
         if section not in SCHEMA or (section == "" and isinstance(value, dict)):
             allowed = ", ".join(f"[{s}]" for s in SCHEMA if s)
-            raise ScenarioError(f"{source}: unknown section [{name}]; sections: {allowed}")
-        given.add(section)
+            origin = next((o for (sec, _), o in overrides.items() if sec == name), None)
+            place = f"--set {origin}" if origin else source
+            raise ScenarioError(f"{place}: unknown section [{name}]; sections: {allowed}")
         spec = SCHEMA[section]
         for k, v in items.items():
             if k not in spec:
@@ -248,34 +201,50 @@ def parse_scenario(
                 if section == "":
                     allowed += ", " + ", ".join(f"[{s}]" for s in SCHEMA if s)
                 raise ScenarioError(f"{where(section, k)} = {v!r}: unknown key; allowed: {allowed}")
-            sections[section][k] = _check_value(where(section, k), spec[k], v)
+            values[section][spec[k].field] = _check_value(where(section, k), spec[k], v)
             keys_given.add((section, k))
     for section, spec in SCHEMA.items():
         for k, s in spec.items():
-            if k in sections[section]:
-                continue
-            if s.default is MISSING:
-                if section in REQUIRED_SECTIONS or section in given:
-                    raise ScenarioError(f"{_where(source, section, k)} is required")
-                continue
-            sections[section][k] = s.default
-    _check_together(sections, source)
-    return Scenario(sections, None, base_dir or Path.cwd(), source, overrides, keys_given)
+            if s.default is MISSING and s.field not in values[section]:
+                raise ScenarioError(f"{key_place(source, section, k)} is required")
+    made = {
+        name or "top": _make(SECTIONS[name], name, values[name], where, source) for name in SCHEMA
+    }
+    scenario = Scenario(
+        **made,
+        base_dir=base_dir or Path.cwd(),
+        source=source,
+        overrides=overrides,
+        given=keys_given,
+    )
+    _check_across(scenario)
+    return scenario
 
 
-def _check_together(s: dict[str, dict[str, Any]], source: str) -> None:
-    """The keys that only make sense together."""
-    r = s["robot"]
-    if (r["name"] is None) == (r["urdf"] is None):
-        raise ScenarioError(f"{source}: [robot] needs exactly one of name or urdf")
-    m = s["motion"]
-    needs = MOTION_KINDS[m["type"]].needs
-    if needs and not any(all(m[k] is not None for k in group) for group in needs):
-        options = ", or ".join(" and ".join(group) for group in needs)
-        article = "an" if m["type"][0] in "aeiou" else "a"
-        raise ScenarioError(f"{source}: [motion] {article} {m['type']} needs {options}")
-    if m["type"] == "line" and all(all(m[k] is not None for k in g) for g in needs):
-        raise ScenarioError(f"{source}: [motion] a line needs direction and speed, or end and time")
+def _make(cls: type, section: str, values: dict[str, Any], where: Any, source: str) -> Any:
+    """The section's object; a check it makes names the key it refuses."""
+    try:
+        return cls(**values)
+    except ConfigurationError as exc:
+        k = file_key(cls, exc.param)
+        if k is None:
+            place = f"[{section}]" if section else "(top level)"
+            raise ScenarioError(f"{source}: {place} {exc}") from exc
+        msg = str(exc).removeprefix(f"{exc.param} ")
+        value = values.get(SCHEMA[section][k].field, SCHEMA[section][k].default)
+        raise ScenarioError(f"{where(section, k)} = {value!r}: {msg}", param=k) from exc
+
+
+def _check_across(scenario: Scenario) -> None:
+    """The rules that join keys of two sections."""
+    rate = scenario.controller.torque_rate_limit
+    if scenario.simulation.mode == "continuous" and rate not in ("urdf", "none"):
+        raise ScenarioError(
+            f"{scenario.where('controller', 'torque_rate_limit')} = {rate!r}: a torque-rate "
+            'limit needs [simulation] mode = "sampled" (it limits the change from one control '
+            'period to the next); use "none"',
+            param="torque_rate_limit",
+        )
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
@@ -332,46 +301,6 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
     scenario = parse_scenario(data, str(path), path.resolve().parent, origin)
     scenario.path = path
     return scenario
-
-
-@contextlib.contextmanager
-def blame(scenario: Scenario, *sections: str) -> Iterator[None]:
-    """Re-raise a constructor's error inside as a :class:`ScenarioError` naming the key.
-
-    The error's ``param`` is matched against the keys of ``sections``; the message then
-    names the file (or the ``--set`` option), the section, the key and its value.
-    """
-    try:
-        yield
-    except ScenarioError as exc:
-        if str(exc).startswith((scenario.source, "--set")):
-            raise
-        raise ScenarioError(f"{scenario.source}: {exc}", param=exc.param) from exc
-    except ConfigurationError as exc:
-        param = exc.param
-        for section in sections:
-            for k, spec in SCHEMA[section].items():
-                if param is not None and spec.param == param:
-                    msg = str(exc)
-                    if msg.startswith(f"{param} "):
-                        msg = msg[len(param) + 1 :]
-                    value = scenario[section].get(k)
-                    shown = (
-                        " (not given: the derived default)" if value is None else f" = {value!r}"
-                    )
-                    raise ScenarioError(
-                        f"{scenario.where(section, k)}{shown}: {msg}", param=k
-                    ) from exc
-        names = ", ".join(f"[{s}]" if s else "(top level)" for s in sections)
-        raise ScenarioError(f"{scenario.source}: {names}: {exc}") from exc
-
-
-def section_kwargs(
-    scenario: Scenario, section: str, *, exclude: tuple[str, ...] = ()
-) -> dict[str, Any]:
-    """The section's values by constructor parameter name (for the keys not excluded)."""
-    values = scenario[section]
-    return {s.param: values[k] for k, s in SCHEMA[section].items() if k not in exclude}
 
 
 def schema_markdown() -> str:

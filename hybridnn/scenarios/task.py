@@ -17,16 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn._checks import positive, vector
+from hybridnn._checks import vector
 from hybridnn.control.references import ForceProfiles, Profile, Sinusoid
 from hybridnn.exceptions import ConfigurationError
-from hybridnn.model.arms import robots_dir
+from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
 from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.model.surface import Surface
 from hybridnn.scenarios.motions import motion_profile
-from hybridnn.scenarios.schema import Scenario, blame
+from hybridnn.scenarios.scenario import Scenario, blame
 from hybridnn.scenarios.surfaces import mean_normal, scenario_force, scenario_surface
 
 #: The arms shipped with the package (``[robot] urdf``).
@@ -64,7 +64,6 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
             task cannot have, more planes than task rows, an unreachable start, a force
             profile that pulls, or a given ``q0`` far off the surface.
     """
-    s = scenario.sections
     with blame(scenario, "robot"):
         robot = scenario_robot(scenario)
     surface = scenario_surface(scenario)
@@ -78,12 +77,10 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
                 "at most one plane per task row",
                 param="normal",
             )
-    with blame(scenario, "faults"):
-        positive(s["faults"]["start_offset"], "start_offset", allow_zero=True)
     with blame(scenario, "robot", "motion", "faults"):
         q0, start, Rd = _start(scenario, robot, surface, nx)
     with blame(scenario, "motion"):
-        motion = motion_profile(s["motion"], start, surface, nx)
+        motion = motion_profile(scenario.motion, start, surface, nx)
     force = scenario_force(scenario, surface.p)
     with blame(scenario, "force"):
         if force.minimum < 0.0:  # a push-only contact cannot pull
@@ -91,7 +88,7 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
                 f"Fd = desired + amplitude sin(omega t + phase) goes down to "
                 f"{force.minimum:g} N; a push-only contact needs Fd >= 0 throughout "
                 "(desired >= |amplitude|)",
-                param="amplitude" if scenario["force"]["amplitude"] else "mean",
+                param="amplitude" if scenario.force.amplitude else "mean",
             )
     with blame(scenario, "robot"):
         _check_start_on_surface(scenario, robot, surface, q0, force.maximum)
@@ -100,19 +97,21 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
 
 def scenario_robot(scenario: Scenario) -> RobotModel:
     """The arm a scenario names."""
-    r = scenario["robot"]
-    kw: dict[str, Any] = {"locked_joints": r["locked_joints"]}
-    if r["gravity"] is not None:
-        kw["gravity"] = r["gravity"]
-    if r["name"] is not None:
-        return RobotModel.from_example_robot_data(r["name"], r["frame"], r["task"], **kw)
-    urdf = r["urdf"]
+    r = scenario.robot
+    kw: dict[str, Any] = {"locked_joints": r.locked_joints}
+    if r.gravity is not None:
+        kw["gravity"] = r.gravity
+    if r.name is not None:
+        return RobotModel.from_example_robot_data(r.name, r.frame, r.task, **kw)
+    urdf = str(r.urdf)  # RobotSection: exactly one of name and urdf
     if urdf in SHIPPED:
         path = robots_dir() / f"{urdf}.urdf"
-        kw.setdefault("gravity", (0.0, -9.8, 0.0))
+        kw.setdefault("gravity", PLANAR_GRAVITY)
     else:
         path = (scenario.base_dir / urdf).resolve()
-    return RobotModel.from_urdf(path, r["frame"], r["task"], **kw)
+        if not path.is_file():
+            raise ConfigurationError(f"URDF file not found: {path}", param="urdf")
+    return RobotModel.from_urdf(path, r.frame, r.task, **kw)
 
 
 #: How far off the surface a given q0 may put the tool [m] (an approach from further away
@@ -124,7 +123,7 @@ def _check_start_on_surface(
     scenario: Scenario, robot: RobotModel, surface: Surface, q0: np.ndarray, f_max: float
 ) -> None:
     """Refuse a given ``q0`` whose tool is far off the surface or pressed deep into it."""
-    if scenario["robot"]["q0"] is None:
+    if scenario.robot.q0 is None:
         return
     position = robot.kinematics(q0)[0]
     depth = min(pl.penetration(position) for pl in surface.planes)  # the least pressed plane
@@ -144,22 +143,21 @@ def _start(
     scenario: Scenario, robot: RobotModel, surface: Surface, nx: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The start configuration, the path's start point and the desired tool rotation."""
-    s = scenario.sections
-    m = s["motion"]
+    m = scenario.motion
     ref_pos, ref_rot, _ = robot.kinematics(robot.reference_configuration)
-    if m["start"] is not None:
-        start = surface.project(np.asarray(m["start"] + [0.0] * (3 - len(m["start"])), float))
+    if m.start is not None:
+        start = surface.project(np.asarray(m.start + [0.0] * (3 - len(m.start)), float))
     else:
         start = surface.project(ref_pos)
     axis = mean_normal(surface)  # the tool's axis and approach: the normals' mean
     Rd = tool_axis_rotation(axis, ref_rot[:, 0]) if robot.task == "pose" else None
-    if s["robot"]["q0"] is not None:
-        q0 = vector(s["robot"]["q0"], robot.nq, "q0")
+    if scenario.robot.q0 is not None:
+        q0 = vector(scenario.robot.q0, robot.nq, "q0")
         if Rd is not None:
             Rd = tool_axis_rotation(axis, robot.kinematics(q0)[1][:, 0])
     else:
-        seed = s["robot"]["ik_seed"]
-        offset = s["faults"]["start_offset"]
+        seed: np.ndarray | list[float] | None = scenario.robot.ik_seed
+        offset = scenario.faults.start_offset
         if offset > 0.0:  # off the surface: near the posture that touches it (one branch)
             seed = solve_start(robot, start[:nx], Rd, seed_configuration=seed).q
         tool = start - offset * axis  # on the arm's side

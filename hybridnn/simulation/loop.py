@@ -42,6 +42,46 @@ MODES: tuple[str, ...] = ("sampled", "continuous")
 StepCallback = Callable[[int, float, np.ndarray, np.ndarray, np.ndarray, ControlOutput], None]
 
 
+def control_step(dt: float, control_period: float | None, mode: str) -> tuple[float, int]:
+    """The controller's period and the plant steps in it: the one rule of the control period.
+
+    In ``"sampled"`` mode the controller steps every ``control_period`` (``dt`` if None), a
+    whole number of plant steps; in ``"continuous"`` mode it is evaluated in every RK4
+    stage and ``control_period`` is not used (the period is ``dt``).
+
+    Raises:
+        ConfigurationError: for a step or period that is not positive, a period that is
+            not a multiple of ``dt``, or an unknown mode.
+    """
+    dt = positive(dt, "dt")
+    if mode not in MODES:
+        raise ConfigurationError(f"unknown mode {mode!r}; valid: {', '.join(MODES)}", param="mode")
+    if control_period is None or mode == "continuous":
+        return dt, 1
+    period = positive(control_period, "control_period")
+    substeps = round(period / dt)
+    if substeps < 1 or not math.isclose(substeps * dt, period, rel_tol=1e-9):
+        raise ConfigurationError(
+            f"control_period must be a multiple of dt, got {control_period!r} and {dt!r}",
+            param="control_period",
+        )
+    return period, substeps
+
+
+def control_steps(duration: float, period: float) -> int:
+    """The number of control periods in ``duration``.
+
+    Raises:
+        ConfigurationError: for a duration shorter than one control period.
+    """
+    if not duration >= period * (1.0 - 1e-9):
+        raise ConfigurationError(
+            f"duration {duration:g} s is shorter than one control period ({period:g} s)",
+            param="duration",
+        )
+    return int(round(duration / period))
+
+
 def simulate(
     plant: Plant,
     controller: Controller,
@@ -84,19 +124,7 @@ def simulate(
         ShapeError: for a wrong shape of ``q0`` or ``v0``.
     """
     duration = positive(duration, "duration")
-    dt = positive(dt, "dt")
-    if mode not in MODES:
-        raise ConfigurationError(f"unknown mode {mode!r}; valid: {', '.join(MODES)}")
-    period = (
-        dt
-        if control_period is None or mode == "continuous"
-        else positive(control_period, "control_period")
-    )
-    substeps = round(period / dt)
-    if substeps < 1 or not math.isclose(substeps * dt, period, rel_tol=1e-9):
-        raise ConfigurationError(
-            f"control_period must be a multiple of dt, got {control_period!r} and {dt!r}"
-        )
+    period, substeps = control_step(dt, control_period, mode)
     sizes = (controller.nq, controller.nv, controller.p)
     if sizes != (plant.nq, plant.nv, plant.p):
         raise ConfigurationError(
@@ -117,12 +145,7 @@ def simulate(
             f"controller period {controller.period} differs from the control period {period}"
         )
 
-    steps = int(round(duration / period))
-    if steps < 1:
-        raise ConfigurationError(
-            f"duration {duration:g} s is shorter than one control period ({period:g} s)",
-            param="duration",
-        )
+    steps = control_steps(duration, period)
     log_ = _Log(steps)
     status, reason = "ok", ""
     wall = time.perf_counter()

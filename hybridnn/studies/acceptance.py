@@ -76,7 +76,7 @@ EFFORT_SHARE = 0.25
 #: A force the path check finds beyond an effort limit somewhere along the circle is
 #: lowered by this factor, at most this many times.
 FORCE_STEP, FORCE_TRIES = 0.8, 4
-_GRIPPER_WORDS = ("finger", "gripper")
+GRIPPER_WORDS = ("finger", "gripper")
 #: A reference posture whose position Jacobian is worse conditioned than this, or whose
 #: gravity torque takes more than MAX_GRAVITY_SHARE of an effort limit, is replaced by the
 #: best of WORK_SAMPLES postures around it (a task is not placed at a singularity, nor
@@ -132,7 +132,7 @@ def fixed_base_arms(joints: tuple[int, ...] = ARM_JOINTS) -> list[Arm]:
         except Exception:  # noqa: BLE001, S112 - a loader whose files are missing is skipped
             continue
         names = [model.names[i] for i in range(1, model.njoints)]
-        grip = tuple(n for n in names if any(w in n.lower() for w in _GRIPPER_WORDS))
+        grip = tuple(n for n in names if any(w in n.lower() for w in GRIPPER_WORDS))
         nv = model.nv - sum(model.joints[model.getJointId(g)].nv for g in grip)
         if nv not in joints:
             continue

@@ -9,7 +9,6 @@ gravity with the same nominal model the scenario gives the paper's controller.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 from collections.abc import Sequence
@@ -18,22 +17,41 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn.control.impedance import ImpedanceController
-from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.exceptions import ConfigurationError
-from hybridnn.files import atomic_write_text, output_dir
+from hybridnn.files import atomic_write_text, check_output_dir, output_dir
 from hybridnn.scenarios.build import (
     Scenario,
     build_scenario,
     check_duration,
-    scenario_nominal,
     settle_window,
 )
+from hybridnn.scenarios.registry import CONTROLLERS
 from hybridnn.simulation.loop import Mode, simulate
 from hybridnn.simulation.metrics import compute_metrics, force_error, position_error
 from hybridnn.simulation.trajectory import Trajectory
 
-CONTROLLERS = ("hybridnn", "hybridnn-continuous", "raibert-craig", "impedance")
+#: The paper's controller in its continuous mode (the paper's own simulations).
+CONTINUOUS = "hybridnn-continuous"
+#: What ``hybridnn compare`` runs unless told: the library's controllers.
+DEFAULT_CONTROLLERS = ("hybridnn", CONTINUOUS, "raibert-craig", "impedance")
+
+
+def controller_names() -> tuple[str, ...]:
+    """Every name ``compare`` takes: the registered controllers and the continuous run."""
+    names = list(CONTROLLERS)
+    return (*names[:1], CONTINUOUS, *names[1:])
+
+
+def check_names(names: Sequence[str]) -> None:
+    """Refuse a controller name that is not registered (before anything runs).
+
+    Raises:
+        ConfigurationError: naming the valid ones.
+    """
+    valid = controller_names()
+    for name in names:
+        if name not in valid:
+            raise ConfigurationError(f"unknown controller {name!r}; valid: {', '.join(valid)}")
 
 
 def settling_time(traj: Trajectory, fraction: float = 0.05) -> float | None:
@@ -50,9 +68,7 @@ def settling_time(traj: Trajectory, fraction: float = 0.05) -> float | None:
 
 def _every_step(scenario: Scenario, mode: Mode) -> Scenario:
     """The scenario in ``mode`` with its controller stepped every ``dt`` (one period for all)."""
-    sections = {k: dict(v) for k, v in scenario.sections.items()}
-    sections["simulation"].update(mode=mode, control_period=None)
-    return dataclasses.replace(scenario, sections=sections)
+    return scenario.replace("simulation", mode=mode, control_period=None)
 
 
 def run_controller(scenario: Scenario, name: str, duration: float | None = None) -> Trajectory:
@@ -62,49 +78,29 @@ def run_controller(scenario: Scenario, name: str, duration: float | None = None)
         ConfigurationError: for an unknown controller name.
         ScenarioError: for a bad scenario or duration.
     """
-    if name not in CONTROLLERS:
-        raise ConfigurationError(f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}")
+    check_names([name])
     run = check_duration(scenario, duration, "--duration")
-    mode: Mode = "continuous" if name == "hybridnn-continuous" else "sampled"
-    built = build_scenario(_every_step(scenario, mode))
-    sim = scenario["simulation"]
-    dt = sim["dt"]
-    c = scenario["controller"]
-    plant, hyb, q0 = built.plant, built.controller, built.q0
-    limits = built.limits
-    ran = dict(scenario.to_dict(), duration=run)
+    mode: Mode = "continuous" if name == CONTINUOUS else "sampled"
+    kind = "hybridnn" if name == CONTINUOUS else name
+    one = _every_step(scenario, mode).replace("controller", type=kind)
+    built = build_scenario(one, run)
+    ran = dict(one.to_dict(), duration=run)
     meta = {"case": name, "scenario": ran, "window_start": settle_window(scenario, run)}
-    if name.startswith("hybridnn"):
-        return simulate(plant, hyb, run, q0, dt=dt, mode=mode, limits=limits, meta=meta)
-    robot = hyb.robot  # the true kinematics (and dynamics, for the known model)
-    known = c["compensator"] == "known"
-    nominal = robot if known else scenario_nominal(scenario, robot)
-    cls = RaibertCraigController if name == "raibert-craig" else ImpedanceController
-    ctrl = cls(
-        robot.copy(),
-        hyb.surface,
-        hyb.force_ref,
-        hyb.motion_ref,
-        nominal,
-        q0,
-        period=dt,
-        orientation=hyb.orientation,
-    )
     return simulate(
-        plant,
-        ctrl,
+        built.plant,
+        built.controller,
         run,
-        q0,
-        dt=dt,
-        mode="sampled",
-        limits=limits,
-        meta=meta,  # type: ignore[arg-type]
+        built.q0,
+        dt=scenario.simulation.dt,
+        mode=mode,
+        limits=built.limits,
+        meta=meta,
     )
 
 
 def compare(
     scenario: Scenario,
-    controllers: Sequence[str] = CONTROLLERS,
+    controllers: Sequence[str] = DEFAULT_CONTROLLERS,
     out: str | Path = "out/compare",
     *,
     duration: float | None = None,
@@ -114,13 +110,9 @@ def compare(
     Raises:
         ConfigurationError: for an unknown controller name (before anything runs).
     """
-    for name in controllers:
-        if name not in CONTROLLERS:
-            raise ConfigurationError(
-                f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}"
-            )
-    out = output_dir(out)
+    check_names(controllers)
     check_duration(scenario, duration, "--duration")
+    check_output_dir(out)
     rows, runs = [], {}
     for name in controllers:
         t0 = time.perf_counter()
@@ -141,9 +133,10 @@ def compare(
             }
         )
         runs[name] = traj
+    out = output_dir(out)  # made once every controller has run
     atomic_write_text(out / "compare.json", json.dumps(rows, indent=2) + "\n")
     atomic_write_text(out / "compare.md", compare_table(rows))
-    plot_compare(runs, out / "compare.png", scenario[""]["name"] or "scenario")
+    plot_compare(runs, out / "compare.png", scenario.top.name or "scenario")
     return rows
 
 

@@ -1,0 +1,214 @@
+"""``hybridnn inspect ARM``: what a scenario needs to know of an arm, before the first run.
+
+The joints with their limits, the frames a tool can be, where the reference posture puts
+the tool, and a table under it that the arm reaches comfortably (a posture away from
+singularities, joint limits and heavy gravity: :func:`~hybridnn.studies.acceptance.work_posture`),
+as a scenario to start from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
+from hybridnn.model.robot import RobotModel
+from hybridnn.studies.acceptance import GRIPPER_WORDS, TOOL_FRAMES, work_posture
+
+#: The shipped planar arms (``[robot] urdf``).
+SHIPPED_ARMS = ("two_link_planar", "three_link_planar")
+#: A planar arm's suggested wall: at this share of the reach of its stretched posture.
+PLANAR_REACH = 0.7
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One joint: its name and limits (``inf`` where the URDF gives none)."""
+
+    name: str
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+
+
+@dataclass(frozen=True)
+class ArmReport:
+    """What :func:`inspect_arm` finds.
+
+    Attributes:
+        arm: The name or path inspected.
+        key: The ``[robot]`` key that loads it: ``name`` or ``urdf``.
+        locked: The gripper joints locked (named ``*finger*`` or ``*gripper*``).
+        joints: The joints left, with their limits.
+        frames: Every frame of the arm, by kind (``body``, ``joint``, ``fixed``, ...).
+        frame: The tool frame reported.
+        task: The task rows a scenario would use.
+        reference: The reference posture.
+        tool_position: The tool point at the reference posture [m].
+        tool_axes: The tool frame's x, y, z axes in the world at the reference posture.
+        condition: The condition number of the translational Jacobian there.
+        work: A comfortable posture (the reference or one near it).
+        work_position: The tool point at ``work`` [m]: where a table can be.
+    """
+
+    arm: str
+    key: str
+    locked: tuple[str, ...]
+    joints: tuple[Joint, ...]
+    frames: dict[str, tuple[str, ...]]
+    frame: str
+    task: str
+    reference: np.ndarray
+    tool_position: np.ndarray
+    tool_axes: np.ndarray
+    condition: float
+    work: np.ndarray
+    work_position: np.ndarray
+
+
+def _load(arm: str, frame: str | None) -> tuple[RobotModel, str, tuple[str, ...]]:
+    """The arm (grippers locked), the key that names it, the joints locked."""
+    if arm in SHIPPED_ARMS:
+        path = robots_dir() / f"{arm}.urdf"
+        robot = RobotModel.from_urdf(path, frame or "tool", "planar", gravity=PLANAR_GRAVITY)
+        return robot, "urdf", ()
+    if not Path(arm).is_file():  # an example-robot-data name (else: its list of names)
+        full = RobotModel.from_example_robot_data(arm, "universe", "position")
+        key = "name"
+        load = lambda locked, f: RobotModel.from_example_robot_data(  # noqa: E731
+            arm, f, "position", locked_joints=list(locked)
+        )
+    else:
+        full = RobotModel.from_urdf(Path(arm), "universe", "position")
+        key = "urdf"
+        load = lambda locked, f: RobotModel.from_urdf(  # noqa: E731
+            Path(arm), f, "position", locked_joints=list(locked)
+        )
+    names = full.joint_names
+    locked = tuple(n for n in names if any(w in n.lower() for w in GRIPPER_WORDS))
+    if frame is None:
+        model = full.model
+        last = max(model.getJointId(n) for n in names if n not in locked)
+        frame = TOOL_FRAMES.get(arm) or next(
+            f.name for f in reversed(model.frames) if f.parentJoint == last
+        )
+    return load(locked, frame), key, locked
+
+
+def inspect_arm(arm: str, frame: str | None = None) -> ArmReport:
+    """Load ``arm`` (an example-robot-data name, a shipped planar arm or a URDF path).
+
+    Args:
+        arm: What to inspect.
+        frame: The tool frame (default: the arm's tool, or the last link's frame).
+
+    Raises:
+        UnknownRobotError: for a name that is neither an arm nor a file (lists the arms).
+        InvalidFrameError: for a frame the arm does not have (lists its frames).
+    """
+    robot, key, locked = _load(arm, frame)
+    model = robot.model
+    effort = robot.effort_limits
+    joints = tuple(
+        Joint(
+            name,
+            float(robot.lower_limits[i]),
+            float(robot.upper_limits[i]),
+            float(model.velocityLimit[i]),
+            float(effort[i]) if effort[i] > 0 else float("inf"),
+        )
+        for i, name in enumerate(robot.joint_names)
+    )
+    frames: dict[str, list[str]] = {}
+    for f in robot.full_model.frames:
+        kind = str(f.type).rsplit(".", 1)[-1].lower()
+        frames.setdefault(kind, []).append(f.name)
+    q = robot.reference_configuration
+    position, rotation, _ = robot.kinematics(q)
+    zero = np.zeros(robot.nv)
+    J = robot.task_kinematics(q, zero)[0]
+    rows = 2 if robot.task == "planar" else 3
+    work = q if robot.task == "planar" else work_posture(robot)
+    return ArmReport(
+        arm=arm,
+        key=key,
+        locked=locked,
+        joints=joints,
+        frames={k: tuple(v) for k, v in frames.items()},
+        frame=robot.frame,
+        task=robot.task,
+        reference=q.copy(),
+        tool_position=position,
+        tool_axes=rotation.T.copy(),
+        condition=float(np.linalg.cond(J[:rows])),
+        work=work,
+        work_position=robot.kinematics(work)[0],
+    )
+
+
+def _vec(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.3f}".replace("-0.000", "0.000") for x in v) + "]"
+
+
+def _limit(x: float) -> str:
+    return "-" if not np.isfinite(x) or abs(x) > 1e6 else f"{x:.3g}"
+
+
+def report_text(r: ArmReport) -> str:
+    """The report as a user reads it, ending with a scenario to start from."""
+    lines = [f"# {r.arm}", ""]
+    if r.locked:
+        lines.append(f"gripper joints locked: {', '.join(r.locked)}")
+    lines += ["", "| joint | lower | upper | velocity | effort [N m] |", "|---|---|---|---|---|"]
+    lines += [
+        f"| {j.name} | {_limit(j.lower)} | {_limit(j.upper)} | {_limit(j.velocity)} | "
+        f"{_limit(j.effort)} |"
+        for j in r.joints
+    ]
+    lines.append("")
+    for kind, names in r.frames.items():
+        lines.append(f"{kind} frames: {', '.join(names)}")
+    lines += [
+        "",
+        f"tool frame {r.frame!r} at the reference posture {_vec(r.reference)}:",
+        f"  position {_vec(r.tool_position)} m",
+        f"  axes x {_vec(r.tool_axes[0])}, y {_vec(r.tool_axes[1])}, z {_vec(r.tool_axes[2])}",
+        f"  condition number of the translational Jacobian: {r.condition:.3g}"
+        + (
+            " (singular: stretched out)"
+            if not np.isfinite(r.condition) or r.condition > 1e8
+            else ""
+        ),
+    ]
+    if r.task == "planar":  # a wall at 70 % of the reach (the paper's: 0.61 of 0.86 m)
+        point = np.array([PLANAR_REACH * np.linalg.norm(r.tool_position), 0.0])
+        surface = f"point = {_vec(point)}\nnormal = [1.0, 0.0]       # a wall ahead in x"
+    else:
+        if not np.allclose(r.work, r.reference):
+            lines.append(f"a more comfortable posture near it: {_vec(r.work)}")
+        surface = (
+            f"point = {_vec(r.work_position)}\n"
+            "normal = [0.0, 0.0, -1.0]  # a table at the tool, pushed down"
+        )
+    locked = f"\nlocked_joints = {list(r.locked)!r}".replace("'", '"') if r.locked else ""
+    lines += [
+        "",
+        "a scenario to start from:",
+        "",
+        "```toml",
+        "duration = 2.0",
+        "[robot]",
+        f'{r.key} = "{r.arm}"',
+        f'frame = "{r.frame}"',
+        f'task = "{"planar" if r.task == "planar" else "pose"}"{locked}',
+        "[surface]",
+        surface,
+        "stiffness = 1e4",
+        "[force]",
+        "desired = 5.0",
+        "```",
+    ]
+    return "\n".join(lines) + "\n"

@@ -373,3 +373,32 @@ def test_python_api_refuses_wrong_argument_types(tmp_path) -> None:
         load_scenario(path, "controller.kd=5")  # type: ignore[arg-type]
     with pytest.raises(ScenarioError, match="scenario path must be a str or Path"):
         load_scenario(3)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("override", "needle"),
+    [
+        ("robot.frame='foo'", "[robot] frame = 'foo': no frame 'foo' in the model; frames: "),
+        (
+            "robot.locked_joints=['x']",
+            "[robot] locked_joints = ['x']: no joint 'x' in the model; joints: ",
+        ),
+        ("robot.urdf='none.urdf'", "[robot] urdf = 'none.urdf': URDF file not found: "),
+    ],
+)
+def test_arm_errors_name_the_key(tmp_path, override: str, needle: str) -> None:
+    """A wrong frame, locked joint or URDF names the option (or file), the section and the key."""
+    path = EXAMPLES / "paper_wall.toml"
+    with pytest.raises(ScenarioError) as info:
+        build_scenario(load_scenario(path, [override]))
+    assert str(info.value).startswith(f"--set {override}: ") and needle in str(info.value)
+
+
+def test_a_normal_run_warns_of_nothing() -> None:
+    """A shortened run of an example is recorded and logged, not warned of."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        traj = run_scenario(EXAMPLES / "paper_wall.toml", duration=0.3)
+    assert traj.meta["window_start"] == pytest.approx(0.1)  # a third of the run

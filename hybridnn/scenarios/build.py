@@ -10,7 +10,7 @@ simulates it.
 from __future__ import annotations
 
 import dataclasses
-import warnings
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,6 +45,8 @@ from hybridnn.simulation.limits import derived_max_force
 from hybridnn.simulation.loop import SafetyLimits, control_steps, simulate
 from hybridnn.simulation.plant import Plant
 from hybridnn.simulation.trajectory import Trajectory
+
+_log = logging.getLogger(__name__)
 
 __all__ = [
     "SCHEMA",
@@ -210,16 +212,17 @@ def check_duration(scenario: Scenario, duration: float | None, option: str) -> f
 def settle_window(scenario: Scenario, duration: float) -> float:
     """When a run's RMS and max errors start: ``settle``, or a third of a shorter run.
 
-    The window used is recorded with the run (``window_start`` in ``metrics.json``), and
-    a shortened one is warned of (once per process).
+    The window used is recorded with the run (``window_start`` in ``metrics.json``); a
+    shortened one is logged (an expected outcome of ``--duration``, not a warning).
     """
     settle = scenario.top.settle
     if settle < duration:
         return settle
-    warnings.warn(
-        f"settle = {settle:g} s is not shorter than the run ({duration:g} s): errors are "
-        "taken after a third of the run",
-        stacklevel=2,
+    _log.info(
+        "settle = %g s is not shorter than the run (%g s): errors are taken after a third "
+        "of the run",
+        settle,
+        duration,
     )
     return duration / 3
 

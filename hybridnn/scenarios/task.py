@@ -19,7 +19,13 @@ import numpy as np
 
 from hybridnn._checks import vector
 from hybridnn.control.references import ForceProfiles, Profile, Sinusoid
-from hybridnn.exceptions import ConfigurationError
+from hybridnn.exceptions import (
+    ConfigurationError,
+    InvalidFrameError,
+    InvalidJointError,
+    RobotLoadError,
+    ScenarioError,
+)
 from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
 from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
@@ -65,7 +71,7 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
             profile that pulls, or a given ``q0`` far off the surface.
     """
     with blame(scenario, "robot"):
-        robot = scenario_robot(scenario)
+        robot = _named_robot(scenario)
     surface = scenario_surface(scenario)
     with blame(scenario, "surface"):
         nx = 2 if robot.task == "planar" else 3
@@ -93,6 +99,22 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
     with blame(scenario, "robot"):
         _check_start_on_surface(scenario, robot, surface, q0, force.maximum)
     return ScenarioTask(robot, surface, force, motion, q0, start, Rd)
+
+
+def _named_robot(scenario: Scenario) -> RobotModel:
+    """:func:`scenario_robot`, its loading errors naming the ``[robot]`` key to blame."""
+    r = scenario.robot
+    try:
+        return scenario_robot(scenario)
+    except (RobotLoadError, InvalidFrameError, InvalidJointError) as exc:
+        if isinstance(exc, InvalidFrameError):
+            key, value = "frame", repr(r.frame)
+        elif isinstance(exc, InvalidJointError):
+            key, value = "locked_joints", repr(r.locked_joints)
+        else:
+            key = "name" if r.name is not None else "urdf"
+            value = repr(r.name if r.name is not None else r.urdf)
+        raise ScenarioError(f"{scenario.where('robot', key)} = {value}: {exc}", param=key) from exc
 
 
 def scenario_robot(scenario: Scenario) -> RobotModel:

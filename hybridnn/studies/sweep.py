@@ -326,7 +326,7 @@ def sweep(
                 )
         atomic_write_text(old_path, json.dumps(info, indent=2) + "\n")
         done = {r["seed"]: r for r in read_runs(log_path) if "seed" in r}
-        settle_window(loaded, run)  # a shortened window is warned of here, once
+        settle_window(loaded, run)  # a shortened window is logged here, once
         todo = [s for s in range(runs) if s not in done]
         bar = tqdm(
             total=runs, initial=runs - len(todo), desc="sweep", unit="run", disable=not progress

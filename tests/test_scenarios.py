@@ -402,3 +402,16 @@ def test_a_normal_run_warns_of_nothing() -> None:
         warnings.simplefilter("error")
         traj = run_scenario(EXAMPLES / "paper_wall.toml", duration=0.3)
     assert traj.meta["window_start"] == pytest.approx(0.1)  # a third of the run
+
+
+def test_torque_figure_names_the_urdf_joints_and_their_limits(tmp_path) -> None:
+    """torques.png's curves are named as the URDF names the joints; a share panel shows limits."""
+    from matplotlib.image import imread
+
+    from hybridnn.reports.plots import joint_labels, plot_torques
+
+    traj = run_scenario(EXAMPLES / "paper_wall.toml", duration=0.2)
+    assert joint_labels(traj, 2) == ["joint1", "joint2"]
+    assert traj.meta["effort_limits"] == [1000.0, 1000.0]
+    img = imread(plot_torques(traj, tmp_path / "torques.png"))
+    assert img.shape[0] > 600  # two panels: torques, and their share of the effort limits

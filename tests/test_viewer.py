@@ -229,12 +229,16 @@ def test_saved_run_scene_frames_its_configurations(short_run) -> None:
 
 
 def test_live_view_does_not_change_the_run_and_cleans_up() -> None:
-    """A run drawn live gives the same numbers as without the view; the server stops."""
+    """A run drawn live gives the same numbers as without the view, plays no faster than
+    real time, and its server stops.
+    """
     plant, ctrl, q0 = build_case("nn")
     ref = simulate(plant, ctrl, 0.3, q0, mode="sampled")
     with LiveViewer(fps=1000.0) as viewer:
         callback = viewer.simulation_callback(scene_for(plant, ctrl, 0.3))
+        t0 = time.perf_counter()
         seen = simulate(plant, ctrl, 0.3, q0, mode="sampled", callback=callback)
+        assert time.perf_counter() - t0 >= 0.299  # played at real time, not faster
         proc = viewer.server.proc
         assert viewer.frames > 10
         assert viewer.url.startswith("http://127.0.0.1:")
@@ -273,3 +277,22 @@ def _is_child_of(pid: int, parent: int) -> bool:
     except OSError:
         return False
     return int(stat[3]) == parent
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (.ci/run installs it)")
+def test_html_replay_says_when_webgl_is_missing(short_run, tmp_path) -> None:
+    """Chromium without WebGL shows the page's message instead of a blank page."""
+    traj, _ = short_run
+    html = export_html(traj, tmp_path / "run.html")
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
+        cmd = [
+            CHROMIUM,
+            *[f for f in HEADLESS if f != "--enable-unsafe-swiftshader"],
+            "--disable-3d-apis",
+            f"--user-data-dir={profile}",
+            "--virtual-time-budget=5000",
+            "--dump-dom",
+            f"file://{html}",
+        ]
+        dom = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=180).stdout
+    assert 'id="hnn-no-webgl"' in dom and "This replay needs WebGL" in dom

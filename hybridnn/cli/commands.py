@@ -94,14 +94,17 @@ def run_command(args: argparse.Namespace) -> int:
             built=built,
             callback=callback,
         )
+        metrics = write_run(traj, out)
+        standard_figures(traj, out, traj.meta.get("title", ""))
+        print(summary_table([metrics]))
+        if traj.meta.get("interrupted"):
+            raise Interrupted(traj.meta["interrupted"], f": {metrics['reason']}; written to {out}/")
+        if viewer is not None and sys.stdin.isatty():
+            print(f"the viewer stays open at {viewer.url}; Ctrl-C to close it", flush=True)
+            viewer.wait()
     finally:
         if viewer is not None:
             viewer.close()
-    metrics = write_run(traj, out)
-    standard_figures(traj, out, traj.meta.get("title", ""))
-    print(summary_table([metrics]))
-    if traj.meta.get("interrupted"):
-        raise Interrupted(traj.meta["interrupted"], f": {metrics['reason']}; written to {out}/")
     if metrics["status"] == "failed":
         print(f"hybridnn: run failed: {metrics['reason']}", file=sys.stderr)
     elif metrics["status"] == "off-target":

@@ -8,6 +8,7 @@ always gives the same page; ``page.html#t=2.5`` opens paused at t = 2.5 s.
 from __future__ import annotations
 
 import base64
+import json
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +70,16 @@ _SEEK = """
 """
 
 
+#: What the page shows where the browser has no WebGL (it draws nothing without it).
+_NO_WEBGL = (
+    '<p id="hnn-no-webgl" style="font: 16px sans-serif; margin: 2em; max-width: 40em">'
+    "This replay needs WebGL, which this browser does not provide (it may be disabled, "
+    "or the machine has no GPU driver). Enable WebGL in the browser's settings; for "
+    "headless Chromium, add <code>--enable-unsafe-swiftshader</code> (a software "
+    "renderer).</p>"
+)
+
+
 def _html(commands: list[bytes], title: str) -> str:
     js_path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
     js = js_path.read_text()
@@ -93,9 +104,19 @@ function hnn_bytes(b64) {{
   for (var i = 0; i < s.length; i++) a[i] = s.charCodeAt(i);
   return a;
 }}
+function hnn_webgl() {{
+  try {{
+    var c = document.createElement("canvas");
+    return !!(window.WebGLRenderingContext && (c.getContext("webgl2") || c.getContext("webgl")));
+  }} catch (e) {{ return false; }}
+}}
+if (!hnn_webgl()) {{
+  document.getElementById("meshcat-pane").innerHTML = {json.dumps(_NO_WEBGL)};
+}} else {{
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 {calls}
 {_SEEK}
+}}
 </script>
 </body>
 </html>

@@ -101,6 +101,16 @@ class LiveViewer:
         """Stop the server."""
         self.server.close()
 
+    def wait(self) -> None:
+        """Keep the viewer open until Ctrl-C (or SIGTERM), then stop the server."""
+        try:
+            while self.server.proc.poll() is None:
+                signal.pause()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.close()
+
     def load(self, scene: RunScene) -> RunScene:
         """Draw a scene's static parts (robot, surface, path, trace, camera)."""
         self.vis[ROOT].delete()
@@ -140,17 +150,27 @@ class LiveViewer:
         if len(traj):
             self.show(traj.q[-1], traj.position[-1], traj.force[-1], force_draw=True)
 
-    def simulation_callback(self, scene: RunScene) -> Any:
+    def simulation_callback(self, scene: RunScene, *, realtime: bool = True) -> Any:
         """A :func:`~hybridnn.simulation.simulate` callback that draws the arm as it moves.
 
         It only reads the state it is given, so a run's numbers are the same with and
-        without it; drawing is throttled to the viewer's frame rate of wall time.
+        without it; drawing is throttled to the viewer's frame rate of wall time. With
+        ``realtime``, a run faster than real time waits for the wall clock, so it plays
+        at the speed the arm would move (a slower run is not sped up).
         """
         self.load(scene)
         trace: list[np.ndarray] = []
         robot = scene.robot
+        start: list[float] = []
 
         def draw(k: int, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, out: Any) -> None:
+            if realtime:
+                now = time.perf_counter()
+                if not start:
+                    start.append(now - t)
+                ahead = start[0] + t - now
+                if ahead > 0.0:
+                    time.sleep(ahead)
             if time.perf_counter() - self._last < self.period:
                 return
             position = robot.kinematics(q)[0]

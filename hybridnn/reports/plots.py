@@ -142,16 +142,27 @@ def plot_position(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     return save_figure(fig, path, {"": traj})
 
 
+def joint_labels(traj: Trajectory, n: int) -> list[str]:
+    """The URDF's joint names a run recorded (``joint 1..n`` for a run without them)."""
+    names = traj.meta.get("joint_names") or []
+    return list(names) if len(names) == n else [f"joint {i + 1}" for i in range(n)]
+
+
+def _joint_lines(ax: plt.Axes, traj: Trajectory, data: np.ndarray, **kw: Any) -> None:
+    """One curve per joint, named, the legend beside the axes (never on the curves)."""
+    for i, name in enumerate(joint_labels(traj, data.shape[1])):
+        ax.plot(traj.t, data[:, i], lw=1.4, color=f"C{i % 10}", label=name, **kw)
+    ax.grid(True, alpha=0.4)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+
+
 def _per_joint(
     traj: Trajectory, data: np.ndarray, ylabel: str, head: str, path: str | Path
 ) -> Path:
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for i in range(data.shape[1]):
-        ax.plot(traj.t, data[:, i], lw=1.4, label=f"joint {i + 1}")
+    fig, ax = plt.subplots(figsize=(8.5, 4))
+    _joint_lines(ax, traj, data)
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ylabel)
-    ax.grid(True, alpha=0.4)
-    ax.legend(loc="best", ncol=min(4, data.shape[1]))
     ax.set_title(head)
     return save_figure(fig, path, {"": traj})
 
@@ -163,16 +174,34 @@ def plot_joints(traj: Trajectory, path: str | Path, title: str = "") -> Path:
 
 
 def plot_joint_velocities(traj: Trajectory, path: str | Path, title: str = "") -> Path:
-    """Joint velocities (the first 0.5 s of transients can dwarf the rest: symlog axis)."""
+    """Joint velocities."""
     head = f"Joint velocities, {title}" if title else "Joint velocities"
-    out = _per_joint(traj, traj.v, "joint velocity [rad/s]", head, path)
-    return out
+    return _per_joint(traj, traj.v, "joint velocity [rad/s]", head, path)
 
 
 def plot_torques(traj: Trajectory, path: str | Path, title: str = "") -> Path:
-    """Commanded joint torques."""
+    """Commanded joint torques and, where the URDF has efforts, each as a share of its limit.
+
+    The lower panel's line at 1 is every joint's effort limit: a curve above it is a
+    joint commanded beyond what its motor gives.
+    """
     head = f"Joint torques, {title}" if title else "Joint torques"
-    return _per_joint(traj, traj.tau, "torque [N m]", head, path)
+    effort: list[float | None] = traj.meta.get("effort_limits") or []
+    if not any(effort) or len(effort) != traj.tau.shape[1]:
+        return _per_joint(traj, traj.tau, "torque [N m]", head, path)
+    fig, (a, b) = plt.subplots(2, 1, figsize=(8.5, 6), sharex=True)
+    _joint_lines(a, traj, traj.tau)
+    a.set_ylabel("torque [N m]")
+    a.set_title(head)
+    bound = np.array([e or np.inf for e in effort])
+    _joint_lines(b, traj, np.abs(traj.tau) / bound)
+    b.axhline(1.0, color="k", lw=1.2, ls="--")
+    b.text(traj.t[0], 1.0, " URDF effort limit", va="bottom", fontsize=8)
+    b.set_ylim(0.0, max(1.15, 1.05 * float(np.nanmax(np.abs(traj.tau) / bound))))
+    b.set_ylabel("|torque| / effort limit")
+    b.set_xlabel("time [s]")
+    b.get_legend().remove()  # the upper panel's names the same colours
+    return save_figure(fig, path, {"": traj})
 
 
 def plot_error_overlay(
@@ -193,17 +222,19 @@ def plot_error_overlay(
 
 def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
     """Frobenius norms of the network weights over time."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(8.5, 4))
     for i, (name, traj) in enumerate(runs.items()):
         d = traj.diagnostics
         if "weight_norm_W" not in d or np.all(np.isnan(d["weight_norm_W"])):
             continue
-        ax.plot(traj.t, d["weight_norm_W"], color=f"C{i}", label=f"|W| {name}")
-        ax.plot(traj.t, d["weight_norm_V"], "--", color=f"C{i}", label=f"|V| {name}")
+        # runs whose weights coincide stay visible: later ones thinner, on top
+        width = 2.8 - 0.5 * min(i, 4)
+        ax.plot(traj.t, d["weight_norm_W"], color=f"C{i}", lw=width, label=f"|W| {name}")
+        ax.plot(traj.t, d["weight_norm_V"], ":", color=f"C{i}", lw=width, label=f"|V| {name}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("Frobenius norm")
     ax.grid(True, alpha=0.4)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.set_title("Network weights")
     return save_figure(fig, path, runs)
 

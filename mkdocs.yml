@@ -32,6 +32,8 @@ plugins:
             show_source: false
             members_order: source
             show_root_heading: true
+            show_if_no_docstring: true
+            scoped_crossrefs: true
             heading_level: 2
 markdown_extensions:
   - admonition

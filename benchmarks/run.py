@@ -344,6 +344,33 @@ def _plot_cost(cost: list[dict[str, float]], path: Path) -> None:
     plt.close(fig)
 
 
+#: How the README's speed table names the arms.
+README_ARMS = {
+    "two_link": "paper's two-link",
+    "ur5": "ur5",
+    "panda": "panda",
+    "chain30": "30-link planar chain",
+}
+
+
+def readme_table(result: dict) -> str:
+    """The README's speed table (a test keeps the README equal to it)."""
+    lines = [
+        "| arm | update, network [us] (x floor) | update, nominal + network [us] (x floor) "
+        "| plant RK4 step [us] | real time, 1 kHz sampled | real time, continuous |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, r in result["arms"].items():
+        nn, both = r["update_nn"], r["update_nominal-nn"]
+        lines.append(
+            f"| {README_ARMS.get(name, name)} | {nn['median_us']:.0f} ({nn['ratio_to_floor']:.1f}x) "
+            f"| {both['median_us']:.0f} ({both['ratio_to_floor']:.1f}x) "
+            f"| {r['plant_rk4_step']['median_us']:.0f} | {r['rtf_sampled']['rtf']:.1f}x "
+            f"| {r['rtf_continuous']['rtf']:.1f}x |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def table(result: dict) -> str:
     lines = [
         f"machine: {result['machine']}; Python {result['python']}, Pinocchio "

@@ -1,15 +1,16 @@
 """The optional compiler: numba's ``njit`` where numba is installed, plain Python otherwise.
 
-The per-step arithmetic of the controller and the plant (:mod:`hybridnn.control.kernels`,
-:mod:`hybridnn.control.network_kernels`, :mod:`hybridnn.simulation.kernels`, and the
-kernels beside their concepts) is written once, in NumPy that numba compiles. With numba
-(a dependency of the package on CPython, a wheel) each kernel is compiled on its first
-call (about 20 s for all of them, once) and cached on disk (``__pycache__`` beside the
-module, or ``NUMBA_CACHE_DIR``), so later processes load them in about 0.3 s
-(:meth:`Controller.warm_up <hybridnn.control.interface.Controller.warm_up>` does it
-before a real-time loop). ``HYBRIDNN_JIT=0`` in the environment, or a machine without
-numba, runs the same functions as Python (the pure path: slower, the same numbers to
-rounding); every kernel keeps its Python function as ``.py_func``.
+The per-step arithmetic of the controller and the plant
+([`hybridnn.control.kernels`][hybridnn.control.kernels],
+[`hybridnn.control.network_kernels`][hybridnn.control.network_kernels],
+[`hybridnn.simulation.kernels`][hybridnn.simulation.kernels], and the kernels beside their concepts)
+is written once, in NumPy that numba compiles. With numba (a dependency of the package on CPython, a
+wheel) each kernel is compiled on its first call (about 20 s for all of them, once) and cached on
+disk (``__pycache__`` beside the module, or ``NUMBA_CACHE_DIR``), so later processes load them in
+about 0.3 s ([`Controller.warm_up`][hybridnn.control.interface.Controller.warm_up] does it before a
+real-time loop). ``HYBRIDNN_JIT=0`` in the environment, or a machine without numba, runs the same
+functions as Python (the pure path: slower, the same numbers to rounding); every kernel keeps its
+Python function as ``.py_func``.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Errors raised by hybridnn.
 
-Every error derives from :class:`HybridNNError`, so a caller can catch one type.
+Every error derives from [`HybridNNError`][], so a caller can catch one type.
 Subclasses carry the offending value and, where there is a finite set of valid
 choices, list them.
 """
@@ -92,7 +92,7 @@ class RunFileError(HybridNNError):
 class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived: stop, keep what was done, say so.
 
-    A subclass of :class:`KeyboardInterrupt`, so code that keeps its work on Ctrl-C
+    A subclass of `KeyboardInterrupt`, so code that keeps its work on Ctrl-C
     keeps it on SIGTERM too.
 
     Attributes:
@@ -114,7 +114,7 @@ class Interrupted(KeyboardInterrupt):
     @staticmethod
     @contextlib.contextmanager
     def on_signals() -> Iterator[None]:
-        """Within, SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
+        """Within, SIGINT and SIGTERM raise [`Interrupted`][] in the main thread."""
         if threading.current_thread() is not threading.main_thread():
             yield
             return

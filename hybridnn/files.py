@@ -1,7 +1,7 @@
 """Files a run writes: output folders checked up front, atomic writes, readable modes.
 
 Every output path is checked, and its folder created, before anything is simulated
-(:func:`output_dir`, :func:`output_file`), so a bad ``--out`` costs nothing. Results are
+([`output_dir`][], [`output_file`][]), so a bad ``--out`` costs nothing. Results are
 written atomically (a temporary file in the same folder, then a rename) with the mode a
 plain ``open`` would give them (0644 under the usual umask 022), so a results folder can
 be shared or served.

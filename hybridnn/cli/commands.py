@@ -1,4 +1,4 @@
-"""What each ``hybridnn`` subcommand does (the parser is in :mod:`hybridnn.cli.main`)."""
+"""What each ``hybridnn`` subcommand does (the parser is in `hybridnn.cli.main`)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The ``hybridnn`` command line.
 
-Exit codes (:data:`EXIT_CODES`): 0 ok (every run within its limits and on target); 1 a
+Exit codes (`EXIT_CODES`): 0 ok (every run within its limits and on target); 1 a
 run failed (it left its limits: effort, joint range, force bound, speed; its files are
 written, its reason printed); 2 refused (bad input or a task the arm cannot do: one
 ``hybridnn: error:`` line, nothing simulated); 3 off target (every run within its limits,

@@ -1,4 +1,4 @@
 """The control layer: the controller interface, the hybrid controller, its parts, baselines.
 
-Depends on :mod:`hybridnn.model` only.
+Depends on `hybridnn.model` only.
 """

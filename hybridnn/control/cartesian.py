@@ -1,8 +1,8 @@
 """What the classic Cartesian controllers share: task state, task inertia, orientation PD.
 
-Used by :mod:`hybridnn.control.raibert_craig` and :mod:`hybridnn.control.impedance`; both command
-``tau = J^T f + G_nominal(q)`` with a task-space force ``f`` and gravity from a
-nominal model.
+Used by [`hybridnn.control.raibert_craig`][hybridnn.control.raibert_craig] and
+[`hybridnn.control.impedance`][hybridnn.control.impedance]; both command ``tau = J^T f +
+G_nominal(q)`` with a task-space force ``f`` and gravity from a nominal model.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """The decomposition of Sec. 2.2 and the reference motion of Sec. 4.
 
-- :func:`task_projection`: ``J+ = J^T (J J^T)^-1`` (Eq. 9), ``J- = I - J+ J`` (Eq. 11)
+- [`task_projection`][]: ``J+ = J^T (J J^T)^-1`` (Eq. 9), ``J- = I - J+ J`` (Eq. 11)
   and their exact time derivatives; damped near singularities.
-- :func:`force_projectors`: ``K+ = K^T (K K^T)^-1`` (Eq. 10), ``K- = I - K+ K`` (Eq. 12).
-- :func:`reference_motion`: ``qr' = J+ (K+ v_f + K- v_x) + J- qd'`` (Eq. 24 with 48-49)
+- [`force_projectors`][]: ``K+ = K^T (K K^T)^-1`` (Eq. 10), ``K- = I - K+ K`` (Eq. 12).
+- [`reference_motion`][]: ``qr' = J+ (K+ v_f + K- v_x) + J- qd'`` (Eq. 24 with 48-49)
   and its exact derivative ``qr''``; the filtered error is ``r = q' - qr'`` (Eq. 49).
 """
 
@@ -76,7 +76,7 @@ def task_projection(
     Args:
         J: Task Jacobian ``(m, n)``, ``m <= n``.
         Jdot: Its time derivative.
-        damping: Damping rule; the default :class:`Damping` if omitted.
+        damping: Damping rule; the default [`Damping`][] if omitted.
     """
     damping = damping or _DEFAULT_DAMPING
     J = np.ascontiguousarray(J, dtype=float)
@@ -86,7 +86,7 @@ def task_projection(
 
 @kernel
 def damping_squared(smallest: float, threshold: float, max_damping: float) -> float:
-    """``mu^2`` of :class:`Damping` for the smallest singular value of ``J``."""
+    """``mu^2`` of [`Damping`][] for the smallest singular value of ``J``."""
     if smallest >= threshold or threshold == 0.0:
         return 0.0
     return max_damping**2 * (1.0 - (smallest / threshold) ** 2)
@@ -96,7 +96,7 @@ def damping_squared(smallest: float, threshold: float, max_damping: float) -> fl
 def projection(
     J: np.ndarray, Jdot: np.ndarray, threshold: float, max_damping: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
-    """The arithmetic of :func:`task_projection`: ``(J+, J-, d(J+)/dt, d(J-)/dt, cond, mu)``.
+    """The arithmetic of [`task_projection`][]: ``(J+, J-, d(J+)/dt, d(J-)/dt, cond, mu)``.
 
     One symmetric eigendecomposition of ``J J^T`` gives the conditioning and
     ``A = (J J^T + mu^2 I)^-1``; a square undamped ``J`` has ``J+ = J^-1``,
@@ -193,7 +193,7 @@ def reference_rates(
     qd_dot: np.ndarray,
     qd_ddot: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The arithmetic of :func:`reference_motion`; empty ``qd_dot``: no null-space term."""
+    """The arithmetic of [`reference_motion`][]; empty ``qd_dot``: no null-space term."""
     u = mv(K_plus, vf) + mv(K_minus, vx)
     du = mv(K_plus, vf_dot) + mv(K_minus, vx_dot)
     qr_dot = mv(Jp, u)

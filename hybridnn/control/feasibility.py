@@ -1,6 +1,6 @@
 """A task checked along its whole path before it starts: reach, singularity, effort, side.
 
-:func:`check_task` follows the desired path with the arm's inverse kinematics (each
+[`check_task`][] follows the desired path with the arm's inverse kinematics (each
 sample starting from the last one's configuration, from the start ``q0``) and refuses,
 naming the first point and why:
 
@@ -51,7 +51,7 @@ class InfeasibleTaskError(ConfigurationError):
 
 @dataclass(frozen=True)
 class TaskCheck:
-    """What :func:`check_task` found along the path (it raised if anything failed).
+    """What [`check_task`][] found along the path (it raised if anything failed).
 
     Attributes:
         t: Checked times [s].

@@ -7,8 +7,8 @@ robot function ``h = M qr'' + C qr' + G`` (Eq. 27) by one of four compensators:
 ``"known"`` (the controller's model), ``"nominal"`` (a model with wrong parameters, the
 paper's "incorrect dynamics", the kinematics still true), ``"nn"`` (the network of
 Eq. 23 alone, tuned by Eq. 38) or ``"nominal-nn"`` (both). The controller knows nothing
-of the plant: :meth:`HybridController.update` takes the time, the measured ``q``, ``q'``
-and contact force, and returns the torques.
+of the plant: [`HybridController.update`][hybridnn.control.interface.Controller.update] takes the
+time, the measured ``q``, ``q'`` and contact force, and returns the torques.
 """
 
 from __future__ import annotations
@@ -59,7 +59,8 @@ _NO_MATRIX = np.zeros((0, 0))
 class HybridController(Controller):
     """Neural-network hybrid force/position controller (Kumar et al. 2011, Eq. 28).
 
-    Its adaptive state is the network's weights (:meth:`get_state`: ``W`` then ``V``).
+    Its adaptive state is the network's weights
+    ([`get_state`][hybridnn.control.hybrid.HybridController.get_state]: ``W`` then ``V``).
     """
 
     def __init__(
@@ -105,13 +106,14 @@ class HybridController(Controller):
                 the URDF's dynamics plus the network).
             network: The network for ``"nn"`` and ``"nominal-nn"``; if omitted, one with
                 the defaults derived from the arm and the period
-                (:func:`hybridnn.control.tuning.derive_defaults`: output gain ``M(q0)``, the
-                nominal model's for ``"nominal-nn"``, ``Fw = k^2 / 6``, ``Gv = 1``, force
-                inputs scaled by ``1 / max Fd``).
+                ([`hybridnn.control.tuning.derive_defaults`][hybridnn.control.tuning.derive_defaults]:
+                output gain ``M(q0)``, the nominal model's for ``"nominal-nn"``, ``Fw = k^2 / 6``,
+                ``Gv = 1``, force inputs scaled by ``1 / max Fd``).
             lam: ``lambda`` of Eq. (25) [1/s], > 0; default ``k = 0.1 / period``.
             kd: ``Kd`` of Eq. (28): scalar, diagonal or SPD matrix [N m s/rad]; default
                 ``k M(q0)``, ``q0`` being ``rest_posture``.
-            period: Control period [s]; :meth:`update` advances the weights by it.
+            period: Control period [s]; [`update`][hybridnn.control.interface.Controller.update]
+                advances the weights by it.
             orientation: Desired tool rotation ``(3, 3)`` for a pose task.
             posture_gain: ``k`` of the null-space posture velocity
                 ``qd' = -k (q - q_rest)`` [1/s] (redundant arms).
@@ -122,13 +124,16 @@ class HybridController(Controller):
                 ``"urdf"`` (the default, as in a scenario): the URDF's effort limits on
                 the joints that have one; None: no saturation.
             force_filter: Cutoff of a first-order low-pass filter on the measured force
-                [Hz], applied by :meth:`update` (None: no filter). The force rate needs
-                no filter: it is ``K J q'`` (Assumption 2), not a derivative of the sensor.
+                [Hz], applied by [`update`][hybridnn.control.interface.Controller.update] (None: no
+                filter). The force rate needs no filter: it is ``K J q'`` (Assumption 2), not a
+                derivative of the sensor.
             torque_rate_limit: Largest change of the command per second [N m/s], a scalar
                 or one per joint (None: none); ``"urdf"`` (the default, as in a scenario):
                 the effort range in 50 periods where the URDF has efforts, applied by
-                :meth:`step` only (a continuous-time run has no period). The first command
-                after :meth:`reset` is not limited; limited steps count as saturated.
+                [`step`][hybridnn.control.hybrid.HybridController.step] only (a continuous-time run
+                has no period). The first command after
+                [`reset`][hybridnn.control.interface.Controller.reset] is not limited; limited steps
+                count as saturated.
             soft_start: Ramp time of the reference [s] (0: none, the paper; default
                 ``20 / k``, 0.2 s at 1 kHz): over ``[t0, t0 + soft_start]`` (``t0``: the
                 first step's time) ``qr'`` is ``s(t) qr'`` with a quintic ``s`` from 0 to 1,
@@ -142,7 +147,7 @@ class HybridController(Controller):
                 [N m] (a real arm's measured joint torque, one per joint), or
                 ``"gravity"``: the controller's model's gravity at ``rest_posture`` (the
                 start). A network starts with this output less the model's share
-                (:meth:`Network.start_at`), so the arm is held from the first step
+                ([`Network.start_at`][]), so the arm is held from the first step
                 instead of falling while the network learns gravity. None: the network
                 starts at zero (the paper's Sec. 5).
             touch_speed: The largest speed into the surface at the first touch [m/s]:
@@ -151,7 +156,7 @@ class HybridController(Controller):
                 rate limit follows). None: the paper's law.
             braking: The deceleration of that approach [m/s^2].
             force_integral: ``k_i`` [1/s] of an integral action on the force error (the
-                reference ``Fd - k_i int (F - Fd) dt``, :class:`ForceIntegral`), so a wrong
+                reference ``Fd - k_i int (F - Fd) dt``, [`ForceIntegral`][]), so a wrong
                 model leaves no steady force error; ``"derived"``: ``lambda / 4``; None:
                 none (the paper's law).
             check_path: Refuse a path that moves off the surface (False: not checked).
@@ -160,7 +165,7 @@ class HybridController(Controller):
             ConfigurationError: for an unknown compensator, a missing nominal model,
                 non-positive gains, a task with fewer rows than force directions.
             InfeasibleTaskError: for a desired path that moves off the surface (along a
-                normal) within :data:`PATH_HORIZON`.
+                normal) within [`PATH_HORIZON`][].
         """
         if compensator not in COMPENSATORS:
             raise ConfigurationError(
@@ -271,7 +276,7 @@ class HybridController(Controller):
         self.integral.reset()
 
     def step(self, measurement: Measurement) -> ControlOutput:
-        """One sampled step: the force filter, :meth:`Controller.step`, the last command kept."""
+        """One sampled step: the force filter, [`Controller.step`][], the last command kept."""
         if self._t0 is None:
             self._t0 = measurement.t
         if self.force_filter is not None:
@@ -288,7 +293,7 @@ class HybridController(Controller):
         return self.network.get_state() if self.network is not None else super().get_state()
 
     def set_state(self, state: np.ndarray) -> None:
-        """Set the network's weights from :meth:`get_state`'s layout (no norm bound).
+        """Set the network's weights from `get_state`'s layout (no norm bound).
 
         Raises:
             ShapeError: for a vector of the wrong size.

@@ -36,7 +36,7 @@ class ImpedanceController(CartesianBase):
     name = "impedance"
 
     def __init__(self, *args: Any, normal_stiffness: float = 1e4, **kwargs: Any) -> None:
-        """See :class:`~hybridnn.control.cartesian.CartesianBase`; ``normal_stiffness`` above."""
+        """See [`CartesianBase`][]; ``normal_stiffness`` above."""
         super().__init__(*args, **kwargs)
         self.k = positive(normal_stiffness, "normal_stiffness")
         self.Kp = self.P @ self.Kp @ self.P + self.k * self.S

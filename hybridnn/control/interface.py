@@ -1,20 +1,22 @@
 """What every controller is: a measurement in, a command out, and an adaptive state.
 
-The simulator (:func:`hybridnn.simulation.simulate`), a user's own loop on another
+The simulator ([`simulate`][hybridnn.simulation.loop.simulate]), a user's own loop on another
 simulator and a real arm's 1 kHz loop all drive a controller through this interface
 alone:
 
-- :class:`Measurement`: what the controller receives at a control step;
-- :class:`ControlOutput`: what it returns (the fields every controller has, plus
-  :meth:`ControlOutput.diagnostics` for controller-specific per-step values);
-- :class:`Controller`: :meth:`~Controller.step` (sampled use: compute the command, then
-  advance the adaptive state by one control period) and, for continuous-time
-  integration, :meth:`~Controller.evaluate` (the command and the *rate* of the adaptive
-  state, nothing changed), :meth:`~Controller.get_state`, :meth:`~Controller.set_state`
-  and :meth:`~Controller.advance`. The controller owns its adaptive state (network
-  weights, a force integral): an outside integrator reads it, evaluates trial states and
-  hands the combined rate back to :meth:`~Controller.advance`, which applies the
-  state's own constraints (a norm bound, a clamp).
+- [`Measurement`][]: what the controller receives at a control step;
+- [`ControlOutput`][]: what it returns (the fields every controller has, plus
+  [`ControlOutput.diagnostics`][] for controller-specific per-step values);
+- [`Controller`][]: [`step`][hybridnn.control.interface.Controller.step] (sampled use: compute the
+  command, then advance the adaptive state by one control period) and, for continuous-time
+  integration, [`evaluate`][hybridnn.control.interface.Controller.evaluate] (the command and the
+  *rate* of the adaptive state, nothing changed),
+  [`get_state`][hybridnn.control.interface.Controller.get_state],
+  [`set_state`][hybridnn.control.interface.Controller.set_state] and
+  [`advance`][hybridnn.control.interface.Controller.advance]. The controller owns its adaptive state
+  (network weights, a force integral): an outside integrator reads it, evaluates trial states and
+  hands the combined rate back to [`advance`][hybridnn.control.interface.Controller.advance], which
+  applies the state's own constraints (a norm bound, a clamp).
 
 Sign conventions (the same for every controller and plant of the package):
 
@@ -73,7 +75,7 @@ class ControlOutput:
         x_desired: Its desired value [m].
         saturated: Whether a torque hit its limit.
         state_rate: Rate of the controller's adaptive state (see
-            :meth:`Controller.get_state`), empty for a controller without one.
+            [`Controller.get_state`][]), empty for a controller without one.
     """
 
     tau: np.ndarray
@@ -92,18 +94,23 @@ class Controller(ABC):
     """A torque controller for an arm in contact, driven one measurement at a time.
 
     A subclass calls ``super().__init__`` with its sizes and period and implements
-    :meth:`evaluate`; one with an adaptive state also overrides :meth:`get_state`,
-    :meth:`set_state` and :meth:`reset_state` (and :meth:`constrain_state` if the state
-    has bounds).
+    [`evaluate`][hybridnn.control.interface.Controller.evaluate]; one with an adaptive state also
+    overrides [`get_state`][hybridnn.control.interface.Controller.get_state],
+    [`set_state`][hybridnn.control.interface.Controller.set_state] and
+    [`reset_state`][hybridnn.control.interface.Controller.reset_state] (and
+    [`constrain_state`][hybridnn.control.interface.Controller.constrain_state] if the state has
+    bounds).
 
     Attributes:
         name: A short label for runs and tables.
         nq: Configuration size.
         nv: Number of joints.
         p: Number of force directions.
-        period: Control period [s]: :meth:`step` advances the adaptive state by it.
+        period: Control period [s]: [`step`][hybridnn.control.interface.Controller.step] advances
+            the adaptive state by it.
         sampled_only: True if the controller keeps a discrete-time state (a filter) that
-            only :meth:`step` updates, so it cannot be integrated in continuous time.
+            only [`step`][hybridnn.control.interface.Controller.step] updates, so it cannot be
+            integrated in continuous time.
     """
 
     name: str = "controller"
@@ -125,7 +132,7 @@ class Controller(ABC):
         """The command and the adaptive state's rate at the current state; nothing changes."""
 
     def step(self, measurement: Measurement) -> ControlOutput:
-        """One sampled control step: :meth:`evaluate`, then the state advanced by a period."""
+        """One sampled control step: `evaluate`, then the state advanced by a period."""
         out = self.evaluate(measurement)
         if out.state_rate.size:
             self.advance(out.state_rate, self.period)
@@ -134,7 +141,7 @@ class Controller(ABC):
     def update(
         self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, force: npt.ArrayLike
     ) -> ControlOutput:
-        """:meth:`step` from plain arrays, checked (the entry point for a user's own loop).
+        """`step` from plain arrays, checked (the entry point for a user's own loop).
 
         Args:
             t: Time [s].
@@ -144,7 +151,8 @@ class Controller(ABC):
 
         Raises:
             ShapeError: for inputs of the wrong shape or with NaN, or a time before the
-                last step's (:meth:`reset` starts the clock again).
+                last step's ([`reset`][hybridnn.control.interface.Controller.reset] starts the clock
+                again).
         """
         m = self.measurement(t, q, v, force)
         if m.t < self._last_t:
@@ -161,7 +169,7 @@ class Controller(ABC):
         force: npt.ArrayLike,
         wrench: npt.ArrayLike | None = None,
     ) -> Measurement:
-        """A checked :class:`Measurement` of this controller's sizes.
+        """A checked [`Measurement`][] of this controller's sizes.
 
         Raises:
             ShapeError: for inputs of the wrong shape, with NaN, or a non-finite time.
@@ -179,7 +187,7 @@ class Controller(ABC):
         )
 
     def warm_up(self, q: npt.ArrayLike) -> None:
-        """One :meth:`evaluate` (and a zero :meth:`advance`) at ``q`` at rest; nothing changes.
+        """One `evaluate` (and a zero `advance`) at ``q`` at rest; nothing changes.
 
         The first call of a process builds the compiled kernels of the step, or loads them
         from the cache (about 0.4 s; some 20 s the first time after an install): call this
@@ -193,7 +201,7 @@ class Controller(ABC):
             self.advance(np.zeros_like(out.state_rate), 0.0)  # the same path, no change
 
     def reset(self) -> None:
-        """Back to the initial adaptive state, with the clock of :meth:`update` restarted."""
+        """Back to the initial adaptive state, with the clock of `update` restarted."""
         self._last_t = -math.inf
         self.reset_state()
 
@@ -206,7 +214,7 @@ class Controller(ABC):
         return _EMPTY
 
     def set_state(self, state: np.ndarray) -> None:
-        """Replace the adaptive state by a flat vector of :meth:`get_state`'s size.
+        """Replace the adaptive state by a flat vector of `get_state`'s size.
 
         No constraint is applied: an integrator sets trial states with it.
 

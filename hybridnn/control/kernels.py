@@ -1,18 +1,18 @@
 """The hybrid controller's per-step arithmetic, fused into two compiled calls.
 
-:meth:`HybridController.evaluate <hybridnn.control.hybrid.HybridController.evaluate>`
+[`HybridController.evaluate`][hybridnn.control.hybrid.HybridController.evaluate]
 calls Pinocchio for the kinematics (and the model's RNEA), the profiles for the
 references, and these two kernels for everything else, so that one step is a handful of
 calls instead of some fifty small NumPy operations:
 
-- :func:`hybrid_reference`: ``v_f``, ``v_x`` (Eq. 25-26) and their rates, ``J+``, ``J-``
+- [`hybrid_reference`][]: ``v_f``, ``v_x`` (Eq. 25-26) and their rates, ``J+``, ``J-``
   (Eq. 9, 11) and their rates, ``qr'``, ``qr''`` (Eq. 24, 48), the soft start, and the
   filtered error ``r = q' - qr'`` (Eq. 49);
-- :func:`hybrid_command`: ``tau = J^T Fbar + h_hat - Kd r`` (Eq. 2, 28) within the torque
+- [`hybrid_command`][]: ``tau = J^T Fbar + h_hat - Kd r`` (Eq. 2, 28) within the torque
   and rate limits.
 
 An empty array stands for "none" (no orientation rows, no null-space objective, no
-measured wrench, no limit). Compiled with numba where available (:mod:`hybridnn._jit`).
+measured wrench, no limit). Compiled with numba where available ([`hybridnn._jit`][hybridnn._jit]).
 """
 
 from __future__ import annotations
@@ -78,12 +78,14 @@ def hybrid_reference(
         xd_accel: ``xd''``.
         R: The tool's rotation ``(3, 3)`` (pose task), or empty (no orientation rows).
         Rd: The desired rotation, or empty: the error is ``e_R = log3(R Rd^T)``, its rate
-            ``Jlog3(E) E^T omega`` (:func:`~hybridnn.model.rotations.orientation_error`).
+            ``Jlog3(E) E^T omega``
+            ([`orientation_error`][hybridnn.model.rotations.orientation_error]).
         K: Stiffness ``(p, m)``.
         K_plus: ``K+`` (Eq. 10).
         K_minus: ``K-`` (Eq. 12).
         lam: ``lambda`` [1/s].
-        threshold: The damped ``J+``'s threshold (:class:`Damping`).
+        threshold: The damped ``J+``'s threshold
+            ([`Damping`][hybridnn.control.decomposition.Damping]).
         max_damping: Its largest damping.
         qd_dot: The null-space velocity ``qd'``, or empty (none).
         qd_ddot: Its rate, or empty.
@@ -209,8 +211,9 @@ def hybrid_command(
         wrench: Measured wrench ``(6,)``, or empty.
         q: Configuration (the network's input).
         v: Joint velocity (the network's input).
-        last: The previous command, or empty (:attr:`CommandLimits.bounds
-            <hybridnn.control.shaping.CommandLimits.bounds>` gives these three).
+        last: The previous command, or empty
+            ([`CommandLimits.bounds`][hybridnn.control.shaping.CommandLimits.bounds] gives
+            these three).
         max_change: The largest change per period, or empty.
         torque_limit: The torque limit, or empty.
         W: Output weights, or empty (no network).
@@ -218,10 +221,10 @@ def hybrid_command(
         scale_aug: The network's input scale with the bias entry, or empty.
         gamma: The output gain, or empty.
         fw: The output layer's rate, a scalar (``Fw`` empty) ...
-        Fw: ... or a matrix (:func:`~hybridnn.control.network.tuning_rates`).
+        Fw: ... or a matrix ([`tuning_rates`][]).
         gv: The input layer's rate, a scalar (``Gv`` empty) ...
         Gv: ... or a matrix.
-        law: The tuning law's index in :data:`~hybridnn.control.network.LAWS`.
+        law: The tuning law's index in [`LAWS`][hybridnn.control.network.LAWS].
         kappa: Its leakage gain.
         out: The step's buffer: ``qr'``, ``qr''``, ``r`` in, then ``tau``, ``h_hat`` and
             the weight rates written after them.

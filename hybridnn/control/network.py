@@ -55,8 +55,8 @@ def _scalar_of(mat: np.ndarray) -> float | None:
     return c if np.array_equal(mat, c * np.eye(mat.shape[0])) else None
 
 
-#: What :func:`hybridnn.control.kernels.hybrid_command` takes of a network:
-#: ``(W, V, scale_aug, Gamma, fw, Fw, gv, Gv, law, kappa)``.
+#: What [`hybridnn.control.kernels.hybrid_command`][hybridnn.control.kernels.hybrid_command] takes
+#: of a network: ``(W, V, scale_aug, Gamma, fw, Fw, gv, Gv, law, kappa)``.
 KernelSettings = tuple[
     np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float, np.ndarray, int, float
 ]
@@ -165,7 +165,7 @@ class Network:
         self.reset()
 
     def start_at(self, output: npt.ArrayLike) -> None:
-        """Start (now and after every :meth:`reset`) with this output [N m] at any input.
+        """Start (now and after every `reset`) with this output [N m] at any input.
 
         The bias row of ``W`` (the weights of ``sigma_aug``'s constant 1) is set to
         ``Gamma^-1 output``, the other rows of ``W`` stay zero, so ``h_hat = output``
@@ -183,7 +183,7 @@ class Network:
 
     @property
     def start_output(self) -> np.ndarray:
-        """The output the network starts at (:meth:`start_at`; zero by default) [N m]."""
+        """The output the network starts at (`start_at`; zero by default) [N m]."""
         gain = self.output_gain
         return self._start_bias.copy() if gain is None else gain @ self._start_bias
 
@@ -265,8 +265,10 @@ class Network:
             r: Filtered error ``r = q' - qr'`` (Eq. 49), ``(n_out,)``.
 
         Returns:
-            ``W'`` and ``V'``: views of one vector in :meth:`get_state`'s layout
-            (:meth:`flat_rates` gives it back without a copy).
+            ``W'`` and ``V'``: views of one vector in
+            [`get_state`][hybridnn.control.network.Network.get_state]'s layout
+            ([`flat_rates`][hybridnn.control.network.Network.flat_rates] gives it back without a
+            copy).
         """
         rate = tuning_rates(
             self._W,
@@ -289,7 +291,7 @@ class Network:
 
     @property
     def size(self) -> int:
-        """Number of weights: ``W`` then ``V`` in :meth:`get_state`."""
+        """Number of weights: ``W`` then ``V`` in `get_state`."""
         return int(self._theta.size)
 
     def get_state(self) -> np.ndarray:
@@ -297,7 +299,7 @@ class Network:
         return self._theta.copy()
 
     def set_state(self, state: np.ndarray) -> None:
-        """Set the weights from a flat vector of :meth:`get_state`'s layout (no bound applied).
+        """Set the weights from a flat vector of `get_state`'s layout (no bound applied).
 
         Raises:
             ShapeError: for a vector of the wrong size.
@@ -308,7 +310,7 @@ class Network:
         self._theta[:] = state
 
     def flat_rates(self, dW: np.ndarray, dV: np.ndarray) -> np.ndarray:
-        """Weight rates in :meth:`get_state`'s layout (no copy for :meth:`rates`' own)."""
+        """Weight rates in `get_state`'s layout (no copy for `rates`' own)."""
         base = dW.base
         if base is not None and base is dV.base and base.shape == self._theta.shape:
             return base
@@ -318,7 +320,8 @@ class Network:
         """Explicit Euler step of the weights over ``dt`` [s], then the norm bound.
 
         Args:
-            rate: Weight rates in :meth:`get_state`'s layout (:meth:`flat_rates`).
+            rate: Weight rates in [`get_state`][hybridnn.control.network.Network.get_state]'s layout
+                ([`flat_rates`][hybridnn.control.network.Network.flat_rates]).
             dt: Step [s].
         """
         euler_step(self._theta, dt, np.ascontiguousarray(rate, dtype=float))

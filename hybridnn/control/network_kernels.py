@@ -1,7 +1,7 @@
 """The network's arithmetic, compiled: the forward pass (Eq. 20-23) and the tuning law (Eq. 38).
 
-:class:`~hybridnn.control.network.Network` and the controller's step
-(:func:`~hybridnn.control.kernels.hybrid_command`) call these; empty arrays stand for
+[`Network`][hybridnn.control.network.Network] and the controller's step
+([`hybrid_command`][hybridnn.control.kernels.hybrid_command]) call these; empty arrays stand for
 "none" (no input scale, no output gain, a scalar learning rate).
 """
 
@@ -69,7 +69,7 @@ def tuning_rates(
     """``W'`` then ``V'`` of Eq. (38), flat; ``Fw`` (``Gv``) empty: the scalar ``fw`` (``gv``).
 
     ``sigma'^T W Gamma r`` is formed without ``sigma'``: its first (bias) row is zero.
-    ``law``: the index in :data:`LAWS`.
+    ``law``: the index in [`LAWS`][hybridnn.control.network.LAWS].
     """
     gW = np.outer(sigma_aug, r)  # sigma r^T
     if gamma.size > 0:

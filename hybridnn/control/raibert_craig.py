@@ -37,7 +37,7 @@ class RaibertCraigController(CartesianBase):
     name = "raibert-craig"
 
     def __init__(self, *args: Any, kf: float = 1.0, ki: float = 30.0, **kwargs: Any) -> None:
-        """See :class:`~hybridnn.control.cartesian.CartesianBase`; ``kf`` and ``ki`` above."""
+        """See [`CartesianBase`][]; ``kf`` and ``ki`` above."""
         super().__init__(*args, **kwargs)
         self.kf = positive(kf, "kf", allow_zero=True)
         self.ki = positive(ki, "ki", allow_zero=True)

@@ -26,7 +26,7 @@ class Reference(NamedTuple):
 
 
 class Profile(Protocol):
-    """Anything that maps a time [s] to a :class:`Reference`."""
+    """Anything that maps a time [s] to a [`Reference`][]."""
 
     def __call__(self, t: float) -> Reference:
         """Value, rate and acceleration at time ``t`` [s]."""
@@ -158,7 +158,8 @@ class Line:
     """Slide from ``start`` along ``direction`` at ``speed``, starting from rest.
 
     The speed ramps up as ``1 - exp(-t / ramp)`` so that the desired acceleration is
-    finite at ``t = 0``. :meth:`to_point` makes a line that stops at an end point.
+    finite at ``t = 0``. [`to_point`][hybridnn.control.references.Line.to_point] makes a line that
+    stops at an end point.
 
     Attributes:
         start: Start point [m].
@@ -272,7 +273,7 @@ class Circle:
 
 
 class ForceProfiles:
-    """One :class:`Sinusoid` per force direction, stacked: values ``(p,)`` [N].
+    """One [`Sinusoid`][] per force direction, stacked: values ``(p,)`` [N].
 
     Args:
         profiles: The profile of each direction, in the contact's plane order.

@@ -1,9 +1,9 @@
 """What a digital torque interface does around a control law: limits, a filter, a soft start.
 
-- :class:`CommandLimits`: the command saturated at the torque limits and kept within a
+- [`CommandLimits`][]: the command saturated at the torque limits and kept within a
   rate limit of the previous period's (libfranka, for one, refuses more than 1000 N m/s);
-- :class:`ForceFilter`: a first-order low-pass on the measured force, once per period;
-- :func:`soft_ramp`: the quintic ``s(u) = 10 u^3 - 15 u^4 + 6 u^5`` that a soft start
+- [`ForceFilter`][]: a first-order low-pass on the measured force, once per period;
+- [`soft_ramp`][]: the quintic ``s(u) = 10 u^3 - 15 u^4 + 6 u^5`` that a soft start
   multiplies the reference velocity by (zero value, rate and acceleration at ``u = 0``).
 """
 
@@ -19,7 +19,7 @@ from hybridnn._jit import kernel
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.robot import RobotModel
 
-#: The default touch speed [m/s] and braking [m/s^2] of the approach (:class:`TouchCap`),
+#: The default touch speed [m/s] and braking [m/s^2] of the approach ([`TouchCap`][]),
 #: and the gap beyond which the tool is in free space, arming the touch's cap [m].
 TOUCH_SPEED, BRAKING, FREE_GAP = 0.01, 1.0, 1e-4
 #: The default rate of the force integral action, as a share of lambda (its poles are then
@@ -70,7 +70,8 @@ class CommandLimits:
     Attributes:
         torque_limit: ``|tau| <= torque_limit`` [N m] (None: none).
         torque_rate_limit: ``|tau - tau_prev| <= period * torque_rate_limit`` [N m/s]
-            (None: none). The first command after :meth:`reset` has no previous one.
+            (None: none). The first command after
+            [`reset`][hybridnn.control.shaping.CommandLimits.reset] has no previous one.
     """
 
     def __init__(
@@ -105,7 +106,7 @@ class CommandLimits:
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(last command, largest change, torque limit)`` for :func:`limit_command`.
+        """``(last command, largest change, torque limit)`` for [`limit_command`][].
 
         An empty array stands for none (no previous command, no rate limit, no limit).
         """
@@ -158,7 +159,7 @@ def touch_latch(
     force_desired: np.ndarray,
     release: np.ndarray,
 ) -> None:
-    """:class:`TouchCap`'s latch, in place: armed off a plane, released near ``Fd``."""
+    """[`TouchCap`][]'s latch, in place: armed off a plane, released near ``Fd``."""
     for i in range(armed.size):
         if force[i] > 0.0:
             if force_desired[i] - force[i] <= release[i]:
@@ -182,7 +183,7 @@ def integrate_force_error(
     period: float,
     limited: bool,
 ) -> None:
-    """:class:`ForceIntegral`'s step, in place: engaged near ``Fd``, bounded."""
+    """[`ForceIntegral`][]'s step, in place: engaged near ``Fd``, bounded."""
     for i in range(value.size):
         error = force[i] - force_desired[i]
         engaged[i] = force[i] > 0.0 and (engaged[i] or abs(error) <= band[i])
@@ -198,8 +199,9 @@ class TouchCap:
     touch from free space (armed while the tool is more than ``FREE_GAP`` off the plane,
     released once ``lambda (Fd - F) <= k v_t``, where the cap stops binding), so that the
     reference velocity is continuous through the touch and ``qr''`` does not step by
-    ``lambda`` times the approach speed. The latch runs once per period (:meth:`record`):
-    a continuous-time run brakes the approach but does not cap the loading.
+    ``lambda`` times the approach speed. The latch runs once per period
+    ([`record`][hybridnn.control.shaping.TouchCap.record]): a continuous-time run brakes the
+    approach but does not cap the loading.
 
     Args:
         surface: The surface as the controller knows it (``planes``, ``K``).

@@ -2,14 +2,14 @@
 
 The paper assumes the stiffness ``K`` known; the controller uses it in ``K+`` (Eq. 9) and
 in the force rate ``F' = K J q'``. With a wrong ``K`` the force loop's gain is off by the
-ratio. :class:`StiffnessEstimator` estimates ``K`` from the measured force and the
+ratio. [`StiffnessEstimator`][] estimates ``K`` from the measured force and the
 penetration rate: over each control period ``dF = K dx_n`` (``x_n`` the tool's depth
 along the normal, from the kinematics), so an exponentially weighted least-squares fit
 ``K = sum(dF dx_n) / sum(dx_n^2)`` with forgetting time ``tau`` follows it. It needs no
 surface position, and keeps its estimate while the tool does not move along the normal
 (``sum(dx_n^2)`` below ``min_excitation``).
 
-:class:`StiffnessAdaptiveController` is the hybrid controller with that estimate fed into
+[`StiffnessAdaptiveController`][] is the hybrid controller with that estimate fed into
 its ``K`` before every step (sampled mode only: the estimate is a discrete-time state).
 """
 
@@ -73,7 +73,7 @@ class StiffnessEstimator:
 class StiffnessAdaptiveController(HybridController):
     """The hybrid controller with the surface stiffness estimated online.
 
-    Takes :class:`HybridController`'s arguments, plus ``stiffness_tau`` (the estimator's
+    Takes [`HybridController`][]'s arguments, plus ``stiffness_tau`` (the estimator's
     forgetting time [s]).
     """
 
@@ -112,7 +112,7 @@ class StiffnessAdaptiveController(HybridController):
 
 @dataclass(slots=True, kw_only=True)
 class StiffnessOutput(HybridOutput):
-    """:class:`HybridOutput` and the stiffness estimate [N/m]."""
+    """[`HybridOutput`][] and the stiffness estimate [N/m]."""
 
     stiffness: float = 0.0
 

@@ -25,7 +25,7 @@ period ``T``:
   limit that lets the command cross its effort range in no fewer than
   ``RATE_LIMIT_PERIODS`` control periods (50: 20 times the effort per second at 1 kHz).
 
-:func:`check_stability` estimates, before a run, the fastest closed-loop rates for the
+[`check_stability`][] estimates, before a run, the fastest closed-loop rates for the
 gains, the arm's inertia at ``q0``, the surface stiffness and the steps, and refuses the
 settings that cannot be stable.
 """
@@ -151,7 +151,7 @@ def derive_defaults(
 
 @dataclass(frozen=True)
 class Loop:
-    """What :func:`check_stability` needs of a controller and its run.
+    """What [`check_stability`][] needs of a controller and its run.
 
     Attributes:
         M0: The arm's (true) inertia at the start ``(nv, nv)``.

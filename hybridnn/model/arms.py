@@ -1,11 +1,11 @@
 """Reference arms and perturbed copies of any arm.
 
-- :func:`two_link_planar`: the paper's arm (Sec. 5), point masses at the link tips,
-  gravity along -y; :func:`planar_chain_urdf` builds it (and any planar chain) with
+- [`two_link_planar`][]: the paper's arm (Sec. 5), point masses at the link tips,
+  gravity along -y; [`planar_chain_urdf`][] builds it (and any planar chain) with
   yourdfpy, so the paper's "incorrect dynamics" model is the same builder with other
-  numbers (:func:`two_link_planar_urdf`).
-- :func:`three_link_planar`: the smallest redundant case (n = 3, planar task m = 2).
-- :func:`perturb_urdf` / :func:`perturbed`: masses and inertias scaled, per link or all.
+  numbers ([`two_link_planar_urdf`][]).
+- [`three_link_planar`][]: the smallest redundant case (n = 3, planar task m = 2).
+- [`perturb_urdf`][] / [`perturbed`][]: masses and inertias scaled, per link or all.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def planar_chain_urdf(
     """URDF text of a planar chain of revolute z joints with point masses at the link tips.
 
     Link ``i`` runs along its local x axis; its mass sits at its tip (the model of the
-    paper's Sec. 5). The tool frame :data:`PLANAR_TOOL_FRAME` is at the last tip. The
+    paper's Sec. 5). The tool frame [`PLANAR_TOOL_FRAME`][] is at the last tip. The
     visuals are primitive shapes (a cylinder per link, a sphere per mass).
 
     Args:
@@ -250,7 +250,7 @@ def perturb_urdf(
 def perturbed(
     robot: RobotModel, mass_scale: float = 1.0, link_scales: Mapping[str, float] | None = None
 ) -> RobotModel:
-    """A copy of ``robot`` with masses and inertias scaled (see :func:`perturb_urdf`).
+    """A copy of ``robot`` with masses and inertias scaled (see [`perturb_urdf`][]).
 
     Frame, task, gravity and locked joints stay those of ``robot``: this is the
     "incorrect dynamics" nominal model for any arm.

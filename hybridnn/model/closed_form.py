@@ -96,7 +96,7 @@ class TwoLinkClosedForm:
         )
 
     def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms:
-        """The same :class:`~hybridnn.robot.RobotTerms` a :class:`RobotModel` gives."""
+        """The same [`RobotTerms`][] a [`RobotModel`][hybridnn.model.robot.RobotModel] gives."""
         q, v = vector(q, 2, "q"), vector(v, 2, "v")
         x = self.x(q)
         ang = q[0] + q[1]

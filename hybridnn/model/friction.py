@@ -10,7 +10,7 @@ it smooth. Both models here are regularised with a slip speed ``s``:
   URDF's ``<dynamics damping friction>`` or values of the user's.
 
 Below the slip speed the drag acts like a damper of rate ``mu F / (s m)`` on a tool of
-inertia ``m``: :meth:`Friction.slip_rate` gives it, for the plant's step to resolve.
+inertia ``m``: [`Friction.slip_rate`][] gives it, for the plant's step to resolve.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """One arm: a Pinocchio model, its end-effector frame and task rows.
 
-:class:`RobotModel` answers, for a state ``(q, q')``, everything the controller of
+[`RobotModel`][] answers, for a state ``(q, q')``, everything the controller of
 Kumar et al. (2011) needs of the arm (Eq. 1-4): the inertia matrix ``M``, the
 Coriolis matrix ``C`` (the paper's ``V_m``), gravity ``G``, the task Jacobian
 ``J``, its time derivative ``J'`` and the task pose ``x``. All of it comes from
-Pinocchio's own algorithms, evaluated once per state by :meth:`RobotModel.terms`.
+Pinocchio's own algorithms, evaluated once per state by [`RobotModel.terms`][].
 """
 
 from __future__ import annotations
@@ -35,9 +35,10 @@ from hybridnn.model.urdf import (
 class RobotModel:
     """An arm for the hybrid force/position controller.
 
-    Build one with :meth:`from_urdf`, :meth:`from_urdf_string` or
-    :meth:`from_example_robot_data`. Each instance owns its ``pin.Data``: use one
-    instance per thread.
+    Build one with [`from_urdf`][hybridnn.model.robot.RobotModel.from_urdf],
+    [`from_urdf_string`][hybridnn.model.robot.RobotModel.from_urdf_string] or
+    [`from_example_robot_data`][hybridnn.model.robot.RobotModel.from_example_robot_data]. Each
+    instance owns its ``pin.Data``: use one instance per thread.
 
     Attributes:
         model: The (reduced, if joints are locked) Pinocchio model.
@@ -99,7 +100,8 @@ class RobotModel:
             )
         self.model = model
         self.data = model.createData()
-        # The same arm without gravity, for the velocity terms of :meth:`h`.
+        # The same arm without gravity, for the velocity terms of
+        # [`h`][hybridnn.model.robot.RobotModel.h].
         self._model_no_g = model.copy()
         self._model_no_g.gravity = pin.Motion.Zero()
         self._data_no_g = self._model_no_g.createData()
@@ -121,7 +123,7 @@ class RobotModel:
     def from_loaded(
         cls, loaded: LoadedURDF, frame: str | None, task: Task = "position", **kwargs: Any
     ) -> RobotModel:
-        """Wrap a parsed URDF (frame: its last frame if None); see :class:`RobotModel`."""
+        """Wrap a parsed URDF (frame: its last frame if None); see [`RobotModel`][]."""
         model = loaded.model
         frame = model.frames[len(model.frames) - 1].name if frame is None else frame
         robot = cls(model, frame, task, source=loaded.source, **kwargs)
@@ -171,13 +173,13 @@ class RobotModel:
     ) -> RobotModel:
         """Load an arm shipped by example-robot-data (``panda``, ``ur5``, ``xarm7``, ...).
 
-        Its reference posture becomes :attr:`reference_configuration`.
+        Its reference posture becomes `reference_configuration`.
 
         Args:
             name: The example-robot-data name.
             frame: End-effector frame; the loader's last frame if omitted.
             task: Task rows.
-            **kwargs: Passed to :class:`RobotModel`.
+            **kwargs: Passed to [`RobotModel`][].
 
         Raises:
             UnknownRobotError: for a name example-robot-data does not have (lists them).
@@ -185,7 +187,7 @@ class RobotModel:
         return cls.from_loaded(load_urdf("example-robot-data", name), frame, task, **kwargs)
 
     def spec(self) -> dict[str, Any]:
-        """A JSON-able description from which :meth:`from_spec` rebuilds this arm."""
+        """A JSON-able description from which `from_spec` rebuilds this arm."""
         if self.source is None:
             raise ConfigurationError("this RobotModel was built from a pin.Model: no source")
         return {
@@ -201,7 +203,7 @@ class RobotModel:
 
     @classmethod
     def from_spec(cls, spec: dict[str, Any]) -> RobotModel:
-        """Rebuild an arm from :meth:`spec`.
+        """Rebuild an arm from [`spec`][hybridnn.model.robot.RobotModel.spec].
 
         Raises:
             RobotLoadError: if its source is gone or of an unknown kind.

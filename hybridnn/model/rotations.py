@@ -88,7 +88,7 @@ def jlog3(R: np.ndarray) -> np.ndarray:
 
 @kernel
 def jlog3_of(w: np.ndarray) -> np.ndarray:
-    """:func:`jlog3` from the rotation vector ``w = log3(R)`` itself."""
+    """[`jlog3`][] from the rotation vector ``w = log3(R)`` itself."""
     theta = math.sqrt(w @ w)
     if theta < 1e-4:
         alpha = 1.0 / 12.0 + theta * theta / 720.0
@@ -101,7 +101,7 @@ def jlog3_of(w: np.ndarray) -> np.ndarray:
 
 @kernel
 def log_error(R: np.ndarray, Rd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The arithmetic of :func:`orientation_error`: ``E = R Rd^T``, ``(log3 E, Jlog3(E) E^T)``."""
+    """The arithmetic of [`orientation_error`][]: ``E = R Rd^T``, ``(log3 E, Jlog3(E) E^T)``."""
     E = mm(R, Rd.T)
     e = log3(E)
     return e, mm(jlog3_of(e), E.T)

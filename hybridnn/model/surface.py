@@ -130,7 +130,7 @@ class PlaneSurface:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> PlaneSurface:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of [`to_dict`][hybridnn.model.surface.PlaneSurface.to_dict]."""
         return cls(d["point"], d["normal"], d["stiffness"])
 
 
@@ -146,11 +146,11 @@ class Planes:
     ``p`` force directions. A plane the tool leaves has no force while the others hold.
 
     Args:
-        planes: Two or three planes (one is a :class:`PlaneSurface`).
+        planes: Two or three planes (one is a [`PlaneSurface`][]).
 
     Raises:
         ConfigurationError: for more than three planes or normals that are (almost)
-            dependent (their smallest singular value below :data:`MIN_NORMAL_SPREAD`).
+            dependent (their smallest singular value below [`MIN_NORMAL_SPREAD`][]).
     """
 
     def __init__(self, planes: list[PlaneSurface] | tuple[PlaneSurface, ...]) -> None:
@@ -215,7 +215,7 @@ Surface = PlaneSurface | Planes
 
 
 def surface_from_dict(d: dict[str, Any]) -> PlaneSurface | Planes:
-    """A surface from its :meth:`to_dict` (a plane or several)."""
+    """A surface from its `to_dict` (a plane or several)."""
     if d.get("type") == "planes":
         return Planes([PlaneSurface.from_dict(x) for x in d["planes"]])
     return PlaneSurface.from_dict(d)

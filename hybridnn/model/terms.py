@@ -2,7 +2,8 @@
 
 ``Task`` names the task rows a controller works in: ``"planar"`` (world x, y),
 ``"position"`` (world x, y, z) or ``"pose"`` (position, then orientation);
-:class:`RobotTerms` holds what :meth:`hybridnn.model.robot.RobotModel.terms` computes.
+[`RobotTerms`][] holds what
+[`hybridnn.model.robot.RobotModel.terms`][hybridnn.model.robot.RobotModel.terms] computes.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ class RobotTerms:
 
 
 class DynamicsModel(Protocol):
-    """Anything that gives ``M, C, G`` at a state: a :class:`RobotModel` or a closed form."""
+    """Anything that gives ``M, C, G`` at a state: a `RobotModel` or a closed form."""
 
     def terms(self, q: npt.ArrayLike, v: npt.ArrayLike) -> RobotTerms:
         """``M``, ``C``, ``G`` (and the task kinematics) at ``(q, q')``."""
@@ -61,6 +62,6 @@ class DynamicsModel(Protocol):
 def polarization(v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``((v + w) / 2, (v - w) / 2)``: ``C(q, v) w = Gamma(s) - Gamma(d)`` by RNEA.
 
-    See :meth:`RobotModel.h <hybridnn.model.robot.RobotModel.h>`.
+    See [`RobotModel.h`][hybridnn.model.robot.RobotModel.h].
     """
     return 0.5 * (v + w), 0.5 * (v - w)

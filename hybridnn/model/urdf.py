@@ -1,8 +1,8 @@
 """Where an arm comes from, and what its URDF must hold: frames, joints, masses.
 
 Pinocchio parses the URDF; its parser reports problems on file descriptor 2, which is
-captured so that a :class:`~hybridnn.exceptions.RobotLoadError` carries them.
-:class:`RobotSource` is what a run stores to rebuild its arm (viewers, saved runs).
+captured so that a [`RobotLoadError`][] carries them.
+[`RobotSource`][] is what a run stores to rebuild its arm (viewers, saved runs).
 """
 
 from __future__ import annotations

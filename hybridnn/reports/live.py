@@ -32,8 +32,8 @@ class MeshcatServer:
     """A meshcat server subprocess that never outlives this process.
 
     It is started in its own session, tied to the parent with PR_SET_PDEATHSIG on
-    Linux (so even a SIGKILL of the parent ends it), and terminated by :meth:`close`
-    and at interpreter exit.
+    Linux (so even a SIGKILL of the parent ends it), and terminated by
+    [`close`][hybridnn.reports.live.MeshcatServer.close] and at interpreter exit.
     """
 
     def __init__(self) -> None:
@@ -151,7 +151,7 @@ class LiveViewer:
             self.show(traj.q[-1], traj.position[-1], traj.force[-1], force_draw=True)
 
     def simulation_callback(self, scene: RunScene, *, realtime: bool = True) -> Any:
-        """A :func:`~hybridnn.simulation.simulate` callback that draws the arm as it moves.
+        """A `simulate` callback that draws the arm as it moves.
 
         It only reads the state it is given, so a run's numbers are the same with and
         without it; drawing is throttled to the viewer's frame rate of wall time. With

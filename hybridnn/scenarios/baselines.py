@@ -1,6 +1,6 @@
 """The controllers the library registers (``[controller] type``): the paper's and two baselines.
 
-Each builder takes a :class:`~hybridnn.scenarios.registry.ControllerContext`. The
+Each builder takes a [`ControllerContext`][]. The
 baselines compensate gravity with the nominal model the scenario gives the paper's
 controller, so a comparison differs in the control law only.
 """

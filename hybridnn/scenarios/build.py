@@ -1,10 +1,10 @@
 """Scenario files: any arm, any plane, any path, in TOML.
 
 A scenario names the arm (an example-robot-data name or a URDF path), the surface, the
-desired force and motion, and the controller. :func:`load_scenario` reads and checks it
-(the keys are in :data:`SCHEMA`, see :mod:`hybridnn.scenarios.schema`), :func:`build_scenario`
-turns it into a plant, a controller and a start configuration, :func:`run_scenario`
-simulates it.
+desired force and motion, and the controller. [`load_scenario`][] reads and checks it
+(the keys are in [`SCHEMA`][], see [`hybridnn.scenarios.schema`][hybridnn.scenarios.schema]),
+[`build_scenario`][] turns it into a plant, a controller and a start configuration,
+[`run_scenario`][] simulates it.
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ __all__ = [
 
 @dataclass
 class BuiltScenario:
-    """What :func:`build_scenario` makes: the plant, the controller, the start.
+    """What [`build_scenario`][] makes: the plant, the controller, the start.
 
     ``controller`` is the one ``[controller] type`` names; ``hybrid`` is the scenario's
     hybrid controller, the same object for ``type = "hybridnn"`` (the checks before a run
@@ -91,7 +91,7 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     Every value is checked by the constructor it feeds; an error names the file (or the
     ``--set`` option), the section and the key. The task is checked along its whole path
     over ``duration`` (default: the scenario's) before anything is simulated
-    (:func:`hybridnn.control.feasibility.check_task`).
+    ([`hybridnn.control.feasibility.check_task`][hybridnn.control.feasibility.check_task]).
 
     Raises:
         ScenarioError: for a value a constructor refuses, an arm that does not load, an
@@ -176,7 +176,7 @@ def force_bound(
 
     Raises:
         ConfigurationError: for a list of the wrong length (the words and the signs are
-            checked by :class:`~hybridnn.scenarios.config.SimulationSection`).
+            checked by [`SimulationSection`][hybridnn.scenarios.config.SimulationSection]).
     """
     if value == "none":
         return None
@@ -238,11 +238,11 @@ def run_scenario(
     """Build and simulate a scenario (a loaded one, or a file's path).
 
     Args:
-        scenario: A :class:`Scenario` or the path of a scenario file.
+        scenario: A [`Scenario`][] or the path of a scenario file.
         duration: Overrides the scenario's duration [s].
         progress: Show a progress bar.
-        callback: Called after every control step (see :func:`simulate`).
-        built: The scenario already built (:func:`build_scenario`).
+        callback: Called after every control step (see [`simulate`][]).
+        built: The scenario already built ([`build_scenario`][]).
 
     Raises:
         ScenarioError: for a bad scenario, or a duration shorter than one control period.

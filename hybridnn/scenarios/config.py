@@ -1,6 +1,6 @@
 """The typed configuration classes of a scenario file: one dataclass per section.
 
-Each field is a key (:func:`~hybridnn.scenarios.keys.key`). A section checks, when it is
+Each field is a key ([`key`][]). A section checks, when it is
 made, everything that needs only the file (ranges, words, keys that go together); what
 needs the arm is checked where the arm is built.
 """
@@ -86,7 +86,7 @@ class SimulationSection:
 
     @property
     def period(self) -> float:
-        """The controller's period [s] (:func:`hybridnn.simulation.loop.control_step`)."""
+        """The controller's period [s] (`hybridnn.simulation.loop.control_step`)."""
         return control_step(self.dt, self.control_period, self.mode)[0]
 
     def safety_limits(self) -> SafetyLimits:
@@ -214,7 +214,7 @@ class MotionSection:
 
 @dataclass(kw_only=True)
 class FaultsSection:
-    """``[faults]``: what the plant and the sensor do wrong (:class:`Faults`)."""
+    """``[faults]``: what the plant and the sensor do wrong ([`Faults`][])."""
 
     start_offset: float = key(0.0, "start this far off the surface (free-space approach) [m]")
     force_noise: float = key(

@@ -1,8 +1,8 @@
 """The controller of a scenario, its gains, network and limits, and the stability check.
 
-Keys left out take the defaults of :mod:`hybridnn.control.tuning`, derived from the arm's
-inertia at the start ``M(q0)``, the control period, the desired force and the URDF's effort
-limits; :func:`check_scenario_stability` refuses the gains and steps that cannot be stable.
+Keys left out take the defaults of [`hybridnn.control.tuning`][hybridnn.control.tuning], derived
+from the arm's inertia at the start ``M(q0)``, the control period, the desired force and the URDF's
+effort limits; [`check_scenario_stability`][] refuses the gains and steps that cannot be stable.
 """
 
 from __future__ import annotations

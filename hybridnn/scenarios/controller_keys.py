@@ -1,6 +1,6 @@
 """The typed configuration of a scenario's controller: ``[controller]`` and ``[network]``.
 
-Each field is a key (:func:`~hybridnn.scenarios.keys.key`); a section checks, when it is made,
+Each field is a key ([`key`][]); a section checks, when it is made,
 what needs only the file.
 """
 

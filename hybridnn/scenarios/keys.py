@@ -1,4 +1,4 @@
-"""How a scenario key is declared: :func:`key`, and :func:`default_of` a constructor's default.
+"""How a scenario key is declared: [`key`][], and [`default_of`][] a constructor's default.
 
 A default that a constructor of the library already has is read from it, so it is
 written once.
@@ -36,7 +36,7 @@ def key(
     """A scenario key.
 
     Args:
-        default: Its default (:data:`REQUIRED` for none; ``None`` for "not given").
+        default: Its default ([`REQUIRED`][] for none; ``None`` for "not given").
         meaning: One line for the docs, units in brackets.
         choices: The names it may take (a tuple, or a registry that grows).
         param: The constructor parameter it feeds (to name the key in a constructor's error).

@@ -1,8 +1,8 @@
 """The desired paths of a ``[motion]`` section: one entry per kind, with the keys it needs.
 
-Adding a kind of path is one entry of :data:`MOTION_KINDS` (a builder from the section's
-values to a :class:`~hybridnn.control.references.Profile`, and the key groups of which one
-must be given), plus its keys in :class:`~hybridnn.scenarios.config.MotionSection`.
+Adding a kind of path is one entry of [`MOTION_KINDS`][] (a builder from the section's
+values to a [`Profile`][], and the key groups of which one
+must be given), plus its keys in [`MotionSection`][hybridnn.scenarios.config.MotionSection].
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def _axes(surface: Surface, hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _given(value: T | None, key_name: str) -> T:
-    """A key the kind needs (:class:`~hybridnn.scenarios.config.MotionSection` checks it)."""
+    """A key the kind needs (`MotionSection` checks it)."""
     if value is None:
         raise ConfigurationError("needed by this kind of path", param=key_name)
     return value

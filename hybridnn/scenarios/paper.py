@@ -111,10 +111,10 @@ def build_case(
     """The plant, the controller and the start configuration of a paper case.
 
     Args:
-        name: One of :data:`CASES`.
+        name: One of [`CASES`][].
         start_offset: Distance of the start point from the wall [m] (0: on the wall).
         period: Control period [s].
-        **controller_kwargs: Overrides for :class:`HybridController` (e.g. ``network``).
+        **controller_kwargs: Overrides for [`HybridController`][] (e.g. ``network``).
 
     Raises:
         ConfigurationError: for an unknown case.

@@ -39,7 +39,7 @@ def urdf_or_value(value: Any, urdf: Any, key: str) -> Any:
 
 
 def _per_joint(value: Any, urdf: np.ndarray, robot: RobotModel, key: str) -> np.ndarray | None:
-    """A joint key's values ``(nv,)``, each >= 0 (see :func:`urdf_or_value`), or None."""
+    """A joint key's values ``(nv,)``, each >= 0 (see [`urdf_or_value`][]), or None."""
     value = urdf_or_value(value, urdf, key)
     if value is None:
         return None
@@ -131,7 +131,7 @@ def pinocchio_plant(ctx: PlantContext) -> Plant:
     """``plant = "pinocchio"``: the built-in plant (ABA and RK4, the spring of Eq. 5).
 
     Raises:
-        ScenarioError: for a surface friction too stiff for the step (:func:`check_slip_step`).
+        ScenarioError: for a surface friction too stiff for the step ([`check_slip_step`][]).
     """
     check_slip_step(ctx.scenario, ctx.robot, ctx.surface, ctx.q0, ctx.friction, ctx.force_max)
     arm = ctx.robot.copy(ctx.armature) if ctx.armature is not None else ctx.robot

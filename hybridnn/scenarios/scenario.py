@@ -1,6 +1,6 @@
-"""A checked scenario: one typed object per section (:class:`Scenario`), and errors that name a key.
+"""A checked scenario: one typed object per section ([`Scenario`][]), and errors that name a key.
 
-:func:`blame` turns a constructor's error during building into one that names the file
+[`blame`][] turns a constructor's error during building into one that names the file
 (or the ``--set`` option), the section and the key.
 """
 
@@ -37,9 +37,9 @@ class Scenario:
     """A checked scenario: one typed object per section, with the defaults filled in.
 
     Attributes:
-        top: The top-level keys (:class:`~hybridnn.scenarios.config.TopSection`).
+        top: The top-level keys ([`TopSection`][]).
         simulation, robot, surface, force, motion, controller, network, faults, nullspace,
-        joints, mujoco: The sections (:data:`~hybridnn.scenarios.config.SECTIONS`).
+        joints, mujoco: The sections ([`SECTIONS`][]).
         path: The file it came from (None for a dict).
         base_dir: Folder that relative paths in the scenario start from.
         source: How errors name where the scenario came from (the file's path).
@@ -119,7 +119,7 @@ def key_place(source: str, section: str, key: str) -> str:
 
 @contextlib.contextmanager
 def blame(scenario: Scenario, *sections: str) -> Iterator[None]:
-    """Re-raise a constructor's error inside as a :class:`ScenarioError` naming the key.
+    """Re-raise a constructor's error inside as a [`ScenarioError`][] naming the key.
 
     The error's ``param`` is matched against the keys of ``sections``; the message then
     names the file (or the ``--set`` option), the section, the key and its value.

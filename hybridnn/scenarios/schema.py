@@ -1,11 +1,11 @@
-"""Scenario files: the key table derived from :mod:`hybridnn.scenarios.config`, and loading.
+"""Scenario files: the key table derived from `hybridnn.scenarios.config`, and loading.
 
-:data:`SCHEMA` lists every key with its types, default, meaning and choices, derived from
-the configuration classes; :func:`load_scenario` reads a TOML file (with ``--set``-style
-``section.key=value`` overrides), :func:`parse_scenario` checks a dict (types, names,
-required keys, keys that go together), :func:`schema_markdown` renders the docs' key
-table, and :func:`blame` turns a constructor's error during building into one that names
-the file (or the ``--set`` option), the section and the key.
+[`SCHEMA`][] lists every key with its types, default, meaning and choices, derived from
+the configuration classes; [`load_scenario`][] reads a TOML file (with ``--set``-style
+``section.key=value`` overrides), [`parse_scenario`][] checks a dict (types, names,
+required keys, keys that go together), [`schema_markdown`][] renders the docs' key
+table, and [`blame`][hybridnn.scenarios.scenario.blame] turns a constructor's error during building
+into one that names the file (or the ``--set`` option), the section and the key.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ class KeySpec:
         kinds: What it may be: ``boolean``, ``number``, ``integer``, ``string``,
             ``vector``, ``strings`` or ``table``.
         optional: Whether it may be left unset (``None``).
-        default: Its default, or :data:`dataclasses.MISSING` if required.
+        default: Its default, or `dataclasses.MISSING` if required.
         meaning: One line for the docs.
         choices: The names it may take, if a closed set.
         param: The constructor parameter it feeds.
@@ -116,7 +116,7 @@ def _specs(cls: type) -> dict[str, KeySpec]:
     return out
 
 
-#: Section (``""`` for top-level keys) -> key -> :class:`KeySpec`.
+#: Section (``""`` for top-level keys) -> key -> [`KeySpec`][].
 SCHEMA: dict[str, dict[str, KeySpec]] = {name: _specs(cls) for name, cls in SECTIONS.items()}
 
 
@@ -304,7 +304,7 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
 
 
 def schema_markdown() -> str:
-    """The key reference of the docs, generated from :data:`SCHEMA`."""
+    """The key reference of the docs, generated from [`SCHEMA`][]."""
     lines = ["| section | key | type | default | meaning |", "|---|---|---|---|---|"]
     for section, keys in SCHEMA.items():
         for k, s in keys.items():

@@ -1,6 +1,6 @@
 """What a scenario asks of its arm, without a plant: the arm, the surface, the start, the path.
 
-:func:`scenario_task` reads it from a scenario (the conventions of a run: the path starts
+[`scenario_task`][] reads it from a scenario (the conventions of a run: the path starts
 at ``[motion] start`` or at the reference posture's tool point, both projected on the
 surface; a pose task's tool axis is the normals' mean; the start posture is found by
 inverse kinematics, ``[faults] start_offset`` back from the surface), so a user's own
@@ -102,7 +102,7 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
 
 
 def _named_robot(scenario: Scenario) -> RobotModel:
-    """:func:`scenario_robot`, its loading errors naming the ``[robot]`` key to blame."""
+    """[`scenario_robot`][], its loading errors naming the ``[robot]`` key to blame."""
     r = scenario.robot
     try:
         return scenario_robot(scenario)

@@ -1,18 +1,19 @@
 """The simulation's per-stage arithmetic, compiled: the planes' contact, the net torque, RK4.
 
-:class:`~hybridnn.simulation.plant.PinocchioPlant` calls Pinocchio for the tool's
+[`PinocchioPlant`][hybridnn.simulation.plant.PinocchioPlant] calls Pinocchio for the tool's
 Jacobian and pose and for forward dynamics (ABA), and these kernels for the rest, so
 that one RK4 stage is a few calls (compiled with numba where available,
-:mod:`hybridnn._jit`):
+[`hybridnn._jit`][hybridnn._jit]):
 
-- :func:`plane_contact`: each plane unilateral on its own, ``F_i = k_i max(n_i . (x - p_i)
+- [`plane_contact`][]: each plane unilateral on its own, ``F_i = k_i max(n_i . (x - p_i)
   - offset, 0)`` (Eq. 5), zero off a finite square; the wrench ``sum_i F_i n_i`` plus the
   regularised Coulomb drag ``mu_i F_i v_t / sqrt(|v_t|^2 + s^2)`` of
-  :meth:`Friction.surface_drag <hybridnn.model.friction.Friction.surface_drag>`;
-- :func:`net_torque`: ``tau - J^T f - tau_friction(q')`` (Eq. 1-2, with
-  :meth:`Friction.joint_torque <hybridnn.model.friction.Friction.joint_torque>`);
-- :func:`axpy`, :func:`rk4_increment`: the classical RK4's stage states and increment,
-  for the plant's integrator and the closed loop's (:mod:`hybridnn.simulation.loop`).
+  [`Friction.surface_drag`][hybridnn.model.friction.Friction.surface_drag];
+- [`net_torque`][]: ``tau - J^T f - tau_friction(q')`` (Eq. 1-2, with
+  [`Friction.joint_torque`][hybridnn.model.friction.Friction.joint_torque]);
+- [`axpy`][], [`rk4_increment`][]: the classical RK4's stage states and increment,
+  for the plant's integrator and the closed loop's
+  ([`hybridnn.simulation.loop`][hybridnn.simulation.loop]).
 """
 
 from __future__ import annotations
@@ -153,7 +154,7 @@ def contact_drive(
     coulomb: np.ndarray,
     joint_slip_speed: float,
 ) -> np.ndarray:
-    """:func:`plane_contact` then :func:`net_torque` at one RK4 stage, in one call.
+    """`plane_contact` then `net_torque` at one RK4 stage, in one call.
 
     ``H`` is the tool's pose ``(4, 4)``, ``J6`` its frame Jacobian ``(6, nv)`` (world-aligned).
     """

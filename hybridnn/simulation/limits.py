@@ -25,7 +25,7 @@ class SafetyLimits:
         effort: Per-joint effort limits [N m] (a URDF's), or None: a command beyond them
             stops the run, so a run reported ``ok`` never commanded more.
         max_force: Largest allowed contact force per force direction [N] (a scenario's
-            default: :data:`FORCE_BOUND` times the largest desired force), or None: a
+            default: [`FORCE_BOUND`][] times the largest desired force), or None: a
             run whose force goes beyond it stops, as a real arm's collision reflex would.
         joint_names: Names of the joints, for the messages (default: 1, 2, ...).
     """
@@ -79,7 +79,8 @@ def _finite(values: np.ndarray) -> list[float | None]:
 def arm_limits(robot: RobotModel) -> dict[str, Any]:
     """An arm's joint names, ranges (None off a vector space) and URDF efforts, JSON-able.
 
-    What a run stores, so that :func:`hybridnn.simulation.metrics.limit_breach` can check
+    What a run stores, so that
+    [`hybridnn.simulation.metrics.limit_breach`][hybridnn.simulation.metrics.limit_breach] can check
     a record against them.
     """
     effort = robot.effort_bounds()

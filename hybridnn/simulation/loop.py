@@ -1,7 +1,7 @@
 """The closed loop: ``simulate(plant, controller, ...) -> Trajectory``.
 
-The simulator sees the controller only through :class:`~hybridnn.control.Controller` and
-the plant only through :class:`~hybridnn.simulation.plant.Plant`. Two ways to close the
+The simulator sees the controller only through [`Controller`][] and
+the plant only through [`Plant`][]. Two ways to close the
 loop:
 
 - ``mode="sampled"``: the controller steps every ``control_period`` (a multiple of

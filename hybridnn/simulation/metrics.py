@@ -108,8 +108,9 @@ def _worst(excess: np.ndarray) -> tuple[int, int] | None:
 def limit_breach(traj: Trajectory) -> str:
     """Why a run's record breaks its limits (effort, joint range, force bound), or ``""``.
 
-    A library run stops at the breach; a user's own loop (a :class:`Recorder`) is checked
-    here, so that neither reports ``ok`` beyond the arm's limits.
+    A library run stops at the breach; a user's own loop (a
+    [`Recorder`][hybridnn.studies.recorder.Recorder]) is checked here, so that neither reports
+    ``ok`` beyond the arm's limits.
     """
     names = traj.meta.get("joint_names") or ()
     limits = _effort_limits(traj)
@@ -174,15 +175,15 @@ def compute_metrics(
 
     Returns:
         ``status`` (``"ok"``, ``"failed"`` for a run that left its limits, stopped or
-        recorded beyond them (:func:`limit_breach`), or ``"off-target"`` for a bounded run
-        whose errors are far beyond its target: see :data:`OFF_TARGET_FORCE`), ``reason``,
+        recorded beyond them ([`limit_breach`][]), or ``"off-target"`` for a bounded run
+        whose errors are far beyond its target: see [`OFF_TARGET_FORCE`][]), ``reason``,
         ``duration``, ``force_error_final``/``_rms``/``_max`` [N] (of ``abs(F - Fd)`` over
         every direction), ``force_error_rms_per_direction`` (one per plane) [N],
         ``position_error_final``/``_rms`` [m], ``torque_peak`` [N m],
         ``saturated_fraction`` (of the control steps), ``torque_rate_peak`` (the largest
         change of a torque from one control step to the next, per second) [N m/s],
         ``effort_used`` (the peak of ``|tau_j| / effort_j``; None without effort limits),
-        the peak force of the whole run (:func:`force_peak`),
+        the peak force of the whole run ([`force_peak`][]),
         ``weight_norm_max`` (None without a network), ``condition_max``,
         ``damping_max``, ``wall_time`` [s].
     """

@@ -1,6 +1,6 @@
 """MuJoCo as a second physics engine, behind the plant interface.
 
-:class:`MujocoPlant` builds a MuJoCo model from the same URDF as the controller's
+[`MujocoPlant`][] builds a MuJoCo model from the same URDF as the controller's
 Pinocchio model (visuals and collisions dropped, locked joints welded at their locked
 value, rotational inertias bounded away from zero as MuJoCo needs), adds the surface as a
 plane geom and the tool as a small sphere, and lets MuJoCo's constraint solver make the
@@ -12,7 +12,7 @@ soft contact, in static equilibrium, pushes back with ``f = a_ref / R`` where
 (``solimp`` with ``dmin = dmax = d``) and ``R = (1 - d) A / d``, ``A`` MuJoCo's
 approximate inverse inertia of the tool body along the normal (``body_invweight0``). So
 ``k_s = K (1 - d) A`` gives ``f = K r``; a small ``d`` makes the force depend on the
-penetration alone (not on the arm's free acceleration). :meth:`MujocoPlant.calibration`
+penetration alone (not on the arm's free acceleration). `MujocoPlant.calibration`
 checks it at the start: the tool pushed into the plane with ``K r`` in static equilibrium
 must feel ``K r`` back; the result is stored with the run.
 

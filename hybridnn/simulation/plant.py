@@ -1,14 +1,15 @@
 """What a plant is, and the built-in one: the true arm pressing a compliant surface.
 
-:class:`Plant` is the interface the simulator drives: the contact (force and tool point)
+[`Plant`][] is the interface the simulator drives: the contact (force and tool point)
 at a configuration, the joint accelerations under a torque (the state's derivative, for
 continuous-time integration), one step of its own integrator (for sampled control), and
 its force sensor. The state ``(q, q')`` is the simulator's; a plant is a function of it.
 
-:class:`PinocchioPlant` integrates ``M q'' + C q' + G = tau - J^T Fbar`` (Eq. 1-2) with
+[`PinocchioPlant`][] integrates ``M q'' + C q' + G = tau - J^T Fbar`` (Eq. 1-2) with
 Pinocchio's forward dynamics (ABA) and classical fourth-order Runge-Kutta, against a
-unilateral compliant plane (Eq. 5), with the faults of :mod:`hybridnn.simulation.faults`.
-Force signs follow :mod:`hybridnn.control.interface`.
+unilateral compliant plane (Eq. 5), with the faults of
+[`hybridnn.simulation.faults`][hybridnn.simulation.faults]. Force signs follow
+[`hybridnn.control.interface`][hybridnn.control.interface].
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ class Contact(NamedTuple):
         force: True compressive force along each force direction ``(p,)`` [N].
         position: Tool point in the world ``(3,)`` [m].
         jacobian: Linear tool Jacobian ``(3, nv)``, if the plant computed it (reused by
-            :meth:`Plant.acceleration` at the same state).
+            [`Plant.acceleration`][] at the same state).
         wrench: The wrench the tool exerts on the surface ``(6,)`` (world axes, force
             first: the normal force and the friction drag), where the plant gives one.
     """
@@ -65,9 +66,12 @@ class Contact(NamedTuple):
 class Plant(ABC):
     """A simulated arm in contact, seen by the simulator through these methods only.
 
-    A subclass sets the sizes and implements :meth:`contact` and :meth:`acceleration`;
-    it may override :meth:`step` with its own integrator, :meth:`integrate` for joints
-    whose configuration is not a plain vector, :meth:`sensor` and :meth:`describe`.
+    A subclass sets the sizes and implements [`contact`][hybridnn.simulation.plant.Plant.contact]
+    and [`acceleration`][hybridnn.simulation.plant.Plant.acceleration]; it may override
+    [`step`][hybridnn.simulation.plant.Plant.step] with its own integrator,
+    [`integrate`][hybridnn.simulation.plant.Plant.integrate] for joints whose configuration is not a
+    plain vector, [`sensor`][hybridnn.simulation.plant.Plant.sensor] and
+    [`describe`][hybridnn.simulation.plant.Plant.describe].
 
     Attributes:
         nq: Configuration size.
@@ -113,7 +117,8 @@ class Plant(ABC):
             tau: Torques held over the step [N m].
             t: Time at the start of the step [s].
             dt: Step [s].
-            contact: :meth:`contact` at ``(q, t)`` if already known.
+            contact: [`contact`][hybridnn.simulation.plant.Plant.contact] at ``(q, t)`` if already
+                known.
 
         Returns:
             ``(q, v)`` at ``t + dt``.
@@ -142,7 +147,7 @@ class Plant(ABC):
     def describe(self) -> dict[str, Any]:
         """JSON-able description stored with a run, for viewers and metrics.
 
-        ``robot`` (a :meth:`RobotModel.spec`) and ``surface``, where the plant has them.
+        ``robot`` (a [`RobotModel.spec`][]) and ``surface``, where the plant has them.
         """
         return {}
 
@@ -157,7 +162,7 @@ class ArmPlant(Plant):
     """What the plants of an arm against a surface share.
 
     The arm's configuration manifold, the faults' sensor, the description of the arm and
-    the surface. A subclass sets ``robot`` (:class:`RobotModel`), ``surface`` and ``faults``.
+    the surface. A subclass sets ``robot`` ([`RobotModel`][]), ``surface`` and ``faults``.
     """
 
     robot: RobotModel
@@ -191,11 +196,11 @@ class PinocchioPlant(ArmPlant):
     """The true arm (Pinocchio, ABA) in contact with a compliant plane, with optional faults.
 
     Args:
-        robot: The true arm (with its rotor inertias, if any: :meth:`RobotModel.copy`).
+        robot: The true arm (with its rotor inertias, if any: [`RobotModel.copy`][]).
         surface: The true surface.
         faults: Contact loss, a finite surface, a payload, the sensor.
         friction: Coulomb friction on the surface, viscous and Coulomb friction in the
-            joints (:mod:`hybridnn.model.friction`).
+            joints ([`hybridnn.model.friction`][hybridnn.model.friction]).
     """
 
     def __init__(
@@ -247,7 +252,7 @@ class PinocchioPlant(ArmPlant):
         """Force, tool point, linear tool Jacobian and wrench: one kinematic pass.
 
         The wrench holds the normal force ``F n`` and, with ``v`` and friction, the drag
-        along the tool's slip (:meth:`Friction.surface_drag`).
+        along the tool's slip ([`Friction.surface_drag`][]).
         """
         r = self.robot
         J = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)[:3]
@@ -275,7 +280,7 @@ class PinocchioPlant(ArmPlant):
         dt: float,
         contact: Contact | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`Plant.step`'s RK4, with fused stages on a vector configuration space.
+        """[`Plant.step`][]'s RK4, with fused stages on a vector configuration space.
 
         Where ``nq = nv`` (no continuous joint), each stage is one kinematic pass, one
         compiled contact-and-torque call and ABA: the same arithmetic in fewer calls.
@@ -295,7 +300,7 @@ class PinocchioPlant(ArmPlant):
         return out[:n], out[n:]
 
     def _stage(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:
-        """``q''`` at an RK4 stage: :meth:`contact` and :meth:`acceleration` fused."""
+        """``q''`` at an RK4 stage: `contact` and `acceleration` fused."""
         r = self.robot
         J6 = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)
         H = pin.updateFramePlacement(r.model, r.data, r.frame_id).homogeneous

@@ -93,7 +93,7 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trajectory:
-        """Read a file written by :meth:`save`.
+        """Read a file written by [`save`][hybridnn.simulation.trajectory.Trajectory.save].
 
         Raises:
             RunFileError: if the file is missing or is not a trajectory (nothing in it is

@@ -1,7 +1,7 @@
 """Where a sweep's runs go: local processes, a Dask cluster or a Ray cluster.
 
-Each is a :class:`concurrent.futures.Executor`: a local process pool; a Dask
-``distributed`` client's own executor; and :class:`RayExecutor`, a small adapter that
+Each is a `concurrent.futures.Executor`: a local process pool; a Dask
+``distributed`` client's own executor; and [`RayExecutor`][], a small adapter that
 submits each call as a Ray task and hands back the task's future. Dask and Ray are
 optional extras (``pip install 'hybridnn[dask]'``, ``'hybridnn[ray]'``).
 """

@@ -2,7 +2,7 @@
 
 The joints with their limits, the frames a tool can be, where the reference posture puts
 the tool, and a table under it that the arm reaches comfortably (a posture away from
-singularities, joint limits and heavy gravity: :func:`~hybridnn.studies.acceptance.work_posture`),
+singularities, joint limits and heavy gravity: [`work_posture`][]),
 as a scenario to start from.
 """
 
@@ -36,7 +36,7 @@ class Joint:
 
 @dataclass(frozen=True)
 class ArmReport:
-    """What :func:`inspect_arm` finds.
+    """What [`inspect_arm`][] finds.
 
     Attributes:
         arm: The name or path inspected.

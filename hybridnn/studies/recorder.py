@@ -1,11 +1,11 @@
 """A recorder for a loop of the user's own: the same run folder a library run writes.
 
 A user who drives a controller from another simulator or a real arm calls
-:meth:`Recorder.record` once per control step with what the loop measured and what the
-controller returned; :meth:`Recorder.trajectory` gives the :class:`Trajectory` and
-:meth:`Recorder.write` the run folder (``metrics.json``, ``trajectory.npz`` and the
+[`Recorder.record`][] once per control step with what the loop measured and what the
+controller returned; [`Recorder.trajectory`][] gives the [`Trajectory`][] and
+[`Recorder.write`][] the run folder (``metrics.json``, ``trajectory.npz`` and the
 figures of ``hybridnn run``), with the metrics of
-:func:`hybridnn.simulation.metrics.compute_metrics`::
+[`hybridnn.simulation.metrics.compute_metrics`][hybridnn.simulation.metrics.compute_metrics]::
 
     rec = Recorder(ctrl, case="my_loop", window_start=1.0)
     for k in range(steps):
@@ -17,8 +17,8 @@ figures of ``hybridnn run``), with the metrics of
 Given the controller, the recorder holds the loop to what a run is held to: the arm's
 effort limits and joint ranges (from its URDF) and the force bound (``FORCE_BOUND`` times
 the largest desired force); a record beyond any of them is ``failed``, never ``ok``. It
-records the controller's :meth:`~hybridnn.control.Controller.monitor` (the weight norms)
-and stores the arm and the surface, so ``hybridnn view`` draws the output.
+records the controller's [`monitor`][hybridnn.control.interface.Controller.monitor] (the weight
+norms) and stores the arm and the surface, so ``hybridnn view`` draws the output.
 """
 
 from __future__ import annotations
@@ -45,9 +45,10 @@ class Recorder:
     """Per-step records of a user's loop, turned into a run folder.
 
     Args:
-        source: The controller the loop drives (a :class:`HybridController`: its surface,
-            arm, limits and force bound are taken from it, its :meth:`monitor` recorded),
-            or just the surface (nothing is bounded then but what ``**meta`` gives).
+        source: The controller the loop drives (a [`HybridController`][]: its surface,
+            arm, limits and force bound are taken from it, its
+            [`monitor`][hybridnn.control.interface.Controller.monitor] recorded), or just the
+            surface (nothing is bounded then but what ``**meta`` gives).
         case: The run's label.
         window_start: Where the RMS window starts [s] (``settle``).
         max_force: The force bound per direction [N] (default with a controller:
@@ -148,7 +149,7 @@ class Recorder:
             self._diagnostics.setdefault(name, []).append(value)
 
     def trajectory(self) -> Trajectory:
-        """The records as a :class:`Trajectory` (``duration``: the last time recorded)."""
+        """The records as a [`Trajectory`][] (``duration``: the last time recorded)."""
         if not self._rows:
             raise ShapeError("nothing recorded yet")
         arrays = {k: np.array(v) for k, v in self._rows.items()}

@@ -12,7 +12,7 @@ from typing import Any
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.files import atomic_write_text, output_dir
 from hybridnn.reports import plots
-from hybridnn.scenarios.paper import CASES, run_case
+from hybridnn.scenarios.paper import CASES, FORCE, run_case
 from hybridnn.simulation.run_folder import write_run
 from hybridnn.simulation.trajectory import Trajectory
 from hybridnn.studies.executors import local_pool
@@ -84,6 +84,43 @@ def summary_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: A sampled force error above this share of the paper's desired force (and ten times the
+#: continuous one) is bold in `modes_table`: the paper's settings lost in a 1 kHz loop.
+LOST_IN_SAMPLING = 0.01
+
+
+def modes_table(continuous: Sequence[dict[str, Any]], sampled: Sequence[dict[str, Any]]) -> str:
+    """The README's table: each case's metrics in continuous time and sampled at 1 kHz.
+
+    Args:
+        continuous: The metrics of the cases run continuous (as in the paper).
+        sampled: The same cases' metrics sampled.
+    """
+
+    def pair(c: float | None, s: float | None, fmt: str) -> str:
+        if c is None:
+            return "-"
+        a, b = fmt.format(c), fmt.format(s)
+        return a if a == b else f"{a} / {b}"
+
+    lines = [
+        "| case | force err RMS [N], continuous | sampled 1 kHz | pos err RMS [m], continuous "
+        "| sampled 1 kHz | torque peak [N m] | max weight norm, continuous / sampled |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c, s in zip(continuous, sampled, strict=True):
+        lost = s["force_error_rms"] > max(LOST_IN_SAMPLING * FORCE, 10 * c["force_error_rms"])
+        sampled_force = f"{s['force_error_rms']:.3g}"
+        lines.append(
+            f"| {c['case']} | {c['force_error_rms']:.3g} "
+            f"| {f'**{sampled_force}**' if lost else sampled_force} "
+            f"| {c['position_error_rms']:.3g} | {s['position_error_rms']:.3g} "
+            f"| {pair(c['torque_peak'], s['torque_peak'], '{:.1f}')} "
+            f"| {pair(c['weight_norm_max'], s['weight_norm_max'], '{:.3g}')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def reproduce(
     out: str | Path = "out",
     cases: Sequence[str] | None = None,
@@ -98,13 +135,13 @@ def reproduce(
 
     Args:
         out: Output folder.
-        cases: Case names (all of :data:`~hybridnn.paper.CASES` if omitted).
+        cases: Case names (all of [`CASES`][] if omitted).
         jobs: Worker processes (default: the number of CPUs, at most the case count).
         executor: Any ``concurrent.futures.Executor`` to run the cases on instead.
         progress: Show a progress bar over the cases.
-        viewer: A :class:`~hybridnn.viewer.LiveViewer` to show each case live (runs
+        viewer: A [`LiveViewer`][hybridnn.reports.live.LiveViewer] to show each case live (runs
             the cases one after the other in this process).
-        **settings: Passed to :func:`~hybridnn.paper.run_case` (``duration``, ``dt``,
+        **settings: Passed to [`run_case`][] (``duration``, ``dt``,
             ``mode``, ``start_offset``).
     """
     names = list(cases or CASES)

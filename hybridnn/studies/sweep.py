@@ -282,14 +282,14 @@ def sweep(
 ) -> dict[str, Any]:
     """Run ``runs`` seeded perturbed copies of a scenario; resume what ``out`` already has.
 
-    ``out/manifest.json`` records what defines the runs (:func:`manifest`); resuming
+    ``out/manifest.json`` records what defines the runs ([`manifest`][]); resuming
     with other settings is refused unless ``force_new`` (the old runs are moved aside to
     ``runs.<time>.jsonl``) or ``append`` (kept and added to). A lock keeps a second writer
-    out. On SIGINT or SIGTERM the workers are stopped and :class:`Interrupted` says how
+    out. On SIGINT or SIGTERM the workers are stopped and [`Interrupted`][] says how
     many runs are kept.
 
     Returns:
-        The summary (see :func:`summarize`); ``out`` gets ``runs.jsonl``,
+        The summary (see [`summarize`][]); ``out`` gets ``runs.jsonl``,
         ``manifest.json``, ``summary.json``, ``summary.md`` and ``sweep.png``.
 
     Raises:

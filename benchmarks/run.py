@@ -362,8 +362,9 @@ def readme_table(result: dict) -> str:
     ]
     for name, r in result["arms"].items():
         nn, both = r["update_nn"], r["update_nominal-nn"]
+        label = README_ARMS.get(name, name)
         lines.append(
-            f"| {README_ARMS.get(name, name)} | {nn['median_us']:.0f} ({nn['ratio_to_floor']:.1f}x) "
+            f"| {label} | {nn['median_us']:.0f} ({nn['ratio_to_floor']:.1f}x) "
             f"| {both['median_us']:.0f} ({both['ratio_to_floor']:.1f}x) "
             f"| {r['plant_rk4_step']['median_us']:.0f} | {r['rtf_sampled']['rtf']:.1f}x "
             f"| {r['rtf_continuous']['rtf']:.1f}x |"

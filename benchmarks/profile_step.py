@@ -39,13 +39,12 @@ def main() -> None:
     nv, none = robot.nv, np.zeros(0)
     buf = np.empty(5 * nv + (0 if net is None else net.size))
     ref_args = (
-        J, Jdot, v, x, F, fd.value, fd.rate, fd.accel, xd.value, xd.rate, xd.accel, R, Rd,
-        c.K, c.K_plus, c.K_minus, float(c.lam), c.damping.threshold, c.damping.max_damping,
-        none, none, 0.5, 1.0, *c.touch.kernel_args, *c.integral.kernel_args, buf,
+        J, Jdot, v, x, F, *fd, *xd, R, Rd, *c.gains, none, none, 0.5, 1.0,
+        c.touch.armed, c.integral.value, buf,
     )  # fmt: skip
     cmd_args = (
-        J, np.zeros(nv), c.Kd, F, c.force_directions, none, q, v,
-        *c.limits.bounds, *settings, buf,
+        J, np.zeros(nv), c.Kd, F, c.force_directions, none, q, v, *c.limits.bounds, *settings,
+        buf,
     )  # fmt: skip
     out = c.evaluate(m)
     model = {"known": c.robot, "nominal": c.nominal, "nominal-nn": c.nominal}.get(comp)

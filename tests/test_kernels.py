@@ -17,7 +17,14 @@ import pinocchio as pin
 import pytest
 
 from hybridnn import _jit
-from hybridnn.control import decomposition, kernels, network, network_kernels, shaping
+from hybridnn.control import (
+    decomposition,
+    kernels,
+    network,
+    network_kernels,
+    references,
+    shaping,
+)
 from hybridnn.model import rotations, terms
 from hybridnn.simulation import kernels as sim
 
@@ -118,9 +125,11 @@ def _reference_args(m: int, n: int, pose: bool, posture: bool, s: float) -> list
     refs = [RNG.standard_normal(1) for _ in range(3)] + [RNG.standard_normal(nx) for _ in range(3)]
     v, x, F = RNG.standard_normal(n), RNG.standard_normal(nx), np.array([5.0])
     offsets = np.array([0.6])  # the approach cap: the plane 0.6 m along its normal
+    gains = kernels.ReferenceGains(K, Kp, Km, 50.0, 0.02, 0.02, offsets, 0.01, 1.0, 25.0)
+    fd, xd = references.Reference(*refs[:3]), references.Reference(*refs[3:])
     return [
-        *(J, Jd, v, x, F, *refs, R, Rd, K, Kp, Km, 50.0, 0.02, 0.02, *qd, s, 3.0),
-        *(offsets, np.ones(1), 0.01, 1.0, np.array([0.3]), 25.0, np.zeros(5 * n)),  # armed, I
+        *(J, Jd, v, x, F, *fd, *xd, R, Rd, *gains, *qd, s, 3.0),
+        *(np.ones(1), np.array([0.3]), np.zeros(5 * n)),  # armed, I, the buffer
     ]
 
 
@@ -145,7 +154,9 @@ def test_hybrid_reference_out_of_contact_has_no_force_rate() -> None:
     _both(kernels.hybrid_reference, *args)
 
 
-@pytest.mark.parametrize("law", [0, 1, 2])
+@pytest.mark.parametrize(
+    "law", [network_kernels.LAW_PAPER, network_kernels.LAW_SIGMA, network_kernels.LAW_E]
+)
 @pytest.mark.parametrize("matrix_rates", [False, True])
 def test_network_kernels(law: int, matrix_rates: bool) -> None:
     n, N, n_in = 3, 5, 10
@@ -174,7 +185,8 @@ def test_hybrid_command_and_limits(with_network: bool, with_wrench: bool) -> Non
     wrench = RNG.standard_normal(6) if with_wrench else E0
     q, v = RNG.standard_normal(n), RNG.standard_normal(n)
     for last, change, limit in ((E0, E0, E0), (np.zeros(n), np.full(n, 0.1), np.full(n, 50.0))):
-        args = [J, h, Kd, F, normals, wrench, q, v, last, change, limit, *settings, buf]
+        bounds = shaping.CommandBounds(last, change, limit)
+        args = [J, h, Kd, F, normals, wrench, q, v, *bounds, *settings, buf]
         _both(kernels.hybrid_command, *args)
     _both(
         shaping.limit_command,
@@ -336,3 +348,17 @@ def test_integrate_force_error() -> None:
     np.testing.assert_allclose(value, [-1e-4, -2e-3, 0.2])
     integrate_force_error(value, engaged, np.array([0.0, 8.0, 12.0]), args[3], *rest, False)
     assert not engaged[0]  # a lost contact disengages it
+
+
+def test_kernel_parameters_are_the_named_groups_fields() -> None:
+    """The kernels take the named groups unpacked: their parameters are the fields, in order."""
+    import inspect
+
+    ref = list(inspect.signature(kernels.hybrid_reference.py_func).parameters)
+    assert ref[5:11] == [f"fd_{f}" for f in references.Reference._fields] + [
+        f"xd_{f}" for f in references.Reference._fields
+    ]
+    assert ref[13:23] == list(kernels.ReferenceGains._fields)
+    cmd = list(inspect.signature(kernels.hybrid_command.py_func).parameters)
+    assert cmd[8:11] == list(shaping.CommandBounds._fields)
+    assert cmd[11:21] == list(network_kernels.NetworkKernel._fields)

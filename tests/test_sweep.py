@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from hybridnn import ConfigurationError
-from hybridnn.studies.sweep import Perturbation, summarize, sweep
+from hybridnn.studies.sweep import Perturbation, sweep
+from hybridnn.studies.sweep_summary import summarize
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "three_link_wall.toml"
 

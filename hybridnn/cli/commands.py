@@ -150,7 +150,8 @@ def view_command(args: argparse.Namespace) -> int:
 def sweep_command(args: argparse.Namespace) -> int:
     """``hybridnn sweep``: seeded perturbed copies of a scenario."""
     from hybridnn.studies.executors import make_executor
-    from hybridnn.studies.sweep import Perturbation, summary_markdown, sweep
+    from hybridnn.studies.sweep import Perturbation, sweep
+    from hybridnn.studies.sweep_summary import summary_markdown
 
     executor = make_executor(args.engine, args.address, args.workers)
     summary = sweep(

@@ -230,46 +230,69 @@ def check_task(
         if rows == 2:
             xd[2] = 0.0
         q, residual = _track(robot, q, xd, R)
-        if residual > REACH_TOLERANCE:
-            near = _at_limits(robot, q)
-            why = f" ({near} at a joint limit)" if near else ""
-            raise InfeasibleTaskError(
-                f"the path leaves the reach of {robot.frame!r}: at t = {t:.3f} s the point "
-                f"{np.round(xd[:rows], 4).tolist()} m is missed by {1e3 * residual:.3g} mm"
-                f"{why}; shorten or move the path, or move the surface",
-                param="motion",
-            )
-        J = robot.task_kinematics(q, np.zeros(robot.nv))[0]
-        sv[k] = float(np.linalg.svd(J, compute_uv=False)[-1])
-        if sv[k] < SINGULAR_SHARE * threshold:
-            raise InfeasibleTaskError(
-                f"the path meets a singularity of {robot.frame!r}: at t = {t:.3f} s, at "
-                f"{np.round(xd[:rows], 4).tolist()} m, the task Jacobian's smallest singular "
-                f"value is {sv[k]:.3g}, below 5 % of the damping threshold "
-                f"{threshold:g}; move the path away from the arm's reach boundary or its base axis",
-                param="motion",
-            )
+        _check_reach(robot, q, t, xd[:rows], residual)
+        sv[k] = _check_singularity(robot, q, t, xd[:rows], threshold)
         qs[k] = q
         if k == 0:
-            side = _turned_tool(robot, surface) if R is not None else ""
-            behind = _wrong_side(robot, q, surface)
-            if behind and robot.task == "position":  # the tool's orientation is free
-                warnings.warn(
-                    behind.replace(
-                        "flip its sign",
-                        "flip its sign, or if the surface is "
-                        "solid use a pose task (the tool upright): the arm would pass through it",
-                    ),
-                    stacklevel=2,
-                )
-            side = side or (behind if robot.task != "position" else "")
-            if side:
-                raise InfeasibleTaskError(side, param="normal")
+            _check_side(robot, q, surface, pose=R is not None)
     used = np.zeros(times.size)
     if effort is not None:
         effort = np.asarray(effort, dtype=float)
         used = _check_effort(robot, surface, force_ref, motion_ref, times, qs, effort)
     return TaskCheck(times, qs, sv, used)
+
+
+def _check_reach(
+    robot: RobotModel, q: np.ndarray, t: float, xd: np.ndarray, residual: float
+) -> None:
+    """Refuse a path point the arm's inverse kinematics misses."""
+    if residual <= REACH_TOLERANCE:
+        return
+    near = _at_limits(robot, q)
+    why = f" ({near} at a joint limit)" if near else ""
+    raise InfeasibleTaskError(
+        f"the path leaves the reach of {robot.frame!r}: at t = {t:.3f} s the point "
+        f"{np.round(xd, 4).tolist()} m is missed by {1e3 * residual:.3g} mm"
+        f"{why}; shorten or move the path, or move the surface",
+        param="motion",
+    )
+
+
+def _check_singularity(
+    robot: RobotModel, q: np.ndarray, t: float, xd: np.ndarray, threshold: float
+) -> float:
+    """The task Jacobian's smallest singular value; a path point too near a singularity refused."""
+    J = robot.task_kinematics(q, np.zeros(robot.nv))[0]
+    smallest = float(np.linalg.svd(J, compute_uv=False)[-1])
+    if smallest < SINGULAR_SHARE * threshold:
+        raise InfeasibleTaskError(
+            f"the path meets a singularity of {robot.frame!r}: at t = {t:.3f} s, at "
+            f"{np.round(xd, 4).tolist()} m, the task Jacobian's smallest singular "
+            f"value is {smallest:.3g}, below 5 % of the damping threshold "
+            f"{threshold:g}; move the path away from the arm's reach boundary or its base axis",
+            param="motion",
+        )
+    return smallest
+
+
+def _check_side(
+    robot: RobotModel, q: np.ndarray, surface: PlaneSurface | Planes, pose: bool
+) -> None:
+    """Refuse a start on the wrong side of the surface (a position task is warned instead)."""
+    side = _turned_tool(robot, surface) if pose else ""
+    behind = _wrong_side(robot, q, surface)
+    if behind and robot.task == "position":  # the tool's orientation is free
+        warnings.warn(
+            behind.replace(
+                "flip its sign",
+                "flip its sign, or if the surface is "
+                "solid use a pose task (the tool upright): the arm would pass through it",
+            ),
+            stacklevel=3,
+        )
+    side = side or (behind if robot.task != "position" else "")
+    if side:
+        raise InfeasibleTaskError(side, param="normal")
 
 
 def _at_limits(robot: RobotModel, q: np.ndarray) -> str:

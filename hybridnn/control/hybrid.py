@@ -23,7 +23,7 @@ from hybridnn.control.decomposition import Damping, force_projectors
 from hybridnn.control.feasibility import check_path_on_surface
 from hybridnn.control.hybrid_output import HybridOutput
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
-from hybridnn.control.kernels import hybrid_command, hybrid_reference
+from hybridnn.control.kernels import ReferenceGains, hybrid_command, hybrid_reference
 from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.references import Profile, profile_maxima
 from hybridnn.control.shaping import (
@@ -33,12 +33,12 @@ from hybridnn.control.shaping import (
     ForceFilter,
     ForceIntegral,
     TouchCap,
-    held_torques,
+    network_start,
     soft_ramp,
     urdf_word,
 )
-from hybridnn.control.tuning import derive_defaults
-from hybridnn.exceptions import ConfigurationError, ShapeError
+from hybridnn.control.tuning import arm_defaults, checked_network
+from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import rotation_matrix
@@ -54,6 +54,23 @@ USES_NETWORK = frozenset({"nn", "nominal-nn"})
 PATH_HORIZON = 10.0
 _NO_STATE = np.zeros(0)
 _NO_MATRIX = np.zeros((0, 0))
+
+
+def _nominal_model(
+    compensator: str, nominal: DynamicsModel | None, robot: RobotModel
+) -> DynamicsModel | None:
+    """The nominal model a compensator uses: the URDF's for ``"nominal-nn"`` if none given.
+
+    Raises:
+        ConfigurationError: for an unknown compensator, or ``"nominal"`` without a model.
+    """
+    if compensator not in COMPENSATORS:
+        raise ConfigurationError(
+            f"unknown compensator {compensator!r}; valid: {', '.join(COMPENSATORS)}"
+        )
+    if compensator == "nominal" and nominal is None:
+        raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
+    return robot if compensator == "nominal-nn" and nominal is None else nominal
 
 
 class HybridController(Controller):
@@ -167,14 +184,7 @@ class HybridController(Controller):
             InfeasibleTaskError: for a desired path that moves off the surface (along a
                 normal) within [`PATH_HORIZON`][].
         """
-        if compensator not in COMPENSATORS:
-            raise ConfigurationError(
-                f"unknown compensator {compensator!r}; valid: {', '.join(COMPENSATORS)}"
-            )
-        if compensator == "nominal-nn" and nominal is None:
-            nominal = robot  # the URDF as the nominal model; the network learns the rest
-        if compensator == "nominal" and nominal is None:
-            raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
+        nominal = _nominal_model(compensator, nominal, robot)
         if check_path:
             check_path_on_surface(motion_ref, surface, PATH_HORIZON, robot.task)
         super().__init__(robot.nq, robot.nv, surface.p, period)
@@ -191,24 +201,15 @@ class HybridController(Controller):
             if rest_posture is None
             else vector(rest_posture, robot.nq, "rest_posture")
         )
-        rest = np.zeros(robot.nv)
-        nominal_M0 = (
-            nominal.terms(self.rest_posture, rest).M
-            if compensator == "nominal-nn" and nominal
-            else None
-        )
         maxima = profile_maxima(force_ref)
-        Kd = None if kd is None else gain_matrix(kd, robot.nv, "kd")
-        effort = robot.effort_bounds()
-        self.defaults = derive_defaults(
-            robot.terms(self.rest_posture, rest).M,
+        self.defaults = arm_defaults(
+            robot,
+            self.rest_posture,
             period,
-            nq=robot.nq,
             p=surface.p,
             force_max=float(maxima.max()),
-            nominal_M0=nominal_M0,
-            kd=Kd,
-            effort=effort,
+            nominal=nominal if compensator == "nominal-nn" else None,
+            kd=None if kd is None else gain_matrix(kd, robot.nv, "kd"),
         )
         self.lam = self.defaults.lam if lam is None else positive(lam, "lambda")
         self.Kd = self.defaults.kd
@@ -223,27 +224,19 @@ class HybridController(Controller):
             else None
         )
         self.uses_network = compensator in USES_NETWORK
+        self.network: Network | None = None
         if self.uses_network:
+            model = nominal if compensator == "nominal-nn" else None  # its share: its gravity
+            start = network_start(held_torque, robot, self.rest_posture, model)
             n_in = 2 * robot.nv + robot.nq + p
-            self.network: Network | None = network or self.defaults.network(n_in, robot.nv)
-            if self.network.n_inputs != n_in or self.network.n_outputs != robot.nv:
-                raise ShapeError(
-                    f"network must have {n_in} inputs and {robot.nv} outputs, got "
-                    f"{self.network.n_inputs} and {self.network.n_outputs}"
-                )
-            if held_torque is not None:  # the model's share at rest is its gravity
-                held = held_torques(held_torque, robot, self.rest_posture)
-                model = nominal if compensator == "nominal-nn" else None
-                share = model.terms(self.rest_posture, rest).G if model is not None else rest
-                self.network.start_at(held - share)
-        else:
-            self.network = None
+            net = network or self.defaults.network(n_in, robot.nv)
+            self.network = checked_network(net, n_in, robot.nv, start)
         self._zero_h = np.zeros(robot.nv)  # h of no model (the kernel copies it)
         explicit_rate = torque_rate_limit is not None and not isinstance(torque_rate_limit, str)
         self.limits = CommandLimits(
             robot.nv,
             self.period,
-            urdf_word(torque_limit, "torque_limit", effort),
+            urdf_word(torque_limit, "torque_limit", robot.effort_bounds()),
             urdf_word(torque_rate_limit, "torque_rate_limit", self.defaults.torque_rate_limit),
         )
         self.torque_limit = self.limits.torque_limit
@@ -262,6 +255,22 @@ class HybridController(Controller):
         self.touch = TouchCap(surface, self.force_directions, self.lam, touch_speed, braking)
         self.touch_speed = self.touch.speed
         self.integral = ForceIntegral(force_integral, self.lam, self.period, maxima)
+        self.gains = self.reference_gains()
+
+    def reference_gains(self) -> ReferenceGains:
+        """The settings the reference kernel takes (made again where ``K`` changes)."""
+        return ReferenceGains(
+            self.K,
+            self.K_plus,
+            self.K_minus,
+            float(self.lam),
+            self.damping.threshold,
+            self.damping.max_damping,
+            self.touch.offsets,
+            self.touch.speed or 0.0,
+            self.touch.braking,
+            self.integral.ki or 0.0,
+        )
 
     # ------------------------------------------------------------------ steps
     def reset_state(self) -> None:
@@ -351,17 +360,13 @@ class HybridController(Controller):
             s, s_dot = soft_ramp(t - (self._t0 or 0.0), self.soft_start)
         # Eq. (24)-(26), (48)-(49) and their rates; F' = K J q' in contact (Assumption 2).
         nv = robot.nv
-        net = self.network  # the kernel's view of it (empty weights: none)
-        settings = NO_NETWORK if net is None else net.kernel_settings
-        last, max_change, torque_limit = self.limits.bounds
+        net = self.network
         # The step's buffer: qr', qr'', r, tau, h_hat, then the weight rates.
         buf = np.empty(5 * nv + (0 if net is None else net.size))
+        # The named groups go unpacked (mypy does not unpack a named tuple's fields).
         condition, mu, nullspace = hybrid_reference(
-            J, Jdot, v, x, F, fd.value, fd.rate, fd.accel, xd.value, xd.rate, xd.accel, R, Rd,
-            self.K, self.K_plus, self.K_minus,
-            float(self.lam), self.damping.threshold, self.damping.max_damping,
-            qd_dot, qd_ddot, s, s_dot,
-            *self.touch.kernel_args, *self.integral.kernel_args, buf,
+            J, Jdot, v, x, F, *fd, *xd, R, Rd, *self.gains, qd_dot, qd_ddot, s, s_dot,  # type: ignore[arg-type]
+            self.touch.armed, self.integral.value, buf,
         )  # fmt: skip
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]
         # h_hat = M qr'' + C qr' + G (Eq. 27) of the model, plus the network's (Eq. 23).
@@ -372,20 +377,9 @@ class HybridController(Controller):
         wrench = w if w is not None and self.wrench_feedforward else _NO_STATE
         # Eq. (2), (28), (38): tau = J^T Fbar + h_hat - Kd r within the limits, W' and V'.
         saturated = hybrid_command(
-            J,
-            h_model,
-            self.Kd,
-            F,
-            self.force_directions,
-            wrench,
-            q,
-            v,
-            last,
-            max_change,
-            torque_limit,
-            *settings,
-            buf,
-        )
+            J, h_model, self.Kd, F, self.force_directions, wrench, q, v, *self.limits.bounds,
+            *(NO_NETWORK if net is None else net.kernel_settings), buf,  # type: ignore[arg-type]
+        )  # fmt: skip
         tau = buf[3 * nv : 4 * nv]
         return HybridOutput(
             tau=tau,

@@ -18,6 +18,7 @@ measured wrench, no limit). Compiled with numba where available ([`hybridnn._jit
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -29,102 +30,21 @@ from hybridnn.model.rotations import log_error
 
 
 @kernel
-def hybrid_reference(
-    J: np.ndarray,
-    Jdot: np.ndarray,
-    v: np.ndarray,
-    x: np.ndarray,
-    force: np.ndarray,
-    fd: np.ndarray,
-    fd_rate: np.ndarray,
-    fd_accel: np.ndarray,
-    xd: np.ndarray,
-    xd_rate: np.ndarray,
-    xd_accel: np.ndarray,
-    R: np.ndarray,
-    Rd: np.ndarray,
+def _touch_cap(
+    vf: np.ndarray,
+    vf_dot: np.ndarray,
     K: np.ndarray,
-    K_plus: np.ndarray,
-    K_minus: np.ndarray,
-    lam: float,
-    threshold: float,
-    max_damping: float,
-    qd_dot: np.ndarray,
-    qd_ddot: np.ndarray,
-    s: float,
-    s_dot: float,
+    x: np.ndarray,
+    xdot: np.ndarray,
+    force: np.ndarray,
     offsets: np.ndarray,
-    armed: np.ndarray,
     touch_speed: float,
     braking: float,
-    integral: np.ndarray,
-    ki: float,
-    out: np.ndarray,
-) -> tuple[float, float, float]:
-    """``qr'``, ``qr''``, ``r`` into ``out[:3n]``; returns ``(cond J, damping, |J- (q' - qd')|)``.
-
-    Args:
-        J: Task Jacobian ``(m, n)``.
-        Jdot: Its rate.
-        v: Joint velocity ``q'``.
-        x: Tool position ``(nx,)`` (the translational task rows).
-        force: Measured force along each direction ``(p,)``; ``F' = K J q'`` where
-            positive (Assumption 2), zero out of contact.
-        fd: ``Fd`` ``(p,)``.
-        fd_rate: ``Fd'``.
-        fd_accel: ``Fd''``.
-        xd: ``xd`` ``(nx,)``.
-        xd_rate: ``xd'``.
-        xd_accel: ``xd''``.
-        R: The tool's rotation ``(3, 3)`` (pose task), or empty (no orientation rows).
-        Rd: The desired rotation, or empty: the error is ``e_R = log3(R Rd^T)``, its rate
-            ``Jlog3(E) E^T omega``
-            ([`orientation_error`][hybridnn.model.rotations.orientation_error]).
-        K: Stiffness ``(p, m)``.
-        K_plus: ``K+`` (Eq. 10).
-        K_minus: ``K-`` (Eq. 12).
-        lam: ``lambda`` [1/s].
-        threshold: The damped ``J+``'s threshold
-            ([`Damping`][hybridnn.control.decomposition.Damping]).
-        max_damping: Its largest damping.
-        qd_dot: The null-space velocity ``qd'``, or empty (none).
-        qd_ddot: Its rate, or empty.
-        s: The soft start's ``s``: ``qr' <- s qr'``, ``qr'' <- s qr'' + s' qr'``.
-        s_dot: Its rate ``s'``.
-        offsets: ``n_i . x_e,i`` of each plane ``(p,)`` (the surface as the controller
-            knows it), or empty: no approach-speed limit (the paper).
-        touch_speed: With ``offsets``: the largest normal speed into a plane at contact
-            [m/s]. Out of contact ``v_f,i`` is capped at
-            ``k_i sqrt(touch_speed^2 + 2 braking g_i)`` (``g_i`` the gap to plane ``i``),
-            in contact at ``k_i touch_speed`` while ``armed[i]`` (the loading after a
-            touch), and ``v_f,i'`` is the cap's rate where it binds: the reference
-            velocity stays continuous through the first touch and its acceleration does
-            not step by ``lambda`` times the speed.
-        armed: Per plane, 1 while the loading after a touch from free space is capped, 0
-            otherwise (the controller arms it in free space and releases it when the
-            force first nears ``Fd``; a start at rest on the surface is not capped).
-        braking: The deceleration of that cap's approach [m/s^2].
-        integral: ``I = int (F - Fd) dt`` per direction [N s], or empty (no integral
-            action, the paper): the force reference becomes ``Fd - k_i I``, so the force
-            loop's error obeys ``(s + lambda)(s + k_i) e = 0`` and a steady force error
-            from a wrong model vanishes.
-        ki: ``k_i`` [1/s].
-        out: The step's buffer; ``qr'``, ``qr''``, ``r`` fill its first ``3 n`` entries
-            (returning arrays would cost more than the arithmetic).
-    """
+    armed: np.ndarray,
+) -> None:
+    """The approach and the first touch at a bounded speed: ``v_f`` capped in place."""
     nx = x.size
-    m = J.shape[0]
-    xdot = mv(J, v)
-    F_dot = mv(K, xdot)
-    for i in range(force.size):
-        if not force[i] > 0.0:  # out of contact along this direction
-            F_dot[i] = 0.0
-    vf = fd_rate - lam * (force - fd)
-    vf_dot = fd_accel - lam * (F_dot - fd_rate)
-    if integral.size > 0:  # the reference Fd - k_i I, its rate Fd' - k_i (F - Fd)
-        vf = vf - ki * (force - fd) - lam * ki * integral
-        vf_dot = vf_dot - ki * (F_dot - fd_rate)
-    for i in range(offsets.size):  # the approach and the first touch at a bounded speed
+    for i in range(offsets.size):
         k = math.sqrt(K[i, :nx] @ K[i, :nx])
         if force[i] > 0.0:  # loading after the touch: at the touch speed, until released
             if armed[i] == 0.0:
@@ -143,9 +63,139 @@ def hybrid_reference(
             cap_dot = -braking * (K[i, :nx] @ xdot[:nx]) / speed if g > 0.0 else 0.0
         if vf[i] > cap:
             vf[i], vf_dot[i] = cap, cap_dot
+
+
+class ReferenceGains(NamedTuple):
+    """What the reference kernel takes of a controller that stays put from step to step.
+
+    Attributes:
+        K: Stiffness ``(p, m)``.
+        K_plus: ``K+`` (Eq. 10).
+        K_minus: ``K-`` (Eq. 12).
+        lam: ``lambda`` [1/s].
+        threshold: The damped ``J+``'s threshold
+            ([`Damping`][hybridnn.control.decomposition.Damping]).
+        max_damping: Its largest damping.
+        offsets: ``n_i . x_e,i`` of each plane ``(p,)`` (the surface as the controller
+            knows it), or empty: no approach-speed limit (the paper).
+        touch_speed: With ``offsets``: the largest normal speed into a plane at contact
+            [m/s]. Out of contact ``v_f,i`` is capped at
+            ``k_i sqrt(touch_speed^2 + 2 braking g_i)`` (``g_i`` the gap to plane ``i``),
+            in contact at ``k_i touch_speed`` while armed (the loading after a touch), and
+            ``v_f,i'`` is the cap's rate where it binds: the reference velocity stays
+            continuous through the first touch and its acceleration does not step by
+            ``lambda`` times the speed.
+        braking: The deceleration of that cap's approach [m/s^2].
+        ki: ``k_i`` [1/s] of the force integral (with a non-empty ``integral``).
+    """
+
+    K: np.ndarray
+    K_plus: np.ndarray
+    K_minus: np.ndarray
+    lam: float
+    threshold: float
+    max_damping: float
+    offsets: np.ndarray
+    touch_speed: float
+    braking: float
+    ki: float
+
+
+@kernel
+def hybrid_reference(
+    J: np.ndarray,
+    Jdot: np.ndarray,
+    v: np.ndarray,
+    x: np.ndarray,
+    force: np.ndarray,
+    fd_value: np.ndarray,
+    fd_rate: np.ndarray,
+    fd_accel: np.ndarray,
+    xd_value: np.ndarray,
+    xd_rate: np.ndarray,
+    xd_accel: np.ndarray,
+    R: np.ndarray,
+    Rd: np.ndarray,
+    K: np.ndarray,
+    K_plus: np.ndarray,
+    K_minus: np.ndarray,
+    lam: float,
+    threshold: float,
+    max_damping: float,
+    offsets: np.ndarray,
+    touch_speed: float,
+    braking: float,
+    ki: float,
+    qd_dot: np.ndarray,
+    qd_ddot: np.ndarray,
+    s: float,
+    s_dot: float,
+    armed: np.ndarray,
+    integral: np.ndarray,
+    out: np.ndarray,
+) -> tuple[float, float, float]:
+    """``qr'``, ``qr''``, ``r`` into ``out[:3n]``; returns ``(cond J, damping, |J- (q' - qd')|)``.
+
+    Args:
+        J: Task Jacobian ``(m, n)``.
+        Jdot: Its rate.
+        v: Joint velocity ``q'``.
+        x: Tool position ``(nx,)`` (the translational task rows).
+        force: Measured force along each direction ``(p,)``; ``F' = K J q'`` where
+            positive (Assumption 2), zero out of contact.
+        fd_value: ``Fd`` ``(p,)``: with the next two, a
+            [`Reference`][hybridnn.control.references.Reference] unpacked.
+        fd_rate: ``Fd'``.
+        fd_accel: ``Fd''``.
+        xd_value: ``xd`` ``(nx,)``: with the next two, the path's reference unpacked.
+        xd_rate: ``xd'``.
+        xd_accel: ``xd''``.
+        R: The tool's rotation ``(3, 3)`` (pose task), or empty (no orientation rows).
+        Rd: The desired rotation, or empty: the error is ``e_R = log3(R Rd^T)``, its rate
+            ``Jlog3(E) E^T omega``
+            ([`orientation_error`][hybridnn.model.rotations.orientation_error]).
+        K: The stiffness ``(p, m)``: with the next nine, a [`ReferenceGains`][] unpacked
+            (its fields, in order: numba types a named tuple at every call, which costs
+            more than the arithmetic, so the names live on the caller's side).
+        K_plus: ``K+``.
+        K_minus: ``K-``.
+        lam: ``lambda`` [1/s].
+        threshold: The damped ``J+``'s threshold.
+        max_damping: Its largest damping.
+        offsets: The planes' offsets, or empty (no approach cap).
+        touch_speed: The touch speed [m/s].
+        braking: The approach's braking [m/s^2].
+        ki: The force integral's ``k_i`` [1/s].
+        qd_dot: The null-space velocity ``qd'``, or empty (none).
+        qd_ddot: Its rate, or empty.
+        s: The soft start's ``s``: ``qr' <- s qr'``, ``qr'' <- s qr'' + s' qr'``.
+        s_dot: Its rate ``s'``.
+        armed: Per plane, 1 while the loading after a touch from free space is capped, 0
+            otherwise (the controller arms it in free space and releases it when the
+            force first nears ``Fd``; a start at rest on the surface is not capped).
+        integral: ``I = int (F - Fd) dt`` per direction [N s], or empty (no integral
+            action, the paper): the force reference becomes ``Fd - k_i I``, so the force
+            loop's error obeys ``(s + lambda)(s + k_i) e = 0`` and a steady force error
+            from a wrong model vanishes.
+        out: The step's buffer; ``qr'``, ``qr''``, ``r`` fill its first ``3 n`` entries
+            (returning arrays would cost more than the arithmetic).
+    """
+    nx = x.size
+    m = J.shape[0]
+    xdot = mv(J, v)
+    F_dot = mv(K, xdot)
+    for i in range(force.size):
+        if not force[i] > 0.0:  # out of contact along this direction
+            F_dot[i] = 0.0
+    vf = fd_rate - lam * (force - fd_value)
+    vf_dot = fd_accel - lam * (F_dot - fd_rate)
+    if integral.size > 0:  # the reference Fd - k_i I, its rate Fd' - k_i (F - Fd)
+        vf = vf - ki * (force - fd_value) - lam * ki * integral
+        vf_dot = vf_dot - ki * (F_dot - fd_rate)
+    _touch_cap(vf, vf_dot, K, x, xdot, force, offsets, touch_speed, braking, armed)
     vx = np.zeros(m)
     vx_dot = np.zeros(m)
-    vx[:nx] = xd_rate - lam * (x - xd)
+    vx[:nx] = xd_rate - lam * (x - xd_value)
     vx_dot[:nx] = xd_accel - lam * (xdot[:nx] - xd_rate)
     if Rd.size > 0:
         e_R, D = log_error(R, Rd)
@@ -211,20 +261,20 @@ def hybrid_command(
         wrench: Measured wrench ``(6,)``, or empty.
         q: Configuration (the network's input).
         v: Joint velocity (the network's input).
-        last: The previous command, or empty
-            ([`CommandLimits.bounds`][hybridnn.control.shaping.CommandLimits.bounds] gives
-            these three).
+        last: The previous command, or empty: with the next two, a
+            [`CommandBounds`][hybridnn.control.shaping.CommandBounds] unpacked.
         max_change: The largest change per period, or empty.
         torque_limit: The torque limit, or empty.
-        W: Output weights, or empty (no network).
+        W: Output weights, or empty (no network): with the next nine, a
+            [`NetworkKernel`][hybridnn.control.network_kernels.NetworkKernel] unpacked.
         V: Input weights.
-        scale_aug: The network's input scale with the bias entry, or empty.
+        scale_aug: The input scale with the bias entry, or empty.
         gamma: The output gain, or empty.
         fw: The output layer's rate, a scalar (``Fw`` empty) ...
-        Fw: ... or a matrix ([`tuning_rates`][]).
+        Fw: ... or a matrix.
         gv: The input layer's rate, a scalar (``Gv`` empty) ...
         Gv: ... or a matrix.
-        law: The tuning law's index in [`LAWS`][hybridnn.control.network.LAWS].
+        law: ``LAW_PAPER``, ``LAW_SIGMA`` or ``LAW_E``.
         kappa: Its leakage gain.
         out: The step's buffer: ``qr'``, ``qr''``, ``r`` in, then ``tau``, ``h_hat`` and
             the weight rates written after them.

@@ -39,14 +39,25 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import gain_matrix, positive, vector
-from hybridnn.control.network_kernels import euler_step, forward_pass, frobenius, tuning_rates
+from hybridnn.control.network_kernels import (
+    LAW_E,
+    LAW_PAPER,
+    LAW_SIGMA,
+    NetworkKernel,
+    euler_step,
+    forward_pass,
+    frobenius,
+    tuning_rates,
+)
 from hybridnn.exceptions import ConfigurationError, ShapeError
 
 #: The hidden units of a network unless told (the paper's five).
 HIDDEN_UNITS = 5
 
-#: Tuning laws: the paper's Eq. (38), sigma-modification, e-modification.
+#: Tuning laws: the paper's Eq. (38), sigma-modification, e-modification (the kernels'
+#: ``LAW_PAPER``, ``LAW_SIGMA``, ``LAW_E``, in this order).
 LAWS = ("paper", "sigma", "e")
+_LAW_CODES = dict(zip(LAWS, (LAW_PAPER, LAW_SIGMA, LAW_E), strict=True))
 
 
 def _scalar_of(mat: np.ndarray) -> float | None:
@@ -55,14 +66,11 @@ def _scalar_of(mat: np.ndarray) -> float | None:
     return c if np.array_equal(mat, c * np.eye(mat.shape[0])) else None
 
 
-#: What [`hybridnn.control.kernels.hybrid_command`][hybridnn.control.kernels.hybrid_command] takes
-#: of a network: ``(W, V, scale_aug, Gamma, fw, Fw, gv, Gv, law, kappa)``.
-KernelSettings = tuple[
-    np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float, np.ndarray, int, float
-]
 _EMPTY, _EMPTY2 = np.zeros(0), np.zeros((0, 0))
-#: The settings of no network (empty weights).
-NO_NETWORK: KernelSettings = (_EMPTY2, _EMPTY2, _EMPTY, _EMPTY2, 0.0, _EMPTY2, 0.0, _EMPTY2, 0, 0.0)
+#: The kernels' view of no network (empty weights).
+NO_NETWORK = NetworkKernel(
+    _EMPTY2, _EMPTY2, _EMPTY, _EMPTY2, 0.0, _EMPTY2, 0.0, _EMPTY2, LAW_PAPER, 0.0
+)
 
 
 class NetworkOutput(NamedTuple):
@@ -156,7 +164,7 @@ class Network:
             self.Fw if fw is None else _EMPTY2,
             0.0 if gv is None else gv,
             self.Gv if gv is None else _EMPTY2,
-            LAWS.index(law),
+            _LAW_CODES[law],
             self.kappa,
         )
         self.init_scale = positive(init_scale, "init_scale", allow_zero=True)
@@ -282,12 +290,9 @@ class Network:
         return rate[:nW].reshape(self._W.shape), rate[nW:].reshape(self._V.shape)
 
     @property
-    def kernel_settings(self) -> KernelSettings:
-        """``(W, V, scale_aug, Gamma, fw, Fw, gv, Gv, law, kappa)`` as the kernels take them.
-
-        Empty arrays stand for none; an isotropic rate is the scalar (``Fw`` then empty).
-        """
-        return (self._W, self._V, *self._kernel_gains)
+    def kernel_settings(self) -> NetworkKernel:
+        """The network as the kernels take it (an isotropic rate as its scalar, ``Fw`` empty)."""
+        return NetworkKernel(self._W, self._V, *self._kernel_gains)
 
     @property
     def size(self) -> int:

@@ -8,10 +8,43 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from hybridnn._jit import kernel, mm, mv
+
+#: The tuning laws, as the kernels take them: the paper's Eq. (38), the sigma- and the
+#: e-modification (their names are [`LAWS`][hybridnn.control.network.LAWS], in this order).
+LAW_PAPER, LAW_SIGMA, LAW_E = 0, 1, 2
+
+
+class NetworkKernel(NamedTuple):
+    """What the command kernel takes of a network; empty arrays stand for none.
+
+    Attributes:
+        W: Output weights ``(N + 1, n_out)`` (empty: no network).
+        V: Input weights ``(n_in + 1, N)``.
+        scale_aug: The input scale with the bias entry, or empty.
+        gamma: The output gain ``Gamma``, or empty.
+        fw: The output layer's rate, a scalar (``Fw`` empty) ...
+        Fw: ... or a matrix.
+        gv: The input layer's rate, a scalar (``Gv`` empty) ...
+        Gv: ... or a matrix.
+        law: ``LAW_PAPER``, ``LAW_SIGMA`` or ``LAW_E``.
+        kappa: The modification's leakage gain.
+    """
+
+    W: np.ndarray
+    V: np.ndarray
+    scale_aug: np.ndarray
+    gamma: np.ndarray
+    fw: float
+    Fw: np.ndarray
+    gv: float
+    Gv: np.ndarray
+    law: int
+    kappa: float
 
 
 @kernel
@@ -69,7 +102,7 @@ def tuning_rates(
     """``W'`` then ``V'`` of Eq. (38), flat; ``Fw`` (``Gv``) empty: the scalar ``fw`` (``gv``).
 
     ``sigma'^T W Gamma r`` is formed without ``sigma'``: its first (bias) row is zero.
-    ``law``: the index in [`LAWS`][hybridnn.control.network.LAWS].
+    ``law``: ``LAW_PAPER``, ``LAW_SIGMA`` or ``LAW_E``.
     """
     gW = np.outer(sigma_aug, r)  # sigma r^T
     if gamma.size > 0:
@@ -77,8 +110,8 @@ def tuning_rates(
     hidden = sigma_aug[1:]
     back = hidden * (1.0 - hidden) * mv(W[1:], r)
     gV = np.outer(y_aug, back)  # y (sigma'^T W r)^T
-    if law != 0 and kappa > 0.0:
-        k = kappa * (math.sqrt(r @ r) if law == 2 else 1.0)
+    if law != LAW_PAPER and kappa > 0.0:
+        k = kappa * (math.sqrt(r @ r) if law == LAW_E else 1.0)
         gW = gW + k * W
         gV = gV + k * V
     dW = -fw * gW if Fw.size == 0 else mm(-Fw, gW)

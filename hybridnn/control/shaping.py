@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +18,7 @@ from hybridnn._checks import positive, vector
 from hybridnn._jit import kernel
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.robot import RobotModel
+from hybridnn.model.terms import DynamicsModel
 
 #: The default touch speed [m/s] and braking [m/s^2] of the approach ([`TouchCap`][]),
 #: and the gap beyond which the tool is in free space, arming the touch's cap [m].
@@ -64,6 +65,20 @@ def limit_command(
     return out, cut
 
 
+class CommandBounds(NamedTuple):
+    """What bounds one command; an empty array stands for none.
+
+    Attributes:
+        last: The previous command (empty: none yet).
+        max_change: The largest change per control period (empty: no rate limit).
+        torque_limit: The torque limit (empty: none).
+    """
+
+    last: np.ndarray
+    max_change: np.ndarray
+    torque_limit: np.ndarray
+
+
 class CommandLimits:
     """The torque limits and the torque-rate limit of a command, per joint.
 
@@ -105,17 +120,9 @@ class CommandLimits:
         self.last = none
 
     @property
-    def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(last command, largest change, torque limit)`` for [`limit_command`][].
-
-        An empty array stands for none (no previous command, no rate limit, no limit).
-        """
-        return self.last, *self._bounds
-
-    def apply(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
-        """The command within the limits, and whether it was cut."""
-        limited, cut = limit_command(np.ascontiguousarray(tau, dtype=float), *self.bounds)
-        return (limited, True) if cut else (tau, False)
+    def bounds(self) -> CommandBounds:
+        """The last command and the limits, for [`limit_command`][]."""
+        return CommandBounds(self.last, *self._bounds)
 
     def record(self, tau: np.ndarray) -> None:
         """The command sent this period (the rate limit's reference for the next)."""
@@ -226,11 +233,6 @@ class TouchCap:
         stiffness = np.array([pl.stiffness for pl in surface.planes])
         self.release = (self.speed or 0.0) * stiffness / lam  # lambda (Fd - F) <= k v_t
 
-    @property
-    def kernel_args(self) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """``(offsets, armed, touch_speed, braking)`` as the reference kernel takes them."""
-        return self.offsets, self.armed, self.speed or 0.0, self.braking
-
     def record(self, force: np.ndarray, force_desired: np.ndarray, x: np.ndarray) -> None:
         """After a period: armed in free space, released near ``Fd``."""
         if self.offsets.size:
@@ -278,11 +280,6 @@ class ForceIntegral:
         self.engaged = np.zeros(self.value.size, dtype=bool)
         self._bound = 0.5 * force_max / (self.ki or 1.0)
         self._band = ENGAGE_BAND * force_max
-
-    @property
-    def kernel_args(self) -> tuple[np.ndarray, float]:
-        """``(integral, ki)`` as the reference kernel takes them (empty: none)."""
-        return self.value, self.ki or 0.0
 
     def record(self, force: np.ndarray, force_desired: np.ndarray, limited: bool) -> None:
         """After a period: integrate ``F - Fd`` where engaged, unless the command was limited."""
@@ -335,3 +332,19 @@ def held_torques(held: npt.ArrayLike | str, robot: RobotModel, q: np.ndarray) ->
     if isinstance(held, str):
         raise ConfigurationError(f"held_torque: {held!r} is not torques", param="held_torque")
     return vector(held, robot.nv, "held_torque")
+
+
+def network_start(
+    held: npt.ArrayLike | str | None,
+    robot: RobotModel,
+    q: np.ndarray,
+    model: DynamicsModel | None,
+) -> np.ndarray | None:
+    """Where a network's output starts [N m]: the held torque less the model's gravity.
+
+    None (``held`` None): at zero, the paper's start.
+    """
+    if held is None:
+        return None
+    start = held_torques(held, robot, q)
+    return start if model is None else start - model.terms(q, np.zeros(robot.nv)).G

@@ -93,6 +93,7 @@ class StiffnessAdaptiveController(HybridController):
         super().reset_state()
         self.estimator.reset()
         self.K, self.K_plus = self._K0.copy(), self._K_plus0.copy()
+        self.gains = self.reference_gains()
 
     def step(self, measurement: Measurement) -> ControlOutput:
         """Update the stiffness from this sample, then the hybrid controller's step."""
@@ -101,6 +102,7 @@ class StiffnessAdaptiveController(HybridController):
         ratio = k / self.estimator.k0
         self.K = ratio * self._K0
         self.K_plus = self._K_plus0 / ratio  # K+ = K^T (K K^T)^-1 scales as 1 / k
+        self.gains = self.gains._replace(K=self.K, K_plus=self.K_plus)
         return super().step(measurement)
 
     def evaluate(self, measurement: Measurement) -> StiffnessOutput:

@@ -39,7 +39,9 @@ import numpy as np
 import scipy.linalg
 
 from hybridnn.control.network import HIDDEN_UNITS, Network
-from hybridnn.exceptions import ConfigurationError
+from hybridnn.exceptions import ConfigurationError, ShapeError
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.terms import DynamicsModel
 
 #: ``k T``: the decay of ``r`` per control period.
 KD_RATE = 0.1
@@ -149,6 +151,63 @@ def derive_defaults(
     )
 
 
+def arm_defaults(
+    robot: RobotModel,
+    posture: np.ndarray,
+    period: float,
+    *,
+    p: int,
+    force_max: float,
+    nominal: DynamicsModel | None = None,
+    kd: np.ndarray | None = None,
+    hidden: int = HIDDEN_UNITS,
+) -> Defaults:
+    """[`derive_defaults`][] for an arm at a posture (a controller's and a scenario's call).
+
+    Both make this one call, so both derive the same settings.
+
+    Args:
+        robot: The controller's model of the arm (its efforts give the rate limit).
+        posture: Where ``M(q0)`` is taken: the controller's rest posture (its start).
+        period: Control period [s].
+        p: Number of force directions.
+        force_max: Largest desired force [N].
+        nominal: A nominal model whose inertia is the network's output gain, or None.
+        kd: A ``Kd`` given by the user, or None.
+        hidden: The network's hidden units.
+    """
+    rest = np.zeros(robot.nv)
+    return derive_defaults(
+        robot.terms(posture, rest).M,
+        period,
+        nq=robot.nq,
+        p=p,
+        force_max=force_max,
+        hidden=hidden,
+        effort=robot.effort_bounds(),
+        nominal_M0=None if nominal is None else nominal.terms(posture, rest).M,
+        kd=kd,
+    )
+
+
+def checked_network(
+    network: Network, n_inputs: int, n_outputs: int, start: np.ndarray | None
+) -> Network:
+    """``network``, its sizes checked, started at the output ``start`` [N m] if given.
+
+    Raises:
+        ShapeError: for a network with other input or output sizes.
+    """
+    if network.n_inputs != n_inputs or network.n_outputs != n_outputs:
+        raise ShapeError(
+            f"network must have {n_inputs} inputs and {n_outputs} outputs, got "
+            f"{network.n_inputs} and {network.n_outputs}"
+        )
+    if start is not None:
+        network.start_at(start)
+    return network
+
+
 @dataclass(frozen=True)
 class Loop:
     """What [`check_stability`][] needs of a controller and its run.
@@ -210,6 +269,14 @@ def check_stability(loop: Loop) -> None:
         ConfigurationError: naming the key (``param``), the joint, the rate and a value
             that works.
     """
+    rates = _check_decay(loop)
+    _check_contact(loop)
+    if loop.fw is not None:
+        _check_learning(loop, float(rates[0]))
+
+
+def _check_decay(loop: Loop) -> np.ndarray:
+    """The decay rates of ``r`` (``M(q0)^-1 Kd``) and ``lambda`` against the step."""
     T = loop.period
     step, limit = (T, SAMPLED_LIMIT) if T is not None else (loop.dt, RK4_LIMIT)
     where = f"a {T:g} s control period" if T is not None else f"a {loop.dt:g} s RK4 step"
@@ -233,7 +300,13 @@ def check_stability(loop: Loop) -> None:
             f"lambda <= {0.5 * ok_rate:.3g} works",
             param="lambda",
         )
-    slowest = float(rates[0])
+    return rates
+
+
+def _check_contact(loop: Loop) -> None:
+    """The contact mode: damped by ``r`` between samples, resolved by the RK4 step."""
+    T = loop.period
+    where = f"a {T:g} s control period" if T is not None else f"a {loop.dt:g} s RK4 step"
     # Along the normal: the inertia m_n = 1 / (n^T J M^-1 J^T n) and the decay of r there,
     # rho_n = m_n a^T Kd a with a = M^-1 J^T n (the least-energy motion into the surface).
     a = np.linalg.solve(loop.M0, loop.normal_row)
@@ -256,10 +329,16 @@ def check_stability(loop: Loop) -> None:
             f"(rate x dt < {RK4_LIMIT:g}); dt <= {0.5 * RK4_LIMIT / omega:.3g} s works",
             param="dt",
         )
-    if loop.fw is None:
-        return
+
+
+def _check_learning(loop: Loop, slowest: float) -> None:
+    """The network's output layer: damped by the slowest ``r`` decay; Jury's test sampled."""
+    T = loop.period
+    fw = float(loop.fw or 0.0)
+    where = f"a {T:g} s control period" if T is not None else f"a {loop.dt:g} s RK4 step"
+    rule = f"rate x dt < {RK4_LIMIT:g}"
     gamma = np.eye(loop.M0.shape[0]) if loop.output_gain is None else loop.output_gain
-    gain = loop.fw * (loop.hidden + 1)
+    gain = fw * (loop.hidden + 1)
     # r'' + (M^-1 Kd) r' + Fw |sigma|^2 M^-1 Gamma r = 0: the slowest damping against the
     # fastest learning frequency.
     learn, learn_mode = scipy.linalg.eigh(gamma, loop.M0)
@@ -285,7 +364,7 @@ def check_stability(loop: Loop) -> None:
                 param="Fw",
             )
     elif omega_l * loop.dt >= RK4_LIMIT:
-        works = loop.fw * (0.5 * RK4_LIMIT / (omega_l * loop.dt)) ** 2
+        works = fw * (0.5 * RK4_LIMIT / (omega_l * loop.dt)) ** 2
         raise ConfigurationError(
             f"the output layer's learning loop runs at {_rate(omega_l)}, too fast for "
             f"{where} ({rule}); Fw <= {works:.3g} works",

@@ -10,6 +10,7 @@ solution within tolerance and with a margin to every joint limit wins.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +73,67 @@ def _joints_near_limits(robot: RobotModel, q: np.ndarray, min_margin: float) -> 
         if near[joint.idx_q : joint.idx_q + joint.nq].any():
             names.append(robot.model.names[jid])
     return names
+
+
+def _descend(
+    robot: RobotModel,
+    q: np.ndarray,
+    residual: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    limits: tuple[np.ndarray, ...],
+    tolerance: float,
+    max_iterations: int,
+) -> tuple[np.ndarray, int]:
+    """Levenberg-Marquardt from ``q`` until the residual is below ``tolerance``.
+
+    Far from the target the pull toward mid-range (inside the null space) keeps the
+    solution away from the joint limits; near it pure Gauss-Newton steps polish the
+    residual. ``limits`` is ``(mask, lo, hi, mid, span)`` of the limited joints.
+    """
+    mask, lo, hi, mid, span = limits
+    it = 0
+    while it < max_iterations:
+        err, J = residual(q)
+        if np.linalg.norm(err) < tolerance:
+            break
+        it += 1
+        lam = 1e-10 + 1e-2 * float(err @ err)
+        Jp = J.T @ np.linalg.inv(J @ J.T + lam * np.eye(J.shape[0]))
+        dq = -Jp @ err
+        if robot.nq == robot.nv and np.linalg.norm(err) > 1e-4:
+            pull = -0.1 * np.where(mask, (q - mid) / span**2, 0.0)
+            dq += (np.eye(robot.nv) - Jp @ J) @ pull
+        step = np.linalg.norm(dq)
+        if step > 0.3:
+            dq *= 0.3 / step
+        q = robot.integrate(q, dq)
+        q = np.where(mask, np.clip(q, lo, hi), q)
+    return q, it
+
+
+def _unreachable(
+    robot: RobotModel,
+    best: tuple[float, np.ndarray],
+    what: str,
+    target: np.ndarray,
+    min_margin: float,
+    tolerance: float,
+    seeds: int,
+) -> UnreachableStartError:
+    """Why no seed gave a start: a gripper's joints at a limit, or the target out of reach."""
+    if best[0] < 1e3 * tolerance:  # reached, but too close to a joint limit
+        stuck = _joints_near_limits(robot, best[1], min_margin)
+        if stuck:
+            names = ", ".join(repr(n) for n in stuck)
+            return UnreachableStartError(
+                f"{robot.frame!r} reaches the start {what} {target.round(4).tolist()}, but "
+                f"joint(s) {names} stay within {min_margin:.0%} of a limit; if they are a "
+                f"gripper's, lock them: [robot] locked_joints = [{names}]"
+            )
+    return UnreachableStartError(
+        f"cannot put {robot.frame!r} at the start {what} {target.round(4).tolist()} "
+        f"with {min_margin:.0%} margin to the joint limits: best residual {best[0]:.3g} "
+        f"after {seeds} seeds; move the surface or the path start, or give [robot] q0"
+    )
 
 
 def solve_start(
@@ -137,26 +199,7 @@ def solve_start(
         else:
             q = robot.integrate(first, rng.uniform(-1.2, 1.2, robot.nv))
             q = np.where(mask, np.clip(q, lo + 0.1 * span, hi - 0.1 * span), q)
-        it = 0
-        while it < max_iterations:
-            err, J = residual(q)
-            if np.linalg.norm(err) < tolerance:
-                break
-            it += 1
-            # Levenberg-Marquardt step; far from the target the pull toward mid-range
-            # (inside the null space) keeps the solution away from the joint limits,
-            # near it pure Gauss-Newton steps polish the residual.
-            lam = 1e-10 + 1e-2 * float(err @ err)
-            Jp = J.T @ np.linalg.inv(J @ J.T + lam * np.eye(J.shape[0]))
-            dq = -Jp @ err
-            if robot.nq == robot.nv and np.linalg.norm(err) > 1e-4:
-                pull = -0.1 * np.where(mask, (q - mid) / span**2, 0.0)
-                dq += (np.eye(robot.nv) - Jp @ J) @ pull
-            step = np.linalg.norm(dq)
-            if step > 0.3:
-                dq *= 0.3 / step
-            q = robot.integrate(q, dq)
-            q = np.where(mask, np.clip(q, lo, hi), q)
+        q, it = _descend(robot, q, residual, (mask, lo, hi, mid, span), tolerance, max_iterations)
         pin.framesForwardKinematics(model, data, q)
         oMf = data.oMf[fid]
         e_p = float(np.linalg.norm(oMf.translation - target))
@@ -172,17 +215,4 @@ def solve_start(
             return IKResult(q, e_p, e_r, margin, it)
     assert best is not None
     what = "position" if R_target is None else "pose (position and tool axis)"
-    if best[0] < 1e3 * tolerance:  # reached, but too close to a joint limit
-        stuck = _joints_near_limits(robot, best[1], min_margin)
-        if stuck:
-            names = ", ".join(repr(n) for n in stuck)
-            raise UnreachableStartError(
-                f"{robot.frame!r} reaches the start {what} {target.round(4).tolist()}, but "
-                f"joint(s) {names} stay within {min_margin:.0%} of a limit; if they are a "
-                f"gripper's, lock them: [robot] locked_joints = [{names}]"
-            )
-    raise UnreachableStartError(
-        f"cannot put {robot.frame!r} at the start {what} {target.round(4).tolist()} "
-        f"with {min_margin:.0%} margin to the joint limits: best residual {best[0]:.3g} "
-        f"after {seeds} seeds; move the surface or the path start, or give [robot] q0"
-    )
+    raise _unreachable(robot, best, what, target, min_margin, tolerance, seeds)

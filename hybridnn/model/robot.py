@@ -35,10 +35,8 @@ from hybridnn.model.urdf import (
 class RobotModel:
     """An arm for the hybrid force/position controller.
 
-    Build one with [`from_urdf`][hybridnn.model.robot.RobotModel.from_urdf],
-    [`from_urdf_string`][hybridnn.model.robot.RobotModel.from_urdf_string] or
-    [`from_example_robot_data`][hybridnn.model.robot.RobotModel.from_example_robot_data]. Each
-    instance owns its ``pin.Data``: use one instance per thread.
+    Build one with [`from_urdf`][], [`from_urdf_string`][] or [`from_example_robot_data`][].
+    Each instance owns its ``pin.Data``: use one instance per thread.
 
     Attributes:
         model: The (reduced, if joints are locked) Pinocchio model.

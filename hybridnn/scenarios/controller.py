@@ -12,18 +12,19 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from hybridnn._checks import gain_matrix
+from hybridnn._checks import gain_matrix, vector
 from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, HybridController
 from hybridnn.control.network import HIDDEN_UNITS, Network
 from hybridnn.control.references import ForceProfiles, Profile, Sinusoid
 from hybridnn.control.stiffness import StiffnessAdaptiveController
-from hybridnn.control.tuning import Loop, check_stability, derive_defaults
+from hybridnn.control.tuning import Defaults, Loop, arm_defaults, check_stability
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
 from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Planes, PlaneSurface, Surface
+from hybridnn.scenarios.config import ControllerSection
 from hybridnn.scenarios.plants import urdf_or_value
 from hybridnn.scenarios.scenario import Scenario, blame, section_kwargs
 
@@ -83,65 +84,33 @@ def build_controller(
         ScenarioError: naming the key of a value that a constructor refuses.
     """
     c, sim = scenario.controller, scenario.simulation
-    period = sim.period
-    rest = np.zeros(robot.nv)
-    with blame(scenario, "controller"):
+    in_model = scenario.joints.in_model
+    model = robot.copy(armature if in_model else None)  # the controller's model of the arm
+    posture = q0 if scenario.nullspace.rest is None else scenario.nullspace.rest
+    with blame(scenario, "controller", "nullspace"):
         _check_links(robot, c.link_scales)
-        in_model = scenario.joints.in_model
-        model_arm = armature if in_model else None
-        nominal = scenario_nominal(scenario, robot) if c.compensator in USES_NOMINAL else None
-        if nominal is not None and model_arm is not None:
-            nominal = nominal.copy(model_arm)
-        M0 = robot.terms(q0, rest).M
-        nominal_M0 = None if nominal is None else nominal.terms(q0, rest).M
-        kd = None if c.kd is None else gain_matrix(c.kd, robot.nv, "kd")
-        if c.kd_inertia is not None:
-            kd = c.kd_inertia * M0
-        d = derive_defaults(
-            M0,
-            period,
-            nq=robot.nq,
+        nominal = _nominal(scenario, model, armature if in_model else None)
+        d = arm_defaults(
+            model,
+            vector(posture, robot.nq, "rest_posture"),
+            sim.period,
             p=surface.p,
             force_max=force.maximum,
-            effort=effort,
-            nominal_M0=nominal_M0,
-            kd=kd,
+            nominal=nominal if c.compensator == "nominal-nn" else None,
+            kd=_kd(c, model, posture),
             hidden=scenario.network.hidden,
         )
         torque_limit = urdf_or_value(c.torque_limit, effort, "torque_limit")
         rate_limit = urdf_or_value(c.torque_rate_limit, d.torque_rate_limit, "torque_rate_limit")
         if sim.mode != "sampled":
             rate_limit = None  # the default envelope: a continuous run has no period to limit
-        scaled = [  # the controller's surface: the stiffness times stiffness_scale
-            PlaneSurface(pl.point, pl.normal, pl.stiffness * c.stiffness_scale)
-            for pl in surface.planes
-        ]
-        known_surface: Surface = scaled[0] if isinstance(surface, PlaneSurface) else Planes(scaled)
-    network = None
-    if c.compensator in USES_NETWORK:
-        net = scenario.network
-        with blame(scenario, "network"):
-            inertia = M0 if nominal_M0 is None else nominal_M0
-            gain = inertia if net.output_scale == "inertia" else None
-            kwargs = section_kwargs(
-                scenario, "network", exclude=("output_scale", "input_scale", "fw", "gv")
-            )
-            network = Network(
-                2 * robot.nv + robot.nq + surface.p,
-                robot.nv,
-                Fw=d.fw if net.fw is None else net.fw,
-                Gv=d.gv if net.gv is None else net.gv,
-                output_gain=gain,
-                input_scale=d.input_scale if net.input_scale == "force" else None,
-                **kwargs,
-            )
-    ns = scenario.nullspace
+    network = _network(scenario, model, surface, d) if c.compensator in USES_NETWORK else None
     cls = StiffnessAdaptiveController if c.stiffness_estimate else HybridController
     extra: dict[str, Any] = {"stiffness_tau": c.stiffness_tau} if c.stiffness_estimate else {}
     with blame(scenario, "controller", "nullspace", "simulation"):
         return cls(
-            robot.copy(model_arm),
-            known_surface,
+            model,
+            _controller_surface(surface, c.stiffness_scale),
             force,
             motion,
             compensator=c.compensator,
@@ -149,10 +118,10 @@ def build_controller(
             network=network,
             lam=c.lam,
             kd=d.kd,
-            period=period,
+            period=sim.period,
             orientation=orientation,
-            posture_gain=ns.gain,
-            rest_posture=ns.rest if ns.rest is not None else q0,
+            posture_gain=scenario.nullspace.gain,
+            rest_posture=posture,
             damping=Damping(threshold=c.damping_threshold, max_damping=c.max_damping),
             torque_limit=torque_limit,
             torque_rate_limit=rate_limit,
@@ -166,6 +135,49 @@ def build_controller(
             joint_friction=friction if in_model and friction.has_joint_friction else None,
             **extra,
         )
+
+
+def _nominal(
+    scenario: Scenario, model: RobotModel, armature: np.ndarray | None
+) -> RobotModel | None:
+    """The nominal model the compensator uses (with the model's rotor inertias), or None."""
+    if scenario.controller.compensator not in USES_NOMINAL:
+        return None
+    nominal = scenario_nominal(scenario, model)
+    return nominal if armature is None else nominal.copy(armature)
+
+
+def _kd(c: ControllerSection, model: RobotModel, posture: Any) -> np.ndarray | None:
+    """``Kd`` as the file gives it: a gain, ``kd_inertia M(q0)``, or None (derived)."""
+    if c.kd is not None:
+        return gain_matrix(c.kd, model.nv, "kd")
+    if c.kd_inertia is not None:
+        return c.kd_inertia * model.terms(posture, np.zeros(model.nv)).M
+    return None
+
+
+def _network(scenario: Scenario, model: RobotModel, surface: Surface, d: Defaults) -> Network:
+    """``[network]``: the keys given, the derived learning rates, gain and scale for the rest."""
+    net = scenario.network
+    with blame(scenario, "network"):
+        kwargs = section_kwargs(
+            scenario, "network", exclude=("output_scale", "input_scale", "fw", "gv")
+        )
+        return Network(
+            2 * model.nv + model.nq + surface.p,
+            model.nv,
+            Fw=d.fw if net.fw is None else net.fw,
+            Gv=d.gv if net.gv is None else net.gv,
+            output_gain=d.output_gain if net.output_scale == "inertia" else None,
+            input_scale=d.input_scale if net.input_scale == "force" else None,
+            **kwargs,
+        )
+
+
+def _controller_surface(surface: Surface, scale: float) -> Surface:
+    """The controller's surface: the true one with its stiffness times ``scale``."""
+    scaled = [PlaneSurface(pl.point, pl.normal, pl.stiffness * scale) for pl in surface.planes]
+    return scaled[0] if isinstance(surface, PlaneSurface) else Planes(scaled)
 
 
 def _none_or(value: Any) -> Any:

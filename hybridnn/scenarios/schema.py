@@ -124,26 +124,25 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
 
+def _is_numbers(value: Any) -> bool:
+    return isinstance(value, list) and all(_is_number(v) for v in value)
+
+
+#: Whether a TOML value is of a kind.
+_FITS: dict[str, Any] = {
+    "boolean": lambda v: isinstance(v, bool),
+    "number": _is_number,
+    "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "string": lambda v: isinstance(v, str),
+    "vector": _is_numbers,
+    "matrix": lambda v: isinstance(v, list) and bool(v) and all(_is_numbers(r) for r in v),
+    "strings": lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v),
+    "table": lambda v: isinstance(v, dict) and all(_is_number(x) for x in v.values()),
+}
+
+
 def _fits(kind: str, value: Any) -> bool:
-    if kind == "boolean":
-        return isinstance(value, bool)
-    if kind == "number":
-        return _is_number(value)
-    if kind == "integer":
-        return isinstance(value, int) and not isinstance(value, bool)
-    if kind == "string":
-        return isinstance(value, str)
-    if kind == "vector":
-        return isinstance(value, list) and all(_is_number(v) for v in value)
-    if kind == "matrix":
-        return (
-            isinstance(value, list)
-            and bool(value)
-            and all(isinstance(r, list) and all(_is_number(v) for v in r) for r in value)
-        )
-    if kind == "strings":
-        return isinstance(value, list) and all(isinstance(v, str) for v in value)
-    return isinstance(value, dict) and all(_is_number(v) for v in value.values())
+    return bool(_FITS[kind](value))
 
 
 def _check_value(where: str, spec: KeySpec, value: Any) -> Any:
@@ -185,24 +184,7 @@ def parse_scenario(
     def where(section: str, k: str) -> str:
         return located(source, overrides, section, k)
 
-    values: dict[str, dict[str, Any]] = {name: {} for name in SCHEMA}
-    keys_given: set[tuple[str, str]] = set()
-    for name, value in data.items():
-        section, items = (name, value) if isinstance(value, dict) else ("", {name: value})
-        if section not in SCHEMA or (section == "" and isinstance(value, dict)):
-            allowed = ", ".join(f"[{s}]" for s in SCHEMA if s)
-            origin = next((o for (sec, _), o in overrides.items() if sec == name), None)
-            place = f"--set {origin}" if origin else source
-            raise ScenarioError(f"{place}: unknown section [{name}]; sections: {allowed}")
-        spec = SCHEMA[section]
-        for k, v in items.items():
-            if k not in spec:
-                allowed = ", ".join(spec)
-                if section == "":
-                    allowed += ", " + ", ".join(f"[{s}]" for s in SCHEMA if s)
-                raise ScenarioError(f"{where(section, k)} = {v!r}: unknown key; allowed: {allowed}")
-            values[section][spec[k].field] = _check_value(where(section, k), spec[k], v)
-            keys_given.add((section, k))
+    values, keys_given = _collect(data, source, overrides)
     for section, spec in SCHEMA.items():
         for k, s in spec.items():
             if s.default is MISSING and s.field not in values[section]:
@@ -219,6 +201,37 @@ def parse_scenario(
     )
     _check_across(scenario)
     return scenario
+
+
+def _collect(
+    data: Mapping[str, Any], source: str, overrides: Mapping[tuple[str, str], str]
+) -> tuple[dict[str, dict[str, Any]], set[tuple[str, str]]]:
+    """Each section's checked values by field, and the ``(section, key)`` pairs given."""
+    values: dict[str, dict[str, Any]] = {name: {} for name in SCHEMA}
+    keys_given: set[tuple[str, str]] = set()
+    for name, value in data.items():
+        section, items = (name, value) if isinstance(value, dict) else ("", {name: value})
+        if section not in SCHEMA or (section == "" and isinstance(value, dict)):
+            _unknown_section(name, source, overrides)
+        spec = SCHEMA[section]
+        for k, v in items.items():
+            where = located(source, overrides, section, k)
+            if k not in spec:
+                allowed = ", ".join(spec)
+                if section == "":
+                    allowed += ", " + ", ".join(f"[{s}]" for s in SCHEMA if s)
+                raise ScenarioError(f"{where} = {v!r}: unknown key; allowed: {allowed}")
+            values[section][spec[k].field] = _check_value(where, spec[k], v)
+            keys_given.add((section, k))
+    return values, keys_given
+
+
+def _unknown_section(name: str, source: str, overrides: Mapping[tuple[str, str], str]) -> None:
+    """Refuse a section the schema does not have, naming the ``--set`` option it came from."""
+    allowed = ", ".join(f"[{s}]" for s in SCHEMA if s)
+    origin = next((o for (sec, _), o in overrides.items() if sec == name), None)
+    place = f"--set {origin}" if origin else source
+    raise ScenarioError(f"{place}: unknown section [{name}]; sections: {allowed}")
 
 
 def _make(cls: type, section: str, values: dict[str, Any], where: Any, source: str) -> Any:

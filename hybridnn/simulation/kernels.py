@@ -102,6 +102,11 @@ def rk4_increment(
     return h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+#: What [`breach`][hybridnn.simulation.kernels.breach] found: nothing, a NaN, a torque beyond
+#: the run's bound, a torque beyond a joint's effort limit, a joint too fast.
+BREACH_NONE, BREACH_NAN, BREACH_TORQUE, BREACH_EFFORT, BREACH_SPEED = 0, 1, 2, 3, 4
+
+
 @kernel
 def breach(
     q: np.ndarray,
@@ -111,30 +116,31 @@ def breach(
     max_torque: float,
     max_velocity: float,
 ) -> tuple[int, int, float]:
-    """The first safety limit a step breaks: ``(code, joint, value)``, code 0 for none.
+    """The first safety limit a step breaks: ``(code, joint, value)``.
 
-    Codes: 1 a NaN in ``q``, ``q'`` or ``tau``; 2 ``max|tau| > max_torque`` (value: the
-    largest torque); 3 ``|tau_j|`` beyond ``effort_j (1 + 1e-9)`` (the joint with the
-    largest excess; ``effort`` empty: no effort limits); 4 ``max|q'| > max_velocity``.
+    Codes: ``BREACH_NONE``; ``BREACH_NAN`` a NaN in ``q``, ``q'`` or ``tau``;
+    ``BREACH_TORQUE`` ``max|tau| > max_torque`` (value: the largest torque);
+    ``BREACH_EFFORT`` ``|tau_j|`` beyond ``effort_j (1 + 1e-9)`` (the joint with the largest
+    excess; ``effort`` empty: no effort limits); ``BREACH_SPEED`` ``max|q'| > max_velocity``.
     """
     total = 0.0
     for x in (q, v, tau):
         for i in range(x.size):
             total += x[i]
     if not math.isfinite(total):
-        return 1, -1, math.nan
+        return BREACH_NAN, -1, math.nan
     tau_max = np.abs(tau).max()
     if tau_max > max_torque:
-        return 2, -1, tau_max
+        return BREACH_TORQUE, -1, tau_max
     if effort.size > 0:
         over = np.abs(tau) - effort * (1.0 + 1e-9)
         j = int(over.argmax())
         if over[j] > 0.0:
-            return 3, j, abs(tau[j])
+            return BREACH_EFFORT, j, abs(tau[j])
     v_max = np.abs(v).max()
     if v_max > max_velocity:
-        return 4, -1, v_max
-    return 0, -1, 0.0
+        return BREACH_SPEED, -1, v_max
+    return BREACH_NONE, -1, 0.0
 
 
 @kernel

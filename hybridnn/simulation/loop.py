@@ -28,9 +28,17 @@ from hybridnn._checks import positive, vector
 from hybridnn._jit import COMPILED
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.exceptions import ConfigurationError, Interrupted
-from hybridnn.simulation.kernels import axpy, breach, rk4_increment
+from hybridnn.simulation.continuous import rk4_closed_loop
+from hybridnn.simulation.kernels import (
+    BREACH_EFFORT,
+    BREACH_NAN,
+    BREACH_SPEED,
+    BREACH_TORQUE,
+    breach,
+)
 from hybridnn.simulation.limits import SafetyLimits
 from hybridnn.simulation.plant import Contact, Plant
+from hybridnn.simulation.step_log import StepLog
 from hybridnn.simulation.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -125,28 +133,10 @@ def simulate(
     """
     duration = positive(duration, "duration")
     period, substeps = control_step(dt, control_period, mode)
-    sizes = (controller.nq, controller.nv, controller.p)
-    if sizes != (plant.nq, plant.nv, plant.p):
-        raise ConfigurationError(
-            f"controller sizes (nq, nv, p) = {sizes} differ from the plant's "
-            f"{(plant.nq, plant.nv, plant.p)}"
-        )
-    q = vector(q0, plant.nq, "q0")
-    v = np.zeros(plant.nv) if v0 is None else vector(v0, plant.nv, "v0")
+    q, v = _check_setup(plant, controller, q0, v0, mode, period)
     limits = limits or SafetyLimits()
-    if mode == "continuous" and controller.sampled_only:
-        raise ConfigurationError(
-            f"controller {controller.name!r} keeps a discrete-time state (a force filter or "
-            "a torque-rate limit): it needs mode='sampled'"
-        )
-    controller.reset()
-    if mode == "sampled" and not math.isclose(controller.period, period, rel_tol=1e-9):
-        raise ConfigurationError(
-            f"controller period {controller.period} differs from the control period {period}"
-        )
-
     steps = control_steps(duration, period)
-    log_ = _Log(steps)
+    log_ = StepLog(steps)
     status, reason = "ok", ""
     wall = time.perf_counter()
     bar = _progress(steps, progress, meta)
@@ -159,28 +149,14 @@ def simulate(
     try:
         for k in range(steps):
             t = k * period
-            contact = plant.contact(q, t, v)
-            measured, wrench = sensor(contact.force, contact.wrench)
-            if mode == "sampled":
-                out = controller.step(Measurement(t, q, v, measured, wrench))
-                log_.record(k, t, q, v, contact, measured, out, controller)
-                for i in range(substeps):
-                    first = contact if i == 0 else None  # the step-start contact, reused
-                    q, v = plant.step(q, v, out.tau, t + i * dt, dt, first)
-            else:
-                q_prev, v_prev = q, v
-                out, q, v = _rk4_closed_loop(
-                    plant, controller, q, v, t, dt, contact, measured - contact.force, wrench
-                )
-                log_.record(k, t, q_prev, v_prev, contact, measured, out, controller)
+            q, v, out, contact = _control_step(
+                plant, controller, sensor, log_, k, t, q, v, mode, dt, substeps
+            )
             if callback is not None:
                 callback(k, t, q, v, contact.force, out)
-            bad = _check(q, v, out, log_.monitored, limits, effort)
-            if not bad and max_force is not None and np.any(contact.force > max_force):
-                i = int(np.argmax(contact.force - max_force))
-                bad = (
-                    f"contact force {contact.force[i]:.4g} N beyond its bound {max_force[i]:.4g} N"
-                )
+            bad = _check(q, v, out, log_.monitored, limits, effort) or _over(
+                contact.force, max_force
+            )
             if bad:
                 status, reason = "failed", f"t = {t:.4f} s: {bad}"
                 log.warning("run stopped: %s", reason)
@@ -210,10 +186,106 @@ def simulate(
         compiled=COMPILED,  # whether the kernels ran compiled (numba) or as Python
         wall_time=time.perf_counter() - wall,
         interrupted=interrupted,
-        effort_limits=None if effort is None else [e if math.isfinite(e) else None for e in effort],
+        effort_limits=_finite_or_none(effort),
         max_force=None if max_force is None else max_force.tolist(),
     )
     return traj
+
+
+def _finite_or_none(values: np.ndarray | None) -> list[float | None] | None:
+    """JSON-able limits: None for none, and for an infinite entry."""
+    if values is None:
+        return None
+    return [float(e) if math.isfinite(e) else None for e in values]
+
+
+def _control_step(
+    plant: Plant,
+    controller: Controller,
+    sensor: Any,
+    log_: StepLog,
+    k: int,
+    t: float,
+    q: np.ndarray,
+    v: np.ndarray,
+    mode: str,
+    dt: float,
+    substeps: int,
+) -> tuple[np.ndarray, np.ndarray, ControlOutput, Contact]:
+    """One control period: measure, command, record, and move the plant to its end."""
+    contact = plant.contact(q, t, v)
+    measured, wrench = sensor(contact.force, contact.wrench)
+    if mode == "sampled":
+        out = controller.step(Measurement(t, q, v, measured, wrench))
+        log_.record(k, t, q, v, contact, measured, out, controller)
+        q, v = _hold(plant, q, v, out.tau, t, dt, substeps, contact)
+        return q, v, out, contact
+    out, q_end, v_end = rk4_closed_loop(
+        plant, controller, q, v, t, dt, contact, measured - contact.force, wrench
+    )
+    log_.record(k, t, q, v, contact, measured, out, controller)
+    return q_end, v_end, out, contact
+
+
+def _check_setup(
+    plant: Plant,
+    controller: Controller,
+    q0: npt.ArrayLike,
+    v0: npt.ArrayLike | None,
+    mode: str,
+    period: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The start state, checked with the controller against the plant; the controller reset.
+
+    Raises:
+        ConfigurationError: for sizes that differ, a sampled-only controller in continuous
+            mode, or a controller's period that is not the control period.
+        ShapeError: for a wrong shape of ``q0`` or ``v0``.
+    """
+    sizes = (controller.nq, controller.nv, controller.p)
+    if sizes != (plant.nq, plant.nv, plant.p):
+        raise ConfigurationError(
+            f"controller sizes (nq, nv, p) = {sizes} differ from the plant's "
+            f"{(plant.nq, plant.nv, plant.p)}"
+        )
+    q = vector(q0, plant.nq, "q0")
+    v = np.zeros(plant.nv) if v0 is None else vector(v0, plant.nv, "v0")
+    if mode == "continuous" and controller.sampled_only:
+        raise ConfigurationError(
+            f"controller {controller.name!r} keeps a discrete-time state (a force filter or "
+            "a torque-rate limit): it needs mode='sampled'"
+        )
+    controller.reset()
+    if mode == "sampled" and not math.isclose(controller.period, period, rel_tol=1e-9):
+        raise ConfigurationError(
+            f"controller period {controller.period} differs from the control period {period}"
+        )
+    return q, v
+
+
+def _hold(
+    plant: Plant,
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    t: float,
+    dt: float,
+    substeps: int,
+    contact: Contact,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The plant's steps of one control period, the torque held (zero-order hold)."""
+    for i in range(substeps):
+        first = contact if i == 0 else None  # the step-start contact, reused
+        q, v = plant.step(q, v, tau, t + i * dt, dt, first)
+    return q, v
+
+
+def _over(force: np.ndarray, max_force: np.ndarray | None) -> str:
+    """The force bound a contact force breaks, or empty."""
+    if max_force is None or not np.any(force > max_force):
+        return ""
+    i = int(np.argmax(force - max_force))
+    return f"contact force {force[i]:.4g} N beyond its bound {max_force[i]:.4g} N"
 
 
 def _progress(steps: int, enabled: bool, meta: dict[str, Any] | None) -> Any:
@@ -244,152 +316,18 @@ def _check(
         limits.max_torque,
         limits.max_velocity,
     )
-    if code == 1:
+    if code == BREACH_NAN:
         return "NaN in the state or the torques"
-    if code == 2:
+    if code == BREACH_TORQUE:
         return f"torque {value:.3g} N m beyond {limits.max_torque:g}"
-    if code == 3 and effort is not None:
+    if code == BREACH_EFFORT and effort is not None:
         return (
             f"torque {value:.4g} N m on joint {limits.joint(j)} beyond its effort limit "
             f"{effort[j]:g} N m"
         )
-    if code == 4:
+    if code == BREACH_SPEED:
         return f"joint speed {value:.3g} rad/s beyond {limits.max_velocity:g}"
     for name, value in monitored.items():
         if not math.isfinite(value) or value > limits.max_weight_norm:
             return f"{name.replace('_', ' ')} {value:.3g} beyond {limits.max_weight_norm:g}"
     return ""
-
-
-def _rk4_closed_loop(
-    plant: Plant,
-    ctrl: Controller,
-    q: np.ndarray,
-    v: np.ndarray,
-    t: float,
-    h: float,
-    contact: Contact,
-    sensor_error: np.ndarray,
-    wrench: np.ndarray | None = None,
-) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
-    """One RK4 step of plant, controller and its adaptive state together (continuous time).
-
-    The controller sees the plant's force at each stage plus ``sensor_error`` (noise and
-    bias drawn once per step), and, with a measured ``wrench`` at ``(q, t)``, the stage's
-    own wrench plus that one's error; ``contact`` is the plant's contact at ``(q, t)``.
-    """
-    wrench_error = None if wrench is None or contact.wrench is None else wrench - contact.wrench
-    integ = plant.integrate
-    x0 = ctrl.get_state()
-    adaptive = x0.size > 0
-
-    def stage(
-        ts: float, qs: np.ndarray, vs: np.ndarray, c: Contact | None = None
-    ) -> tuple[ControlOutput, np.ndarray]:
-        c = plant.contact(qs, ts, vs) if c is None else c
-        w = None
-        if wrench_error is not None and c.wrench is not None:
-            w = c.wrench + wrench_error
-        out = ctrl.evaluate(Measurement(ts, qs, vs, c.force + sensor_error, w))
-        return out, plant.acceleration(qs, vs, out.tau, ts, c)
-
-    def trial(step: float, out: ControlOutput) -> None:
-        if adaptive:
-            ctrl.set_state(axpy(x0, step, out.state_rate))
-
-    half = 0.5 * h
-    out1, a1 = stage(t, q, v, contact)
-    v2 = axpy(v, half, a1)
-    trial(half, out1)
-    out2, a2 = stage(t + half, integ(q, half * v), v2)
-    v3 = axpy(v, half, a2)
-    trial(half, out2)
-    out3, a3 = stage(t + half, integ(q, half * v2), v3)
-    v4 = axpy(v, h, a3)
-    trial(h, out3)
-    out4, a4 = stage(t + h, integ(q, h * v3), v4)
-    if adaptive:
-        ctrl.set_state(x0)
-        k = (out1.state_rate, out2.state_rate, out3.state_rate, out4.state_rate)
-        ctrl.advance(rk4_increment(*k, 6.0), h / 6)  # the weighted sum (6 / 6 = 1 exactly)
-    q_next = integ(q, rk4_increment(v, v2, v3, v4, h))
-    return out1, q_next, v + rk4_increment(a1, a2, a3, a4, h)
-
-
-class _Log:
-    """Preallocated arrays, one row per control step, sized at the first step."""
-
-    def __init__(self, steps: int) -> None:
-        self.steps = steps
-        self.monitored: dict[str, float] = {}
-        self.arrays: dict[str, np.ndarray] = {}
-        self.diagnostics: dict[str, np.ndarray] = {}
-
-    def _allocate(
-        self,
-        q: np.ndarray,
-        v: np.ndarray,
-        contact: Contact,
-        out: ControlOutput,
-        diag: dict[str, Any],
-        monitored: dict[str, float],
-    ) -> None:
-        n = self.steps
-
-        def rows(x: Any, dtype: type = float) -> np.ndarray:
-            return np.zeros((n, *np.shape(x)), dtype=dtype)
-
-        self.arrays = {
-            "t": np.zeros(n),
-            "q": rows(q),
-            "v": rows(v),
-            "x": rows(out.x),
-            "x_desired": rows(out.x_desired),
-            "position": rows(contact.position),
-            "force": rows(contact.force),
-            "force_desired": rows(out.force_desired),
-            "force_measured": rows(contact.force),
-            "tau": rows(out.tau),
-            "saturated": rows(False, bool),
-        }
-        self.diagnostics = {k: rows(x) for k, x in diag.items()}
-        self.diagnostics.update({k: np.full(n, np.nan) for k in monitored})
-
-    def record(
-        self,
-        k: int,
-        t: float,
-        q: np.ndarray,
-        v: np.ndarray,
-        contact: Contact,
-        measured: np.ndarray,
-        out: ControlOutput,
-        ctrl: Controller,
-    ) -> None:
-        diag = out.diagnostics()
-        self.monitored = ctrl.monitor()
-        if not self.arrays:
-            self._allocate(q, v, contact, out, diag, self.monitored)
-        a = self.arrays
-        a["t"][k] = t
-        a["q"][k] = q
-        a["v"][k] = v
-        a["x"][k] = out.x
-        a["x_desired"][k] = out.x_desired
-        a["position"][k] = contact.position
-        a["force"][k] = contact.force
-        a["force_desired"][k] = out.force_desired
-        a["force_measured"][k] = measured
-        a["tau"][k] = out.tau
-        a["saturated"][k] = out.saturated
-        d = self.diagnostics
-        for name, value in diag.items():
-            d[name][k] = value
-        for name, value in self.monitored.items():
-            d[name][k] = value
-
-    def trajectory(self, steps: int, nq: int, nv: int, p: int) -> Trajectory:
-        if not self.arrays:  # no step was taken (interrupted at once)
-            return Trajectory.empty(nq, nv, p)
-        arrays: dict[str, Any] = {k: v[:steps] for k, v in self.arrays.items()}
-        return Trajectory(**arrays, diagnostics={k: v[:steps] for k, v in self.diagnostics.items()})

@@ -162,6 +162,36 @@ def rms_window_start(traj: Trajectory, window_start: float | None = None) -> flo
     return start
 
 
+def _status(traj: Trajectory, force_rms: float, position_rms: float, fd: float) -> tuple[str, str]:
+    """A run's status and its reason.
+
+    Failed (its own, or a record beyond its limits), off target (far beyond the target,
+    within its limits), or ok.
+    """
+    status, reason = traj.meta.get("status", "ok"), traj.meta.get("reason", "")
+    breach = limit_breach(traj) if status != "failed" else ""
+    if breach:
+        return "failed", breach
+    if status == "ok" and force_rms > OFF_TARGET_FORCE * max(fd, 1e-9):
+        return "off-target", (
+            f"force error RMS {force_rms:.3g} N is more than {OFF_TARGET_FORCE:.0%} of the "
+            f"desired {fd:.3g} N"
+        )
+    if status == "ok" and position_rms > OFF_TARGET_POSITION:
+        return "off-target", (
+            f"position error RMS {1e3 * position_rms:.3g} mm is more than "
+            f"{1e3 * OFF_TARGET_POSITION:g} mm"
+        )
+    return status, reason
+
+
+def _weight_norm_max(d: dict[str, np.ndarray], n: int) -> float | None:
+    """The largest Frobenius norm of the network's weights, None without a network."""
+    norms = [d[k] for k in ("weight_norm_W", "weight_norm_V") if k in d]
+    w = np.fmax(*norms) if len(norms) == 2 else np.full(n, np.nan)
+    return float(np.nanmax(w)) if np.any(np.isfinite(w)) else None
+
+
 def compute_metrics(
     traj: Trajectory, window_start: float | None = None, transient: float = 1.0
 ) -> dict[str, Any]:
@@ -193,26 +223,9 @@ def compute_metrics(
     win = traj.t >= start
     after = traj.t >= min(transient, start)  # a run shorter than the transient: its window
     d = traj.diagnostics
-    norms = [d[k] for k in ("weight_norm_W", "weight_norm_V") if k in d]
-    w = np.fmax(*norms) if len(norms) == 2 else np.full(len(traj), np.nan)
-    has_net = bool(np.any(np.isfinite(w)))
-    status, reason = traj.meta.get("status", "ok"), traj.meta.get("reason", "")
-    breach = limit_breach(traj) if status != "failed" else ""
-    if breach:
-        status, reason = "failed", breach
     force_rms, position_rms = _rms(fe[win]), _rms(pe[win])
     fd = float(np.mean(np.abs(traj.force_desired[win]))) if win.any() else 0.0
-    if status == "ok" and force_rms > OFF_TARGET_FORCE * max(fd, 1e-9):
-        status = "off-target"
-        reason = (
-            f"force error RMS {force_rms:.3g} N is more than {OFF_TARGET_FORCE:.0%} of the "
-            f"desired {fd:.3g} N"
-        )
-    elif status == "ok" and position_rms > OFF_TARGET_POSITION:
-        status = "off-target"
-        reason = f"position error RMS {1e3 * position_rms:.3g} mm is more than " + (
-            f"{1e3 * OFF_TARGET_POSITION:g} mm"
-        )
+    status, reason = _status(traj, force_rms, position_rms, fd)
     return {
         "case": traj.meta.get("case"),
         "status": status,
@@ -234,7 +247,7 @@ def compute_metrics(
         "saturated_fraction": float(np.mean(traj.saturated)) if len(traj) else None,
         "torque_rate_peak": _torque_rate_peak(traj),
         "effort_used": _effort_used(traj),
-        "weight_norm_max": float(np.nanmax(w)) if has_net else None,
+        "weight_norm_max": _weight_norm_max(d, len(traj)),
         "condition_max": _max(d.get("condition")),
         "damping_max": _max(d.get("damping")),
         "wall_time": traj.meta.get("wall_time"),

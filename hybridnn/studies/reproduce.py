@@ -121,6 +121,31 @@ def modes_table(continuous: Sequence[dict[str, Any]], sampled: Sequence[dict[str
     return "\n".join(lines) + "\n"
 
 
+def _run_cases(
+    names: list[str],
+    out: str,
+    settings: dict[str, Any],
+    viewer: Any,
+    executor: Executor | None,
+    jobs: int,
+    done: Callable[[], Any],
+) -> dict[str, dict[str, Any]]:
+    """Each case's metrics: here one after the other (a viewer, or one job), else on a pool."""
+    results: dict[str, dict[str, Any]] = {}
+    if viewer is not None or (executor is None and jobs == 1):
+        for name in names:
+            results[name] = _one_case(name, out, settings, viewer)
+            done()
+        return results
+    with contextlib.ExitStack() as stack:
+        pool = executor or stack.enter_context(local_pool(jobs))
+        futures = {pool.submit(_one_case, n, out, settings): n for n in names}
+        for fut in as_completed(futures):
+            results[futures[fut]] = fut.result()
+            done()
+    return results
+
+
 def reproduce(
     out: str | Path = "out",
     cases: Sequence[str] | None = None,
@@ -152,22 +177,13 @@ def reproduce(
     if jobs is not None and (int(jobs) != jobs or jobs < 1):
         raise ConfigurationError(f"jobs must be a whole number >= 1, got {jobs!r}", param="jobs")
     jobs = jobs or min(len(names), os.cpu_count() or 1)
-    results: dict[str, dict[str, Any]] = {}
     from tqdm import tqdm
 
     bar = tqdm(total=len(names), desc="paper cases", unit="case", disable=not progress)
-    if viewer is not None or (executor is None and jobs == 1):
-        for name in names:
-            results[name] = _one_case(name, str(out), settings, viewer)
-            bar.update()
-    else:
-        with contextlib.ExitStack() as stack:
-            pool = executor or stack.enter_context(local_pool(jobs))
-            futures = {pool.submit(_one_case, n, str(out), settings): n for n in names}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.update()
-    bar.close()
+    try:
+        results = _run_cases(names, str(out), settings, viewer, executor, jobs, bar.update)
+    finally:
+        bar.close()
     rows = [results[n] for n in names]
     runs = {n: Trajectory.load(out / n / "trajectory.npz") for n in names}
     plots.plot_error_overlay(

@@ -19,7 +19,7 @@ import math
 import os
 import signal
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from concurrent.futures import Executor, Future, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -29,9 +29,10 @@ import numpy as np
 
 from hybridnn.exceptions import ConfigurationError, HybridNNError, Interrupted, OutputError
 from hybridnn.files import atomic_write_text, output_dir
-from hybridnn.reports.plots import BOUNDED, plot_sweep
+from hybridnn.reports.plots import plot_sweep
 from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.studies.executors import local_pool
+from hybridnn.studies.sweep_summary import summarize, summary_markdown
 
 
 @dataclass(frozen=True)
@@ -201,68 +202,78 @@ def _lock(out: Path) -> Iterator[None]:
         fh.close()
 
 
-def summarize(rows: Iterable[dict[str, Any]], tolerance: float = 0.01) -> dict[str, Any]:
-    """Fractions bounded and within tolerance, and error percentiles.
+def _claim(out: Path, log_path: Path, info: dict[str, Any], force_new: bool, append: bool) -> None:
+    """Make ``out`` this sweep's: its manifest written; old runs of other settings handled.
 
-    A run is *bounded* when it finished without leaving its safety limits (``ok`` or
-    ``off-target``), and *within tolerance* when its force error RMS is at most
-    ``tolerance`` times the mean desired force.
+    They are moved aside (``force_new``), kept (``append``) or refused.
+
+    Raises:
+        OutputError: for runs of other settings, neither ``force_new`` nor ``append`` given.
     """
-    rows = list(rows)
-    n = len(rows)
-    ok = [r for r in rows if r.get("status") in BOUNDED]
-    within = [
-        r
-        for r in ok
-        if r["force_error_rms"] <= tolerance * max(r.get("force_desired_mean", 0), 1e-12)
-    ]
-
-    def pct(key: str) -> dict[str, float]:
-        vals = np.array([r[key] for r in ok if r.get(key) is not None], dtype=float)
-        if not vals.size:
-            return {}
-        qs = np.percentile(vals, [0, 50, 90, 99, 100])
-        return dict(zip(["min", "p50", "p90", "p99", "max"], map(float, qs), strict=True))
-
-    return {
-        "runs": n,
-        "bounded": len(ok),
-        "bounded_fraction": len(ok) / n if n else float("nan"),
-        "within_tolerance": len(within),
-        "within_fraction": len(within) / n if n else float("nan"),
-        "tolerance": tolerance,
-        "force_error_rms": pct("force_error_rms"),
-        "position_error_rms": pct("position_error_rms"),
-        "torque_peak": pct("torque_peak"),
-        "failures": [
-            {"seed": r["seed"], "reason": r.get("reason", "")}
-            for r in rows
-            if r.get("status") not in BOUNDED
-        ],
-    }
+    old_path = out / "manifest.json"
+    old = json.loads(old_path.read_text()) if old_path.is_file() else None
+    if old is not None and log_path.is_file():
+        diff = _differences(old, info)
+        if diff and force_new:
+            log_path.rename(out / f"runs.{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
+        elif diff and not append:
+            raise OutputError(
+                f"{out} holds runs of other settings ({'; '.join(diff)}); give --force-new "
+                "to start over (the old runs are kept aside), --append to add to them, or "
+                "another --out"
+            )
+    atomic_write_text(old_path, json.dumps(info, indent=2) + "\n")
 
 
-def summary_markdown(summary: dict[str, Any]) -> str:
-    """The sweep table."""
-    s = summary
-    lines = [
-        f"runs: {s['runs']}; bounded: {s['bounded']} ({100 * s['bounded_fraction']:.1f} %); "
-        f"force error RMS within {100 * s['tolerance']:g} % of Fd: {s['within_tolerance']} "
-        f"({100 * s['within_fraction']:.1f} %)",
-        "",
-        "| quantity | min | median | p90 | p99 | max |",
-        "|---|---|---|---|---|---|",
-    ]
-    for key, label, scale in (
-        ("force_error_rms", "force error RMS [N]", 1.0),
-        ("position_error_rms", "position error RMS [mm]", 1e3),
-        ("torque_peak", "torque peak [N m]", 1.0),
-    ):
-        d = s[key]
-        if d:
-            cells = " | ".join(f"{scale * d[k]:.3g}" for k in ("min", "p50", "p90", "p99", "max"))
-            lines.append(f"| {label} | {cells} |")
-    return "\n".join(lines) + "\n"
+def _run_all(
+    executor: Executor | None,
+    workers: int,
+    todo: list[int],
+    log_path: Path,
+    done: dict[int, Any],
+    bar: Any,
+    runs: int,
+    what: tuple[str, Perturbation, list[str], float | None],
+) -> None:
+    """Run the seeds ``todo`` on ``executor`` (or a pool of ``workers``), each logged.
+
+    Raises:
+        Interrupted: on SIGINT or SIGTERM, saying how many runs are kept.
+    """
+    scenario, perturbation, overrides, duration = what
+    try:
+        with contextlib.ExitStack() as stack, Interrupted.on_signals():
+            pool = executor
+            if pool is None and todo:
+                pool = stack.enter_context(local_pool(workers))
+            futures: dict[Future[Any], int] = {}
+            if pool is not None:
+                futures = {
+                    pool.submit(run_one, scenario, s, perturbation.draw(s), overrides, duration): s
+                    for s in todo
+                }
+            _collect(futures, log_path, done, bar)
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
+        kept = len({r["seed"] for r in read_runs(log_path) if r.get("seed", runs) < runs})
+        raise Interrupted(
+            signum,
+            f": {kept} of {runs} runs kept in {log_path}; run the same command again to resume",
+        ) from None
+
+
+def _collect(
+    futures: dict[Future[Any], int], log_path: Path, done: dict[int, Any], bar: Any
+) -> None:
+    """Append each finished run to the log as it comes (flushed and synced: nothing lost)."""
+    with log_path.open("a") as fh:
+        for fut in as_completed(futures):
+            row = fut.result()
+            fh.write(json.dumps(row) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+            done[row["seed"]] = row
+            bar.update()
 
 
 def sweep(
@@ -311,20 +322,9 @@ def sweep(
     out = output_dir(out)
     with _lock(out):
         log_path = out / "runs.jsonl"
-        info = manifest(scenario, perturbation, overrides, duration)
-        old_path = out / "manifest.json"
-        old = json.loads(old_path.read_text()) if old_path.is_file() else None
-        if old is not None and log_path.is_file():
-            diff = _differences(old, info)
-            if diff and force_new:
-                log_path.rename(out / f"runs.{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
-            elif diff and not append:
-                raise OutputError(
-                    f"{out} holds runs of other settings ({'; '.join(diff)}); give --force-new "
-                    "to start over (the old runs are kept aside), --append to add to them, or "
-                    "another --out"
-                )
-        atomic_write_text(old_path, json.dumps(info, indent=2) + "\n")
+        _claim(
+            out, log_path, manifest(scenario, perturbation, overrides, duration), force_new, append
+        )
         done = {r["seed"]: r for r in read_runs(log_path) if "seed" in r}
         settle_window(loaded, run)  # a shortened window is logged here, once
         todo = [s for s in range(runs) if s not in done]
@@ -332,33 +332,16 @@ def sweep(
             total=runs, initial=runs - len(todo), desc="sweep", unit="run", disable=not progress
         )
         try:
-            with contextlib.ExitStack() as stack, Interrupted.on_signals():
-                pool = executor
-                if pool is None and todo:
-                    pool = stack.enter_context(local_pool(workers))
-                futures: dict[Future[Any], int] = {}
-                if pool is not None:
-                    futures = {
-                        pool.submit(
-                            run_one, str(scenario), s, perturbation.draw(s), overrides, duration
-                        ): s
-                        for s in todo
-                    }
-                with log_path.open("a") as fh:
-                    for fut in as_completed(futures):
-                        row = fut.result()
-                        fh.write(json.dumps(row) + "\n")
-                        fh.flush()
-                        os.fsync(fh.fileno())
-                        done[row["seed"]] = row
-                        bar.update()
-        except KeyboardInterrupt as exc:
-            signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
-            kept = len({r["seed"] for r in read_runs(log_path) if r.get("seed", runs) < runs})
-            raise Interrupted(
-                signum,
-                f": {kept} of {runs} runs kept in {log_path}; run the same command again to resume",
-            ) from None
+            _run_all(
+                executor,
+                workers,
+                todo,
+                log_path,
+                done,
+                bar,
+                runs,
+                (str(scenario), perturbation, overrides, duration),
+            )
         finally:
             bar.close()
     rows = [done[s] for s in sorted(done) if s < runs]

@@ -1,0 +1,64 @@
+"""The continuous-time closed loop: plant, controller and its adaptive state in one RK4 step."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hybridnn.control.interface import Controller, ControlOutput, Measurement
+from hybridnn.simulation.kernels import axpy, rk4_increment
+from hybridnn.simulation.plant import Contact, Plant
+
+
+def rk4_closed_loop(
+    plant: Plant,
+    ctrl: Controller,
+    q: np.ndarray,
+    v: np.ndarray,
+    t: float,
+    h: float,
+    contact: Contact,
+    sensor_error: np.ndarray,
+    wrench: np.ndarray | None = None,
+) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
+    """One RK4 step of plant, controller and its adaptive state together (continuous time).
+
+    The controller sees the plant's force at each stage plus ``sensor_error`` (noise and
+    bias drawn once per step), and, with a measured ``wrench`` at ``(q, t)``, the stage's
+    own wrench plus that one's error; ``contact`` is the plant's contact at ``(q, t)``.
+    """
+    wrench_error = None if wrench is None or contact.wrench is None else wrench - contact.wrench
+    integ = plant.integrate
+    x0 = ctrl.get_state()
+    adaptive = x0.size > 0
+
+    def stage(
+        ts: float, qs: np.ndarray, vs: np.ndarray, c: Contact | None = None
+    ) -> tuple[ControlOutput, np.ndarray]:
+        c = plant.contact(qs, ts, vs) if c is None else c
+        w = None
+        if wrench_error is not None and c.wrench is not None:
+            w = c.wrench + wrench_error
+        out = ctrl.evaluate(Measurement(ts, qs, vs, c.force + sensor_error, w))
+        return out, plant.acceleration(qs, vs, out.tau, ts, c)
+
+    def trial(step: float, out: ControlOutput) -> None:
+        if adaptive:
+            ctrl.set_state(axpy(x0, step, out.state_rate))
+
+    half = 0.5 * h
+    out1, a1 = stage(t, q, v, contact)
+    v2 = axpy(v, half, a1)
+    trial(half, out1)
+    out2, a2 = stage(t + half, integ(q, half * v), v2)
+    v3 = axpy(v, half, a2)
+    trial(half, out2)
+    out3, a3 = stage(t + half, integ(q, half * v2), v3)
+    v4 = axpy(v, h, a3)
+    trial(h, out3)
+    out4, a4 = stage(t + h, integ(q, h * v3), v4)
+    if adaptive:
+        ctrl.set_state(x0)
+        k = (out1.state_rate, out2.state_rate, out3.state_rate, out4.state_rate)
+        ctrl.advance(rk4_increment(*k, 6.0), h / 6)  # the weighted sum (6 / 6 = 1 exactly)
+    q_next = integ(q, rk4_increment(v, v2, v3, v4, h))
+    return out1, q_next, v + rk4_increment(a1, a2, a3, a4, h)

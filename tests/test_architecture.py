@@ -20,19 +20,24 @@ ALLOWED: dict[str, set[str]] = {
     "studies": {"base", "model", "control", "simulation", "scenarios", "reports", "studies"},
     "cli": {"base", "model", "control", "simulation", "scenarios", "reports", "studies", "cli"},
 }
+#: The package root (``hybridnn/__init__.py``, the public API) is the top layer: it may
+#: import every layer, and no module of the package may import it.
+ALLOWED["root"] = {*ALLOWED, "root"}
 MAX_LINES = 400
 
 
 def _layer(module: str) -> str:
-    """``hybridnn.control.hybrid`` -> ``control``; top-level modules are ``base``."""
+    """``hybridnn.control.hybrid`` -> ``control``; top-level modules are ``base``; the
+    package itself is ``root``.
+    """
+    if module == "hybridnn":
+        return "root"
     parts = module.split(".")
     return parts[1] if len(parts) > 2 or (len(parts) == 2 and parts[1] in ALLOWED) else "base"
 
 
 def _modules() -> list[Path]:
-    return sorted(
-        p for p in PACKAGE.rglob("*.py") if p.name != "__init__.py" or p.parent != PACKAGE
-    )
+    return sorted(PACKAGE.rglob("*.py"))
 
 
 def _imports(path: Path) -> list[tuple[int, str]]:
@@ -75,6 +80,7 @@ def test_the_rule_catches_a_violation() -> None:
     assert _layer("hybridnn.scenarios.build") not in ALLOWED[_layer("hybridnn.simulation.loop")]
     assert _layer("hybridnn.exceptions") == "base"
     assert _layer("hybridnn.reports") == "reports"
+    assert _layer("hybridnn") == "root" and "root" not in ALLOWED["cli"]  # nothing imports it
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: _name(p))

@@ -3,7 +3,7 @@
 - [`task_projection`][]: ``J+ = J^T (J J^T)^-1`` (Eq. 9), ``J- = I - J+ J`` (Eq. 11)
   and their exact time derivatives; damped near singularities.
 - [`force_projectors`][]: ``K+ = K^T (K K^T)^-1`` (Eq. 10), ``K- = I - K+ K`` (Eq. 12).
-- [`reference_motion`][]: ``qr' = J+ (K+ v_f + K- v_x) + J- qd'`` (Eq. 24 with 48-49)
+- [`reference_rates`][]: ``qr' = J+ (K+ v_f + K- v_x) + J- qd'`` (Eq. 24 with 48-49)
   and its exact derivative ``qr''``; the filtered error is ``r = q' - qr'`` (Eq. 49).
 """
 
@@ -131,53 +131,6 @@ def force_projectors(K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return K_plus, np.eye(K.shape[1]) - K_plus @ K
 
 
-def reference_motion(
-    proj: TaskProjection,
-    K_plus: np.ndarray,
-    K_minus: np.ndarray,
-    vf: np.ndarray,
-    vf_dot: np.ndarray,
-    vx: np.ndarray,
-    vx_dot: np.ndarray,
-    qd_dot: np.ndarray | None,
-    qd_ddot: np.ndarray | None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The reference joint velocity ``qr'`` (Eq. 24, 49) and its exact derivative ``qr''``.
-
-    ``qr' = J+ u + J- qd'`` with ``u = K+ v_f + K- v_x``, and
-    ``qr'' = d(J+)/dt u + J+ u' + d(J-)/dt qd' + J- qd''`` (K constant).
-
-    Args:
-        proj: ``J+``, ``J-`` and their derivatives.
-        K_plus: ``K+``, ``(m, p)``.
-        K_minus: ``K-``, ``(m, m)``.
-        vf: ``v_f = Fd' - lambda (F - Fd)`` (Eq. 25), ``(p,)``.
-        vf_dot: Its derivative ``Fd'' - lambda (F' - Fd')``.
-        vx: ``v_x = xd' - lambda (x - xd)`` (Eq. 25), ``(m,)``.
-        vx_dot: Its derivative ``xd'' - lambda (x' - xd')``.
-        qd_dot: Desired null-space joint velocity ``qd'``, ``(n,)``; None for zero.
-        qd_ddot: Its derivative; None for zero.
-
-    Returns:
-        ``(qr', qr'')``, each ``(n,)``.
-    """
-    none = np.zeros(0)
-    return reference_rates(
-        proj.Jp,
-        proj.Jm,
-        proj.Jp_dot,
-        proj.Jm_dot,
-        K_plus,
-        K_minus,
-        vf,
-        vf_dot,
-        vx,
-        vx_dot,
-        none if qd_dot is None or qd_ddot is None else qd_dot,
-        none if qd_dot is None or qd_ddot is None else qd_ddot,
-    )
-
-
 @kernel
 def reference_rates(
     Jp: np.ndarray,
@@ -193,7 +146,13 @@ def reference_rates(
     qd_dot: np.ndarray,
     qd_ddot: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The arithmetic of [`reference_motion`][]; empty ``qd_dot``: no null-space term."""
+    """The reference joint velocity ``qr'`` (Eq. 24, 49) and its exact derivative ``qr''``.
+
+    ``qr' = J+ u + J- qd'`` with ``u = K+ v_f + K- v_x``, and
+    ``qr'' = d(J+)/dt u + J+ u' + d(J-)/dt qd' + J- qd''`` (K constant); ``v_f = Fd' -
+    lambda (F - Fd)``, ``v_x = xd' - lambda (x - xd)`` (Eq. 25) and their derivatives.
+    An empty ``qd_dot`` (and ``qd_ddot``): no null-space term.
+    """
     u = mv(K_plus, vf) + mv(K_minus, vx)
     du = mv(K_plus, vf_dot) + mv(K_minus, vx_dot)
     qr_dot = mv(Jp, u)

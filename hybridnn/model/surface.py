@@ -128,11 +128,6 @@ class PlaneSurface:
             "stiffness": self.stiffness,
         }
 
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> PlaneSurface:
-        """Inverse of [`to_dict`][hybridnn.model.surface.PlaneSurface.to_dict]."""
-        return cls(d["point"], d["normal"], d["stiffness"])
-
 
 #: Normals whose smallest singular value is below this are refused as dependent.
 MIN_NORMAL_SPREAD = 0.1
@@ -212,13 +207,6 @@ class Planes:
 
 #: A contact: one plane, or several.
 Surface = PlaneSurface | Planes
-
-
-def surface_from_dict(d: dict[str, Any]) -> PlaneSurface | Planes:
-    """A surface from its `to_dict` (a plane or several)."""
-    if d.get("type") == "planes":
-        return Planes([PlaneSurface.from_dict(x) for x in d["planes"]])
-    return PlaneSurface.from_dict(d)
 
 
 def tangent_projector(surface: PlaneSurface | Planes) -> np.ndarray:

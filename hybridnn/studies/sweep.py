@@ -153,8 +153,9 @@ def manifest(
     The scenario file's content, the perturbation, the overrides, the duration and the
     code version.
     """
-    from hybridnn import __version__
+    from importlib.metadata import version
 
+    __version__ = version("hybridnn")
     text = Path(scenario).read_text()
     return {
         "scenario": str(scenario),

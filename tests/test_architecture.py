@@ -120,3 +120,20 @@ def test_no_module_uses_another_modules_private_names() -> None:
                     if a.name.startswith("_") and not a.name.startswith("__")
                 ]
     assert hits == []
+
+
+#: The largest cyclomatic complexity a function may have (radon's count).
+MAX_COMPLEXITY = 15
+
+
+def test_no_function_is_too_complex() -> None:
+    """Every function and method of the package stays within MAX_COMPLEXITY (radon)."""
+    from radon.complexity import cc_visit
+
+    over = [
+        f"{_name(path)}:{block.lineno} {block.fullname} ({block.complexity})"
+        for path in _modules()
+        for block in cc_visit(path.read_text())
+        if block.complexity > MAX_COMPLEXITY
+    ]
+    assert over == []

@@ -291,8 +291,14 @@ class Network:
 
     @property
     def kernel_settings(self) -> NetworkKernel:
-        """The network as the kernels take it (an isotropic rate as its scalar, ``Fw`` empty)."""
-        return NetworkKernel(self._W, self._V, *self._kernel_gains)
+        """The network as the kernels take it (an isotropic rate as its scalar, ``Fw`` empty).
+
+        Made once: the weights it holds are views that every change writes into.
+        """
+        kernel: NetworkKernel | None = getattr(self, "_kernel", None)
+        if kernel is None:
+            kernel = self._kernel = NetworkKernel(self._W, self._V, *self._kernel_gains)
+        return kernel
 
     @property
     def size(self) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -132,3 +133,25 @@ def test_inspect_refuses_an_unknown_arm_and_frame(capsys) -> None:
     assert "unknown example-robot-data robot 'pandax'; valid names: " in capsys.readouterr().err
     assert main(["inspect", "panda", "--frame", "nope"]) == 2
     assert "no frame 'nope' in the model; frames: universe, panda_link0" in capsys.readouterr().err
+
+
+def test_first_run_says_it_compiles_and_compile_does_it_ahead(tmp_path) -> None:
+    """With an empty kernel cache the first run says it compiles; the next one does not."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "MPLBACKEND": "Agg"}
+    run = [sys.executable, "-m", "hybridnn.cli.main", "run", "examples/paper_wall.toml"]
+    run += ["--duration", "0.01", "-q", "--out", str(tmp_path / "out")]
+    root = Path(__file__).resolve().parent.parent
+    first = subprocess.run(run, env=env, cwd=root, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 3, first.stderr  # ran (off target: 10 ms is no settling)
+    assert "compiling the kernels on first use" in first.stderr
+    again = subprocess.run(run, env=env, cwd=root, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 3 and "compiling the kernels" not in again.stderr
+    ahead = subprocess.run(
+        [sys.executable, "-m", "hybridnn.cli.main", "compile"],
+        env=env, cwd=root, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert ahead.returncode == 0 and "compiled the kernels in" in ahead.stdout

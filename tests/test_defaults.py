@@ -158,3 +158,33 @@ def test_rate_limit_without_soft_start_is_refused() -> None:
         load_scenario(path, ["controller.soft_start=0", "controller.torque_rate_limit='none'"])
     )
     assert built.controller.soft_start == 0.0 and built.controller.torque_rate_limit is None
+
+
+@pytest.mark.parametrize("held", ["gravity", None])
+def test_first_command_is_rate_limited_from_the_held_torque(held) -> None:
+    """With a held torque the first command moves from it by at most one period's rate limit;
+    without one, the first command is free (and here steps further).
+    """
+    from hybridnn import HybridController, PlaneSurface, two_link_planar
+    from hybridnn.control.references import Hold, Sinusoid
+    from hybridnn.scenarios.paper import start_configuration
+
+    arm, q0 = two_link_planar(), start_configuration()
+    wall = PlaneSurface([0.61, 0.0], [1.0, 0.0], 1e4)
+    x0 = arm.kinematics(q0)[0]
+    rate = 2000.0  # N m/s: 2 N m per 1 ms period
+    ctrl = HybridController(
+        arm, wall, Sinusoid(20.0), Hold(x0[:2]), compensator="known", period=1e-3,
+        torque_rate_limit=rate, held_torque=held, soft_start=0.0, rest_posture=q0,
+    )  # fmt: skip
+    gravity = arm.terms(q0, np.zeros(2)).G
+    ctrl.reset()
+    tau = ctrl.step(ctrl.measurement(0.0, q0, np.zeros(2), np.array([0.0]))).tau
+    step = np.abs(tau - gravity).max()
+    if held is None:
+        assert step > 2.0  # the known model's first command: gravity plus J^T of 20 N, unlimited
+    else:
+        assert step <= rate * 1e-3 + 1e-9
+        ctrl.reset()  # and again after a reset
+        tau = ctrl.step(ctrl.measurement(0.0, q0, np.zeros(2), np.array([0.0]))).tau
+        assert np.abs(tau - gravity).max() <= rate * 1e-3 + 1e-9

@@ -12,6 +12,22 @@ from hybridnn.exceptions import ConfigurationError, Interrupted
 OFF_TARGET = 3
 
 
+def first_use() -> None:
+    """Say so when this run will compile the kernels (a fresh install), once."""
+    from hybridnn.studies.compiling import NOTICE, kernels_cached
+
+    if not kernels_cached():
+        print(f"hybridnn: {NOTICE}", file=sys.stderr, flush=True)
+
+
+def compile_command(args: argparse.Namespace) -> int:
+    """``hybridnn compile``: the kernels compiled and cached ahead of the first run."""
+    from hybridnn.studies.compiling import compile_kernels
+
+    print(f"compiled the kernels in {compile_kernels():.1f} s; later runs load them", flush=True)
+    return 0
+
+
 def live_viewer(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     """A meshcat viewer for ``--view``, its address printed."""
     from hybridnn.reports.live import LiveViewer

@@ -208,6 +208,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ins.add_argument("--frame", default=None, help="the tool frame (default: the arm's tool)")
     ins.set_defaults(func=commands.inspect_command)
+
+    comp = sub.add_parser("compile", help="compile and cache the kernels ahead of the first run")
+    comp.set_defaults(func=commands.compile_command)
     return parser
 
 
@@ -225,7 +228,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with Interrupted.on_signals(), warnings.catch_warnings():
             warnings.showwarning = _warn
-            return int(args.func(args))
+            if args.command in ("reproduce", "run", "sweep", "compare"):
+                commands.first_use()
+            code = int(args.func(args))
+            if code in (0, 1, commands.OFF_TARGET):  # it ran: the kernels are compiled now
+                from hybridnn.studies.compiling import mark_cached
+
+                mark_cached()
+            return code
     except Interrupted as exc:
         print(f"hybridnn: interrupted ({exc.signame}){exc.detail}", file=sys.stderr)
         return 128 + exc.signum

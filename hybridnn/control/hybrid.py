@@ -33,8 +33,10 @@ from hybridnn.control.shaping import (
     ForceFilter,
     ForceIntegral,
     TouchCap,
+    held_torques,
     network_start,
     soft_ramp,
+    soft_start_time,
     urdf_word,
 )
 from hybridnn.control.tuning import arm_defaults, checked_network
@@ -165,8 +167,9 @@ class HybridController(Controller):
                 ``"gravity"``: the controller's model's gravity at ``rest_posture`` (the
                 start). A network starts with this output less the model's share
                 ([`Network.start_at`][]), so the arm is held from the first step
-                instead of falling while the network learns gravity. None: the network
-                starts at zero (the paper's Sec. 5).
+                instead of falling while the network learns gravity, and the torque-rate
+                limit takes the first command from it. None: the network starts at zero
+                and the first command is not rate-limited (the paper's Sec. 5).
             touch_speed: The largest speed into the surface at the first touch [m/s]:
                 ``v_f`` is capped at ``k sqrt(touch_speed^2 + 2 braking gap)``, so the
                 approach brakes and ``qr''`` does not step at contact (a torque step no
@@ -224,10 +227,11 @@ class HybridController(Controller):
             else None
         )
         self.uses_network = compensator in USES_NETWORK
+        held = held_torques(held_torque, robot, self.rest_posture)
         self.network: Network | None = None
         if self.uses_network:
             model = nominal if compensator == "nominal-nn" else None  # its share: its gravity
-            start = network_start(held_torque, robot, self.rest_posture, model)
+            start = network_start(held, robot, self.rest_posture, model)
             n_in = 2 * robot.nv + robot.nq + p
             net = network or self.defaults.network(n_in, robot.nv)
             self.network = checked_network(net, n_in, robot.nv, start)
@@ -239,6 +243,7 @@ class HybridController(Controller):
             urdf_word(torque_limit, "torque_limit", robot.effort_bounds()),
             urdf_word(torque_rate_limit, "torque_rate_limit", self.defaults.torque_rate_limit),
         )
+        self.limits.start_from(held)  # the first command steps from the torque that held
         self.torque_limit = self.limits.torque_limit
         self.torque_rate_limit = self.limits.torque_rate_limit
         self.force_filter = None if force_filter is None else ForceFilter(force_filter, self.period)
@@ -246,11 +251,7 @@ class HybridController(Controller):
         self.sampled_only = force_filter is not None or explicit_rate
         self.wrench_feedforward = bool(wrench_feedforward)
         self.joint_friction = joint_friction
-        self.soft_start = (
-            self.defaults.soft_start
-            if soft_start is None
-            else positive(soft_start, "soft_start", allow_zero=True)
-        )
+        self.soft_start = soft_start_time(soft_start, self.defaults.soft_start)
         self._t0: float | None = None
         self.touch = TouchCap(surface, self.force_directions, self.lam, touch_speed, braking)
         self.touch_speed = self.touch.speed

@@ -86,7 +86,10 @@ class CommandLimits:
         torque_limit: ``|tau| <= torque_limit`` [N m] (None: none).
         torque_rate_limit: ``|tau - tau_prev| <= period * torque_rate_limit`` [N m/s]
             (None: none). The first command after
-            [`reset`][hybridnn.control.shaping.CommandLimits.reset] has no previous one.
+            [`reset`][hybridnn.control.shaping.CommandLimits.reset] is limited from the
+            torque the arm held before ([`start_from`][]), as a real torque interface
+            takes over from its brakes or its previous controller; unlimited if none is
+            given.
     """
 
     def __init__(
@@ -118,6 +121,17 @@ class CommandLimits:
             none if self.torque_limit is None else self.torque_limit,
         )
         self.last = none
+        self.held: np.ndarray | None = None
+
+    def start_from(self, held: npt.ArrayLike | None) -> None:
+        """Limit the first command after each reset from ``held`` [N m] (None: unlimited).
+
+        Raises:
+            ShapeError: for torques of the wrong size or with NaN.
+        """
+        n = self._bounds[0].size or self._bounds[1].size
+        self.held = None if held is None else vector(held, n or np.size(held), "held_torque")
+        self.reset()
 
     @property
     def bounds(self) -> CommandBounds:
@@ -129,8 +143,9 @@ class CommandLimits:
         self.last = tau
 
     def reset(self) -> None:
-        """Forget the previous command."""
-        self.last = np.zeros(0)
+        """Forget the previous command: the next is limited from the held torque, if any."""
+        rated = self._max_change is not None and self.held is not None
+        self.last = self.held.copy() if rated and self.held is not None else np.zeros(0)
 
 
 class ForceFilter:
@@ -320,13 +335,19 @@ def urdf_word(value: Any, name: str, urdf: np.ndarray | None) -> Any:
     return urdf
 
 
-def held_torques(held: npt.ArrayLike | str, robot: RobotModel, q: np.ndarray) -> np.ndarray:
+def held_torques(
+    held: npt.ArrayLike | str | None, robot: RobotModel, q: np.ndarray
+) -> np.ndarray | None:
     """The torque holding the arm at ``q`` [N m]: given, or ``"gravity"`` (the model's).
+
+    None (``held`` None): none is known.
 
     Raises:
         ConfigurationError: for another word.
         ShapeError: for torques of the wrong size or with NaN.
     """
+    if held is None:
+        return None
     if isinstance(held, str) and held == "gravity":
         return robot.terms(q, np.zeros(robot.nv)).G
     if isinstance(held, str):
@@ -334,8 +355,17 @@ def held_torques(held: npt.ArrayLike | str, robot: RobotModel, q: np.ndarray) ->
     return vector(held, robot.nv, "held_torque")
 
 
+def soft_start_time(given: float | None, derived: float) -> float:
+    """The soft start's ramp time [s]: as given (0: none), else the derived one.
+
+    Raises:
+        ConfigurationError: for a negative or non-finite time.
+    """
+    return derived if given is None else positive(given, "soft_start", allow_zero=True)
+
+
 def network_start(
-    held: npt.ArrayLike | str | None,
+    held: np.ndarray | None,
     robot: RobotModel,
     q: np.ndarray,
     model: DynamicsModel | None,
@@ -344,7 +374,6 @@ def network_start(
 
     None (``held`` None): at zero, the paper's start.
     """
-    if held is None:
-        return None
-    start = held_torques(held, robot, q)
-    return start if model is None else start - model.terms(q, np.zeros(robot.nv)).G
+    if held is None or model is None:
+        return held
+    return held - model.terms(q, np.zeros(robot.nv)).G

@@ -245,12 +245,15 @@ def _check_first_step(
     if rate is None or ctrl.soft_start > 0.0:
         return
     m = ctrl.measurement(0.0, q0, np.zeros(robot.nv), surface.forces(robot.kinematics(q0)[0]))
-    tau = ctrl.evaluate(m).tau
-    ctrl.soft_start = 1.0  # evaluated at its start: s = 0, the holding command
+    held = ctrl.limits.held
+    ctrl.limits.start_from(None)  # the commands as the law asks them, not yet limited
     try:
+        tau = ctrl.evaluate(m).tau
+        ctrl.soft_start = 1.0  # evaluated at its start: s = 0, the holding command
         hold = ctrl.evaluate(m).tau
     finally:
         ctrl.soft_start = 0.0
+        ctrl.limits.start_from(held)
     step = np.abs(tau - hold)
     periods = step / (rate * ctrl.period)
     j = int(np.argmax(periods))

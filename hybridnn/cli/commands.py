@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 
@@ -84,7 +85,10 @@ def run_command(args: argparse.Namespace) -> int:
     from hybridnn.simulation.run_folder import write_run
     from hybridnn.studies.reproduce import summary_table
 
-    scenario = load_scenario(args.scenario, args.set)
+    sets = list(args.set or [])
+    if args.weights is not None:  # as the key, the path made absolute (it is the shell's)
+        sets.append(f"network.weights={json.dumps(str(Path(args.weights).resolve()))}")
+    scenario = load_scenario(args.scenario, sets)
     out = check_output_dir(args.out or Path("out") / Path(args.scenario).stem)
     check_duration(scenario, args.duration, "--duration")
     built = build_scenario(scenario, args.duration)

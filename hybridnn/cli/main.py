@@ -131,6 +131,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", help="scenario TOML file")
     run.add_argument("--out", default=None, help="output folder (default: out/<scenario name>)")
     _add_scenario_options(run, "e.g. controller.compensator=nn")
+    run.add_argument(
+        "--weights",
+        default=None,
+        help="start the network from what a run learned (its folder, weights.json or .npz)",
+    )
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_view_options(run, True)
     run.set_defaults(func=commands.run_command)

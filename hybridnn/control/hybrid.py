@@ -13,7 +13,7 @@ time, the measured ``q``, ``q'`` and contact force, and returns the torques.
 
 from __future__ import annotations
 
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 import numpy as np
 import numpy.typing as npt
@@ -258,20 +258,19 @@ class HybridController(Controller):
         self.integral = ForceIntegral(force_integral, self.lam, self.period, maxima)
         self.gains = self.reference_gains()
 
+    def learned(self) -> dict[str, Any]:
+        """The network's weights and the arm they were learned on (empty without one)."""
+        if self.network is None:
+            return {}
+        return {"joint_names": list(self.robot.joint_names), **self.network.learned()}
+
     def reference_gains(self) -> ReferenceGains:
         """The settings the reference kernel takes (made again where ``K`` changes)."""
+        t, d = self.touch, self.damping
         return ReferenceGains(
-            self.K,
-            self.K_plus,
-            self.K_minus,
-            float(self.lam),
-            self.damping.threshold,
-            self.damping.max_damping,
-            self.touch.offsets,
-            self.touch.speed or 0.0,
-            self.touch.braking,
-            self.integral.ki or 0.0,
-        )
+            self.K, self.K_plus, self.K_minus, float(self.lam), d.threshold, d.max_damping,
+            t.offsets, t.speed or 0.0, t.braking, self.integral.ki or 0.0,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ steps
     def reset_state(self) -> None:

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -234,4 +234,12 @@ class Controller(ABC):
 
     def monitor(self) -> dict[str, float]:
         """Norms of the adaptive state, recorded each step and bounded by the run's limits."""
+        return {}
+
+    def learned(self) -> dict[str, Any]:
+        """What the controller has learned, JSON-able, for a later run to start from.
+
+        A run stores it with its trajectory and writes it as ``weights.json`` (empty: a
+        controller that learns nothing).
+        """
         return {}

@@ -33,7 +33,7 @@ sigmoids at comparable sizes.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -205,6 +205,10 @@ class Network:
             self._theta = np.zeros(nW + (self.n_inputs + 1) * self.hidden)
             self._W = self._theta[:nW].reshape(self.hidden + 1, self.n_outputs)
             self._V = self._theta[nW:].reshape(self.n_inputs + 1, self.hidden)
+            self._warm: np.ndarray | None = None
+        if self._warm is not None:  # a warm start: the weights a previous run learned
+            self._theta[:] = self._warm
+            return
         self._W[:] = 0.0
         self._W[0] = self._start_bias
         self._V[:] = self.init_scale * rng.standard_normal((self.n_inputs + 1, self.hidden))
@@ -239,6 +243,43 @@ class Network:
                 f"expected W {self.W.shape} and V {self.V.shape}, got {W.shape} and {V.shape}"
             )
         self._W[:], self._V[:] = W, V
+
+    def learned(self) -> dict[str, Any]:
+        """The weights and the shape they fit, JSON-able (what ``weights.json`` holds)."""
+        return {
+            "n_inputs": self.n_inputs,
+            "hidden": self.hidden,
+            "n_outputs": self.n_outputs,
+            "W": self._W.tolist(),
+            "V": self._V.tolist(),
+        }
+
+    def warm_start(self, learned: dict[str, Any]) -> None:
+        """Start (now and after every reset) from weights a run learned ([`learned`][]).
+
+        Raises:
+            ConfigurationError: naming the mismatch, for weights of another network shape.
+        """
+        mine = {"n_inputs": self.n_inputs, "hidden": self.hidden, "n_outputs": self.n_outputs}
+        theirs = {k: learned.get(k) for k in mine}
+        if theirs != mine:
+            diff = ", ".join(f"{k} {theirs[k]} (this network: {v})" for k, v in mine.items()
+                             if theirs[k] != v)  # fmt: skip
+            raise ConfigurationError(f"the weights are of another network: {diff}", param="weights")
+        W = np.asarray(learned["W"], dtype=float)
+        V = np.asarray(learned["V"], dtype=float)
+        if (
+            W.shape != self._W.shape
+            or V.shape != self._V.shape
+            or not (np.isfinite(W).all() and np.isfinite(V).all())
+        ):
+            raise ConfigurationError(
+                f"the weights' arrays are not W {self._W.shape} and V {self._V.shape} of "
+                "finite numbers",
+                param="weights",
+            )
+        self._warm = np.concatenate([W.ravel(), V.ravel()])
+        self.reset()
 
     def forward(self, y: npt.ArrayLike) -> NetworkOutput:
         """``W^T sigma(V^T y)`` (Eq. 21) with bias-augmented input and hidden layer."""

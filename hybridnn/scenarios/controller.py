@@ -19,7 +19,7 @@ from hybridnn.control.network import HIDDEN_UNITS, Network
 from hybridnn.control.references import ForceProfiles, Profile, Sinusoid
 from hybridnn.control.stiffness import StiffnessAdaptiveController
 from hybridnn.control.tuning import Defaults, Loop, arm_defaults, check_stability
-from hybridnn.exceptions import ConfigurationError, ScenarioError
+from hybridnn.exceptions import ConfigurationError, RunFileError, ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
 from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
@@ -27,6 +27,7 @@ from hybridnn.model.surface import Planes, PlaneSurface, Surface
 from hybridnn.scenarios.config import ControllerSection
 from hybridnn.scenarios.plants import urdf_or_value
 from hybridnn.scenarios.scenario import Scenario, blame, section_kwargs
+from hybridnn.simulation.run_folder import read_learned
 
 #: Nominal models shipped with the library (``[controller] nominal_urdf``).
 SHIPPED_NOMINAL = {"two_link_planar_incorrect"}
@@ -161,9 +162,9 @@ def _network(scenario: Scenario, model: RobotModel, surface: Surface, d: Default
     net = scenario.network
     with blame(scenario, "network"):
         kwargs = section_kwargs(
-            scenario, "network", exclude=("output_scale", "input_scale", "fw", "gv")
+            scenario, "network", exclude=("output_scale", "input_scale", "fw", "gv", "weights")
         )
-        return Network(
+        network = Network(
             2 * model.nv + model.nq + surface.p,
             model.nv,
             Fw=d.fw if net.fw is None else net.fw,
@@ -172,6 +173,13 @@ def _network(scenario: Scenario, model: RobotModel, surface: Surface, d: Default
             input_scale=d.input_scale if net.input_scale == "force" else None,
             **kwargs,
         )
+        if net.weights is not None:  # a warm start from what a run learned
+            try:
+                learned = read_learned(scenario.base_dir / net.weights, model.joint_names)
+            except RunFileError as exc:
+                raise ConfigurationError(str(exc), param="weights") from exc
+            network.warm_start(learned)
+        return network
 
 
 def _controller_surface(surface: Surface, scale: float) -> Surface:

@@ -174,6 +174,11 @@ class NetworkSection:
         'one), the same learning rate on light and heavy joints; or "none" (the paper)',
         choices=OUTPUT_SCALES,
     )
+    weights: str | None = key(
+        None,
+        "start from the weights a run learned: its folder, its weights.json or its "
+        "trajectory.npz (relative to the scenario file; the same arm and network shape)",
+    )
     input_scale: str = key(
         "force",
         '"force": the force inputs divided by the largest desired force, so they do not '

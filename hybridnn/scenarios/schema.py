@@ -19,6 +19,7 @@ from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from hybridnn.control.hybrid import USES_NETWORK
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.scenarios.config import (
     SECTIONS,
@@ -250,6 +251,13 @@ def _make(cls: type, section: str, values: dict[str, Any], where: Any, source: s
 
 def _check_across(scenario: Scenario) -> None:
     """The rules that join keys of two sections."""
+    weights, compensator = scenario.network.weights, scenario.controller.compensator
+    if weights is not None and compensator not in USES_NETWORK:
+        raise ScenarioError(
+            f"{scenario.where('network', 'weights')} = {weights!r}: the compensator "
+            f"{compensator!r} has no network to start from them",
+            param="weights",
+        )
     rate = scenario.controller.torque_rate_limit
     if scenario.simulation.mode == "continuous" and rate not in ("urdf", "none"):
         raise ScenarioError(

@@ -156,6 +156,8 @@ class Recorder:
         diag = {k: np.array(v) for k, v in self._diagnostics.items()}
         t = arrays["t"]
         meta = dict(self.meta, duration=float(t[-1]))
+        if self.controller is not None:  # the weights as they are now, for a warm start
+            meta["learned"] = self.controller.learned() or None
         if len(t) > 1:
             meta.setdefault("control_period", float(np.median(np.diff(t))))
         return Trajectory(**arrays, diagnostics=diag, meta=meta)

@@ -188,7 +188,7 @@ def simulate(
         interrupted=interrupted,
         effort_limits=_finite_or_none(effort),
         max_force=None if max_force is None else max_force.tolist(),
-        learned=controller.learned() or None,  # the weights a later run can start from
+        learned=controller.learned(),  # the weights a later run can start from ({}: none)
     )
     return traj
 

@@ -157,7 +157,7 @@ class Recorder:
         t = arrays["t"]
         meta = dict(self.meta, duration=float(t[-1]))
         if self.controller is not None:  # the weights as they are now, for a warm start
-            meta["learned"] = self.controller.learned() or None
+            meta["learned"] = self.controller.learned()
         if len(t) > 1:
             meta.setdefault("control_period", float(np.median(np.diff(t))))
         return Trajectory(**arrays, diagnostics=diag, meta=meta)

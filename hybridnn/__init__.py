@@ -11,6 +11,7 @@ from hybridnn.control.impedance import ImpedanceController
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.network import Network
 from hybridnn.control.raibert_craig import RaibertCraigController
+from hybridnn.control.timing import StepTimer, steady_loop
 from hybridnn.exceptions import (
     ConfigurationError,
     HybridNNError,
@@ -83,6 +84,7 @@ __all__ = [
     "ScenarioError",
     "ScenarioTask",
     "ShapeError",
+    "StepTimer",
     "TaskCheck",
     "Trajectory",
     "TwoLinkClosedForm",
@@ -99,6 +101,7 @@ __all__ = [
     "run_scenario",
     "scenario_task",
     "simulate",
+    "steady_loop",
     "three_link_planar",
     "two_link_planar",
 ]

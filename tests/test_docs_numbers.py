@@ -88,3 +88,10 @@ def test_built_api_page_has_no_raw_reference(tmp_path) -> None:
     )
     assert raw == []
     assert page.count('class="autorefs autorefs-internal"') > 500  # the references are links
+
+
+def test_tail_table_matches_its_results() -> None:
+    """docs/benchmarks.md's tail table is benchmarks/tail.json's."""
+    tail = _module(ROOT / "benchmarks" / "tail.py")
+    result = json.loads((ROOT / "benchmarks" / "tail.json").read_text())
+    assert tail.table(result) in (ROOT / "docs" / "benchmarks.md").read_text()

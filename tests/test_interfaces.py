@@ -72,7 +72,8 @@ def test_own_plant_and_controller(mode: str) -> None:
     """A test's own plant and controller run in both modes and reach the desired 5 N."""
     traj = simulate(MassOnSpring(), ForcePI(1e-3), 3.0, [0.1], dt=1e-3, mode=mode)
     assert traj.meta["status"] == "ok" and traj.meta["compensator"] == "force-pi"
-    assert traj.force.shape == (3000, 1) and traj.diagnostics == {}
+    assert traj.force.shape == (3000, 1)
+    assert set(traj.diagnostics) == ({"step_time_us"} if mode == "sampled" else set())
     assert force_error(traj)[-1] < 1e-3
     assert abs(traj.force[400, 0] - 5.0) > 0.01  # it did move from the start
 
@@ -160,7 +161,7 @@ def test_interface_refuses_mismatched_sizes_and_bad_measurements() -> None:
 
 
 def test_warm_up_changes_nothing() -> None:
-    """warm_up evaluates once (and advances by zero): the next updates are a fresh controller's."""
+    """warm_up steps once and puts the state back: the next updates are a fresh controller's."""
     plant, a, _ = build_case("nn")
     _, b, _ = build_case("nn")
     q0 = plant.robot.reference_configuration

@@ -98,3 +98,34 @@ def test_scenario_task_is_the_runs_start() -> None:
     np.testing.assert_allclose(task.motion(0.7).value, built.controller.motion_ref(0.7).value)
     np.testing.assert_allclose(task.orientation, built.controller.orientation)
     assert task.surface.planes[0].penetration(task.path_start) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_step_timing_in_a_run_and_in_an_own_loop(tmp_path) -> None:
+    """metrics.json gives the controller's time per step, for a run and a timed own loop."""
+    import gc
+
+    from hybridnn import StepTimer, steady_loop
+    from hybridnn.simulation.loop import simulate
+    from hybridnn.simulation.metrics import compute_metrics
+
+    plant, ctrl, q0 = build_case("known")
+    m = compute_metrics(simulate(plant, ctrl, 0.2, q0, mode="sampled"))
+    timing = m["step_time"]
+    assert timing["steps"] == 200 and 0.0 < timing["p50_us"] <= timing["p99_us"] <= timing["max_us"]
+    assert compute_metrics(simulate(plant, ctrl, 0.01, q0, mode="continuous"))["step_time"] is None
+    own, _, start = _controller()
+    rec, timer = Recorder(own, case="timed"), StepTimer()
+    q, v = start.copy(), np.zeros(2)
+    assert gc.isenabled()
+    with steady_loop():
+        assert not gc.isenabled()  # the collector kept out of the loop
+        for k in range(50):
+            c = plant.contact(q, k * 1e-3, v)
+            with timer:
+                out = own.update(k * 1e-3, q, v, c.force)
+            rec.record(k * 1e-3, q, v, out, force=c.force, step_time=1e-6 * timer.times_us[-1])
+            q, v = plant.step(q, v, out.tau, k * 1e-3, 1e-3, c)
+    assert gc.isenabled()  # and given back
+    written = rec.write(tmp_path / "timed", figures=False)["step_time"]
+    assert written["steps"] == 50 and written["max_us"] == pytest.approx(max(timer.times_us))
+    assert timer.summary()["over_1000_us"] == sum(t > 1000 for t in timer.times_us)

@@ -187,18 +187,25 @@ class Controller(ABC):
         )
 
     def warm_up(self, q: npt.ArrayLike) -> None:
-        """One `evaluate` (and a zero `advance`) at ``q`` at rest; nothing changes.
+        """One whole step at ``q`` at rest, then the state put back: nothing changes.
 
         The first call of a process builds the compiled kernels of the step, or loads them
-        from the cache (about 0.4 s; some 20 s the first time after an install): call this
-        before a real-time loop, so that its first period does not pay for it.
+        from the cache (about 0.4 s; some 20 s the first time after an install), and each
+        part of a step pays once for its first call: call this before a real-time loop, so
+        that its first period does not (measured on the panda: 5 ms for a first step that
+        only an ``evaluate`` had warmed). The adaptive state is restored and the step's own
+        state (the last command, the force integral, the touch latch) reset.
 
         Raises:
             ShapeError: for a configuration of the wrong shape.
         """
-        out = self.evaluate(self.measurement(0.0, q, np.zeros(self.nv), np.zeros(self.p)))
+        state = self.get_state()
+        m = self.measurement(0.0, q, np.zeros(self.nv), np.zeros(self.p))
+        out = self.step(m)
         if out.state_rate.size:
-            self.advance(np.zeros_like(out.state_rate), 0.0)  # the same path, no change
+            self.evaluate(m)  # the continuous-time path too
+        self.reset_state()
+        self.set_state(state)
 
     def reset(self) -> None:
         """Back to the initial adaptive state, with the clock of `update` restarted."""

@@ -217,7 +217,9 @@ def _control_step(
     contact = plant.contact(q, t, v)
     measured, wrench = sensor(contact.force, contact.wrench)
     if mode == "sampled":
+        t0 = time.perf_counter_ns()
         out = controller.step(Measurement(t, q, v, measured, wrench))
+        log_.step_time_us[k] = 1e-3 * (time.perf_counter_ns() - t0)  # the controller's share
         log_.record(k, t, q, v, contact, measured, out, controller)
         q, v = _hold(plant, q, v, out.tau, t, dt, substeps, contact)
         return q, v, out, contact

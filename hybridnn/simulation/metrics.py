@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from hybridnn.control.timing import step_summary
 from hybridnn.simulation.limits import joint_label
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -215,7 +216,9 @@ def compute_metrics(
         ``effort_used`` (the peak of ``|tau_j| / effort_j``; None without effort limits),
         the peak force of the whole run ([`force_peak`][]),
         ``weight_norm_max`` (None without a network), ``condition_max``,
-        ``damping_max``, ``wall_time`` [s].
+        ``damping_max``, ``wall_time`` [s], ``step_time`` (the controller's time per sampled
+        step: p50, p99, p99.9, max [us] and the steps over 300 us and 1 ms; None where not
+        timed: [`step_summary`][hybridnn.control.timing.step_summary]).
     """
     duration = float(traj.meta.get("duration", traj.t[-1] if len(traj) else 0.0))
     start = rms_window_start(traj, window_start)
@@ -251,4 +254,5 @@ def compute_metrics(
         "condition_max": _max(d.get("condition")),
         "damping_max": _max(d.get("damping")),
         "wall_time": traj.meta.get("wall_time"),
+        "step_time": step_summary(d["step_time_us"]) if "step_time_us" in d else None,
     }

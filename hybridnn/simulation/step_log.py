@@ -16,6 +16,8 @@ class StepLog:
 
     def __init__(self, steps: int) -> None:
         self.steps = steps
+        #: Each sampled step's controller time [us] (NaN where not timed: continuous time).
+        self.step_time_us = np.full(steps, np.nan)
         self.monitored: dict[str, float] = {}
         self.arrays: dict[str, np.ndarray] = {}
         self.diagnostics: dict[str, np.ndarray] = {}
@@ -89,4 +91,7 @@ class StepLog:
         if not self.arrays:  # no step was taken (interrupted at once)
             return Trajectory.empty(nq, nv, p)
         arrays: dict[str, Any] = {k: v[:steps] for k, v in self.arrays.items()}
-        return Trajectory(**arrays, diagnostics={k: v[:steps] for k, v in self.diagnostics.items()})
+        diagnostics = {k: v[:steps] for k, v in self.diagnostics.items()}
+        if np.isfinite(self.step_time_us[:steps]).any():
+            diagnostics["step_time_us"] = self.step_time_us[:steps]
+        return Trajectory(**arrays, diagnostics=diagnostics)

@@ -101,6 +101,7 @@ class Recorder:
         force: npt.ArrayLike,
         measured: npt.ArrayLike | None = None,
         position: npt.ArrayLike | None = None,
+        step_time: float | None = None,
     ) -> None:
         """One control step (every array is copied: a loop may reuse its buffers).
 
@@ -112,6 +113,9 @@ class Recorder:
             force: The true compressive force (the measured one if that is all there is).
             measured: The force the controller was given (default: ``force``).
             position: The tool point in the world [m] (default: the task position).
+            step_time: How long the controller's step took [s] (a
+                [`StepTimer`][hybridnn.control.timing.StepTimer]'s last entry is in us);
+                ``metrics.json`` then gives the tail (``step_time``).
 
         Raises:
             ShapeError: for a non-finite time or one before the last.
@@ -145,6 +149,7 @@ class Recorder:
         diag: dict[str, Any] = dict(out.diagnostics())
         if self.controller is not None:
             diag.update(self.controller.monitor())
+        diag["step_time_us"] = math.nan if step_time is None else 1e6 * float(step_time)
         for name, value in diag.items():
             self._diagnostics.setdefault(name, []).append(value)
 
@@ -154,6 +159,8 @@ class Recorder:
             raise ShapeError("nothing recorded yet")
         arrays = {k: np.array(v) for k, v in self._rows.items()}
         diag = {k: np.array(v) for k, v in self._diagnostics.items()}
+        if not np.isfinite(diag["step_time_us"]).any():  # the loop timed nothing
+            del diag["step_time_us"]
         t = arrays["t"]
         meta = dict(self.meta, duration=float(t[-1]))
         if self.controller is not None:  # the weights as they are now, for a warm start

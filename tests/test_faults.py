@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import copy
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hybridnn.cli.main import main
 from hybridnn.exceptions import ScenarioError
-from hybridnn.scenarios.build import parse_scenario, run_scenario
+from hybridnn.scenarios.build import load_scenario, parse_scenario, run_scenario
 from hybridnn.simulation.metrics import compute_metrics, force_error
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 BASE = {
     "duration": 4.0,
@@ -238,3 +241,30 @@ def test_inertia_scaled_output_keeps_sampled_learning_stable() -> None:
     held = run_scenario(unbounded, built=built)
     assert held.meta["status"] != "failed"
     assert np.all(np.abs(held.tau) <= effort * (1 + 1e-9)) and held.saturated.any()
+
+
+def test_missed_cycles_keep_the_last_torque_and_twenty_in_a_row_stop_the_run() -> None:
+    """A dropped command leaves the arm at the last torque; 20 misses in a row fail the run."""
+    from hybridnn.simulation.faults import ControlLink, LinkRun
+
+    link = ControlLink(miss_rate=0.2, burst=3, seed=4)
+    missed = link.schedule(500)
+    assert not missed[0] and 0.2 < missed.mean() < 0.6
+    np.testing.assert_array_equal(missed, ControlLink(miss_rate=0.2, burst=3, seed=4).schedule(500))
+    run = LinkRun(link, 500)
+    sent = [run.send(k, np.array([float(k)])) for k in range(50)]
+    for k in range(1, 50):  # a missed cycle applies the torque of the last one that arrived
+        assert sent[k][0] == (sent[k - 1][0] if missed[k] else k)
+    late = LinkRun(ControlLink(delay=2), 10)
+    assert [late.send(k, np.array([float(k)]))[0] for k in range(5)] == [0.0, 0.0, 0.0, 1.0, 2.0]
+    assert ControlLink(miss_rate=0.5, burst=25).stop_at(ControlLink(miss_rate=0.5, burst=25)
+                                                       .schedule(200)) is not None  # fmt: skip
+    wall = EXAMPLES / "paper_wall_defaults.toml"
+    traj = run_scenario(load_scenario(wall, ["faults.miss_rate=0.01", "faults.miss_burst=25"]),
+                        duration=1.0)  # fmt: skip
+    assert traj.meta["status"] == "failed"
+    assert "20 control cycles missed in a row" in traj.meta["reason"]
+    with pytest.raises(ScenarioError, match=r"\[faults\] miss_rate = 1.5: must be in \[0, 1\)"):
+        load_scenario(wall, ["faults.miss_rate=1.5"])
+    with pytest.raises(ScenarioError, match=r"command_delay.*need \[simulation\] mode = .sampled"):
+        load_scenario(wall, ["faults.command_delay=1", "simulation.mode='continuous'"])

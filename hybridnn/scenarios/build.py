@@ -41,6 +41,7 @@ from hybridnn.scenarios.schema import (
     schema_markdown,
 )
 from hybridnn.scenarios.task import ScenarioTask, scenario_robot, scenario_task
+from hybridnn.simulation.faults import ControlLink
 from hybridnn.simulation.limits import derived_max_force
 from hybridnn.simulation.loop import SafetyLimits, control_steps, simulate
 from hybridnn.simulation.plant import Plant
@@ -83,6 +84,7 @@ class BuiltScenario:
     scenario: Scenario
     limits: SafetyLimits
     hybrid: HybridController
+    link: ControlLink | None = None
 
 
 def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltScenario:
@@ -154,7 +156,7 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     )
     with blame(scenario, "simulation"):
         plant = PLANTS.builder(scenario.simulation.plant)(plant_context)
-    return BuiltScenario(plant, ctrl, q0, scenario, limits, hybrid)
+    return BuiltScenario(plant, ctrl, q0, scenario, limits, hybrid, scenario.faults.link())
 
 
 def _task_effort(effort: np.ndarray | None, torque_limit: np.ndarray | None) -> np.ndarray | None:
@@ -280,4 +282,5 @@ def run_scenario(
         callback=callback,
         meta=meta,
         limits=b.limits,
+        link=b.link,
     )

@@ -20,7 +20,7 @@ from hybridnn.scenarios.controller_keys import ControllerSection, NetworkSection
 from hybridnn.scenarios.keys import REQUIRED, constructor_kwargs, default_of, key, word_or_number
 from hybridnn.scenarios.motions import MOTION_KINDS, MOTIONS
 from hybridnn.scenarios.registry import PLANTS, SURFACES
-from hybridnn.simulation.faults import Faults
+from hybridnn.simulation.faults import ControlLink, Faults
 from hybridnn.simulation.limits import FORCE_BOUND
 from hybridnn.simulation.loop import MODES, Mode, SafetyLimits, control_step, simulate
 from hybridnn.simulation.mujoco_plant import INTEGRATORS, MujocoPlant
@@ -212,6 +212,11 @@ class MotionSection:
         positive(self.ramp, "ramp", allow_zero=True)
 
 
+#: The [faults] keys of the control link, and the constructor parameters they feed.
+_LINK_KEYS = ("miss_rate", "miss_burst", "command_delay", "max_missed")
+_LINK_PARAMS = ("miss_rate", "burst", "delay", "max_missed")
+
+
 @dataclass(kw_only=True)
 class FaultsSection:
     """``[faults]``: what the plant and the sensor do wrong ([`Faults`][])."""
@@ -243,14 +248,37 @@ class FaultsSection:
     sensor_delay: int = key(
         default_of(Faults, "sensor_delay"), "the measurement is this many control steps old"
     )
+    miss_rate: float = key(
+        default_of(ControlLink, "miss_rate"),
+        'probability that a control cycle starts a burst of missed cycles ("sampled" mode): '
+        "the arm keeps the last torque it received",
+    )
+    miss_burst: int = key(
+        default_of(ControlLink, "burst"), "control cycles in such a burst", param="burst"
+    )
+    command_delay: int = key(
+        default_of(ControlLink, "delay"),
+        "control periods between a command and the arm (a transport delay)",
+        param="delay",
+    )
+    max_missed: int = key(
+        default_of(ControlLink, "max_missed"),
+        "missed cycles in a row that stop the run, as they stop a real arm (libfranka's 20)",
+    )
 
     def __post_init__(self) -> None:
         positive(self.start_offset, "start_offset", allow_zero=True)
         self.faults()
+        self.link()
 
     def faults(self) -> Faults:
-        """The plant's and the sensor's faults (every key but ``start_offset``)."""
-        return Faults(**constructor_kwargs(self, exclude=("start_offset",)))
+        """The plant's and the sensor's faults (the keys of the plant and the sensor)."""
+        return Faults(**constructor_kwargs(self, exclude=("start_offset", *_LINK_KEYS)))
+
+    def link(self) -> ControlLink:
+        """The control link's faults (missed and late cycles), seeded as the sensor."""
+        kw = constructor_kwargs(self)
+        return ControlLink(seed=self.seed, **{k: kw[k] for k in _LINK_PARAMS})
 
 
 @dataclass(kw_only=True)

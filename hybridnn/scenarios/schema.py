@@ -251,6 +251,13 @@ def _make(cls: type, section: str, values: dict[str, Any], where: Any, source: s
 
 def _check_across(scenario: Scenario) -> None:
     """The rules that join keys of two sections."""
+    if scenario.faults.link().active and scenario.simulation.mode != "sampled":
+        key = "miss_rate" if scenario.faults.miss_rate > 0 else "command_delay"
+        raise ScenarioError(
+            f"{scenario.where('faults', key)}: missed and late control cycles need "
+            '[simulation] mode = "sampled" (continuous time has no cycles)',
+            param=key,
+        )
     weights, compensator = scenario.network.weights, scenario.controller.compensator
     if weights is not None and compensator not in USES_NETWORK:
         raise ScenarioError(

@@ -147,3 +147,100 @@ class ForceSensor:
 
 
 NO_FAULTS = Faults()
+
+
+#: A real torque interface stops the arm after this many control cycles missed in a row
+#: (libfranka's).
+MAX_MISSED_CYCLES = 20
+
+
+@dataclass(frozen=True)
+class ControlLink:
+    """The link between the controller and a torque-controlled arm, as a real one behaves.
+
+    A cycle whose command is late is dropped: the arm keeps the last torque it received.
+    Misses come in bursts: each cycle not already missed starts a burst of ``burst``
+    cycles with probability ``miss_rate``; ``delay`` whole periods pass between a command
+    and the arm (a transport delay). ``max_missed`` misses in a row stop the run, as they
+    stop the arm.
+
+    Attributes:
+        miss_rate: Probability that a cycle starts a burst of misses.
+        burst: Cycles in a burst.
+        delay: Control periods between a command and the arm.
+        max_missed: Misses in a row that stop the run.
+        seed: Seed of the misses.
+    """
+
+    miss_rate: float = 0.0
+    burst: int = 1
+    delay: int = 0
+    max_missed: int = MAX_MISSED_CYCLES
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.miss_rate < 1.0:
+            raise ConfigurationError(
+                f"miss_rate must be in [0, 1), got {self.miss_rate!r}", param="miss_rate"
+            )
+        for name, low in (("burst", 1), ("delay", 0), ("max_missed", 1)):
+            value = getattr(self, name)
+            if int(value) != value or value < low:
+                raise ConfigurationError(
+                    f"{name} must be a whole number >= {low}, got {value!r}", param=name
+                )
+
+    @property
+    def active(self) -> bool:
+        """Whether it does anything (a miss rate or a delay)."""
+        return self.miss_rate > 0.0 or self.delay > 0
+
+    def schedule(self, steps: int) -> np.ndarray:
+        """Which of ``steps`` cycles are missed (the first never is), drawn from ``seed``."""
+        rng = np.random.default_rng(self.seed)
+        missed = np.zeros(steps, dtype=bool)
+        k = 1
+        while k < steps:
+            if rng.random() < self.miss_rate:
+                missed[k : k + int(self.burst)] = True
+                k += int(self.burst)
+            else:
+                k += 1
+        return missed
+
+    def stop_at(self, missed: np.ndarray) -> int | None:
+        """The cycle at which ``max_missed`` misses in a row stop the arm (None: never)."""
+        run = 0
+        for k, m in enumerate(missed):
+            run = run + 1 if m else 0
+            if run >= self.max_missed:
+                return k
+        return None
+
+
+class LinkRun:
+    """A [`ControlLink`][] over one run: which cycles are missed, what the arm applies."""
+
+    def __init__(self, link: ControlLink, steps: int) -> None:
+        """The run's misses drawn, nothing sent yet."""
+        self.missed = link.schedule(steps)
+        self.stop = link.stop_at(self.missed)
+        self.max_missed = int(link.max_missed)
+        self.delay = int(link.delay)
+        self._queue: deque[np.ndarray] = deque()
+        self.applied: np.ndarray | None = None
+
+    def send(self, k: int, tau: np.ndarray) -> np.ndarray:
+        """The torque the arm applies in cycle ``k`` when the controller sends ``tau``.
+
+        A missed cycle's command is dropped (the arm keeps the last torque it applied);
+        the others arrive ``delay`` cycles late (the first command until then).
+        """
+        if self.missed[k] and self.applied is not None:
+            return self.applied
+        self._queue.append(tau)
+        if len(self._queue) > self.delay:
+            self.applied = self._queue.popleft()
+        elif self.applied is None:
+            self.applied = self._queue[0]
+        return self.applied

@@ -14,6 +14,7 @@ loop:
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import signal
@@ -29,6 +30,7 @@ from hybridnn._jit import COMPILED
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.exceptions import ConfigurationError, Interrupted
 from hybridnn.simulation.continuous import rk4_closed_loop
+from hybridnn.simulation.faults import ControlLink, LinkRun
 from hybridnn.simulation.kernels import (
     BREACH_EFFORT,
     BREACH_NAN,
@@ -101,6 +103,7 @@ def simulate(
     control_period: float | None = None,
     mode: Mode = "sampled",
     limits: SafetyLimits | None = None,
+    link: ControlLink | None = None,
     progress: bool = False,
     callback: StepCallback | None = None,
     meta: dict[str, Any] | None = None,
@@ -118,6 +121,8 @@ def simulate(
             Only used in ``"sampled"`` mode.
         mode: ``"sampled"`` or ``"continuous"`` (see the module docstring).
         limits: Safety limits; a run beyond them stops and is marked failed.
+        link: The control link's faults (missed and late cycles; ``"sampled"`` mode): a
+            missed cycle's command is dropped, and ``max_missed`` in a row stop the run.
         progress: Show a progress bar.
         callback: Called after every control step (for live viewers).
         meta: Extra settings stored in the trajectory.
@@ -142,6 +147,7 @@ def simulate(
     bar = _progress(steps, progress, meta)
     tick = max(1, steps // 100)
     sensor = plant.sensor()
+    run = _link_run(link, steps, mode)
     effort = None if limits.effort is None else np.asarray(limits.effort, dtype=float)
     max_force = None if limits.max_force is None else np.asarray(limits.max_force, dtype=float)
     k = -1
@@ -150,12 +156,12 @@ def simulate(
         for k in range(steps):
             t = k * period
             q, v, out, contact = _control_step(
-                plant, controller, sensor, log_, k, t, q, v, mode, dt, substeps
+                plant, controller, sensor, log_, k, t, q, v, mode, dt, substeps, run
             )
             if callback is not None:
                 callback(k, t, q, v, contact.force, out)
             bad = _check(q, v, out, log_.monitored, limits, effort) or _over(
-                contact.force, max_force
+                contact.force, max_force, run, k
             )
             if bad:
                 status, reason = "failed", f"t = {t:.4f} s: {bad}"
@@ -212,6 +218,7 @@ def _control_step(
     mode: str,
     dt: float,
     substeps: int,
+    link: LinkRun | None = None,
 ) -> tuple[np.ndarray, np.ndarray, ControlOutput, Contact]:
     """One control period: measure, command, record, and move the plant to its end."""
     contact = plant.contact(q, t, v)
@@ -220,6 +227,8 @@ def _control_step(
         t0 = time.perf_counter_ns()
         out = controller.step(Measurement(t, q, v, measured, wrench))
         log_.step_time_us[k] = 1e-3 * (time.perf_counter_ns() - t0)  # the controller's share
+        if link is not None:  # what the arm applies: a missed command dropped, a late one
+            out = dataclasses.replace(out, tau=link.send(k, out.tau))
         log_.record(k, t, q, v, contact, measured, out, controller)
         q, v = _hold(plant, q, v, out.tau, t, dt, substeps, contact)
         return q, v, out, contact
@@ -283,8 +292,25 @@ def _hold(
     return q, v
 
 
-def _over(force: np.ndarray, max_force: np.ndarray | None) -> str:
-    """The force bound a contact force breaks, or empty."""
+def _link_run(link: ControlLink | None, steps: int, mode: str) -> LinkRun | None:
+    """The link's misses over the run, or None (no link, or one that does nothing).
+
+    Raises:
+        ConfigurationError: for an active link in continuous time (it has no cycles).
+    """
+    if link is None or not link.active:
+        return None
+    if mode != "sampled":
+        raise ConfigurationError(
+            "missed and late control cycles need mode='sampled'", param="miss_rate"
+        )
+    return LinkRun(link, steps)
+
+
+def _over(force: np.ndarray, max_force: np.ndarray | None, run: LinkRun | None, k: int) -> str:
+    """The force bound a contact force breaks, or the misses that stop the arm, or empty."""
+    if run is not None and k == run.stop:
+        return f"{run.max_missed} control cycles missed in a row (a real arm stops)"
     if max_force is None or not np.any(force > max_force):
         return ""
     i = int(np.argmax(force - max_force))

@@ -19,9 +19,11 @@ def hybrid(ctx: ControllerContext) -> HybridController:
     return ctx.hybrid
 
 
-def raibert_craig(ctx: ControllerContext) -> Controller:
-    """``"raibert-craig"``: selection-matrix hybrid control with a PI force loop."""
-    return RaibertCraigController(
+def _cartesian(
+    cls: type[RaibertCraigController] | type[ImpedanceController], ctx: ControllerContext
+) -> Controller:
+    """A Cartesian baseline on the context's task, its gravity from the nominal model."""
+    return cls(
         ctx.robot.copy(),
         ctx.surface,
         ctx.force,
@@ -31,17 +33,13 @@ def raibert_craig(ctx: ControllerContext) -> Controller:
         period=ctx.period,
         orientation=ctx.orientation,
     )
+
+
+def raibert_craig(ctx: ControllerContext) -> Controller:
+    """``"raibert-craig"``: selection-matrix hybrid control with a PI force loop."""
+    return _cartesian(RaibertCraigController, ctx)
 
 
 def impedance(ctx: ControllerContext) -> Controller:
     """``"impedance"``: Cartesian impedance control, the force from a set-point into the surface."""
-    return ImpedanceController(
-        ctx.robot.copy(),
-        ctx.surface,
-        ctx.force,
-        ctx.motion,
-        ctx.nominal,
-        ctx.q0,
-        period=ctx.period,
-        orientation=ctx.orientation,
-    )
+    return _cartesian(ImpedanceController, ctx)

@@ -233,6 +233,7 @@ def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
         ax.plot(traj.t, d["weight_norm_V"], ":", color=f"C{i}", lw=width, label=f"|V| {name}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("Frobenius norm")
+    ax.set_yscale("symlog", linthresh=0.1)  # |V| (about 1) and |W| (up to 100) both readable
     ax.grid(True, alpha=0.4)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.set_title("Network weights")

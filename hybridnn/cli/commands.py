@@ -219,3 +219,11 @@ def inspect_command(args: argparse.Namespace) -> int:
 
     print(report_text(inspect_arm(args.arm, args.frame)), end="")
     return 0
+
+
+def identify_tool_command(args: argparse.Namespace) -> int:
+    """``hybridnn identify-tool``: a tool's mass and centre of mass by least squares."""
+    from hybridnn.studies.inspection import identify_from_file
+
+    print(identify_from_file(args.readings), end="")
+    return 0

@@ -214,6 +214,12 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--frame", default=None, help="the tool frame (default: the arm's tool)")
     ins.set_defaults(func=commands.inspect_command)
 
+    tool = sub.add_parser(
+        "identify-tool", help="a tool's mass and centre of mass from static wrist-sensor readings"
+    )
+    tool.add_argument("readings", help="JSON: the arm, the sensor frame and the readings")
+    tool.set_defaults(func=commands.identify_tool_command)
+
     comp = sub.add_parser("compile", help="compile and cache the kernels ahead of the first run")
     comp.set_defaults(func=commands.compile_command)
     return parser

@@ -212,3 +212,47 @@ def report_text(r: ArmReport) -> str:
         "```",
     ]
     return "\n".join(lines) + "\n"
+
+
+def identify_from_file(path: str | Path) -> str:
+    """``hybridnn identify-tool FILE``: a tool's mass and centre of mass from static readings.
+
+    The JSON file names the arm (``"name"``, an example-robot-data arm, or ``"urdf"``, a
+    path), the sensor's ``"frame"``, optionally ``"locked_joints"`` and ``"gravity"``, and
+    ``"readings"``: a list of ``{"q": [...], "wrench": [fx, fy, fz, tx, ty, tz]}`` taken at
+    rest, out of contact, the wrench in the sensor's axes.
+
+    Raises:
+        RunFileError: for a file that cannot be read as that.
+        ConfigurationError: for too few or too alike postures.
+    """
+    import json
+
+    from hybridnn.exceptions import RunFileError
+    from hybridnn.model.tool import identify_tool
+
+    path = Path(path)
+    try:
+        spec = json.loads(path.read_text())
+        readings = spec["readings"]
+        frame = spec["frame"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise RunFileError(
+            f"{path}: expected JSON with an arm (name or urdf), a frame and readings "
+            f"[{{'q': [...], 'wrench': [6 numbers]}}, ...]: {exc}"
+        ) from exc
+    kw = {"locked_joints": spec.get("locked_joints", [])}
+    if "urdf" in spec:
+        robot = RobotModel.from_urdf((path.parent / spec["urdf"]).resolve(), frame, "pose", **kw)
+    else:
+        robot = RobotModel.from_example_robot_data(spec.get("name", ""), frame, "pose", **kw)
+    gravity = spec.get("gravity", robot.gravity.tolist())
+    rotations = [robot.kinematics(np.asarray(r["q"], dtype=float))[1] for r in readings]
+    est = identify_tool(rotations, [r["wrench"] for r in readings], gravity)
+    return (
+        f"tool below {frame!r} from {len(readings)} postures:\n"
+        f"  mass {est.mass:.4g} kg, centre of mass {_vec(est.com)} m (sensor axes)\n"
+        f"  sensor offsets: force {_vec(est.force_offset)} N, torque "
+        f"{_vec(est.torque_offset)} N m\n"
+        f"  residuals: {est.force_residual:.3g} N, {est.torque_residual:.3g} N m RMS\n"
+    )

@@ -14,7 +14,10 @@ OFF_TARGET = 3
 
 
 def first_use() -> None:
-    """Say so when this run will compile the kernels (a fresh install), once."""
+    """Say so when this run will compile the kernels (a fresh install).
+
+    Called once a command's input is accepted, so a refusal stays one error line.
+    """
     from hybridnn.studies.compiling import NOTICE, kernels_cached
 
     if not kernels_cached():
@@ -48,6 +51,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
     output_dir(args.out)
     viewer = live_viewer(args) if args.view else None
     try:
+        first_use()
         rows = reproduce(
             args.out,
             args.case or list(CASES),
@@ -92,6 +96,7 @@ def run_command(args: argparse.Namespace) -> int:
     out = check_output_dir(args.out or Path("out") / Path(args.scenario).stem)
     check_duration(scenario, args.duration, "--duration")
     built = build_scenario(scenario, args.duration)
+    first_use()  # the scenario is accepted: what comes next may compile the kernels
     output_dir(out)  # made once the scenario is accepted
     check = built.plant.describe().get("plant", {}).get("contact_check")
     if check:  # the MuJoCo contact's static stiffness, measured at the start
@@ -169,11 +174,14 @@ def view_command(args: argparse.Namespace) -> int:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """``hybridnn sweep``: seeded perturbed copies of a scenario."""
+    from hybridnn.scenarios.build import check_duration, load_scenario
     from hybridnn.studies.executors import make_executor
     from hybridnn.studies.sweep import Perturbation, sweep
     from hybridnn.studies.sweep_summary import summary_markdown
 
     executor = make_executor(args.engine, args.address, args.workers)
+    check_duration(load_scenario(args.scenario, args.set), args.duration, "--duration")
+    first_use()
     summary = sweep(
         args.scenario,
         args.runs,
@@ -207,6 +215,7 @@ def compare_command(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.set)
     check_output_dir(args.out)
     check_duration(scenario, args.duration, "--duration")
+    first_use()
     rows = compare(scenario, names, args.out, duration=args.duration)
     print(compare_table(rows))
     print(f"wrote {args.out}/ (compare.md, compare.json, compare.png)")

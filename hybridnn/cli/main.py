@@ -239,8 +239,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with Interrupted.on_signals(), warnings.catch_warnings():
             warnings.showwarning = _warn
-            if args.command in ("reproduce", "run", "sweep", "compare"):
-                commands.first_use()
             code = int(args.func(args))
             if code in (0, 1, commands.OFF_TARGET):  # it ran: the kernels are compiled now
                 from hybridnn.studies.compiling import mark_cached

@@ -111,6 +111,11 @@ def compare(
         ConfigurationError: for an unknown controller name (before anything runs).
     """
     check_names(controllers)
+    if CONTINUOUS in controllers and scenario.faults.link().active:
+        raise ConfigurationError(
+            f"{CONTINUOUS}: the scenario's missed and late control cycles ([faults]) need "
+            "sampled mode; leave it out of --controllers"
+        )
     check_duration(scenario, duration, "--duration")
     check_output_dir(out)
     rows, runs = [], {}

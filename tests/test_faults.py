@@ -268,3 +268,42 @@ def test_missed_cycles_keep_the_last_torque_and_twenty_in_a_row_stop_the_run() -
         load_scenario(wall, ["faults.miss_rate=1.5"])
     with pytest.raises(ScenarioError, match=r"command_delay.*need \[simulation\] mode = .sampled"):
         load_scenario(wall, ["faults.command_delay=1", "simulation.mode='continuous'"])
+
+
+def test_bad_sensor_samples_never_reach_the_torque() -> None:
+    """A NaN or a reading at the sensor's range is replaced by the last good one; too many in
+    a row stop the run, named.
+    """
+    from hybridnn.control.interface import Measurement
+    from hybridnn.scenarios.paper import build_case
+
+    _, ctrl, q0 = build_case("known")
+    ctrl.reset()
+    v = np.zeros(2)
+    good = ctrl.step(Measurement(0.0, q0, v, np.array([5.0])))
+    for bad in (np.array([np.nan]), np.array([np.inf])):
+        out = ctrl.step(Measurement(1e-3, q0, v, bad))
+        assert np.isfinite(out.tau).all() and out.fault == ""
+    nan_wrench = np.r_[np.nan, 0.0, 0.0, 0.0, 0.0, 0.0]  # a 6-axis sensor's NaN
+    out = ctrl.step(Measurement(1e-3, q0, v, np.array([5.0]), nan_wrench))
+    assert np.isfinite(out.tau).all() and ctrl.guard.rejected == 3
+    ctrl.reset()
+    first = ctrl.step(Measurement(0.0, q0, v, np.array([5.0])))
+    held = ctrl.step(Measurement(1e-3, q0, v, np.array([np.nan])))  # as if 5 N again
+    ctrl.reset()
+    ctrl.step(Measurement(0.0, q0, v, np.array([5.0])))
+    same = ctrl.step(Measurement(1e-3, q0, v, np.array([5.0])))
+    np.testing.assert_array_equal(held.tau, same.tau)
+    np.testing.assert_array_equal(first.tau, good.tau)
+    for _ in range(10):  # MAX_BAD_SAMPLES in a row
+        out = ctrl.step(Measurement(2e-3, q0, v, np.array([np.nan])))
+    assert "10 bad force samples in a row (NaN)" in out.fault and np.isfinite(out.tau).all()
+    wall = EXAMPLES / "paper_wall_defaults.toml"
+    few = run_scenario(load_scenario(wall, ["faults.bad_sample_rate=0.05"]), duration=1.0)
+    assert few.meta["status"] == "ok" and np.isfinite(few.tau).all()
+    assert compute_metrics(few)["force_error_rms"] < 0.2  # 5 % of the samples lost, held
+    many = run_scenario(load_scenario(wall, ["faults.bad_sample_rate=0.9"]), duration=1.0)
+    assert many.meta["status"] == "failed" and "bad force samples in a row" in many.meta["reason"]
+    assert np.isfinite(many.tau).all()
+    ranged = run_scenario(load_scenario(wall, ["faults.sensor_range=15"]), duration=1.0)
+    assert "at the sensor's range 15 N" in ranged.meta["reason"]  # Fd = 20 N saturates it

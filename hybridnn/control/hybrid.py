@@ -237,15 +237,14 @@ class HybridController(Controller):
             self.network = checked_network(net, n_in, robot.nv, start)
         self._zero_h = np.zeros(robot.nv)  # h of no model (the kernel copies it)
         explicit_rate = torque_rate_limit is not None and not isinstance(torque_rate_limit, str)
-        self.limits = CommandLimits(
+        lim = self.limits = CommandLimits(
             robot.nv,
             self.period,
             urdf_word(torque_limit, "torque_limit", robot.effort_bounds()),
             urdf_word(torque_rate_limit, "torque_rate_limit", self.defaults.torque_rate_limit),
         )
-        self.limits.start_from(held)  # the first command steps from the torque that held
-        self.torque_limit = self.limits.torque_limit
-        self.torque_rate_limit = self.limits.torque_rate_limit
+        lim.start_from(held)  # the first command steps from the torque that held
+        self.torque_limit, self.torque_rate_limit = lim.torque_limit, lim.torque_rate_limit
         self.force_filter = None if force_filter is None else ForceFilter(force_filter, self.period)
         # The filter and the rate limit run once per period: no continuous-time version.
         self.sampled_only = force_filter is not None or explicit_rate
@@ -285,16 +284,19 @@ class HybridController(Controller):
         self.integral.reset()
 
     def step(self, measurement: Measurement) -> ControlOutput:
-        """One sampled step: the force filter, [`Controller.step`][], the last command kept."""
-        if self._t0 is None:
-            self._t0 = measurement.t
+        """One sampled step: bad samples held, the force filter, evaluate and advance."""
+        self._t0 = measurement.t if self._t0 is None else self._t0
+        measurement = self.guard(measurement)  # before the filter: a NaN would stay in it
         if self.force_filter is not None:
             measurement = measurement._replace(force=self.force_filter(measurement.force))
-        out = super().step(measurement)
+        out = self.evaluate(measurement)
+        if out.state_rate.size:
+            self.advance(out.state_rate, self.period)
         self.limits.record(out.tau)
         F = measurement.force
         self.integral.record(F, out.force_desired, out.saturated)
         self.touch.record(F, out.force_desired, out.x)
+        out.fault = self.guard.fault
         return out
 
     def get_state(self) -> np.ndarray:

@@ -41,6 +41,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive, vector
+from hybridnn.control.guard import SampleGuard
 from hybridnn.exceptions import ShapeError
 
 _EMPTY = np.zeros(0)
@@ -74,6 +75,8 @@ class ControlOutput:
         x: Translational task position [m], ``(2,)`` planar or ``(3,)``.
         x_desired: Its desired value [m].
         saturated: Whether a torque hit its limit.
+        fault: Why the controller asks to stop (its sensor's samples bad too long), or
+            empty; a run stops on it, naming it.
         state_rate: Rate of the controller's adaptive state (see
             [`Controller.get_state`][]), empty for a controller without one.
     """
@@ -84,6 +87,7 @@ class ControlOutput:
     x_desired: np.ndarray
     saturated: bool = False
     state_rate: np.ndarray = field(default_factory=lambda: _EMPTY)
+    fault: str = ""
 
     def diagnostics(self) -> dict[str, float | np.ndarray]:
         """Controller-specific per-step values that a run records (none here)."""
@@ -125,6 +129,8 @@ class Controller(ABC):
         self.nq, self.nv, self.p = int(nq), int(nv), int(p)
         self.period = positive(period, "period")
         self._last_t = -math.inf
+        #: Keeps bad samples from the law in `step` (NaN always; a range if given).
+        self.guard = SampleGuard()
 
     # ------------------------------------------------------------------ steps
     @abstractmethod
@@ -132,10 +138,17 @@ class Controller(ABC):
         """The command and the adaptive state's rate at the current state; nothing changes."""
 
     def step(self, measurement: Measurement) -> ControlOutput:
-        """One sampled control step: `evaluate`, then the state advanced by a period."""
+        """One sampled control step: `evaluate`, then the state advanced by a period.
+
+        A bad sample (a NaN, a reading at the sensor's range) is replaced by the last good
+        one first ([`guard`][hybridnn.control.guard.SampleGuard]); the output carries a
+        ``fault`` after too many in a row.
+        """
+        measurement = self.guard(measurement)
         out = self.evaluate(measurement)
         if out.state_rate.size:
             self.advance(out.state_rate, self.period)
+        out.fault = self.guard.fault
         return out
 
     def update(
@@ -210,6 +223,7 @@ class Controller(ABC):
     def reset(self) -> None:
         """Back to the initial adaptive state, with the clock of `update` restarted."""
         self._last_t = -math.inf
+        self.guard.reset()
         self.reset_state()
 
     def reset_state(self) -> None:  # noqa: B027 - optional hook, a no-op without adaptive state

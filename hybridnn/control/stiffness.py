@@ -97,6 +97,8 @@ class StiffnessAdaptiveController(HybridController):
 
     def step(self, measurement: Measurement) -> ControlOutput:
         """Update the stiffness from this sample, then the hybrid controller's step."""
+        if self.guard.is_bad(measurement):  # a bad sample teaches the estimate nothing
+            return super().step(measurement)
         depth = self.surface.planes[0].penetration(self.robot.kinematics(measurement.q)[0])
         k = self.estimator.update(float(measurement.force[0]), depth)
         ratio = k / self.estimator.k0

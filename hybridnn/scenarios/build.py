@@ -151,6 +151,7 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     )
     with blame(scenario, "controller"):
         ctrl = CONTROLLERS.builder(kind)(context)
+    ctrl.guard = scenario.faults.guard()  # the controller knows its sensor's range
     plant_context = PlantContext(
         scenario, robot, surface, faults, friction, armature, q0, force.maximum
     )

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hybridnn._checks import positive
+from hybridnn.control.guard import MAX_BAD_SAMPLES, SampleGuard
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
 from hybridnn.exceptions import ConfigurationError
@@ -212,8 +213,9 @@ class MotionSection:
         positive(self.ramp, "ramp", allow_zero=True)
 
 
-#: The [faults] keys of the control link, and the constructor parameters they feed.
-_LINK_KEYS = ("miss_rate", "miss_burst", "command_delay", "max_missed")
+#: The [faults] keys that are not the plant's (the control link's, the guard's), and the link's
+#: constructor parameters.
+_NOT_PLANT = ("miss_rate", "miss_burst", "command_delay", "max_missed", "max_bad_samples")
 _LINK_PARAMS = ("miss_rate", "burst", "delay", "max_missed")
 
 
@@ -248,6 +250,18 @@ class FaultsSection:
     sensor_delay: int = key(
         default_of(Faults, "sensor_delay"), "the measurement is this many control steps old"
     )
+    sensor_range: float | None = key(
+        None,
+        "the force sensor saturates at this value per axis [N]; the controller rejects a "
+        "reading at it (and a NaN), holding the last good one",
+    )
+    bad_sample_rate: float = key(
+        default_of(Faults, "bad_sample_rate"),
+        "probability that a sample comes as NaN (a dropped packet)",
+    )
+    max_bad_samples: int = key(
+        MAX_BAD_SAMPLES, "bad samples in a row after which the controller stops the run"
+    )
     miss_rate: float = key(
         default_of(ControlLink, "miss_rate"),
         'probability that a control cycle starts a burst of missed cycles ("sampled" mode): '
@@ -270,10 +284,15 @@ class FaultsSection:
         positive(self.start_offset, "start_offset", allow_zero=True)
         self.faults()
         self.link()
+        self.guard()
 
     def faults(self) -> Faults:
         """The plant's and the sensor's faults (the keys of the plant and the sensor)."""
-        return Faults(**constructor_kwargs(self, exclude=("start_offset", *_LINK_KEYS)))
+        return Faults(**constructor_kwargs(self, exclude=("start_offset", *_NOT_PLANT)))
+
+    def guard(self) -> SampleGuard:
+        """The controller's guard against bad samples, for this sensor's range."""
+        return SampleGuard(self.sensor_range, self.max_bad_samples)
 
     def link(self) -> ControlLink:
         """The control link's faults (missed and late cycles), seeded as the sensor."""

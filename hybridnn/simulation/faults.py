@@ -41,6 +41,8 @@ class Faults:
         wrench_sensor: A 6-axis force/torque sensor at the tool (the measurement carries
             the contact wrench: normal and friction force).
         sensor_delay: The measurement is this many control steps old.
+        sensor_range: The sensor saturates at this value per axis [N] (None: never).
+        bad_sample_rate: Probability that a sample comes as NaN (a dropped packet).
     """
 
     force_noise: float = 0.0
@@ -54,8 +56,17 @@ class Faults:
     payload_time: float = 0.0
     wrench_sensor: bool = False
     sensor_delay: int = 0
+    sensor_range: float | None = None
+    bad_sample_rate: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.sensor_range is not None:
+            positive(self.sensor_range, "sensor_range")
+        if not 0.0 <= self.bad_sample_rate < 1.0:
+            raise ConfigurationError(
+                f"bad_sample_rate must be in [0, 1), got {self.bad_sample_rate!r}",
+                param="bad_sample_rate",
+            )
         positive(self.force_noise, "force_noise", allow_zero=True)
         positive(self.step_duration, "step_duration", allow_zero=True)
         positive(self.step_distance, "step_distance", allow_zero=True)
@@ -86,6 +97,8 @@ class Faults:
             normal=normal,
             wrench=self.wrench_sensor,
             delay=int(self.sensor_delay),
+            limit=self.sensor_range,
+            bad_rate=self.bad_sample_rate,
         )
 
 
@@ -108,8 +121,11 @@ class ForceSensor:
         normal: np.ndarray | None = None,
         wrench: bool = False,
         delay: int = 0,
+        limit: float | None = None,
+        bad_rate: float = 0.0,
     ) -> None:
-        """Store the noise [N], the bias [N], the delay [steps] and seed the noise."""
+        """Store the noise [N], bias [N], delay [steps], range [N], NaN rate; seed the noise."""
+        self.limit, self.bad_rate = limit, bad_rate
         self.noise, self.bias = noise, bias
         self.rng = np.random.default_rng(seed)
         # The contact's normals (p, 3): a wrench's force splits into their directions.
@@ -138,12 +154,26 @@ class ForceSensor:
             if self.noise:
                 measured = measured + self.noise * self.rng.standard_normal(force.shape)
             sample = (measured, None)
+        sample = self._degrade(sample)
         if not self.delay:
             return sample
         self._queue.append(sample)
         while len(self._queue) > self.delay + 1:
             self._queue.popleft()
         return self._queue[0]
+
+    def _degrade(
+        self, sample: tuple[np.ndarray, np.ndarray | None]
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The sample as the sensor gives it: clipped at its range, now and then a NaN."""
+        force, wrench = sample
+        if self.limit is not None:
+            force = np.clip(force, -self.limit, self.limit)
+            wrench = None if wrench is None else np.clip(wrench, -self.limit, self.limit)
+        if self.bad_rate and self.rng.random() < self.bad_rate:
+            force = np.full_like(force, np.nan)
+            wrench = None if wrench is None else np.full_like(wrench, np.nan)
+        return force, wrench
 
 
 NO_FAULTS = Faults()

@@ -337,6 +337,8 @@ def _check(
     limits: SafetyLimits,
     effort: np.ndarray | None,
 ) -> str:
+    if out.fault:  # the controller's own reason to stop (its sensor, say)
+        return out.fault
     code, j, value = breach(
         q,
         v,

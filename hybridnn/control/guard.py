@@ -57,11 +57,12 @@ class SampleGuard:
 
     def is_bad(self, m: Measurement) -> bool:
         """Whether ``m`` holds a NaN, or a value at or beyond the range."""
-        values = m.force if m.wrench is None else np.concatenate([m.force, m.wrench[:3]])
-        total = float(np.sum(values))
-        if not math.isfinite(total):
+        values = m.force.tolist()  # a short list: cheaper than NumPy's reductions
+        if m.wrench is not None:
+            values += m.wrench[:3].tolist()
+        if not math.isfinite(sum(values)):
             return True
-        return self.limit is not None and bool(np.any(np.abs(values) >= self.limit))
+        return self.limit is not None and max(map(abs, values)) >= self.limit
 
     def __call__(self, m: Measurement) -> Measurement:
         """``m``, or, for a bad sample, the last good one's force and wrench at ``m``'s state."""

@@ -102,7 +102,7 @@ def test_run_bad_scenario_is_one_clean_line(tmp_path, capsys) -> None:
     assert err.startswith("hybridnn: error:")
 
 
-@pytest.mark.parametrize("arm", ["panda", "two_link_planar"])
+@pytest.mark.parametrize("arm", ["panda", "ur5", "kinova", "z1", "two_link_planar"])
 def test_inspect_prints_the_arm_and_a_scenario_that_builds(tmp_path, capsys, arm: str) -> None:
     """``hybridnn inspect`` lists joints, limits, frames and the tool's pose; its scenario builds."""
     import re

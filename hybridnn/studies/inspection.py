@@ -1,7 +1,7 @@
 """``hybridnn inspect ARM``: what a scenario needs to know of an arm, before the first run.
 
 The joints with their limits, the frames a tool can be, where the reference posture puts
-the tool, and a table under it that the arm reaches comfortably (a posture away from
+the tool, and a surface across the tool's axis that the arm reaches comfortably (a posture away from
 singularities, joint limits and heavy gravity: [`work_posture`][]),
 as a scenario to start from.
 """
@@ -10,17 +10,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
 from hybridnn.model.robot import RobotModel
-from hybridnn.studies.acceptance import GRIPPER_WORDS, TOOL_FRAMES, work_posture
+from hybridnn.studies.acceptance import (
+    GRIPPER_WORDS,
+    TOOL_FRAMES,
+    Arm,
+    cell_scenario,
+    work_posture,
+)
 
 #: The shipped planar arms (``[robot] urdf``).
 SHIPPED_ARMS = ("two_link_planar", "three_link_planar")
-#: A planar arm's suggested wall: at this share of the reach of its stretched posture.
-PLANAR_REACH = 0.7
 
 
 @dataclass(frozen=True)
@@ -51,7 +56,9 @@ class ArmReport:
         tool_axes: The tool frame's x, y, z axes in the world at the reference posture.
         condition: The condition number of the translational Jacobian there.
         work: A comfortable posture (the reference or one near it).
-        work_position: The tool point at ``work`` [m]: where a table can be.
+        work_position: The tool point at ``work`` [m]: where a surface can be.
+        work_axis: The tool's z axis at ``work``: the surface's normal there, so the arm
+            touches it in that posture, no turn of the wrist needed.
     """
 
     arm: str
@@ -67,6 +74,7 @@ class ArmReport:
     condition: float
     work: np.ndarray
     work_position: np.ndarray
+    work_axis: np.ndarray
 
 
 def _load(arm: str, frame: str | None) -> tuple[RobotModel, str, tuple[str, ...]]:
@@ -146,6 +154,7 @@ def inspect_arm(arm: str, frame: str | None = None) -> ArmReport:
         condition=float(np.linalg.cond(J[:rows])),
         work=work,
         work_position=robot.kinematics(work)[0],
+        work_axis=robot.kinematics(work)[1][:, 2].copy(),
     )
 
 
@@ -183,35 +192,58 @@ def report_text(r: ArmReport) -> str:
             else ""
         ),
     ]
-    if r.task == "planar":  # a wall at 70 % of the reach (the paper's: 0.61 of 0.86 m)
-        point = np.array([PLANAR_REACH * np.linalg.norm(r.tool_position), 0.0])
-        surface = f"point = {_vec(point)}\nnormal = [1.0, 0.0]       # a wall ahead in x"
-    else:
-        if not np.allclose(r.work, r.reference):
-            lines.append(f"a more comfortable posture near it: {_vec(r.work)}")
-        surface = (
-            f"point = {_vec(r.work_position)}\n"
-            "normal = [0.0, 0.0, -1.0]  # a table at the tool, pushed down"
-        )
-    locked = f"\nlocked_joints = {list(r.locked)!r}".replace("'", '"') if r.locked else ""
-    lines += [
-        "",
-        "a scenario to start from:",
-        "",
-        "```toml",
-        "duration = 2.0",
-        "[robot]",
-        f'{r.key} = "{r.arm}"',
-        f'frame = "{r.frame}"',
-        f'task = "{"planar" if r.task == "planar" else "pose"}"{locked}',
-        "[surface]",
-        surface,
-        "stiffness = 1e4",
-        "[force]",
-        "desired = 5.0",
-        "```",
-    ]
+    if not r.task == "planar" and not np.allclose(r.work, r.reference):
+        lines.append(f"a more comfortable posture near it: {_vec(r.work)}")
+    lines += ["", "a scenario to start from:", "", "```toml", _toml(_start_scenario(r)), "```"]
     return "\n".join(lines) + "\n"
+
+
+def _start_scenario(r: ArmReport) -> dict[str, Any]:
+    """A scenario that builds on this arm.
+
+    The acceptance grid's table cell (a nominal model 30 % light plus the network) where
+    the arm is one of its (example-robot-data's, the shipped planar ones), else a surface
+    across the tool's axis at the comfortable posture.
+    """
+    if r.key == "name" or r.arm in SHIPPED_ARMS:
+        arm = Arm(r.arm, r.locked, r.frame, planar=r.arm in SHIPPED_ARMS)
+        return {**cell_scenario(arm, "table", "nominal 0.7 + nn", duration=2.0),
+                "name": f"{r.arm}_start"}  # fmt: skip
+    return {
+        "duration": 2.0,
+        "robot": {
+            "urdf": r.arm,
+            "frame": r.frame,
+            "task": "pose",
+            "locked_joints": list(r.locked),
+            "ik_seed": r.work.tolist(),
+        },  # fmt: skip
+        "surface": {
+            "point": r.work_position.tolist(),
+            "normal": r.work_axis.tolist(),
+            "stiffness": 1e4,
+        },  # fmt: skip
+        "force": {"desired": 5.0},
+    }
+
+
+def _toml(data: dict[str, Any]) -> str:
+    """``data`` (top-level keys, then one level of tables) as TOML text."""
+    import json
+
+    def value(v: Any) -> str:
+        if isinstance(v, float | int) and not isinstance(v, bool):
+            return repr(round(v, 4) if isinstance(v, float) else v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return json.dumps(v)
+
+    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for section, table in data.items():
+        if isinstance(table, dict):
+            lines.append(f"[{section}]")
+            lines += [f"{k} = {value(v)}" for k, v in table.items()]
+    return "\n".join(lines)
 
 
 def identify_from_file(path: str | Path) -> str:

@@ -104,6 +104,7 @@ class CommandLimits:
         Raises:
             ConfigurationError: for a limit that is not positive, or of the wrong size.
         """
+        self.nv = nv
         self.torque_limit = (
             None if torque_limit is None else _per_joint(torque_limit, nv, "torque_limit")
         )
@@ -129,8 +130,7 @@ class CommandLimits:
         Raises:
             ShapeError: for torques of the wrong size or with NaN.
         """
-        n = self._bounds[0].size or self._bounds[1].size
-        self.held = None if held is None else vector(held, n or np.size(held), "held_torque")
+        self.held = None if held is None else vector(held, self.nv, "held_torque")
         self.reset()
 
     @property

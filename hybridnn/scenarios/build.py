@@ -136,7 +136,12 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     kind = scenario.controller.type
     if kind == "hybridnn":
         check_scenario_stability(scenario, hybrid, robot, surface, q0)
-    known = scenario.controller.compensator == "known"
+    # The baselines' gravity model: the arm for "known", else the scenario's nominal (not
+    # built for the paper's controller, which has its own).
+    if kind == "hybridnn" or scenario.controller.compensator == "known":
+        nominal = hybrid.robot
+    else:
+        nominal = scenario_nominal(scenario, hybrid.robot)
     context = ControllerContext(
         scenario,
         hybrid.robot,
@@ -145,7 +150,7 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
         motion,
         q0,
         Rd,
-        hybrid.robot if known else scenario_nominal(scenario, hybrid.robot),
+        nominal,
         hybrid.period,
         hybrid,
     )

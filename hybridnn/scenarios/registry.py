@@ -50,8 +50,9 @@ class ControllerContext:
         motion: The desired path.
         q0: The start configuration.
         orientation: A pose task's desired tool rotation ``(3, 3)``, else None.
-        nominal: The model the scenario gives its controller (the arm itself for the
-            ``known`` compensator).
+        nominal: The gravity model of a baseline: the scenario's nominal model (the arm
+            itself for the ``known`` compensator, and for ``type = "hybridnn"``, whose
+            controller holds its own in ``hybrid.nominal``).
         period: The control period [s].
         hybrid: The scenario's hybrid controller (Eq. 28), with the defaults derived for
             this arm: its gains and limits are there to be reused.

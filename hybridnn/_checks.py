@@ -48,6 +48,20 @@ def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
     return x
 
 
+def per_axis(value: npt.ArrayLike, name: str, size: int = 6) -> np.ndarray:
+    """A number (the same on every axis) or ``size`` numbers, finite, as ``(size,)``.
+
+    Raises:
+        ConfigurationError: for another shape or a non-finite entry.
+    """
+    given = np.asarray(value, dtype=float)
+    if given.shape not in ((), (size,)) or not np.all(np.isfinite(given)):
+        raise ConfigurationError(
+            f"{name} must be a finite number or {size} finite numbers, got {value!r}", param=name
+        )
+    return np.broadcast_to(given, (size,)).copy()
+
+
 def gain_matrix(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
     """A symmetric positive definite ``size x size`` gain from a scalar, a diagonal or a matrix.
 

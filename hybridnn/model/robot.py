@@ -96,19 +96,15 @@ class RobotModel:
                 f"({', '.join(t for t, m in TASK_DIMS.items() if m <= model.nv) or 'none'})",
                 param="task",
             )
-        self.model = model
-        self.data = model.createData()
-        # The same arm without gravity, for the velocity terms of
-        # [`h`][hybridnn.model.robot.RobotModel.h].
+        self.model, self.data = model, model.createData()
+        # The same arm without gravity, for the velocity terms of [`RobotModel.h`][].
         self._model_no_g = model.copy()
         self._model_no_g.gravity = pin.Motion.Zero()
         self._data_no_g = self._model_no_g.createData()
-        self.frame = frame
-        self.frame_id = frame_id
+        self.frame, self.frame_id = frame, frame_id
         self.task: Task = task
         self.m = TASK_DIMS[task]
-        self.nq = model.nq
-        self.nv = model.nv
+        self.nq, self.nv = model.nq, model.nv
         #: A sensible start configuration (example-robot-data's reference posture, else neutral).
         self.reference_configuration = pin.neutral(model)
         self._rows = slice(0, 2) if task == "planar" else slice(0, self.m)
@@ -235,15 +231,20 @@ class RobotModel:
             locked_configuration=self.locked_configuration,
         )
 
-    def copy(self, armature: npt.ArrayLike | None = None) -> RobotModel:
-        """The same arm with its own ``pin.Data``; with ``armature``, that rotor inertia."""
+    def copy(
+        self, armature: npt.ArrayLike | None = None, payload: tuple[int, pin.Inertia] | None = None
+    ) -> RobotModel:
+        """This arm, own ``pin.Data``; ``armature``: rotor inertias; ``payload``: a body added."""
         new = object.__new__(RobotModel)
         new.__dict__.update(self.__dict__)
-        if armature is not None:  # M + diag(armature) in CRBA, ABA and RNEA
+        if armature is not None or payload is not None:
             new.model, new._model_no_g = self.model.copy(), self._model_no_g.copy()
+        if armature is not None:  # M + diag(armature) in CRBA, ABA and RNEA
             new.model.armature = new._model_no_g.armature = vector(armature, self.nv, "armature")
-        new.data = new.model.createData()
-        new._data_no_g = new._model_no_g.createData()
+        joint, body = payload if payload is not None else (0, None)
+        for model in (new.model, new._model_no_g) if body is not None else ():
+            model.inertias[joint] = model.inertias[joint] + body
+        new.data, new._data_no_g = new.model.createData(), new._model_no_g.createData()
         new.reference_configuration = self.reference_configuration.copy()
         return new
 

@@ -44,7 +44,7 @@ from hybridnn.scenarios.task import ScenarioTask, scenario_robot, scenario_task
 from hybridnn.simulation.faults import ControlLink
 from hybridnn.simulation.limits import derived_max_force
 from hybridnn.simulation.loop import SafetyLimits, control_steps, simulate
-from hybridnn.simulation.plant import Plant
+from hybridnn.simulation.plant import ArmPlant, Plant
 from hybridnn.simulation.trajectory import Trajectory
 
 _log = logging.getLogger(__name__)
@@ -109,6 +109,9 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
         task.q0,
         task.orientation,
     )
+    if scenario.sensor.wrist and scenario.sensor.tool_mass > 0.0:
+        with blame(scenario, "sensor"):  # the tool is part of the arm, as the user declared
+            robot = robot.copy(payload=scenario.sensor.mount(robot).payload())
     effort_limits = urdf_effort_limits(robot)
     if effort_limits is not None:  # a run that commands more is never "ok"
         limits = dataclasses.replace(limits, effort=tuple(effort_limits.tolist()))
@@ -162,6 +165,11 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     )
     with blame(scenario, "simulation"):
         plant = PLANTS.builder(scenario.simulation.plant)(plant_context)
+    if scenario.sensor.wrist and isinstance(plant, ArmPlant):  # the pinocchio plant (schema)
+        with blame(scenario, "sensor"):
+            plant.wrist = scenario.sensor.channel(
+                robot, surface.normals, hybrid.period, faults.bad_sample_rate, faults.seed
+            )
     return BuiltScenario(plant, ctrl, q0, scenario, limits, hybrid, scenario.faults.link())
 
 

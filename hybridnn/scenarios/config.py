@@ -21,6 +21,7 @@ from hybridnn.scenarios.controller_keys import ControllerSection, NetworkSection
 from hybridnn.scenarios.keys import REQUIRED, constructor_kwargs, default_of, key, word_or_number
 from hybridnn.scenarios.motions import MOTION_KINDS, MOTIONS
 from hybridnn.scenarios.registry import PLANTS, SURFACES
+from hybridnn.scenarios.sensor_keys import SensorSection
 from hybridnn.simulation.faults import ControlLink, Faults
 from hybridnn.simulation.limits import FORCE_BOUND
 from hybridnn.simulation.loop import MODES, Mode, SafetyLimits, control_step, simulate
@@ -374,6 +375,7 @@ SECTIONS: dict[str, type] = {
     "controller": ControllerSection,
     "network": NetworkSection,
     "faults": FaultsSection,
+    "sensor": SensorSection,
     "nullspace": NullspaceSection,
     "joints": JointsSection,
     "mujoco": MujocoSection,

@@ -30,6 +30,7 @@ from hybridnn.scenarios.config import (
     TopSection,
 )
 from hybridnn.scenarios.keys import constructor_kwargs, file_key, file_value
+from hybridnn.scenarios.sensor_keys import SensorSection
 
 
 @dataclass
@@ -38,8 +39,8 @@ class Scenario:
 
     Attributes:
         top: The top-level keys ([`TopSection`][]).
-        simulation, robot, surface, force, motion, controller, network, faults, nullspace,
-        joints, mujoco: The sections ([`SECTIONS`][]).
+        simulation, robot, surface, force, motion, controller, network, faults, sensor,
+        nullspace, joints, mujoco: The sections ([`SECTIONS`][]).
         path: The file it came from (None for a dict).
         base_dir: Folder that relative paths in the scenario start from.
         source: How errors name where the scenario came from (the file's path).
@@ -57,6 +58,7 @@ class Scenario:
     controller: ControllerSection
     network: NetworkSection
     faults: FaultsSection
+    sensor: SensorSection
     nullspace: NullspaceSection
     joints: JointsSection
     mujoco: MujocoSection

@@ -265,6 +265,7 @@ def _check_across(scenario: Scenario) -> None:
             f"{compensator!r} has no network to start from them",
             param="weights",
         )
+    _check_wrist(scenario)
     rate = scenario.controller.torque_rate_limit
     if scenario.simulation.mode == "continuous" and rate not in ("urdf", "none"):
         raise ScenarioError(
@@ -272,6 +273,31 @@ def _check_across(scenario: Scenario) -> None:
             'limit needs [simulation] mode = "sampled" (it limits the change from one control '
             'period to the next); use "none"',
             param="torque_rate_limit",
+        )
+
+
+#: The [faults] keys of the contact-force sensor, which a wrist sensor replaces.
+_FORCE_SENSOR_KEYS = ("force_noise", "force_bias", "wrench_sensor", "sensor_delay", "sensor_range")
+
+
+def _check_wrist(scenario: Scenario) -> None:
+    """A wrist sensor is the built-in plant's, sampled, in place of the [faults] sensor."""
+    if not scenario.sensor.wrist:
+        return
+    where = scenario.where("sensor", "type")
+    sim = scenario.simulation
+    if sim.mode != "sampled" or sim.plant != "pinocchio":
+        raise ScenarioError(
+            f'{where} = "wrist": a wrist sensor needs [simulation] mode = "sampled" and plant = '
+            f'"pinocchio" (got mode = {sim.mode!r}, plant = {sim.plant!r})',
+            param="type",
+        )
+    given = [k for k in _FORCE_SENSOR_KEYS if ("faults", k) in scenario.given]
+    if given:
+        raise ScenarioError(
+            f'{where} = "wrist": [faults] {", ".join(given)} describe the other sensor; give '
+            "the wrist sensor's noise, offset and range in [sensor]",
+            param="type",
         )
 
 

@@ -42,6 +42,7 @@ from hybridnn.simulation.limits import SafetyLimits
 from hybridnn.simulation.plant import Contact, Plant
 from hybridnn.simulation.step_log import StepLog
 from hybridnn.simulation.trajectory import Trajectory
+from hybridnn.simulation.wrist_sensor import WristChannel
 
 log = logging.getLogger(__name__)
 
@@ -147,6 +148,11 @@ def simulate(
     bar = _progress(steps, progress, meta)
     tick = max(1, steps // 100)
     sensor = plant.sensor()
+    if isinstance(sensor, WristChannel) and mode != "sampled":
+        raise ConfigurationError(
+            "a wrist sensor is a sampled device (it filters and zeroes per control step): it "
+            "needs mode='sampled'"
+        )
     run = _link_run(link, steps, mode)
     effort = None if limits.effort is None else np.asarray(limits.effort, dtype=float)
     max_force = None if limits.max_force is None else np.asarray(limits.max_force, dtype=float)
@@ -222,13 +228,20 @@ def _control_step(
 ) -> tuple[np.ndarray, np.ndarray, ControlOutput, Contact]:
     """One control period: measure, command, record, and move the plant to its end."""
     contact = plant.contact(q, t, v)
-    measured, wrench = sensor(contact.force, contact.wrench)
+    if isinstance(sensor, WristChannel):  # sampled only (_check_setup)
+        m = sensor.measure(plant, t, q, v, contact)
+        measured, wrench = m.force, m.wrench
+    else:
+        measured, wrench = sensor(contact.force, contact.wrench)
+        m = Measurement(t, q, v, measured, wrench)
     if mode == "sampled":
         t0 = time.perf_counter_ns()
-        out = controller.step(Measurement(t, q, v, measured, wrench))
+        out = controller.step(m)
         log_.step_time_us[k] = 1e-3 * (time.perf_counter_ns() - t0)  # the controller's share
         if link is not None:  # what the arm applies: a missed command dropped, a late one
             out = dataclasses.replace(out, tau=link.send(k, out.tau))
+        if isinstance(sensor, WristChannel):
+            sensor.held(out.tau)
         log_.record(k, t, q, v, contact, measured, out, controller)
         q, v = _hold(plant, q, v, out.tau, t, dt, substeps, contact)
         return q, v, out, contact

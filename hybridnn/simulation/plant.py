@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -35,6 +35,9 @@ from hybridnn.simulation.kernels import (
     stage_state,
 )
 from hybridnn.simulation.limits import arm_limits
+
+if TYPE_CHECKING:
+    from hybridnn.simulation.wrist_sensor import WristChannel
 
 #: A force sensor, called once per control step: the true compressive force ``(p,)`` [N]
 #: and the true contact wrench ``(6,)`` (or None) -> the measured force and the measured
@@ -140,7 +143,7 @@ class Plant(ABC):
         q_next = integ(q, rk4_increment(v, v2, v3, v4, dt))
         return q_next, v + rk4_increment(a1, a2, a3, a4, dt)
 
-    def sensor(self) -> Sensor:
+    def sensor(self) -> Sensor | WristChannel:
         """A fresh force sensor for one run (a perfect one by default)."""
         return _perfect
 
@@ -163,18 +166,26 @@ class ArmPlant(Plant):
 
     The arm's configuration manifold, the faults' sensor, the description of the arm and
     the surface. A subclass sets ``robot`` ([`RobotModel`][]), ``surface`` and ``faults``.
+
+    Attributes:
+        wrist: Makes a fresh wrist sensor for a run, in place of the faults' sensor
+            ([`hybridnn.simulation.wrist_sensor`][hybridnn.simulation.wrist_sensor]); None:
+            none.
     """
 
     robot: RobotModel
     surface: PlaneSurface | Planes
     faults: Faults
+    wrist: Callable[[], WristChannel] | None = None
 
     def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """``q (+) dq`` on the arm's configuration manifold (Pinocchio)."""
         return self.robot.integrate(q, dq)
 
-    def sensor(self) -> Sensor:
-        """The faults' sensor (noise, bias, delay, 6-axis or not), freshly seeded."""
+    def sensor(self) -> Sensor | WristChannel:
+        """The wrist sensor, else the faults' sensor (noise, bias, delay, 6-axis or not), fresh."""
+        if self.wrist is not None:
+            return self.wrist()
         return self.faults.sensor(self.surface.normals)
 
     def describe(self) -> dict[str, Any]:

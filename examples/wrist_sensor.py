@@ -67,7 +67,7 @@ def table(duration: float) -> None:
                 sets = [*arm_sets(arm), *extra, f"controller.compensator='{compensator}'"]
                 traj = run_scenario(load_scenario(HERE / file, sets), duration=duration)
                 m = compute_metrics(traj)
-                status = m["status"] if m["status"] == "ok" else f"failed: {m['reason']}"
+                status = m["status"] if m["status"] == "ok" else f"{m['status']}: {m['reason']}"
                 print(
                     f"| {arm} | {compensator} | {mode} | {status} | {m['force_error_rms']:.3g} "
                     f"| {m['force_peak']:.4g} | {1e3 * m['position_error_rms']:.3g} "

@@ -12,6 +12,7 @@ from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.network import Network
 from hybridnn.control.raibert_craig import RaibertCraigController
 from hybridnn.control.timing import StepTimer, steady_loop
+from hybridnn.control.wrist import WristCompensation
 from hybridnn.exceptions import (
     ConfigurationError,
     HybridNNError,
@@ -35,6 +36,7 @@ from hybridnn.model.ik import UnreachableStartError
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.model.terms import RobotTerms
+from hybridnn.model.wrist import Tool, WristMount
 from hybridnn.scenarios.build import load_scenario, run_scenario
 from hybridnn.scenarios.registry import (
     ControllerContext,
@@ -86,10 +88,13 @@ __all__ = [
     "ShapeError",
     "StepTimer",
     "TaskCheck",
+    "Tool",
     "Trajectory",
     "TwoLinkClosedForm",
     "UnknownRobotError",
     "UnreachableStartError",
+    "WristCompensation",
+    "WristMount",
     "check_task",
     "load_scenario",
     "perturb_urdf",

@@ -84,3 +84,14 @@ def test_contact_tables(tmp_path) -> None:
     nn_rest = [r for r in rows if r.startswith("| nn | rest |")]
     held, paper = (float(r.split("|")[5]) for r in nn_rest)  # peak force [N]
     assert held < 12.0 < 20.0 < paper
+
+
+def test_wrist_sensor(tmp_path) -> None:
+    """The wrist-sensor table: every compensated run ok, every uncompensated one not."""
+    out = _run("wrist_sensor.py", "--duration", "1.2", cwd=tmp_path)
+    rows = [line for line in out.splitlines() if line.startswith(("| panda", "| ur5"))]
+    assert len(rows) == 12
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert (cells[3] == "ok") == (cells[2] != "off"), row
+    assert out.count("mass 1.0000 kg") == 2

@@ -147,12 +147,7 @@ def simulate(
     wall = time.perf_counter()
     bar = _progress(steps, progress, meta)
     tick = max(1, steps // 100)
-    sensor = plant.sensor()
-    if isinstance(sensor, WristChannel) and mode != "sampled":
-        raise ConfigurationError(
-            "a wrist sensor is a sampled device (it filters and zeroes per control step): it "
-            "needs mode='sampled'"
-        )
+    sensor = _sensor(plant, mode)
     run = _link_run(link, steps, mode)
     effort = None if limits.effort is None else np.asarray(limits.effort, dtype=float)
     max_force = None if limits.max_force is None else np.asarray(limits.max_force, dtype=float)
@@ -203,6 +198,17 @@ def simulate(
         learned=controller.learned(),  # the weights a later run can start from ({}: none)
     )
     return traj
+
+
+def _sensor(plant: Plant, mode: str) -> Any:
+    """The plant's fresh sensor for a run; a wrist sensor in sampled mode only."""
+    sensor = plant.sensor()
+    if isinstance(sensor, WristChannel) and mode != "sampled":
+        raise ConfigurationError(
+            "a wrist sensor is a sampled device (it filters and zeroes per control step): it "
+            "needs mode='sampled'"
+        )
+    return sensor
 
 
 def _finite_or_none(values: np.ndarray | None) -> list[float | None] | None:

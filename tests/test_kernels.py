@@ -81,8 +81,13 @@ def test_projection_and_reference_rates(m: int, n: int, threshold: float) -> Non
     vf, vfd = RNG.standard_normal(1), RNG.standard_normal(1)
     vx, vxd = RNG.standard_normal(m), RNG.standard_normal(m)
     qd, qdd = RNG.standard_normal(n), RNG.standard_normal(n)
+    none, Kpd, Kmd = np.zeros((0, 0)), RNG.standard_normal((m, 1)), RNG.standard_normal((m, m))
     for a, b in ((qd, qdd), (E0, E0)):
-        _both(decomposition.reference_rates, Jp, Jm, Jpd, Jmd, Kp, Km, vf, vfd, vx, vxd, a, b)
+        for rates in ((none, none), (Kpd, Kmd)):  # a plane's K, a moving normal's
+            _both(
+                decomposition.reference_rates, Jp, Jm, Jpd, Jmd, Kp, Km, *rates, vf, vfd, vx,
+                vxd, a, b,
+            )  # fmt: skip
 
 
 def _rotation(angle: float) -> np.ndarray:
@@ -125,7 +130,9 @@ def _reference_args(m: int, n: int, pose: bool, posture: bool, s: float) -> list
     refs = [RNG.standard_normal(1) for _ in range(3)] + [RNG.standard_normal(nx) for _ in range(3)]
     v, x, F = RNG.standard_normal(n), RNG.standard_normal(nx), np.array([5.0])
     offsets = np.array([0.6])  # the approach cap: the plane 0.6 m along its normal
-    gains = kernels.ReferenceGains(K, Kp, Km, 50.0, 0.02, 0.02, offsets, 0.01, 1.0, 25.0)
+    gains = kernels.ReferenceGains(
+        K, Kp, Km, 50.0, 0.02, 0.02, offsets, 0.01, 1.0, 25.0, np.zeros((0, 0)), np.zeros((0, 0))
+    )
     fd, xd = references.Reference(*refs[:3]), references.Reference(*refs[3:])
     return [
         *(J, Jd, v, x, F, *fd, *xd, R, Rd, *gains, *qd, s, 3.0),
@@ -358,7 +365,7 @@ def test_kernel_parameters_are_the_named_groups_fields() -> None:
     assert ref[5:11] == [f"fd_{f}" for f in references.Reference._fields] + [
         f"xd_{f}" for f in references.Reference._fields
     ]
-    assert ref[13:23] == list(kernels.ReferenceGains._fields)
+    assert ref[13:25] == list(kernels.ReferenceGains._fields)
     cmd = list(inspect.signature(kernels.hybrid_command.py_func).parameters)
     assert cmd[8:11] == list(shaping.CommandBounds._fields)
     assert cmd[11:21] == list(network_kernels.NetworkKernel._fields)

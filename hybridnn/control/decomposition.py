@@ -131,6 +131,20 @@ def force_projectors(K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return K_plus, np.eye(K.shape[1]) - K_plus @ K
 
 
+def force_projector_rates(
+    K: np.ndarray, K_dot: np.ndarray, K_plus: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``d(K+)/dt`` and ``d(K-)/dt`` of [`force_projectors`][] for a ``K`` that moves.
+
+    With ``S = K K^T``: ``(K+)' = K'^T S^-1 - K+ S' S^-1``, ``S' = K' K^T + K K'^T``,
+    and ``(K-)' = -((K+)' K + K+ K')``.
+    """
+    S_inv = np.linalg.inv(K @ K.T)
+    S_dot = K_dot @ K.T + K @ K_dot.T
+    Kp_dot = K_dot.T @ S_inv - K_plus @ S_dot @ S_inv
+    return Kp_dot, -(Kp_dot @ K + K_plus @ K_dot)
+
+
 @kernel
 def reference_rates(
     Jp: np.ndarray,
@@ -139,6 +153,8 @@ def reference_rates(
     Jm_dot: np.ndarray,
     K_plus: np.ndarray,
     K_minus: np.ndarray,
+    K_plus_rate: np.ndarray,
+    K_minus_rate: np.ndarray,
     vf: np.ndarray,
     vf_dot: np.ndarray,
     vx: np.ndarray,
@@ -149,12 +165,16 @@ def reference_rates(
     """The reference joint velocity ``qr'`` (Eq. 24, 49) and its exact derivative ``qr''``.
 
     ``qr' = J+ u + J- qd'`` with ``u = K+ v_f + K- v_x``, and
-    ``qr'' = d(J+)/dt u + J+ u' + d(J-)/dt qd' + J- qd''`` (K constant); ``v_f = Fd' -
-    lambda (F - Fd)``, ``v_x = xd' - lambda (x - xd)`` (Eq. 25) and their derivatives.
+    ``qr'' = d(J+)/dt u + J+ u' + d(J-)/dt qd' + J- qd''``; ``v_f = Fd' - lambda (F - Fd)``,
+    ``v_x = xd' - lambda (x - xd)`` (Eq. 25) and their derivatives. ``u' = K+ v_f' + K- v_x'``
+    for a constant ``K`` (a plane); where the normal moves, ``u'`` adds
+    ``d(K+)/dt v_f + d(K-)/dt v_x`` (``K_plus_rate``, ``K_minus_rate``; empty: none).
     An empty ``qd_dot`` (and ``qd_ddot``): no null-space term.
     """
     u = mv(K_plus, vf) + mv(K_minus, vx)
     du = mv(K_plus, vf_dot) + mv(K_minus, vx_dot)
+    if K_plus_rate.size > 0:
+        du = du + mv(K_plus_rate, vf) + mv(K_minus_rate, vx)
     qr_dot = mv(Jp, u)
     qr_ddot = mv(Jp_dot, u) + mv(Jp, du)
     if qd_dot.size > 0:

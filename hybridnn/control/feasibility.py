@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -32,8 +33,9 @@ import pinocchio as pin
 from hybridnn.control.decomposition import Damping
 from hybridnn.control.references import Profile
 from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.surface import Planes, PlaneSurface
+from hybridnn.model.surface import Surface
 
 #: Time between two checked points of the path [s], and the most points checked.
 SAMPLE_TIME = 0.02
@@ -105,7 +107,7 @@ def _track(
     return q, float(np.linalg.norm(err))
 
 
-def _wrong_side(robot: RobotModel, q: np.ndarray, surface: PlaneSurface | Planes) -> str:
+def _wrong_side(robot: RobotModel, q: np.ndarray, surface: Surface) -> str:
     """Why the arm would push on a plane from its far side at ``q``, or ``""``.
 
     The tool pushes along the normal, so the joint behind it (the tool frame's parent
@@ -137,7 +139,7 @@ def _wrong_side(robot: RobotModel, q: np.ndarray, surface: PlaneSurface | Planes
     return ""
 
 
-def _turned_tool(robot: RobotModel, surface: PlaneSurface | Planes) -> str:
+def _turned_tool(robot: RobotModel, surface: Surface) -> str:
     """Why a pose task's tool would turn around to push along the normal, or ``""``.
 
     A pose task aligns the tool's z axis with the normals' mean; if the arm's reference
@@ -157,7 +159,7 @@ def _turned_tool(robot: RobotModel, surface: PlaneSurface | Planes) -> str:
 
 
 def check_path_on_surface(
-    motion_ref: Profile, surface: PlaneSurface | Planes, duration: float, task: str
+    motion_ref: Profile, surface: Surface, duration: float, task: str
 ) -> None:
     """Refuse a desired path whose velocity leaves the surface (has a normal component).
 
@@ -166,10 +168,11 @@ def check_path_on_surface(
     """
     rows = 2 if task == "planar" else 3
     for t in _times(duration):
-        rate = np.resize(np.asarray(motion_ref(t).rate, dtype=float)[:rows], 3)
+        ref = motion_ref(t)
+        rate = np.resize(np.asarray(ref.rate, dtype=float)[:rows], 3)
         if rows == 2:
             rate[2] = 0.0
-        for i, plane in enumerate(surface.planes):
+        for i, plane in enumerate(_at(surface, ref.value).planes):
             off = float(plane.normal @ rate)
             if abs(off) > 1e-9 + 1e-6 * float(np.linalg.norm(rate)):
                 which = f"plane {i + 1}" if surface.p > 1 else "the surface"
@@ -182,6 +185,16 @@ def check_path_on_surface(
                 )
 
 
+def _at(surface: Any, x: npt.ArrayLike) -> Any:
+    """The surface near ``x``: a curved one's tangent plane there, else itself."""
+    if not isinstance(surface, CurvedSurface):
+        return surface
+    given = np.asarray(x, dtype=float).ravel()[:3]
+    point = np.zeros(3)
+    point[: given.size] = given
+    return surface.local(point)
+
+
 def _times(duration: float) -> np.ndarray:
     n = int(min(MAX_SAMPLES, max(2, np.ceil(duration / SAMPLE_TIME) + 1)))
     return np.linspace(0.0, duration, n)
@@ -189,7 +202,7 @@ def _times(duration: float) -> np.ndarray:
 
 def check_task(
     robot: RobotModel,
-    surface: PlaneSurface | Planes,
+    surface: Surface,
     force_ref: Profile,
     motion_ref: Profile,
     q0: npt.ArrayLike,
@@ -275,9 +288,7 @@ def _check_singularity(
     return smallest
 
 
-def _check_side(
-    robot: RobotModel, q: np.ndarray, surface: PlaneSurface | Planes, pose: bool
-) -> None:
+def _check_side(robot: RobotModel, q: np.ndarray, surface: Surface, pose: bool) -> None:
     """Refuse a start on the wrong side of the surface (a position task is warned instead)."""
     side = _turned_tool(robot, surface) if pose else ""
     behind = _wrong_side(robot, q, surface)
@@ -307,7 +318,7 @@ def _at_limits(robot: RobotModel, q: np.ndarray) -> str:
 
 def _check_effort(
     robot: RobotModel,
-    surface: PlaneSurface | Planes,
+    surface: Surface,
     force_ref: Profile,
     motion_ref: Profile,
     times: np.ndarray,
@@ -321,11 +332,11 @@ def _check_effort(
     """
     rest = np.zeros(robot.nv)
     rows = 2 if robot.task == "planar" else 3
-    normals = surface.task_normals(robot.task)  # (p, m)
     used = np.zeros(times.size)
     for k, t in enumerate(times):
         q = qs[k]
         xd = motion_ref(t)
+        normals = _at(surface, xd.value).task_normals(robot.task)  # (p, m)
         rate, accel = np.zeros(robot.m), np.zeros(robot.m)
         rate[:rows] = np.asarray(xd.rate, dtype=float)[:rows]
         accel[:rows] = np.asarray(xd.accel, dtype=float)[:rows]

@@ -24,6 +24,7 @@ from hybridnn.control.feasibility import check_path_on_surface
 from hybridnn.control.hybrid_output import HybridOutput
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.kernels import ReferenceGains, hybrid_command, hybrid_reference
+from hybridnn.control.moving_normal import MovingNormal
 from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.references import Profile, profile_maxima
 from hybridnn.control.shaping import (
@@ -41,10 +42,11 @@ from hybridnn.control.shaping import (
 )
 from hybridnn.control.tuning import arm_defaults, checked_network
 from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import rotation_matrix
-from hybridnn.model.surface import Planes, PlaneSurface
+from hybridnn.model.surface import Surface
 from hybridnn.model.terms import DynamicsModel
 
 Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
@@ -85,7 +87,7 @@ class HybridController(Controller):
     def __init__(
         self,
         robot: RobotModel,
-        surface: PlaneSurface | Planes,
+        surface: Surface,
         force_ref: Profile,
         motion_ref: Profile,
         *,
@@ -252,7 +254,10 @@ class HybridController(Controller):
         self.joint_friction = joint_friction
         self.soft_start = soft_start_time(soft_start, self.defaults.soft_start)
         self._t0: float | None = None
+        self._rated = False
         self.touch = TouchCap(surface, self.force_directions, self.lam, touch_speed, braking)
+        curved = isinstance(surface, CurvedSurface)  # K, K+, K- and their rates at the tool
+        self.moving = MovingNormal(surface, robot.task, self.touch) if curved else None
         self.touch_speed = self.touch.speed
         self.integral = ForceIntegral(force_integral, self.lam, self.period, maxima)
         self.gains = self.reference_gains()
@@ -268,7 +273,7 @@ class HybridController(Controller):
         t, d = self.touch, self.damping
         return ReferenceGains(
             self.K, self.K_plus, self.K_minus, float(self.lam), d.threshold, d.max_damping,
-            t.offsets, t.speed or 0.0, t.braking, self.integral.ki or 0.0,
+            t.offsets, t.speed or 0.0, t.braking, self.integral.ki or 0.0, _NO_MATRIX, _NO_MATRIX,
         )  # fmt: skip
 
     # ------------------------------------------------------------------ steps
@@ -289,7 +294,11 @@ class HybridController(Controller):
         measurement = self.guard(measurement)  # before the filter: a NaN would stay in it
         if self.force_filter is not None:
             measurement = measurement._replace(force=self.force_filter(measurement.force))
-        out = self.evaluate(measurement)
+        self._rated = True  # the torque-rate limit acts between sampled steps only
+        try:
+            out = self.evaluate(measurement)
+        finally:
+            self._rated = False
         if out.state_rate.size:
             self.advance(out.state_rate, self.period)
         self.limits.record(out.tau)
@@ -348,6 +357,9 @@ class HybridController(Controller):
         robot = self.robot
         J, Jdot, position, rotation = robot.task_kinematics(q, v)
         x = position[:2] if robot.task == "planar" else position
+        if self.moving is not None:
+            xdot = (J @ v)[: x.size]
+            self.gains, self.force_directions = self.moving(self.gains, x, xdot, robot.m)
         fd = self.force_ref(t)
         xd = self.motion_ref(t)
         R, Rd = (
@@ -379,7 +391,7 @@ class HybridController(Controller):
         wrench = w if w is not None and self.wrench_feedforward else _NO_STATE
         # Eq. (2), (28), (38): tau = J^T Fbar + h_hat - Kd r within the limits, W' and V'.
         saturated = hybrid_command(
-            J, h_model, self.Kd, F, self.force_directions, wrench, q, v, *self.limits.bounds,
+            J, h_model, self.Kd, F, self.force_directions, wrench, q, v, *(self.limits.bounds if self._rated else self.limits.unrated),
             *(NO_NETWORK if net is None else net.kernel_settings), buf,  # type: ignore[arg-type]
         )  # fmt: skip
         tau = buf[3 * nv : 4 * nv]

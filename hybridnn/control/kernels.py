@@ -87,6 +87,9 @@ class ReferenceGains(NamedTuple):
             ``lambda`` times the speed.
         braking: The deceleration of that cap's approach [m/s^2].
         ki: ``k_i`` [1/s] of the force integral (with a non-empty ``integral``).
+        K_plus_rate: ``d(K+)/dt`` where the normal moves (a curved surface), or empty
+            (a plane: ``K`` constant, as the paper has it).
+        K_minus_rate: ``d(K-)/dt``, or empty.
     """
 
     K: np.ndarray
@@ -99,6 +102,8 @@ class ReferenceGains(NamedTuple):
     touch_speed: float
     braking: float
     ki: float
+    K_plus_rate: np.ndarray
+    K_minus_rate: np.ndarray
 
 
 @kernel
@@ -126,6 +131,8 @@ def hybrid_reference(
     touch_speed: float,
     braking: float,
     ki: float,
+    K_plus_rate: np.ndarray,
+    K_minus_rate: np.ndarray,
     qd_dot: np.ndarray,
     qd_ddot: np.ndarray,
     s: float,
@@ -166,6 +173,8 @@ def hybrid_reference(
         touch_speed: The touch speed [m/s].
         braking: The approach's braking [m/s^2].
         ki: The force integral's ``k_i`` [1/s].
+        K_plus_rate: ``d(K+)/dt`` (a moving normal), or empty (a plane).
+        K_minus_rate: ``d(K-)/dt``, or empty.
         qd_dot: The null-space velocity ``qd'``, or empty (none).
         qd_ddot: Its rate, or empty.
         s: The soft start's ``s``: ``qr' <- s qr'``, ``qr'' <- s qr'' + s' qr'``.
@@ -203,7 +212,20 @@ def hybrid_reference(
         vx_dot[3:] = -lam * mv(D, xdot[3:])
     Jp, Jm, Jp_dot, Jm_dot, condition, mu = projection(J, Jdot, threshold, max_damping)
     qr_dot, qr_ddot = reference_rates(
-        Jp, Jm, Jp_dot, Jm_dot, K_plus, K_minus, vf, vf_dot, vx, vx_dot, qd_dot, qd_ddot
+        Jp,
+        Jm,
+        Jp_dot,
+        Jm_dot,
+        K_plus,
+        K_minus,
+        K_plus_rate,
+        K_minus_rate,
+        vf,
+        vf_dot,
+        vx,
+        vx_dot,
+        qd_dot,
+        qd_ddot,
     )
     if s < 1.0:
         qr_ddot = s * qr_ddot + s_dot * qr_dot

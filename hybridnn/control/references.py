@@ -124,7 +124,7 @@ class ExponentialApproach:
         return Reference(self.start + d * (1 - e), d_rate * e, d_accel * e)
 
 
-def _ramped(t: float, rate: float, ramp: float) -> tuple[float, float, float]:
+def ramped(t: float, rate: float, ramp: float) -> tuple[float, float, float]:
     """``s = rate (t - ramp (1 - exp(-t / ramp)))``: starts at rest, reaches ``rate``."""
     if ramp <= 0.0:
         return rate * t, rate, 0.0
@@ -208,7 +208,7 @@ class Line:
     def __call__(self, t: float) -> Reference:
         """Value, rate and acceleration at time ``t`` [s]."""
         if self.duration is None:
-            s, ds, dds = _ramped(t, self.speed, self.ramp)
+            s, ds, dds = ramped(t, self.speed, self.ramp)
         else:
             T, L = self.duration, self.speed * self.duration
             u = min(max(t / T, 0.0), 1.0)
@@ -260,7 +260,7 @@ class Circle:
 
     def __call__(self, t: float) -> Reference:
         """Value, rate and acceleration at time ``t`` [s]."""
-        phi, dphi, ddphi = _ramped(t, 2 * math.pi / self.period, self.ramp)
+        phi, dphi, ddphi = ramped(t, 2 * math.pi / self.period, self.ramp)
         c, s = math.cos(phi), math.sin(phi)
         radial = c * self.axis1 + s * self.axis2
         tangent = -s * self.axis1 + c * self.axis2

@@ -121,7 +121,7 @@ class CommandLimits:
             none if self._max_change is None else self._max_change,
             none if self.torque_limit is None else self.torque_limit,
         )
-        self.last = none
+        self.last = self._none = none
         self.held: np.ndarray | None = None
 
     def start_from(self, held: npt.ArrayLike | None) -> None:
@@ -137,6 +137,11 @@ class CommandLimits:
     def bounds(self) -> CommandBounds:
         """The last command and the limits, for [`limit_command`][]."""
         return CommandBounds(self.last, *self._bounds)
+
+    @property
+    def unrated(self) -> CommandBounds:
+        """The torque limit alone: a continuous-time command has no previous period."""
+        return CommandBounds(self._none, self._none, self._bounds[1])
 
     def record(self, tau: np.ndarray) -> None:
         """The command sent this period (the rate limit's reference for the next)."""

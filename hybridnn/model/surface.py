@@ -11,7 +11,7 @@ direction) and ``Fbar = [normal; 0] F`` in task coordinates.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -19,6 +19,9 @@ import numpy.typing as npt
 from hybridnn._checks import positive
 from hybridnn.exceptions import ConfigurationError, ShapeError
 from hybridnn.model.terms import TASK_DIMS
+
+if TYPE_CHECKING:
+    from hybridnn.model.curved import CurvedSurface
 
 
 def _vec3(value: npt.ArrayLike, name: str) -> np.ndarray:
@@ -205,11 +208,11 @@ class Planes:
         return {"type": "planes", "planes": [pl.to_dict() for pl in self._planes]}
 
 
-#: A contact: one plane, or several.
-Surface = PlaneSurface | Planes
+#: A contact: one plane, several, or a curved surface ([`hybridnn.model.curved`][]).
+Surface = Union[PlaneSurface, Planes, "CurvedSurface"]  # noqa: UP007 - a forward reference
 
 
-def tangent_projector(surface: PlaneSurface | Planes) -> np.ndarray:
+def tangent_projector(surface: Surface) -> np.ndarray:
     """``(3, 3)`` projector onto the directions free of force (the planes' meet)."""
     N = surface.normals
     return np.eye(3) - N.T @ np.linalg.solve(N @ N.T, N)

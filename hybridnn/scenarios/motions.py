@@ -23,13 +23,11 @@ from hybridnn.control.references import (
 )
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.rotations import tool_axis_rotation
-from hybridnn.model.surface import Planes, PlaneSurface, tangent_projector
+from hybridnn.model.surface import Surface, tangent_projector
 
 if TYPE_CHECKING:
     from hybridnn.scenarios.config import MotionSection
 
-#: A contact: one plane or several.
-Surface = PlaneSurface | Planes
 T = TypeVar("T")
 #: ``(the [motion] section, start point on the surface, surface) -> Profile``.
 Builder = Callable[["MotionSection", np.ndarray, Surface], Profile]

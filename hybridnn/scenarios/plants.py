@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from hybridnn._checks import positive, vector
-from hybridnn.exceptions import ConfigurationError
+from hybridnn.exceptions import ConfigurationError, ScenarioError
+from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Surface
@@ -142,6 +143,12 @@ def mujoco_plant(ctx: PlantContext) -> Plant:
     """``plant = "mujoco"``: MuJoCo from the same URDF (the ``mujoco`` extra)."""
     from hybridnn.simulation.mujoco_plant import MujocoPlant
 
+    if isinstance(ctx.surface, CurvedSurface):
+        raise ScenarioError(
+            f"{ctx.scenario.where('surface', 'type')}: the MuJoCo plant has planes only; a "
+            'curved surface needs [simulation] plant = "pinocchio"',
+            param="type",
+        )
     with blame(ctx.scenario, "mujoco", "simulation", "faults"):
         return MujocoPlant(
             ctx.robot,

@@ -82,7 +82,7 @@ def scenario_force(scenario: Scenario, p: int) -> Sinusoid | ForceProfiles:
         )
 
 
-def mean_normal(surface: PlaneSurface | Planes) -> np.ndarray:
+def mean_normal(surface: Surface) -> np.ndarray:
     """The unit mean of the normals: the tool's axis at a corner, its approach direction."""
     n = surface.normals.sum(axis=0)
     return n / np.linalg.norm(n)

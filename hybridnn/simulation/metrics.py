@@ -7,6 +7,8 @@ from typing import Any
 import numpy as np
 
 from hybridnn.control.timing import step_summary
+from hybridnn.model.curved import CurvedSurface, Cylinder, Sphere
+from hybridnn.model.heightmap import HeightMap
 from hybridnn.simulation.limits import joint_label
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -33,10 +35,34 @@ def _normals(surface: dict[str, Any], nx: int) -> np.ndarray:
     return np.array([np.asarray(pl["normal"], dtype=float)[:nx] for pl in planes])
 
 
+def _curved(surface: dict[str, Any]) -> CurvedSurface | None:
+    """A curved surface from its description (None: a plane, or a function's surface)."""
+    kind, k = surface.get("type"), surface.get("stiffness", 1.0)
+    if kind == "sphere":
+        return Sphere(surface["center"], surface["radius"], k, surface["side"])
+    if kind == "cylinder":
+        return Cylinder(surface["point"], surface["axis"], surface["radius"], k, surface["side"])
+    if kind == "heightmap":
+        return HeightMap(surface["heights"], surface["cell"], surface["origin"], k)
+    return None
+
+
 def position_error(traj: Trajectory) -> np.ndarray:
-    """``|K- (x - xd)|`` per sample [m]: the error in the directions free of force."""
-    N = _normals(traj.meta["surface"], traj.x.shape[1])
+    """``|K- (x - xd)|`` per sample [m]: the error in the directions free of force.
+
+    On a curved surface ``K-`` is taken at each sample's tool point (an implicit surface's,
+    whose function a run does not keep: at its anchor).
+    """
+    nx = traj.x.shape[1]
     e = traj.x - traj.x_desired
+    curved = _curved(traj.meta["surface"])
+    if curved is not None:
+        out = np.empty(len(traj))
+        for k, x in enumerate(traj.x):
+            n = curved.local(np.r_[x, 0.0] if nx == 2 else x).normal[:nx]
+            out[k] = np.linalg.norm(e[k] - (e[k] @ n) / (n @ n) * n)
+        return out
+    N = _normals(traj.meta["surface"], nx)
     along = np.linalg.lstsq(N.T, e.T, rcond=None)[0].T @ N  # the part along the normals
     return np.linalg.norm(e - along, axis=1)
 

@@ -21,9 +21,11 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.surface import Planes, PlaneSurface
+from hybridnn.model.surface import Surface
 from hybridnn.simulation.faults import NO_FAULTS, Faults
 from hybridnn.simulation.kernels import (
     axpy,
@@ -174,7 +176,7 @@ class ArmPlant(Plant):
     """
 
     robot: RobotModel
-    surface: PlaneSurface | Planes
+    surface: Surface
     faults: Faults
     wrist: Callable[[], WristChannel] | None = None
 
@@ -217,7 +219,7 @@ class PinocchioPlant(ArmPlant):
     def __init__(
         self,
         robot: RobotModel,
-        surface: PlaneSurface | Planes,
+        surface: Surface,
         faults: Faults = NO_FAULTS,
         friction: Friction = NO_FRICTION,
     ) -> None:
@@ -236,6 +238,11 @@ class PinocchioPlant(ArmPlant):
             np.array([friction.mu_of(i) for i in range(len(planes))], dtype=float),
         )
         self._half = -1.0 if faults.surface_half_size is None else faults.surface_half_size
+        if isinstance(surface, CurvedSurface) and faults.surface_half_size is not None:
+            raise ConfigurationError(
+                "surface_half_size bounds a plane around its point: a curved surface has none",
+                param="surface_half_size",
+            )
         joints = friction.has_joint_friction
         none = np.zeros(0)
         self._joint_friction = (
@@ -259,6 +266,15 @@ class PinocchioPlant(ArmPlant):
             self._payload = model
             self._payload_data = model.createData()
 
+    def _planes_at(
+        self, position: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The kernels' planes: the surface's, or a curved one's tangent plane at the tool."""
+        if not isinstance(self.surface, CurvedSurface):
+            return self._planes
+        plane = self.surface.local(position)  # the contact at the tool's tangent plane
+        return plane.point[None, :], plane.normal[None, :], self._planes[2], self._planes[3]
+
     def contact(self, q: np.ndarray, t: float, v: np.ndarray | None = None) -> Contact:
         """Force, tool point, linear tool Jacobian and wrench: one kinematic pass.
 
@@ -273,7 +289,7 @@ class PinocchioPlant(ArmPlant):
             position,
             J,
             _NO_VELOCITY if v is None else v,
-            *self._planes,
+            *self._planes_at(position),
             self.faults.surface_offset(t),
             self._half,
             self.friction.slip_speed,
@@ -316,8 +332,9 @@ class PinocchioPlant(ArmPlant):
         J6 = pin.computeFrameJacobian(r.model, r.data, q, r.frame_id, self._ref)
         H = pin.updateFramePlacement(r.model, r.data, r.frame_id).homogeneous
         offset, slip = self.faults.surface_offset(t), self.friction.slip_speed
+        planes = self._planes_at(H[:3, 3])
         drive = contact_drive(
-            H, J6, v, tau, *self._planes, offset, self._half, slip, *self._joint_friction
+            H, J6, v, tau, *planes, offset, self._half, slip, *self._joint_friction
         )
         return r.forward_dynamics(q, v, drive)
 

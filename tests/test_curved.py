@@ -1,0 +1,167 @@
+"""Curved surfaces: their geometry, the law with a moving normal, closed loops on them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hybridnn import ConfigurationError, HybridController, PinocchioPlant, RobotModel, simulate
+from hybridnn.control.decomposition import force_projector_rates, force_projectors
+from hybridnn.control.references import Line, Sinusoid, constant
+from hybridnn.control.surface_path import SurfacePath
+from hybridnn.model.curved import Cylinder, ImplicitSurface, Sphere
+from hybridnn.model.heightmap import HeightMap
+from hybridnn.model.ik import solve_start
+from hybridnn.simulation.metrics import compute_metrics
+
+H = 1e-6
+CENTER = np.array([0.5, 0.0, 0.3])
+
+
+def _bump() -> HeightMap:
+    xs = np.arange(20) * 0.02
+    X, Y = np.meshgrid(xs, xs, indexing="ij")
+    return HeightMap(0.3 + 0.02 * np.exp(-((X - 0.2) ** 2 + (Y - 0.2) ** 2) / 0.005), 0.02)
+
+
+def _ball_phi(x: np.ndarray) -> float:
+    return float(0.15**2 - np.sum((x - CENTER) ** 2))
+
+
+def _ball_grad(x: np.ndarray) -> np.ndarray:
+    return -2.0 * (x - CENTER)
+
+
+SURFACES = {
+    "sphere": lambda: Sphere(CENTER, 0.15, 1e4),
+    "bowl": lambda: Sphere(CENTER, 0.15, 1e4, "inside"),
+    "pipe": lambda: Cylinder(CENTER, [0.0, 1.0, 0.2], 0.1, 1e4),
+    "bore": lambda: Cylinder(CENTER, [0.0, 1.0, 0.0], 0.1, 1e4, "inside"),
+    "heightmap": _bump,
+    "implicit": lambda: ImplicitSurface(_ball_phi, _ball_grad, 1e4, [0.5, 0.0, 0.46]),
+}
+
+
+def _fd(f, x: np.ndarray, h: float = H) -> np.ndarray:
+    """Central differences of ``f`` at ``x``: columns along each coordinate."""
+    return np.column_stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)])
+
+
+@pytest.mark.parametrize("name", SURFACES)
+def test_the_normal_and_its_rate_against_finite_differences(name: str) -> None:
+    """``n = grad d`` (exact distances), ``H = grad n``, the projection on the surface."""
+    s = SURFACES[name]()
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        x = s.anchor + 0.003 * rng.standard_normal(3)
+        d, n, Hn = s.geometry(x)
+        assert np.linalg.norm(n) == pytest.approx(1.0, abs=1e-12)
+        np.testing.assert_allclose(Hn, _fd(lambda y: s.geometry(y)[1], x), atol=1e-7)
+        grad_d = _fd(lambda y: np.array([s.geometry(y)[0]]), x)[0]
+        # an implicit surface's distance is first-order: its gradient is n only on it
+        tolerance = 1e-7 if name != "implicit" else 2.0 * abs(d) / 0.15 + 1e-7
+        np.testing.assert_allclose(grad_d, n, atol=tolerance)
+        if name != "implicit":
+            assert s.penetration(s.project(x)) == pytest.approx(0.0, abs=1e-12)
+        assert s.local(x).penetration(x) == pytest.approx(d, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ["sphere", "pipe", "heightmap"])
+def test_the_charts_rates_against_finite_differences(name: str) -> None:
+    """``p(u)`` lies on the surface; its first and second derivatives are exact."""
+    s = SURFACES[name]()
+    u = np.array([0.213, 0.247]) if name == "heightmap" else np.array([0.4, -0.7])  # off knots
+    p, P, P2 = s.chart(u)
+    assert s.penetration(p) == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(P, _fd(lambda w: s.chart(w)[0], u), atol=1e-8)
+    for i in range(2):
+        np.testing.assert_allclose(P2[:, :, i], _fd(lambda w: s.chart(w)[1][:, i], u), atol=1e-7)
+    with pytest.raises(ConfigurationError, match="no coordinates of its own"):
+        SURFACES["implicit"]().chart(u)
+
+
+def test_projector_rates_against_finite_differences() -> None:
+    """``d(K+)/dt`` and ``d(K-)/dt`` of a moving ``K`` (one and two rows)."""
+    rng = np.random.default_rng(2)
+    for p in (1, 2):
+        K0, K1 = rng.standard_normal((p, 6)), rng.standard_normal((p, 6))
+        K = lambda t: K0 + np.sin(t) * K1  # noqa: E731
+        t = 0.3
+        Kp_dot, Km_dot = force_projector_rates(K(t), np.cos(t) * K1, force_projectors(K(t))[0])
+        plus = force_projectors(K(t + H))
+        minus = force_projectors(K(t - H))
+        np.testing.assert_allclose(Kp_dot, (plus[0] - minus[0]) / (2 * H), atol=1e-7)
+        np.testing.assert_allclose(Km_dot, (plus[1] - minus[1]) / (2 * H), atol=1e-7)
+
+
+@pytest.fixture(scope="module")
+def panda() -> RobotModel:
+    return RobotModel.from_example_robot_data(
+        "panda",
+        "panda_hand_tcp",
+        "position",
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
+    )
+
+
+def _latitude_circle(sphere: Sphere) -> SurfacePath:
+    lat = np.deg2rad(60.0)  # a 7.5 cm circle at 0.1 m/s
+    return SurfacePath(sphere, [lat, 0.0], [0.0, 0.1 / (sphere.radius * np.cos(lat))])
+
+
+@pytest.mark.parametrize("name", ["sphere", "heightmap"])
+def test_qr_ddot_on_a_curved_surface_against_finite_differences(panda, name: str) -> None:
+    """With ``K(x)``: ``qr''`` is the derivative of ``qr'`` along a path in contact."""
+    surface = Sphere([0.45, 0.0, 0.25], 0.15, 1e4) if name == "sphere" else _bump()
+    start = surface.chart(np.array([np.deg2rad(60.0), 0.0]) if name == "sphere" else [0.15, 0.2])[0]
+    q0 = solve_start(panda, start, seed_configuration=panda.reference_configuration).q
+    path = Line(start, [0.0, 1.0, 0.0], 0.1)  # across the surface: the math, not a task
+    ctrl = HybridController(
+        panda, surface.with_anchor(start), Sinusoid(10.0, -3.0, 1.3), path,
+        compensator="known", posture_gain=1.0, check_path=False,
+    )  # fmt: skip
+    rng = np.random.default_rng(3)
+    v0, a0 = 0.2 * rng.standard_normal(panda.nv), 0.3 * rng.standard_normal(panda.nv)
+    n0 = surface.local(start).normal
+    dq = np.linalg.pinv(panda.task_kinematics(q0, np.zeros(panda.nv))[0]) @ (0.002 * n0)
+    q0 = q0 + dq  # 2 mm into the surface: in contact along the path
+
+    def at(s: float):
+        q, v = q0 + v0 * s + 0.5 * a0 * s * s, v0 + a0 * s
+        F = [surface.force(panda.kinematics(q)[0])]
+        return ctrl.evaluate(ctrl.measurement(0.4 + s, q, v, F))
+
+    mid = at(0.0)
+    assert ctrl.moving is not None and mid.qr_ddot.shape == (panda.nv,)
+    fd = (at(H).qr_dot - at(-H).qr_dot) / (2 * H)
+    np.testing.assert_allclose(mid.qr_ddot, fd, rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_the_panda_presses_a_sphere_along_a_circle_of_latitude(panda, mode: str) -> None:
+    """10 N on a 0.15 m sphere, known model: within 0.1 % of Fd and 0.05 mm, both modes."""
+    sphere = Sphere([0.45, 0.0, 0.25], 0.15, 1e4)
+    path = _latitude_circle(sphere)
+    start = path(0.0).value
+    sphere = sphere.with_anchor(start)
+    q0 = solve_start(panda, start, seed_configuration=panda.reference_configuration).q
+    ctrl = HybridController(
+        panda, sphere, constant(10.0), path, compensator="known", rest_posture=q0
+    )
+    traj = simulate(PinocchioPlant(panda.copy(), sphere), ctrl, 1.5, q0, mode=mode)
+    m = compute_metrics(traj, window_start=0.5)
+    assert m["status"] == "ok", m["reason"]
+    assert m["force_error_rms"] < 0.01 and m["force_peak"] < 10.1
+    assert m["position_error_rms"] < 5e-5
+
+
+def test_a_continuous_run_is_not_held_by_the_torque_rate_limit(panda) -> None:
+    """The default rate limit acts between sampled steps: a continuous run is not frozen."""
+    sphere = Sphere([0.45, 0.0, 0.25], 0.15, 1e4)
+    start = _latitude_circle(sphere)(0.0).value
+    plane = sphere.local(start)
+    q0 = solve_start(panda, start, seed_configuration=panda.reference_configuration).q
+    ctrl = HybridController(panda, plane, constant(10.0), Line(start, [0.0, 1.0, 0.0], 0.1))
+    assert ctrl.torque_rate_limit is not None  # "urdf", the default
+    traj = simulate(PinocchioPlant(panda.copy(), plane), ctrl, 1.5, q0, mode="continuous")
+    assert traj.meta["status"] == "ok", traj.meta["reason"]

@@ -75,7 +75,8 @@ def test_the_charts_rates_against_finite_differences(name: str) -> None:
     assert s.penetration(p) == pytest.approx(0.0, abs=1e-12)
     np.testing.assert_allclose(P, _fd(lambda w: s.chart(w)[0], u), atol=1e-8)
     for i in range(2):
-        np.testing.assert_allclose(P2[:, :, i], _fd(lambda w: s.chart(w)[1][:, i], u), atol=1e-7)
+        column = _fd(lambda w, i=i: s.chart(w)[1][:, i], u)
+        np.testing.assert_allclose(P2[:, :, i], column, atol=1e-7)
     with pytest.raises(ConfigurationError, match="no coordinates of its own"):
         SURFACES["implicit"]().chart(u)
 
@@ -85,11 +86,11 @@ def test_projector_rates_against_finite_differences() -> None:
     rng = np.random.default_rng(2)
     for p in (1, 2):
         K0, K1 = rng.standard_normal((p, 6)), rng.standard_normal((p, 6))
-        K = lambda t: K0 + np.sin(t) * K1  # noqa: E731
         t = 0.3
-        Kp_dot, Km_dot = force_projector_rates(K(t), np.cos(t) * K1, force_projectors(K(t))[0])
-        plus = force_projectors(K(t + H))
-        minus = force_projectors(K(t - H))
+        K = K0 + np.sin(t) * K1
+        Kp_dot, Km_dot = force_projector_rates(K, np.cos(t) * K1, force_projectors(K)[0])
+        plus = force_projectors(K0 + np.sin(t + H) * K1)
+        minus = force_projectors(K0 + np.sin(t - H) * K1)
         np.testing.assert_allclose(Kp_dot, (plus[0] - minus[0]) / (2 * H), atol=1e-7)
         np.testing.assert_allclose(Km_dot, (plus[1] - minus[1]) / (2 * H), atol=1e-7)
 

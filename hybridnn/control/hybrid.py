@@ -13,12 +13,19 @@ time, the measured ``q``, ``q'`` and contact force, and returns the torques.
 
 from __future__ import annotations
 
-from typing import Any, Literal, get_args
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import gain_matrix, positive, vector
+from hybridnn.control.compensators import (
+    COMPENSATORS,
+    USES_NETWORK,
+    USES_NOMINAL,
+    Compensator,
+    nominal_model,
+)
 from hybridnn.control.decomposition import Damping, force_projectors
 from hybridnn.control.feasibility import check_path_on_surface
 from hybridnn.control.hybrid_output import HybridOutput
@@ -41,7 +48,6 @@ from hybridnn.control.shaping import (
     urdf_word,
 )
 from hybridnn.control.tuning import arm_defaults, checked_network
-from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
@@ -49,32 +55,12 @@ from hybridnn.model.rotations import rotation_matrix
 from hybridnn.model.surface import Surface
 from hybridnn.model.terms import DynamicsModel
 
-Compensator = Literal["known", "nominal", "nn", "nominal-nn"]
-#: The compensators, and those that need a nominal model or a network.
-COMPENSATORS: tuple[str, ...] = get_args(Compensator)
-USES_NOMINAL = frozenset({"nominal", "nominal-nn"})
-USES_NETWORK = frozenset({"nn", "nominal-nn"})
+__all__ = ["COMPENSATORS", "USES_NETWORK", "USES_NOMINAL", "Compensator", "HybridController"]
+
 #: How far ahead the constructor checks that the desired path stays on the surface [s].
 PATH_HORIZON = 10.0
 _NO_STATE = np.zeros(0)
 _NO_MATRIX = np.zeros((0, 0))
-
-
-def _nominal_model(
-    compensator: str, nominal: DynamicsModel | None, robot: RobotModel
-) -> DynamicsModel | None:
-    """The nominal model a compensator uses: the URDF's for ``"nominal-nn"`` if none given.
-
-    Raises:
-        ConfigurationError: for an unknown compensator, or ``"nominal"`` without a model.
-    """
-    if compensator not in COMPENSATORS:
-        raise ConfigurationError(
-            f"unknown compensator {compensator!r}; valid: {', '.join(COMPENSATORS)}"
-        )
-    if compensator == "nominal" and nominal is None:
-        raise ConfigurationError(f"compensator {compensator!r} needs a nominal model")
-    return robot if compensator == "nominal-nn" and nominal is None else nominal
 
 
 class HybridController(Controller):
@@ -189,7 +175,7 @@ class HybridController(Controller):
             InfeasibleTaskError: for a desired path that moves off the surface (along a
                 normal) within [`PATH_HORIZON`][].
         """
-        nominal = _nominal_model(compensator, nominal, robot)
+        nominal = nominal_model(compensator, nominal, robot)
         if check_path:
             check_path_on_surface(motion_ref, surface, PATH_HORIZON, robot.task)
         super().__init__(robot.nq, robot.nv, surface.p, period)
@@ -390,8 +376,9 @@ class HybridController(Controller):
         w = measurement.wrench
         wrench = w if w is not None and self.wrench_feedforward else _NO_STATE
         # Eq. (2), (28), (38): tau = J^T Fbar + h_hat - Kd r within the limits, W' and V'.
+        bounds = self.limits.bounds if self._rated else self.limits.unrated
         saturated = hybrid_command(
-            J, h_model, self.Kd, F, self.force_directions, wrench, q, v, *(self.limits.bounds if self._rated else self.limits.unrated),
+            J, h_model, self.Kd, F, self.force_directions, wrench, q, v, *bounds,
             *(NO_NETWORK if net is None else net.kernel_settings), buf,  # type: ignore[arg-type]
         )  # fmt: skip
         tau = buf[3 * nv : 4 * nv]

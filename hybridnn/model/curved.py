@@ -120,9 +120,16 @@ class CurvedSurface(ABC):
 
     def with_anchor(self, point: npt.ArrayLike) -> CurvedSurface:
         """The same surface anchored at the surface point nearest ``point``."""
+        return self._copy(anchor=self.project(vector(point, 3, "anchor")))
+
+    def with_stiffness(self, stiffness: float) -> CurvedSurface:
+        """The same surface with another stiffness [N/m] (a controller's estimate of it)."""
+        return self._copy(stiffness=positive(stiffness, "stiffness"))
+
+    def _copy(self, **changes: Any) -> CurvedSurface:
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
-        new.anchor = self.project(vector(point, 3, "anchor"))
+        new.__dict__.update(changes)
         return new
 
     def to_dict(self) -> dict[str, Any]:

@@ -24,6 +24,8 @@ from pinocchio.visualize import MeshcatVisualizer
 from hybridnn.exceptions import HybridNNError
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import tool_axis_rotation
+from hybridnn.model.surface_io import curved_from_dict
+from hybridnn.reports.curved_scene import curved_geometry
 from hybridnn.simulation.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -115,10 +117,16 @@ class RunScene:
         self.visual = visual_model(self.robot)
         self.visual_data = self.visual.createData()
         self.data = self.robot.model.createData()
+        #: A sphere, cylinder or height map, drawn as it is (None: planes, one slab each).
+        self.curved = curved_from_dict(surface)
         planes = surface["planes"] if surface.get("type") == "planes" else [surface]
-        #: Each plane's point and normal: one slab and one force arrow per plane.
+        #: Each plane's point and normal (a curved surface's tangent at its anchor): one
+        #: slab and one force arrow per plane.
         self.planes = [
-            (np.asarray(pl["point"], dtype=float), np.asarray(pl["normal"], dtype=float))
+            (
+                np.asarray(pl.get("point", pl.get("anchor")), dtype=float),
+                np.asarray(pl["normal"], dtype=float),
+            )
             for pl in planes
         ]
         self.point, self.normal = self.planes[0]  # the camera's reference plane
@@ -192,7 +200,7 @@ class RunScene:
         size = max(0.4, 1.6 * span + 0.2)
         thickness = 0.01
         slab = mg.Box([size, size, thickness])
-        for i, (point, normal) in enumerate(self.planes):
+        for i, (point, normal) in enumerate(self.planes if self.curved is None else ()):
             node = f"{ROOT}/surface" if i == 0 else f"{ROOT}/surface_{i}"
             vis[node].set_object(
                 slab, mg.MeshLambertMaterial(color=SURFACE_COLOR, opacity=0.45, transparent=True)
@@ -202,6 +210,11 @@ class RunScene:
             T[:3, :3] = tool_axis_rotation(normal)
             T[:3, 3] = center + 0.5 * thickness * normal  # the slab lies behind the surface
             vis[node].set_transform(T)
+        if self.curved is not None:
+            geometry, T = curved_geometry(self.curved, np.r_[pos, path], size)
+            material = mg.MeshLambertMaterial(color=SURFACE_COLOR, opacity=0.45, transparent=True)
+            vis[f"{ROOT}/surface"].set_object(geometry, material)
+            vis[f"{ROOT}/surface"].set_transform(T)
         if len(path) > 1:
             vis[f"{ROOT}/path"].set_object(_line(path, PATH_COLOR, 3.0))
         self.draw_trace(vis, pos)
@@ -287,7 +300,9 @@ class RunScene:
         It starts at the tool point and points along that plane's normal, so it shows
         through the translucent surface instead of hiding inside the tool.
         """
-        normal = self.planes[plane][1]
+        normal = (
+            self.planes[plane][1] if self.curved is None else self.curved.local(position).normal
+        )
         return _frame_to(normal, position), max(FORCE_SCALE * abs(force), 1e-4)
 
     def show(self, vis: Any, q: np.ndarray, position: np.ndarray, force: Any) -> None:

@@ -20,8 +20,9 @@ from hybridnn.model.terms import TASK_DIMS, Task
 from hybridnn.scenarios.controller_keys import ControllerSection, NetworkSection
 from hybridnn.scenarios.keys import REQUIRED, constructor_kwargs, default_of, key, word_or_number
 from hybridnn.scenarios.motions import MOTION_KINDS, MOTIONS
-from hybridnn.scenarios.registry import PLANTS, SURFACES
+from hybridnn.scenarios.registry import PLANTS
 from hybridnn.scenarios.sensor_keys import SensorSection
+from hybridnn.scenarios.surface_keys import SurfaceSection
 from hybridnn.simulation.faults import ControlLink, Faults
 from hybridnn.simulation.limits import FORCE_BOUND
 from hybridnn.simulation.loop import MODES, Mode, SafetyLimits, control_step, simulate
@@ -129,30 +130,6 @@ class RobotSection:
 
 
 @dataclass(kw_only=True)
-class SurfaceSection:
-    """``[surface]``: the compliant plane (Eq. 5)."""
-
-    type: str = key(
-        "plane",
-        '"plane", "planes" (lists: one per plane), or a registered surface',
-        choices=SURFACES,
-    )
-    point: list[float] | list[list[float]] = key(
-        REQUIRED, "a point of the undeformed surface [m] (planes: one per plane, or one for all)"
-    )
-    normal: list[float] | list[list[float]] = key(
-        REQUIRED, "direction the tool pushes into the surface (planes: one per plane)"
-    )
-    stiffness: float | list[float] = key(
-        REQUIRED, "surface stiffness [N/m] (planes: one per plane, or one for all)"
-    )
-    friction: float | list[float] = key(
-        0.0, "Coulomb friction coefficient mu (0: the paper's; planes: one per plane)"
-    )
-    slip_speed: float | None = key(None, "built-in plant: that friction's slip speed [m/s]")
-
-
-@dataclass(kw_only=True)
 class ForceSection:
     """``[force]``: the desired force profile."""
 
@@ -197,8 +174,14 @@ class MotionSection:
     rate: float = key(
         default_of(ExponentialApproach, "rate"), "exponential: inverse time constant [1/s]"
     )
+    coords: list[float] | None = key(
+        None,
+        "surface: the start in the surface's coordinates (sphere: latitude, longitude "
+        "[rad]; cylinder: angle [rad], height [m]; heightmap: x, y [m])",
+    )
+    coord_rates: list[float] | None = key(None, "surface: the coordinates' rates [per s]")
     ramp: float = key(
-        default_of(Line, "ramp"), "line and circle: time constant of the smooth start [s]"
+        default_of(Line, "ramp"), "line, circle, surface: time constant of the smooth start [s]"
     )
 
     def __post_init__(self) -> None:

@@ -21,6 +21,7 @@ from hybridnn.control.stiffness import StiffnessAdaptiveController
 from hybridnn.control.tuning import Defaults, Loop, arm_defaults, check_stability
 from hybridnn.exceptions import ConfigurationError, RunFileError, ScenarioError
 from hybridnn.model.arms import perturbed, robots_dir
+from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Planes, PlaneSurface, Surface
@@ -184,6 +185,8 @@ def _network(scenario: Scenario, model: RobotModel, surface: Surface, d: Default
 
 def _controller_surface(surface: Surface, scale: float) -> Surface:
     """The controller's surface: the true one with its stiffness times ``scale``."""
+    if isinstance(surface, CurvedSurface):
+        return surface.with_stiffness(surface.stiffness * scale)
     scaled = [PlaneSurface(pl.point, pl.normal, pl.stiffness * scale) for pl in surface.planes]
     return scaled[0] if isinstance(surface, PlaneSurface) else Planes(scaled)
 

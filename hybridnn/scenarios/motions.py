@@ -21,7 +21,9 @@ from hybridnn.control.references import (
     Profile,
     Reference,
 )
+from hybridnn.control.surface_path import SurfacePath
 from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.model.surface import Surface, tangent_projector
 
@@ -102,12 +104,25 @@ def _exponential(m: MotionSection, start: np.ndarray, surface: Surface) -> Profi
     return ExponentialApproach(start, surface.project(_xyz(_given(m.target, "target"))), m.rate)
 
 
+def _surface_path(m: MotionSection, start: np.ndarray, surface: Surface) -> Profile:
+    if not isinstance(surface, CurvedSurface):
+        raise ConfigurationError(
+            'a path in the surface\'s coordinates needs a curved surface; on planes use "line" '
+            'or "circle"',
+            param="type",
+        )
+    return SurfacePath(
+        surface, _given(m.coords, "coords"), _given(m.coord_rates, "coord_rates"), m.ramp
+    )
+
+
 #: Every kind of path a scenario can name.
 MOTION_KINDS: dict[str, MotionKind] = {
     "hold": MotionKind(_hold),
     "line": MotionKind(_line, (("direction", "speed"), ("end", "time"))),
     "circle": MotionKind(_circle, (("radius", "period"),)),
     "exponential": MotionKind(_exponential, (("target",),)),
+    "surface": MotionKind(_surface_path, (("coords", "coord_rates"),)),
 }
 MOTIONS = tuple(MOTION_KINDS)
 

@@ -32,8 +32,8 @@ if TYPE_CHECKING:
     from hybridnn.model.friction import Friction
     from hybridnn.model.robot import RobotModel
     from hybridnn.model.surface import Surface
-    from hybridnn.scenarios.config import SurfaceSection
     from hybridnn.scenarios.scenario import Scenario
+    from hybridnn.scenarios.surface_keys import SurfaceSection
     from hybridnn.simulation.faults import Faults
     from hybridnn.simulation.plant import Plant
 
@@ -200,6 +200,9 @@ SURFACES: Registry[SurfaceBuilder] = Registry(
     {
         "plane": "hybridnn.scenarios.surfaces:plane",
         "planes": "hybridnn.scenarios.surfaces:planes",
+        "sphere": "hybridnn.scenarios.surfaces:sphere",
+        "cylinder": "hybridnn.scenarios.surfaces:cylinder",
+        "heightmap": "hybridnn.scenarios.surfaces:heightmap",
     },
 )
 

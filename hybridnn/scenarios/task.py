@@ -27,6 +27,7 @@ from hybridnn.exceptions import (
     ScenarioError,
 )
 from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
+from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import tool_axis_rotation
@@ -83,6 +84,9 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
                 "at most one plane per task row",
                 param="normal",
             )
+    if isinstance(surface, CurvedSurface):  # its one plane: the tangent at the path's start
+        with blame(scenario, "motion"):
+            surface = surface.with_anchor(_path_start(scenario, robot, surface))
     with blame(scenario, "robot", "motion", "faults"):
         q0, start, Rd = _start(scenario, robot, surface, nx)
     with blame(scenario, "motion"):
@@ -161,13 +165,25 @@ def _check_start_on_surface(
     )
 
 
+def _path_start(scenario: Scenario, robot: RobotModel, surface: CurvedSurface) -> np.ndarray:
+    """Where the path starts on a curved surface: its coordinates', else ``start``'s point."""
+    m = scenario.motion
+    if m.type == "surface" and m.coords is not None:
+        return surface.chart(np.asarray(m.coords, dtype=float))[0]
+    if m.start is not None:
+        return surface.project(np.asarray(m.start + [0.0] * (3 - len(m.start)), float))
+    return surface.project(robot.kinematics(robot.reference_configuration)[0])
+
+
 def _start(
     scenario: Scenario, robot: RobotModel, surface: Surface, nx: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The start configuration, the path's start point and the desired tool rotation."""
     m = scenario.motion
     ref_pos, ref_rot, _ = robot.kinematics(robot.reference_configuration)
-    if m.start is not None:
+    if isinstance(surface, CurvedSurface):
+        start = surface.anchor  # the path's start (scenario_task anchored it there)
+    elif m.start is not None:
         start = surface.project(np.asarray(m.start + [0.0] * (3 - len(m.start)), float))
     else:
         start = surface.project(ref_pos)

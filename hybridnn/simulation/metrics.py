@@ -7,8 +7,7 @@ from typing import Any
 import numpy as np
 
 from hybridnn.control.timing import step_summary
-from hybridnn.model.curved import CurvedSurface, Cylinder, Sphere
-from hybridnn.model.heightmap import HeightMap
+from hybridnn.model.surface_io import curved_from_dict
 from hybridnn.simulation.limits import joint_label
 from hybridnn.simulation.trajectory import Trajectory
 
@@ -35,18 +34,6 @@ def _normals(surface: dict[str, Any], nx: int) -> np.ndarray:
     return np.array([np.asarray(pl["normal"], dtype=float)[:nx] for pl in planes])
 
 
-def _curved(surface: dict[str, Any]) -> CurvedSurface | None:
-    """A curved surface from its description (None: a plane, or a function's surface)."""
-    kind, k = surface.get("type"), surface.get("stiffness", 1.0)
-    if kind == "sphere":
-        return Sphere(surface["center"], surface["radius"], k, surface["side"])
-    if kind == "cylinder":
-        return Cylinder(surface["point"], surface["axis"], surface["radius"], k, surface["side"])
-    if kind == "heightmap":
-        return HeightMap(surface["heights"], surface["cell"], surface["origin"], k)
-    return None
-
-
 def position_error(traj: Trajectory) -> np.ndarray:
     """``|K- (x - xd)|`` per sample [m]: the error in the directions free of force.
 
@@ -55,7 +42,7 @@ def position_error(traj: Trajectory) -> np.ndarray:
     """
     nx = traj.x.shape[1]
     e = traj.x - traj.x_desired
-    curved = _curved(traj.meta["surface"])
+    curved = curved_from_dict(traj.meta["surface"])
     if curved is not None:
         out = np.empty(len(traj))
         for k, x in enumerate(traj.x):

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from hybridnn import ConfigurationError, HybridController, PinocchioPlant, RobotModel, simulate
 from hybridnn.control.decomposition import force_projector_rates, force_projectors
 from hybridnn.control.references import Line, Sinusoid, constant
-from hybridnn.control.surface_path import SurfacePath
+from hybridnn.control.surface_path import NormalOrientation, SurfacePath
 from hybridnn.model.curved import Cylinder, ImplicitSurface, Sphere
 from hybridnn.model.heightmap import HeightMap
 from hybridnn.model.ik import solve_start
+from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.simulation.metrics import compute_metrics
 
 H = 1e-6
@@ -105,6 +107,16 @@ def panda() -> RobotModel:
     )
 
 
+@pytest.fixture(scope="module")
+def panda_pose() -> RobotModel:
+    return RobotModel.from_example_robot_data(
+        "panda",
+        "panda_hand_tcp",
+        "pose",
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
+    )
+
+
 def _latitude_circle(sphere: Sphere) -> SurfacePath:
     lat = np.deg2rad(60.0)  # a 7.5 cm circle at 0.1 m/s
     return SurfacePath(sphere, [lat, 0.0], [0.0, 0.1 / (sphere.radius * np.cos(lat))])
@@ -166,3 +178,54 @@ def test_a_continuous_run_is_not_held_by_the_torque_rate_limit(panda) -> None:
     assert ctrl.torque_rate_limit is not None  # "urdf", the default
     traj = simulate(PinocchioPlant(panda.copy(), plane), ctrl, 1.5, q0, mode="continuous")
     assert traj.meta["status"] == "ok", traj.meta["reason"]
+
+
+def test_the_tool_follows_the_normal_in_a_pose_task(panda_pose) -> None:
+    """``Rd(t)`` keeps the tool's z axis on the normal; ``qr''`` matches its differences."""
+    sphere = Sphere([0.45, 0.0, 0.25], 0.15, 1e4)
+    path = _latitude_circle(sphere)
+    start = path(0.0).value
+    sphere = sphere.with_anchor(start)
+    R0 = tool_axis_rotation(sphere.tangent().normal)
+    orientation = NormalOrientation(sphere, path, R0)
+    for t in (0.5, 1.7):
+        Rd, w, a = orientation(t)
+        np.testing.assert_allclose(Rd[:, 2], sphere.local(path(t).value).normal, atol=1e-12)
+        h = 1e-3
+        spin = pin.log3(orientation.rotation(t + h) @ orientation.rotation(t - h).T) / (2 * h)
+        np.testing.assert_allclose(w, spin, atol=1e-6)
+        np.testing.assert_allclose(
+            a, (orientation(t + h)[1] - orientation(t - h)[1]) / (2 * h), atol=1e-4
+        )
+    with pytest.raises(ConfigurationError, match="turns the tool along the normal"):
+        NormalOrientation(sphere, path, R0, max_rate=0.1)
+    q0 = solve_start(panda_pose, start, R0, seed_configuration=panda_pose.reference_configuration).q
+    ctrl = HybridController(
+        panda_pose, sphere, Sinusoid(10.0, -3.0, 1.3), path, orientation=orientation,
+        compensator="known", posture_gain=1.0,
+    )  # fmt: skip
+    rng = np.random.default_rng(4)
+    v0, a0 = 0.2 * rng.standard_normal(panda_pose.nv), 0.3 * rng.standard_normal(panda_pose.nv)
+    n0 = sphere.tangent().normal
+    J0 = panda_pose.task_kinematics(q0, np.zeros(panda_pose.nv))[0]
+    q0 = q0 + np.linalg.pinv(J0) @ np.r_[0.002 * n0, 0.0, 0.0, 0.0]  # pressed 2 mm in
+
+    def at(s: float):
+        q, v = q0 + v0 * s + 0.5 * a0 * s * s, v0 + a0 * s
+        F = [sphere.force(panda_pose.kinematics(q)[0])]
+        return ctrl.evaluate(ctrl.measurement(0.8 + s, q, v, F))
+
+    fd = (at(H).qr_dot - at(-H).qr_dot) / (2 * H)
+    np.testing.assert_allclose(at(0.0).qr_ddot, fd, rtol=1e-5, atol=1e-4)
+    q_start = solve_start(
+        panda_pose, start, R0, seed_configuration=panda_pose.reference_configuration
+    ).q
+    traj = simulate(PinocchioPlant(panda_pose.copy(), sphere), ctrl, 1.5, q_start)
+    m = compute_metrics(traj, window_start=0.5)
+    assert m["status"] == "ok", m["reason"]
+    assert m["force_error_rms"] < 0.01 and m["position_error_rms"] < 5e-5
+    tilt = [
+        np.arccos(min(1.0, panda_pose.kinematics(q)[1][:, 2] @ sphere.local(x).normal))
+        for q, x in zip(traj.q[500:], traj.position[500:], strict=True)
+    ]
+    assert max(tilt) < 1e-3  # the tool's axis stays on the normal [rad]

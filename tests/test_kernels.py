@@ -119,7 +119,9 @@ def test_orientation_error_rate_is_the_derivative_of_the_log() -> None:
     np.testing.assert_allclose(e, pin.log3(R0 @ Rd.T), atol=1e-12)
 
 
-def _reference_args(m: int, n: int, pose: bool, posture: bool, s: float) -> list[Any]:
+def _reference_args(
+    m: int, n: int, pose: bool, posture: bool, s: float, moving: bool = False
+) -> list[Any]:
     nx = 2 if m == 2 else 3
     J, Jd = RNG.standard_normal((m, n)), RNG.standard_normal((m, n))
     K = np.zeros((1, m))
@@ -130,12 +132,12 @@ def _reference_args(m: int, n: int, pose: bool, posture: bool, s: float) -> list
     refs = [RNG.standard_normal(1) for _ in range(3)] + [RNG.standard_normal(nx) for _ in range(3)]
     v, x, F = RNG.standard_normal(n), RNG.standard_normal(nx), np.array([5.0])
     offsets = np.array([0.6])  # the approach cap: the plane 0.6 m along its normal
-    gains = kernels.ReferenceGains(
-        K, Kp, Km, 50.0, 0.02, 0.02, offsets, 0.01, 1.0, 25.0, np.zeros((0, 0)), np.zeros((0, 0))
-    )
+    rates = (RNG.standard_normal((m, 1)), RNG.standard_normal((m, m))) if moving else (E00, E00)
+    gains = kernels.ReferenceGains(K, Kp, Km, 50.0, 0.02, 0.02, offsets, 0.01, 1.0, 25.0, *rates)
     fd, xd = references.Reference(*refs[:3]), references.Reference(*refs[3:])
+    spin = (RNG.standard_normal(3), RNG.standard_normal(3)) if moving and pose else (E0, E0)
     return [
-        *(J, Jd, v, x, F, *fd, *xd, R, Rd, *gains, *qd, s, 3.0),
+        *(J, Jd, v, x, F, *fd, *xd, R, Rd, *spin, *gains, *qd, s, 3.0),
         *(np.ones(1), np.array([0.3]), np.zeros(5 * n)),  # armed, I, the buffer
     ]
 
@@ -144,8 +146,11 @@ def _reference_args(m: int, n: int, pose: bool, posture: bool, s: float) -> list
     ("m", "n", "pose", "posture", "s"),
     [(2, 2, False, False, 1.0), (6, 7, True, True, 0.4), (3, 7, False, True, 1.0)],
 )
-def test_hybrid_reference(m: int, n: int, pose: bool, posture: bool, s: float) -> None:
-    _both(kernels.hybrid_reference, *_reference_args(m, n, pose, posture, s))
+@pytest.mark.parametrize("moving", [False, True])  # a plane; a curved surface's moving normal
+def test_hybrid_reference(
+    m: int, n: int, pose: bool, posture: bool, s: float, moving: bool
+) -> None:
+    _both(kernels.hybrid_reference, *_reference_args(m, n, pose, posture, s, moving))
 
 
 def test_hybrid_reference_out_of_contact_has_no_force_rate() -> None:
@@ -365,7 +370,7 @@ def test_kernel_parameters_are_the_named_groups_fields() -> None:
     assert ref[5:11] == [f"fd_{f}" for f in references.Reference._fields] + [
         f"xd_{f}" for f in references.Reference._fields
     ]
-    assert ref[13:25] == list(kernels.ReferenceGains._fields)
+    assert ref[15:27] == list(kernels.ReferenceGains._fields)
     cmd = list(inspect.signature(kernels.hybrid_command.py_func).parameters)
     assert cmd[8:11] == list(shaping.CommandBounds._fields)
     assert cmd[11:21] == list(network_kernels.NetworkKernel._fields)

@@ -221,7 +221,9 @@ def check_task(
         motion_ref: Desired path ``t -> (xd, xd', xd'')`` [m].
         q0: Start configuration (on the surface, or off it for an approach).
         duration: How long the task runs [s].
-        orientation: The desired tool rotation of a pose task ``(3, 3)``.
+        orientation: The desired tool rotation of a pose task ``(3, 3)``, or one that
+            moves along the path (with a ``rotation(t)``: a
+            [`NormalOrientation`][hybridnn.control.surface_path.NormalOrientation]).
         effort: Effort limit per joint [N m] (``inf`` for none); None: not checked.
         damping: The controller's damping of ``J+`` (its threshold marks a singularity).
 
@@ -233,7 +235,8 @@ def check_task(
     """
     q = np.asarray(q0, dtype=float).copy()
     threshold = (damping or Damping()).threshold
-    R = None if orientation is None else np.asarray(orientation, dtype=float)
+    moving = getattr(orientation, "rotation", None)  # a rotation that follows the surface
+    R = None if orientation is None or moving else np.asarray(orientation, dtype=float)
     rows = 2 if robot.task == "planar" else 3
     check_path_on_surface(motion_ref, surface, duration, robot.task)
     times = _times(duration)
@@ -242,6 +245,8 @@ def check_task(
         xd = np.resize(np.asarray(motion_ref(t).value, dtype=float), 3)
         if rows == 2:
             xd[2] = 0.0
+        if moving is not None:
+            R = moving(t)
         q, residual = _track(robot, q, xd, R)
         _check_reach(robot, q, t, xd[:rows], residual)
         sv[k] = _check_singularity(robot, q, t, xd[:rows], threshold)

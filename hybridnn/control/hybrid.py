@@ -13,6 +13,7 @@ time, the measured ``q``, ``q'`` and contact force, and returns the torques.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,7 @@ from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.kernels import ReferenceGains, hybrid_command, hybrid_reference
 from hybridnn.control.moving_normal import MovingNormal
 from hybridnn.control.network import NO_NETWORK, Network
+from hybridnn.control.network_state import NetworkState
 from hybridnn.control.references import Profile, profile_maxima
 from hybridnn.control.shaping import (
     BRAKING,
@@ -63,7 +65,7 @@ _NO_STATE = np.zeros(0)
 _NO_MATRIX = np.zeros((0, 0))
 
 
-class HybridController(Controller):
+class HybridController(NetworkState, Controller):
     """Neural-network hybrid force/position controller (Kumar et al. 2011, Eq. 28).
 
     Its adaptive state is the network's weights
@@ -83,7 +85,7 @@ class HybridController(Controller):
         lam: float | None = None,
         kd: npt.ArrayLike | None = None,
         period: float = 1e-3,
-        orientation: npt.ArrayLike | None = None,
+        orientation: npt.ArrayLike | Callable[[float], Any] | None = None,
         posture_gain: float = 0.0,
         rest_posture: npt.ArrayLike | None = None,
         damping: Damping | None = None,
@@ -121,7 +123,9 @@ class HybridController(Controller):
                 ``k M(q0)``, ``q0`` being ``rest_posture``.
             period: Control period [s]; [`update`][hybridnn.control.interface.Controller.update]
                 advances the weights by it.
-            orientation: Desired tool rotation ``(3, 3)`` for a pose task.
+            orientation: Desired tool rotation ``(3, 3)`` for a pose task, or one that
+                moves: ``t -> (Rd, omega_d, alpha_d)`` (a
+                [`NormalOrientation`][hybridnn.control.surface_path.NormalOrientation]).
             posture_gain: ``k`` of the null-space posture velocity
                 ``qd' = -k (q - q_rest)`` [1/s] (redundant arms).
             rest_posture: ``q_rest``; the robot's reference configuration if omitted.
@@ -209,8 +213,11 @@ class HybridController(Controller):
         self.K = surface.K(robot.task)
         self.K_plus, self.K_minus = force_projectors(self.K)
         self.force_directions = surface.task_normals(robot.task)  # (p, m)
+        # A rotation that moves ([`NormalOrientation`][]: t -> (Rd, omega_d, alpha_d)), or not.
+        self.orientation_ref = orientation if callable(orientation) else None
+        start = orientation(0.0)[0] if callable(orientation) else orientation
         self.orientation: np.ndarray | None = (
-            rotation_matrix(orientation, "a pose task's desired orientation")
+            rotation_matrix(start, "a pose task's desired orientation")
             if robot.task == "pose"
             else None
         )
@@ -294,38 +301,6 @@ class HybridController(Controller):
         out.fault = self.guard.fault
         return out
 
-    def get_state(self) -> np.ndarray:
-        """The network's weights, ``W`` then ``V`` (empty without a network)."""
-        return self.network.get_state() if self.network is not None else super().get_state()
-
-    def set_state(self, state: np.ndarray) -> None:
-        """Set the network's weights from `get_state`'s layout (no norm bound).
-
-        Raises:
-            ShapeError: for a vector of the wrong size.
-        """
-        if self.network is None:
-            super().set_state(state)
-        else:
-            self.network.set_state(state)
-
-    def constrain_state(self) -> None:
-        """The network's norm bound (``max_norm``), if it has one."""
-        if self.network is not None:
-            self.network.project()
-
-    def advance(self, rate: np.ndarray, dt: float) -> None:
-        """``weights += dt * rate`` (Eq. 38 integrated by its owner), then the norm bound."""
-        if self.network is not None:
-            self.network.advance(rate, dt)
-
-    def monitor(self) -> dict[str, float]:
-        """The Frobenius norms of ``W`` and ``V`` (none without a network)."""
-        if self.network is None:
-            return {}
-        w, v = self.network.norms
-        return {"weight_norm_W": w, "weight_norm_V": v}
-
     def _model_h(self, q: np.ndarray, v: np.ndarray, w: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``M a + C w + G`` of the model or nominal model (RNEA for a robot), 0 for none."""
         model = self.nominal if self.compensator in USES_NOMINAL else None
@@ -351,6 +326,9 @@ class HybridController(Controller):
         R, Rd = (
             (_NO_MATRIX, _NO_MATRIX) if self.orientation is None else (rotation, self.orientation)
         )
+        spin = (_NO_STATE, _NO_STATE)
+        if self.orientation_ref is not None and self.orientation is not None:
+            Rd, *spin = self.orientation_ref(t)
         qd_dot = qd_ddot = _NO_STATE  # no null-space objective: the J- terms vanish
         if self.posture_gain > 0.0:
             g = self.posture_gain
@@ -365,7 +343,7 @@ class HybridController(Controller):
         buf = np.empty(5 * nv + (0 if net is None else net.size))
         # The named groups go unpacked (mypy does not unpack a named tuple's fields).
         condition, mu, nullspace = hybrid_reference(
-            J, Jdot, v, x, F, *fd, *xd, R, Rd, *self.gains, qd_dot, qd_ddot, s, s_dot,  # type: ignore[arg-type]
+            J, Jdot, v, x, F, *fd, *xd, R, Rd, *spin, *self.gains, qd_dot, qd_ddot, s, s_dot,  # type: ignore[arg-type]
             self.touch.armed, self.integral.value, buf,
         )  # fmt: skip
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]

@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hybridnn._jit import kernel, mv
+from hybridnn._jit import kernel, mm, mv
 from hybridnn.control.decomposition import projection, reference_rates
 from hybridnn.control.network_kernels import forward_pass, network_input, tuning_rates
 from hybridnn.control.shaping import limit_command
@@ -121,6 +121,8 @@ def hybrid_reference(
     xd_accel: np.ndarray,
     R: np.ndarray,
     Rd: np.ndarray,
+    omega_d: np.ndarray,
+    alpha_d: np.ndarray,
     K: np.ndarray,
     K_plus: np.ndarray,
     K_minus: np.ndarray,
@@ -161,6 +163,11 @@ def hybrid_reference(
         Rd: The desired rotation, or empty: the error is ``e_R = log3(R Rd^T)``, its rate
             ``Jlog3(E) E^T omega``
             ([`orientation_error`][hybridnn.model.rotations.orientation_error]).
+        omega_d: The desired rotation's angular velocity (world axes), or empty (a
+            constant ``Rd``). With ``E = R Rd^T``, ``E' = [omega - E omega_d] E``, so
+            ``e_R' = D (omega - E omega_d)``; the reference is ``E omega_d - lambda e_R``,
+            its rate ``omega x (E omega_d) + E alpha_d - lambda D (omega - E omega_d)``.
+        alpha_d: Its angular acceleration, or empty.
         K: The stiffness ``(p, m)``: with the next nine, a [`ReferenceGains`][] unpacked
             (its fields, in order: numba types a named tuple at every call, which costs
             more than the arithmetic, so the names live on the caller's side).
@@ -210,6 +217,10 @@ def hybrid_reference(
         e_R, D = log_error(R, Rd)
         vx[3:] = -lam * e_R
         vx_dot[3:] = -lam * mv(D, xdot[3:])
+        if omega_d.size > 0:  # a desired rotation that moves
+            w_d = mv(mm(R, Rd.T), omega_d)
+            vx[3:] += w_d
+            vx_dot[3:] += np.cross(xdot[3:], w_d) + mv(mm(R, Rd.T), alpha_d) + lam * mv(D, w_d)
     Jp, Jm, Jp_dot, Jm_dot, condition, mu = projection(J, Jdot, threshold, max_damping)
     qr_dot, qr_ddot = reference_rates(
         Jp,

@@ -25,6 +25,7 @@ tool at every step ([`CurvedSurface.local`][]).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Any
@@ -72,6 +73,10 @@ class CurvedSurface(ABC):
         raise ConfigurationError(
             f"a {type(self).__name__} has no coordinates of its own: give its path in x, y, z"
         )
+
+    def surface_point(self, u: np.ndarray) -> np.ndarray:
+        """The surface point at coordinates ``u`` (2,) (``chart``'s first value, alone)."""
+        return self.chart(u)[0]
 
     def local(self, x: np.ndarray) -> PlaneSurface:
         """The tangent plane at the surface point nearest ``x``: the contact there."""
@@ -191,6 +196,13 @@ class Sphere(CurvedSurface):
         r, n, H = _radial(x - self.center, self._sign, np.eye(3))
         return self._sign * (r - self.radius), n, H
 
+    def surface_point(self, u: np.ndarray) -> np.ndarray:
+        """The point at latitude ``u[0]``, longitude ``u[1]``."""
+        cl = math.cos(u[0])
+        return self.center + self.radius * np.array(
+            [cl * math.cos(u[1]), cl * math.sin(u[1]), math.sin(u[0])]
+        )
+
     def chart(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Latitude ``u[0]`` and longitude ``u[1]`` [rad] (z up): the point and its rates."""
         lat, lon = float(u[0]), float(u[1])
@@ -267,6 +279,11 @@ class Cylinder(CurvedSurface):
         w = self._across_axis @ (x - self.point)
         r, n, H = _radial(w, self._sign, self._across_axis)
         return self._sign * (r - self.radius), n, H
+
+    def surface_point(self, u: np.ndarray) -> np.ndarray:
+        """The point at angle ``u[0]``, height ``u[1]``."""
+        radial = math.cos(u[0]) * self._b1 + math.sin(u[0]) * self._b2
+        return self.point + u[1] * self.axis + self.radius * radial
 
     def chart(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Angle ``u[0]`` [rad] about the axis and height ``u[1]`` [m] along it."""

@@ -101,6 +101,10 @@ class HeightMap(CurvedSurface):
             ]
         )
 
+    def surface_point(self, u: np.ndarray) -> np.ndarray:
+        """``(x, y, h(x, y))``."""
+        return np.array([u[0], u[1], float(self._spline(u[0], u[1], grid=False))])
+
     def chart(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x, y) -> (x, y, h)`` and its rates."""
         h, hx, hy, hxx, hxy, hyy = self._h(np.asarray(u, dtype=float))

@@ -22,7 +22,9 @@ from hybridnn.control.feasibility import check_task
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Controller
 from hybridnn.control.references import ForceProfiles, Sinusoid
+from hybridnn.control.surface_path import NormalOrientation
 from hybridnn.exceptions import ConfigurationError, ScenarioError
+from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.robot import RobotModel
 from hybridnn.scenarios.controller import (
     build_controller,
@@ -101,17 +103,14 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     """
     limits = scenario.simulation.safety_limits()
     task = scenario_task(scenario)
-    robot, surface, force, motion, q0, Rd = (
-        task.robot,
-        task.surface,
-        task.force,
-        task.motion,
-        task.q0,
-        task.orientation,
-    )
+    robot, surface, force, motion, q0 = task.robot, task.surface, task.force, task.motion, task.q0
+    Rd: Any = task.orientation
     if scenario.sensor.wrist and scenario.sensor.tool_mass > 0.0:
         with blame(scenario, "sensor"):  # the tool is part of the arm, as the user declared
             robot = robot.copy(payload=scenario.sensor.mount(robot).payload())
+    if isinstance(surface, CurvedSurface) and task.orientation is not None:
+        with blame(scenario, "motion", "robot"):  # the tool follows the normal
+            Rd = NormalOrientation(surface, motion, task.orientation)
     effort_limits = urdf_effort_limits(robot)
     if effort_limits is not None:  # a run that commands more is never "ok"
         limits = dataclasses.replace(limits, effort=tuple(effort_limits.tolist()))

@@ -72,7 +72,7 @@ def build_controller(
     force: Sinusoid | ForceProfiles,
     motion: Profile,
     q0: np.ndarray,
-    orientation: np.ndarray | None,
+    orientation: Any,
     effort: np.ndarray | None,
     friction: Friction = NO_FRICTION,
     armature: np.ndarray | None = None,

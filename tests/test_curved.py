@@ -229,3 +229,17 @@ def test_the_tool_follows_the_normal_in_a_pose_task(panda_pose) -> None:
         for q, x in zip(traj.q[500:], traj.position[500:], strict=True)
     ]
     assert max(tilt) < 1e-3  # the tool's axis stays on the normal [rad]
+
+
+def test_the_height_maps_cells_are_its_spline() -> None:
+    """Each cell's bicubic gives SciPy's spline: heights, slopes and curvatures (1e-8)."""
+    s = _bump()
+    rng = np.random.default_rng(5)
+    for u in rng.uniform(0.0, 0.38, (50, 2)):
+        p, P, P2 = s.chart(u)
+        spline = [float(s.spline(u[0], u[1], dx=i, dy=j, grid=False)) for i, j in
+                  ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))]  # fmt: skip
+        ours = [p[2], P[2, 0], P[2, 1], P2[2, 0, 0], P2[2, 0, 1], P2[2, 1, 1]]
+        np.testing.assert_allclose(ours, spline, rtol=1e-8, atol=1e-8)
+    with pytest.raises(ConfigurationError, match="at least 4 x 4"):
+        HeightMap(np.zeros((3, 5)), 0.01)

@@ -21,7 +21,6 @@ import numpy as np
 
 from hybridnn.control.decomposition import force_projector_rates, force_projectors
 from hybridnn.control.kernels import ReferenceGains
-from hybridnn.model.surface import PlaneSurface
 
 
 class MovingNormal:
@@ -49,16 +48,17 @@ class MovingNormal:
         v = np.zeros(3)
         v[: position.size] = velocity
         d, n, H = self.surface.geometry(x)
-        plane = PlaneSurface(x - d * n, n, self.surface.stiffness)
-        K = plane.K(self.task)
+        k, rows = self.surface.stiffness, self._rows
+        normals = np.zeros((1, m))  # PlaneSurface.task_normals of the tangent plane
+        normals[0, :rows] = n[:rows]
+        K = k * normals
         K_plus, K_minus = force_projectors(K)
         K_dot = np.zeros((1, m))
-        K_dot[0, : self._rows] = self.surface.stiffness * (H @ v)[: self._rows]
+        K_dot[0, :rows] = k * (H @ v)[:rows]
         K_plus_rate, K_minus_rate = force_projector_rates(K, K_dot, K_plus)
-        normals = plane.task_normals(self.task)
         offsets = gains.offsets
         if offsets.size:  # the approach cap's gap: the distance to the surface
-            offsets = np.array([n @ plane.point])
+            offsets = np.array([n @ x - d])
             self.touch.offsets, self.touch.normals = offsets, normals
         new = gains._replace(
             K=K,

@@ -60,7 +60,8 @@ class SurfacePath:
 
 def _aligning(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation taking unit ``a`` onto unit ``b`` (Rodrigues, ``a . b > -1``)."""
-    w, c = np.cross(a, b), float(a @ b)
+    w = np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    c = float(a @ b)
     W = np.array([[c, -w[2], w[1]], [w[2], c, -w[0]], [-w[1], w[0], c]])
     return W + np.outer(w, w) / (1.0 + c)  # c I + [w]x + w w^T / (1 + c)
 

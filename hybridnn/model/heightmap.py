@@ -15,6 +15,7 @@ Then ``d = (x - p(u*)) . N``, ``n(x) = N(u*)`` with ``N = -nu / |nu|``,
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,7 @@ from hybridnn._checks import positive, vector
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.curved import CurvedSurface
 
-#: Newton steps on the foot point (it converges in 2-3 near the surface).
+#: Newton steps on the foot point at most (it converges in 2-3 near the surface).
 _FOOT_STEPS = 8
 
 
@@ -65,7 +66,16 @@ class HeightMap(CurvedSurface):
         self.stiffness = positive(stiffness, "stiffness")
         xs = self.origin[0] + self.cell * np.arange(h.shape[0])
         ys = self.origin[1] + self.cell * np.arange(h.shape[1])
-        self._spline = RectBivariateSpline(xs, ys, h, kx=3, ky=3, s=0)
+        spline = RectBivariateSpline(xs, ys, h, kx=3, ky=3, s=0)
+        # Within a grid cell the spline is one bicubic (its knots are grid points): its
+        # coefficients C[i, j] (powers of the offsets from the cell's corner) from its
+        # values on a 4 x 4 grid in the cell, V C V^T = values (V the Vandermonde matrix).
+        o = self.cell * np.array([0.0, 0.25, 0.5, 0.75])
+        X, Y = (xs[:-1, None] + o).ravel(), (ys[:-1, None] + o).ravel()
+        values = spline(X, Y).reshape(h.shape[0] - 1, 4, h.shape[1] - 1, 4)
+        V_inv = np.linalg.inv(np.vander(o, 4, increasing=True))
+        self._coeffs = np.einsum("pa,iajb,qb->ijpq", V_inv, values, V_inv)
+        self.spline = spline
         centre = np.array([xs.mean(), ys.mean(), 0.0])
         centre[2] = self._h(centre[:2])[0]
         self.anchor = centre if anchor is None else self.project(vector(anchor, 3, "anchor"))
@@ -92,18 +102,22 @@ class HeightMap(CurvedSurface):
         return cls(scale * np.asarray(grid, dtype=float), cell, **kwargs)
 
     def _h(self, u: np.ndarray) -> np.ndarray:
-        """``h, h_x, h_y, h_xx, h_xy, h_yy`` at ``u``."""
-        s, x, y = self._spline, u[0], u[1]
-        return np.array(
-            [
-                float(s(x, y, dx=i, dy=j, grid=False))
-                for i, j in ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))
-            ]
-        )
+        """``h, h_x, h_y, h_xx, h_xy, h_yy`` at ``u``: the cell's bicubic (past the grid's
+        edge, the edge cell's, as the spline extrapolates).
+        """
+        fx = (float(u[0]) - self.origin[0]) / self.cell
+        fy = (float(u[1]) - self.origin[1]) / self.cell
+        i = min(max(int(math.floor(fx)), 0), self._coeffs.shape[0] - 1)
+        j = min(max(int(math.floor(fy)), 0), self._coeffs.shape[1] - 1)
+        dx, dy = (fx - i) * self.cell, (fy - j) * self.cell
+        px = np.array([[1, dx, dx * dx, dx**3], [0, 1, 2 * dx, 3 * dx * dx], [0, 0, 2, 6 * dx]])
+        py = np.array([[1, dy, dy * dy, dy**3], [0, 1, 2 * dy, 3 * dy * dy], [0, 0, 2, 6 * dy]])
+        V = px @ self._coeffs[i, j] @ py.T  # V[a, b]: d^a/dx^a d^b/dy^b of h
+        return np.array([V[0, 0], V[1, 0], V[0, 1], V[2, 0], V[1, 1], V[0, 2]])
 
     def surface_point(self, u: np.ndarray) -> np.ndarray:
         """``(x, y, h(x, y))``."""
-        return np.array([u[0], u[1], float(self._spline(u[0], u[1], grid=False))])
+        return np.array([u[0], u[1], self._h(u)[0]])
 
     def chart(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x, y) -> (x, y, h)`` and its rates."""
@@ -114,26 +128,30 @@ class HeightMap(CurvedSurface):
         return np.array([u[0], u[1], h]), d1, d2
 
     def geometry(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """``(d, n, H)`` at the foot point (the module's formulas)."""
-        u = x[:2].copy()
-        for _ in range(_FOOT_STEPS):
-            p, P, P2 = self.chart(u)
-            w = x - p
-            A = P.T @ P - np.einsum("k,kij->ij", w, P2)
-            step = np.linalg.solve(A, P.T @ w)
-            u = u + step
-            if step @ step < 1e-24:
+        """``(d, n, H)`` at the foot point (the module's formulas, written for this chart).
+
+        With ``p = (u, h(u))``: ``P^T P = I + g g^T`` (``g = (h_x, h_y)``), ``p_ij`` is
+        ``(0, 0, h_ij)``, so ``A = I + g g^T - w_z Hh`` (``Hh`` the height's Hessian) and
+        ``nu = (-h_x, -h_y, 1)``, ``nu_j = (-h_xj, -h_yj, 0)``.
+        """
+        ux, uy = float(x[0]), float(x[1])
+        for step in range(_FOOT_STEPS + 1):
+            h, hx, hy, hxx, hxy, hyy = self._h(np.array([ux, uy]))
+            wx, wy, wz = x[0] - ux, x[1] - uy, x[2] - h
+            a11, a12, a22 = 1 + hx * hx - wz * hxx, hx * hy - wz * hxy, 1 + hy * hy - wz * hyy
+            det = a11 * a22 - a12 * a12
+            b1, b2 = wx + hx * wz, wy + hy * wz  # P^T w
+            if step == _FOOT_STEPS or b1 * b1 + b2 * b2 < 1e-24:
                 break
-        p, P, P2 = self.chart(u)
-        w = x - p
-        A = P.T @ P - np.einsum("k,kij->ij", w, P2)
-        nu = np.cross(P[:, 0], P[:, 1])
-        length = float(np.sqrt(nu @ nu))
-        N = -nu / length
-        # nu_j = p_1j x p_2 + p_1 x p_2j
-        nu_j = [np.cross(P2[:, 0, j], P[:, 1]) + np.cross(P[:, 0], P2[:, 1, j]) for j in (0, 1)]
-        dN = -(np.eye(3) - np.outer(N, N)) @ np.column_stack(nu_j) / length
-        return float(w @ N), N, dN @ np.linalg.solve(A, P.T)
+            ux, uy = ux + (a22 * b1 - a12 * b2) / det, uy + (a11 * b2 - a12 * b1) / det
+        length = math.sqrt(1.0 + hx * hx + hy * hy)
+        N = np.array([hx, hy, -1.0]) / length  # -nu / |nu|: the tool pushes down
+        dnu = np.array([[-hxx, -hxy], [-hxy, -hyy], [0.0, 0.0]])
+        dN = -(np.eye(3) - np.outer(N, N)) @ dnu / length
+        A_inv = np.array([[a22, -a12], [-a12, a11]]) / det
+        Pt = np.array([[1.0, 0.0, hx], [0.0, 1.0, hy]])
+        d = float(wx * N[0] + wy * N[1] + wz * N[2])
+        return d, N, dN @ (A_inv @ Pt)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able description (the grid included)."""

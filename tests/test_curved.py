@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -17,6 +19,7 @@ from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.simulation.metrics import compute_metrics
 
 H = 1e-6
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 CENTER = np.array([0.5, 0.0, 0.3])
 
 
@@ -243,3 +246,25 @@ def test_the_height_maps_cells_are_its_spline() -> None:
         np.testing.assert_allclose(ours, spline, rtol=1e-8, atol=1e-8)
     with pytest.raises(ConfigurationError, match="at least 4 x 4"):
         HeightMap(np.zeros((3, 5)), 0.01)
+
+
+@pytest.mark.parametrize("example", ["panda_sphere_polish", "ur5_pipe_helix"])
+def test_mujocos_sphere_and_cylinder_give_the_surfaces_stiffness(example: str) -> None:
+    """MuJoCo's own geoms, calibrated at the start like a plane's; a short run holds Fd."""
+    from hybridnn.scenarios.build import build_scenario, load_scenario, run_scenario
+
+    scenario = load_scenario(EXAMPLES / f"{example}.toml", ['simulation.plant="mujoco"'])
+    built = build_scenario(scenario, 1.0)
+    assert built.plant.calibration["relative_error"] < 1e-3
+    m = compute_metrics(run_scenario(scenario, duration=1.0, built=built), window_start=0.5)
+    assert m["status"] == "ok" and m["force_error_rms"] < 0.01, m["reason"]
+
+
+def test_mujocos_height_field_is_refused_at_the_start_check() -> None:
+    """Its triangle contacts do not give K d: the plant says so instead of running."""
+    from hybridnn import ScenarioError
+    from hybridnn.scenarios.build import build_scenario, load_scenario
+
+    scenario = load_scenario(EXAMPLES / "xarm7_heightmap_bump.toml", ['simulation.plant="mujoco"'])
+    with pytest.raises(ScenarioError, match="does not give its stiffness"):
+        build_scenario(scenario, 1.0)

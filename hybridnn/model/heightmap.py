@@ -102,8 +102,9 @@ class HeightMap(CurvedSurface):
         return cls(scale * np.asarray(grid, dtype=float), cell, **kwargs)
 
     def _h(self, u: np.ndarray) -> np.ndarray:
-        """``h, h_x, h_y, h_xx, h_xy, h_yy`` at ``u``: the cell's bicubic (past the grid's
-        edge, the edge cell's, as the spline extrapolates).
+        """``h, h_x, h_y, h_xx, h_xy, h_yy`` at ``u``: its cell's bicubic.
+
+        Past the grid's edge, the edge cell's (as the spline extrapolates).
         """
         fx = (float(u[0]) - self.origin[0]) / self.cell
         fy = (float(u[1]) - self.origin[1]) / self.cell

@@ -8,8 +8,7 @@ from typing import Any
 import numpy as np
 
 from hybridnn._checks import positive, vector
-from hybridnn.exceptions import ConfigurationError, ScenarioError
-from hybridnn.model.curved import CurvedSurface
+from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Surface
@@ -143,13 +142,7 @@ def mujoco_plant(ctx: PlantContext) -> Plant:
     """``plant = "mujoco"``: MuJoCo from the same URDF (the ``mujoco`` extra)."""
     from hybridnn.simulation.mujoco_plant import MujocoPlant
 
-    if isinstance(ctx.surface, CurvedSurface):
-        raise ScenarioError(
-            f"{ctx.scenario.where('surface', 'type')}: the MuJoCo plant has planes only; a "
-            'curved surface needs [simulation] plant = "pinocchio"',
-            param="type",
-        )
-    with blame(ctx.scenario, "mujoco", "simulation", "faults"):
+    with blame(ctx.scenario, "mujoco", "simulation", "faults", "surface"):
         return MujocoPlant(
             ctx.robot,
             ctx.surface,

@@ -2,9 +2,10 @@
 
 [`MujocoPlant`][] builds a MuJoCo model from the same URDF as the controller's
 Pinocchio model (visuals and collisions dropped, locked joints welded at their locked
-value, rotational inertias bounded away from zero as MuJoCo needs), adds the surface as a
-plane geom and the tool as a small sphere, and lets MuJoCo's constraint solver make the
-contact force.
+value, rotational inertias bounded away from zero as MuJoCo needs), adds the surface as
+MuJoCo geoms (planes, or a sphere, a cylinder, a height field:
+[`hybridnn.simulation.mujoco_surfaces`][hybridnn.simulation.mujoco_surfaces]) and the
+tool as a small sphere, and lets MuJoCo's constraint solver make the contact force.
 
 The contact is calibrated so that its static stiffness is the surface's ``K``. MuJoCo's
 soft contact, in static equilibrium, pushes back with ``f = a_ref / R`` where
@@ -35,6 +36,7 @@ from hybridnn.model.friction import NO_FRICTION, Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Surface
 from hybridnn.simulation.faults import NO_FAULTS, Faults
+from hybridnn.simulation.mujoco_surfaces import add_surface, calibration_shift, contact_normals
 from hybridnn.simulation.plant import ArmPlant, Contact
 
 #: MuJoCo integrators by scenario name.
@@ -45,6 +47,8 @@ CONTACT_DAMPING = 0.05
 SOLMIX_TOOL = 1e-6
 #: Radius of the tool's contact sphere [m] (the plane is shifted by it).
 TOOL_RADIUS = 1e-3
+#: The start check refuses a contact whose static force misses K d by more than this.
+MAX_CONTACT_ERROR = 0.05
 #: Rotational inertias and masses below these are raised to them (MuJoCo refuses zero).
 MIN_INERTIA = 1e-9
 MIN_MASS = 1e-9
@@ -165,19 +169,7 @@ class MujocoPlant(ArmPlant):
         tool.size = [TOOL_RADIUS, 0.0, 0.0]
         tool.pos = frame.placement.translation
         tool.name = "hybridnn_tool"
-        planes = []
-        for i, pl in enumerate(s.planes):
-            plane = spec.worldbody.add_geom()
-            plane.type = mj.mjtGeom.mjGEOM_PLANE
-            plane.size = [0.0, 0.0, 1.0]
-            plane.name = f"hybridnn_surface_{i}"
-            # The plane's z axis is -n (out of the solid), shifted by the sphere's radius
-            # so that MuJoCo's penetration is the tool point's depth.
-            plane.pos = pl.point + TOOL_RADIUS * pl.normal
-            z = -pl.normal
-            quat = pin.Quaternion(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), z))
-            plane.quat = [quat.w, quat.x, quat.y, quat.z]
-            planes.append(plane)
+        planes = add_surface(mj, spec, s, TOOL_RADIUS)
         mu = self.friction.mu
         for i, g in enumerate((tool, *planes)):  # a contact takes the larger: the plane's
             g.condim = 3 if mu > 0.0 else 1
@@ -206,7 +198,7 @@ class MujocoPlant(ArmPlant):
         # b_s: a light normal damping (zeta = CONTACT_DAMPING on the inertia 1 / A), which is
         # also what lets MuJoCo's friction rows brake a slip (their reference is -B v).
         A = float(model.body_invweight0[self._tool_body, 0])
-        for g, pl in zip(self._plane_geoms, s.planes, strict=True):
+        for g, pl in zip(self._plane_geoms, s.planes, strict=True):  # (a curved one's tangent)
             k_s = pl.stiffness * (1.0 - self.impedance) * A
             c = 2.0 * CONTACT_DAMPING * np.sqrt(pl.stiffness / A)
             model.geom_solref[g] = [-k_s, -c * (1.0 - self.impedance) * A]
@@ -258,8 +250,11 @@ class MujocoPlant(ArmPlant):
                 q[iq], q[iq + 1] = np.cos(d.qpos[adr]), np.sin(d.qpos[adr])
         return q, d.qvel[self._dofs].copy()
 
-    def _contact_wrenches(self) -> np.ndarray:
-        """The force the tool exerts on each plane ``(p, 3)``, from MuJoCo's contacts."""
+    def _contact_wrenches(self, normals: np.ndarray | None = None) -> np.ndarray:
+        """The force the tool exerts on each plane ``(p, 3)``, from MuJoCo's contacts.
+
+        Signed by ``normals`` (default: the contact's at the tool).
+        """
         mj, m, d = self.mj, self.model, self.data
         out = np.zeros((len(self._plane_geoms), 3))
         f6 = np.zeros(6)
@@ -275,8 +270,10 @@ class MujocoPlant(ArmPlant):
             frame = np.asarray(c.frame, dtype=float).reshape(3, 3)
             world = frame.T @ f6[:3]  # on geom2 from geom1, the normal from 1 to 2
             out[self._plane_geoms.index(other)] += world if g1 == self._tool_geom else -world
-        for row, pl in zip(out, self.surface.planes, strict=True):
-            if row @ pl.normal < 0.0:  # it pushes into the plane
+        if normals is None:
+            normals = contact_normals(self.surface, self.data.geom_xpos[self._tool_geom])
+        for row, n in zip(out, normals, strict=True):
+            if row @ n < 0.0:  # it pushes into the surface
                 row *= -1.0
         return out
 
@@ -286,12 +283,11 @@ class MujocoPlant(ArmPlant):
         self._set(q, np.zeros(self.nv) if v is None else v, self._tau)
         self.mj.mj_forward(self.model, self.data)
         per_plane = self._contact_wrenches()
-        forces = np.array(
-            [max(f @ pl.normal, 0.0) for f, pl in zip(per_plane, self.surface.planes, strict=True)]
-        )
+        position = self.data.geom_xpos[self._tool_geom].copy()
+        normals = contact_normals(self.surface, position)
+        forces = np.array([max(f @ n, 0.0) for f, n in zip(per_plane, normals, strict=True)])
         w = np.zeros(6)
         w[:3] = per_plane.sum(axis=0)
-        position = self.data.geom_xpos[self._tool_geom].copy()
         return Contact(forces, position, None, w)
 
     def acceleration(
@@ -352,15 +348,16 @@ class MujocoPlant(ArmPlant):
         J = np.zeros((3, m.nv))
         mj.mj_jacGeom(m, d, J, None, self._tool_geom)
         checks = []
-        for i, pl in enumerate(self.surface.planes):
+        for i, pl in enumerate(self.surface.planes):  # (a curved surface's tangent)
             for j, other in enumerate(self.surface.planes):  # the others 1 m out of reach
                 m.geom_pos[self._plane_geoms[j]] = saved[j] + other.normal
             expected = pl.stiffness * depth
-            m.geom_pos[self._plane_geoms[i]] = tool - depth * pl.normal + TOOL_RADIUS * pl.normal
+            shift = calibration_shift(self.surface, i, tool, depth)
+            m.geom_pos[self._plane_geoms[i]] = saved[i] + shift
             mj.mj_forward(m, d)
             d.qfrc_applied[:] = d.qfrc_bias + J.T @ (expected * pl.normal)
             mj.mj_forward(m, d)
-            force = float(self._contact_wrenches()[i] @ pl.normal)
+            force = float(self._contact_wrenches(self.surface.normals)[i] @ pl.normal)
             checks.append((abs(force - expected) / expected, force, expected))
         m.geom_pos[self._plane_geoms] = saved
         d.qfrc_applied[:] = 0.0
@@ -371,3 +368,10 @@ class MujocoPlant(ArmPlant):
             "expected": expected,
             "relative_error": error,
         }
+        if error > MAX_CONTACT_ERROR:
+            raise ConfigurationError(
+                f"MuJoCo's contact with this {self.surface.to_dict()['type']} does not give "
+                f"its stiffness: pushed {1e3 * depth:g} mm in it answers {force:.3g} N where "
+                f"K d = {expected:.3g} N; use the built-in plant",
+                param="plant",
+            )

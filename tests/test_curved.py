@@ -268,3 +268,41 @@ def test_mujocos_height_field_is_refused_at_the_start_check() -> None:
     scenario = load_scenario(EXAMPLES / "xarm7_heightmap_bump.toml", ['simulation.plant="mujoco"'])
     with pytest.raises(ScenarioError, match="does not give its stiffness"):
         build_scenario(scenario, 1.0)
+
+
+def test_the_normal_estimate_removes_the_drag_along_the_slip() -> None:
+    """``f = F n - mu F t`` sliding along ``t``: the estimate converges to ``n``."""
+    from hybridnn.control.interface import Measurement
+    from hybridnn.control.normal_estimate import EstimatedNormal
+    from hybridnn.model.surface import PlaneSurface
+
+    est = EstimatedNormal(PlaneSurface([0, 0, 0.4], [0, 0, -1], 1e4), tau=0.02)
+    n = np.array([0.0, 0.3, -1.0]) / np.linalg.norm([0.0, 0.3, -1.0])  # the true normal
+    t = np.cross(n, [1.0, 0.0, 0.0])  # sliding across it
+    wrench = np.r_[10.0 * n - 0.4 * 10.0 * t, 0.0, 0.0, 0.0]
+    m = Measurement(0.0, np.zeros(7), np.zeros(7), np.array([0.0]), wrench)
+    for _ in range(1000):  # 50 time constants at 1 kHz
+        out = est.observe(m, 0.05 * t, 1e-3)
+    np.testing.assert_allclose(est.normal, n, atol=1e-9)
+    assert out.force[0] == pytest.approx(10.0, rel=1e-9)  # f . n: the drag left out
+    held = est.normal.copy()
+    est.observe(m, 0.05 * n, 1e-3)  # pressing in, not sliding: held
+    np.testing.assert_array_equal(est.normal, held)
+    with pytest.raises(ConfigurationError, match="needs a 6-axis sensor"):
+        est.observe(m._replace(wrench=None), 0.05 * t, 1e-3)
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_a_sphere_told_as_a_plane_holds_within_2_percent(mu: float) -> None:
+    """The tangent plane told, the normal estimated: within 2 % of Fd along 10 cm."""
+    from hybridnn.scenarios.build import load_scenario, run_scenario
+
+    scenario = load_scenario(
+        EXAMPLES / "panda_unknown_sphere.toml", [f"surface.friction={mu}", "settle=0.5"]
+    )
+    traj = run_scenario(scenario, duration=2.5)
+    m = compute_metrics(traj)
+    assert m["status"] == "ok", m["reason"]
+    assert m["force_error_max"] < 0.2  # 2 % of 10 N, after the loading
+    travel = np.linalg.norm(np.diff(traj.x, axis=0), axis=1).sum()
+    assert travel > 0.1

@@ -95,3 +95,14 @@ def test_wrist_sensor(tmp_path) -> None:
         cells = [c.strip() for c in row.strip("|").split("|")]
         assert (cells[3] == "ok") == (cells[2] != "off"), row
     assert out.count("mass 1.0000 kg") == 2
+
+
+def test_curved_surfaces(tmp_path) -> None:
+    """The curved-surface table: every run on the built-in plant ok; MuJoCo's height field refused."""
+    out = _run("curved_surfaces.py", "--duration", "1.0", cwd=tmp_path)
+    rows = [line for line in out.splitlines() if line.startswith(("| panda", "| ur5", "| xarm7"))]
+    assert len(rows) == 16
+    for r in rows:
+        cells = [c.strip() for c in r.strip("|").split("|")]
+        refused = cells[4] == "mujoco" and cells[0] == "xarm7"
+        assert cells[5].startswith("refused") if refused else cells[5] == "ok", r

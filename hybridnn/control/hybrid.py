@@ -35,6 +35,7 @@ from hybridnn.control.kernels import ReferenceGains, hybrid_command, hybrid_refe
 from hybridnn.control.moving_normal import MovingNormal
 from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.network_state import NetworkState
+from hybridnn.control.normal_estimate import EstimatedNormal
 from hybridnn.control.references import Profile, profile_maxima
 from hybridnn.control.shaping import (
     BRAKING,
@@ -242,7 +243,8 @@ class HybridController(NetworkState, Controller):
         self.torque_limit, self.torque_rate_limit = lim.torque_limit, lim.torque_rate_limit
         self.force_filter = None if force_filter is None else ForceFilter(force_filter, self.period)
         # The filter and the rate limit run once per period: no continuous-time version.
-        self.sampled_only = force_filter is not None or explicit_rate
+        estimated = isinstance(surface, EstimatedNormal)  # its estimate moves once a period
+        self.sampled_only = force_filter is not None or explicit_rate or estimated
         self.wrench_feedforward = bool(wrench_feedforward)
         self.joint_friction = joint_friction
         self.soft_start = soft_start_time(soft_start, self.defaults.soft_start)
@@ -280,11 +282,16 @@ class HybridController(NetworkState, Controller):
         self._t0 = None
         self.touch.reset()
         self.integral.reset()
+        if isinstance(self.surface, EstimatedNormal):
+            self.surface.reset()
 
     def step(self, measurement: Measurement) -> ControlOutput:
         """One sampled step: bad samples held, the force filter, evaluate and advance."""
         self._t0 = measurement.t if self._t0 is None else self._t0
         measurement = self.guard(measurement)  # before the filter: a NaN would stay in it
+        if isinstance(self.surface, EstimatedNormal):  # its normal from the wrench
+            J = self.robot.task_kinematics(measurement.q, measurement.v)[0]
+            measurement = self.surface.observe(measurement, (J @ measurement.v)[:3], self.period)
         if self.force_filter is not None:
             measurement = measurement._replace(force=self.force_filter(measurement.force))
         self._rated = True  # the torque-rate limit acts between sampled steps only
@@ -323,6 +330,8 @@ class HybridController(NetworkState, Controller):
             self.gains, self.force_directions = self.moving(self.gains, x, xdot, robot.m)
         fd = self.force_ref(t)
         xd = self.motion_ref(t)
+        if isinstance(self.surface, EstimatedNormal):  # the told plane's path, on the estimate
+            xd = self.surface.lift(xd, x)
         R, Rd = (
             (_NO_MATRIX, _NO_MATRIX) if self.orientation is None else (rotation, self.orientation)
         )

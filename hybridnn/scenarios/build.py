@@ -21,6 +21,7 @@ from hybridnn._checks import positive
 from hybridnn.control.feasibility import check_task
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Controller
+from hybridnn.control.normal_estimate import EstimatedNormal
 from hybridnn.control.references import ForceProfiles, Sinusoid
 from hybridnn.control.surface_path import NormalOrientation
 from hybridnn.exceptions import ConfigurationError, ScenarioError
@@ -124,9 +125,9 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
         scenario, robot, surface, force, motion, q0, Rd, effort_limits, friction, armature
     )
     with blame(scenario, "surface", "motion", "robot", "controller"):
-        check_task(
+        check_task(  # the surface as the controller knows it (the plane it is told)
             robot,
-            surface,
+            hybrid.surface if isinstance(hybrid.surface, EstimatedNormal) else surface,
             force,
             motion,
             q0,

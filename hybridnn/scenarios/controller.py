@@ -16,6 +16,7 @@ from hybridnn._checks import gain_matrix, vector
 from hybridnn.control.decomposition import Damping
 from hybridnn.control.hybrid import USES_NETWORK, USES_NOMINAL, HybridController
 from hybridnn.control.network import HIDDEN_UNITS, Network
+from hybridnn.control.normal_estimate import EstimatedNormal
 from hybridnn.control.references import ForceProfiles, Profile, Sinusoid
 from hybridnn.control.stiffness import StiffnessAdaptiveController
 from hybridnn.control.tuning import Defaults, Loop, arm_defaults, check_stability
@@ -112,7 +113,7 @@ def build_controller(
     with blame(scenario, "controller", "nullspace", "simulation"):
         return cls(
             model,
-            _controller_surface(surface, c.stiffness_scale),
+            _controller_surface(surface, c.stiffness_scale, c.normal_estimate),
             force,
             motion,
             compensator=c.compensator,
@@ -183,8 +184,20 @@ def _network(scenario: Scenario, model: RobotModel, surface: Surface, d: Default
         return network
 
 
-def _controller_surface(surface: Surface, scale: float) -> Surface:
-    """The controller's surface: the true one with its stiffness times ``scale``."""
+def _controller_surface(surface: Surface, scale: float, estimate: float | None) -> Surface:
+    """The controller's surface: the true one with its stiffness times ``scale``.
+
+    With ``estimate``, the tangent plane at the start, its normal estimated online
+    ([`EstimatedNormal`][hybridnn.control.normal_estimate.EstimatedNormal]).
+    """
+    if estimate is not None:
+        told = surface.tangent() if isinstance(surface, CurvedSurface) else surface.planes[0]
+        if surface.p != 1:
+            raise ConfigurationError(
+                "an estimated normal needs one force direction", param="normal_estimate"
+            )
+        plane = PlaneSurface(told.point, told.normal, told.stiffness * scale)
+        return EstimatedNormal(plane, estimate)
     if isinstance(surface, CurvedSurface):
         return surface.with_stiffness(surface.stiffness * scale)
     scaled = [PlaneSurface(pl.point, pl.normal, pl.stiffness * scale) for pl in surface.planes]

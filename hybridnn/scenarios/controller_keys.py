@@ -119,6 +119,12 @@ class ControllerSection:
         "the controller's surface stiffness is the true one "
         "times this (Assumption 2 broken when != 1)",
     )
+    normal_estimate: float | None = key(
+        None,
+        "the controller is told only the surface's tangent plane at the path's start and "
+        "estimates the normal from the 6-axis wrench with this time constant [s] (needs "
+        "[faults] wrench_sensor and sampled mode)",
+    )
 
     def __post_init__(self) -> None:
         for name in ("mass_scale", "stiffness_scale", "stiffness_tau", "braking"):
@@ -127,6 +133,8 @@ class ControllerSection:
             raise ConfigurationError("give kd or kd_inertia, not both", param="kd_inertia")
         if self.kd_inertia is not None:
             positive(self.kd_inertia, "kd_inertia")
+        if self.normal_estimate is not None:
+            positive(self.normal_estimate, "normal_estimate")
         for name in ("lam", "force_filter"):
             if getattr(self, name) is not None:
                 positive(getattr(self, name), "lambda" if name == "lam" else name)

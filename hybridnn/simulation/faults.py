@@ -88,8 +88,11 @@ class Faults:
             self.step_distance if self.step_time <= t < self.step_time + self.step_duration else 0.0
         )
 
-    def sensor(self, normal: np.ndarray) -> ForceSensor:
-        """A fresh sensor with this noise, bias and delay, for a contact's normal(s) ``(p, 3)``."""
+    def sensor(self, normal: np.ndarray | None) -> ForceSensor:
+        """A fresh sensor with this noise, bias and delay, for a contact's normal(s) ``(p, 3)``.
+
+        None: normals that move with the tool (a curved surface).
+        """
         return ForceSensor(
             self.force_noise,
             self.force_bias,
@@ -129,8 +132,9 @@ class ForceSensor:
         self.noise, self.bias = noise, bias
         self.rng = np.random.default_rng(seed)
         # The contact's normals (p, 3): a wrench's force splits into their directions.
-        self.normals = np.atleast_2d(np.array([1.0, 0.0, 0.0]) if normal is None else normal)
-        self._split = np.linalg.pinv(self.normals.T)  # F = pinv(N^T) f
+        # None: they move (a curved surface): the measured force is the contact's own.
+        self.normals = None if normal is None else np.atleast_2d(normal)
+        self._split = None if normal is None else np.linalg.pinv(np.atleast_2d(normal).T)
         self.wrench = wrench
         self.delay = delay
         self._queue: deque[tuple[np.ndarray, np.ndarray | None]] = deque()
@@ -139,7 +143,7 @@ class ForceSensor:
         self, force: np.ndarray, wrench: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """The measurement now: ``(normal force (p,), wrench (6,) or None)``."""
-        if self.wrench:
+        if self.wrench and self.normals is not None and self._split is not None:
             true = np.zeros(6) if wrench is None else wrench
             w = true.copy()
             w[:3] += self.bias * self.normals.sum(axis=0)
@@ -149,6 +153,13 @@ class ForceSensor:
                 self._split @ w[:3],
                 w,
             )
+        elif self.wrench:  # moving normals: the force measured along the contact's own
+            w = (np.zeros(6) if wrench is None else wrench).copy()
+            noise = self.noise * self.rng.standard_normal(3) if self.noise else np.zeros(3)
+            w[:3] += noise
+            along = w[:3] / max(float(np.linalg.norm(w[:3])), 1e-12)
+            w[:3] += self.bias * along
+            sample = (force + self.bias + float(noise @ along), w)
         else:
             measured = force + self.bias
             if self.noise:

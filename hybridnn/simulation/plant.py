@@ -188,7 +188,8 @@ class ArmPlant(Plant):
         """The wrist sensor, else the faults' sensor (noise, bias, delay, 6-axis or not), fresh."""
         if self.wrist is not None:
             return self.wrist()
-        return self.faults.sensor(self.surface.normals)
+        moving = isinstance(self.surface, CurvedSurface)  # its normal moves with the tool
+        return self.faults.sensor(None if moving else self.surface.normals)
 
     def describe(self) -> dict[str, Any]:
         """The arm's spec (if it has a source), its joints' names and the surface.

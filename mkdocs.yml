@@ -15,6 +15,7 @@ nav:
   - Defaults and the stability check: defaults.md
   - Friction, the 6-axis sensor and MuJoCo: plants.md
   - Several force directions: force-directions.md
+  - Curved and unknown surfaces: curved-surfaces.md
   - Scenario keys: scenario-keys.md
   - Faults, robust learning and sweeps: faults-and-sweeps.md
   - Side by side with the classic controllers: comparison.md

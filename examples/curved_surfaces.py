@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from hybridnn import HybridNNError
 from hybridnn.scenarios.build import load_scenario, run_scenario
 from hybridnn.simulation.metrics import compute_metrics
@@ -26,7 +28,7 @@ CASES = [
     ("panda_sphere_polish", "sphere r 0.15 m", "circle of latitude 60 deg", []),
     ("ur5_pipe_helix", "cylinder r 0.1 m", "helix", []),
     ("xarm7_heightmap_bump", "height map, 2 cm bump", "line over the bump", []),
-    ("panda_unknown_sphere", "sphere, told its tangent plane, mu 0.2", "10 cm line", []),
+    ("panda_unknown_sphere", "sphere, told its tangent plane, mu 0.2", "line, 5 cm/s", []),
 ]
 PLANTS = ("pinocchio", "mujoco")
 COMPENSATORS = ("known", "nominal-nn")
@@ -40,16 +42,46 @@ def row(
     arm = name.split("_")[0]
     try:
         scenario = load_scenario(HERE / f"{name}.toml", sets)
-        m = compute_metrics(run_scenario(scenario, duration=duration))
+        traj = run_scenario(scenario, duration=duration)
+        m = compute_metrics(traj)
     except HybridNNError as exc:
         reason = str(exc).split(": ", 2)[-1]
-        return f"| {arm} | {surface} | {path} | {comp} | {plant} | refused: {reason} | | | | |"
+        return f"| {arm} | {surface} | {path} | {comp} | {plant} | refused: {reason} | | | | | |"
     status = m["status"] if m["status"] == "ok" else f"{m['status']}: {m['reason']}"
+    travel = 100 * float(np.linalg.norm(np.diff(traj.x, axis=0), axis=1).sum())
     return (
-        f"| {arm} | {surface} | {path} | {comp} | {plant} | {status} "
+        f"| {arm} | {surface} | {path} | {comp} | {plant} | {status} | {travel:.3g} "
         f"| {m['force_error_rms']:.2g} | {m['force_peak']:.4g} "
         f"| {1e3 * m['position_error_rms']:.2g} | {m['effort_used']:.2f} |"
     )
+
+
+def how_far(duration: float = 5.0, band: float = 0.02) -> str:
+    """How far the unknown-sphere case slides before its force leaves ``band`` of Fd."""
+    scenario = load_scenario(HERE / "panda_unknown_sphere.toml", ["settle=0.5"])
+    traj = run_scenario(scenario, duration=duration)
+    travel = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(traj.x, axis=0), axis=1))]
+    error = np.abs(traj.force[:, 0] - traj.force_desired[:, 0])
+    out = np.flatnonzero((error > band * traj.force_desired[:, 0]) & (traj.t > 0.5))
+    if not out.size:
+        return f"within {100 * band:g} % of Fd for all {100 * travel[-1]:.3g} cm ({duration:g} s)"
+    k = int(out[0])
+    m = compute_metrics(traj)
+    told = scenario_told_normal(traj)
+    n = traj.x[k] - np.asarray(traj.meta["surface"]["center"])
+    angle = np.degrees(np.arccos(-told @ n / np.linalg.norm(n)))
+    return (
+        f"within {100 * band:g} % of Fd for {100 * travel[k]:.3g} cm of sliding (t = "
+        f"{traj.t[k]:.3g} s), where the true normal is {angle:.3g} deg from the told one; "
+        f"over the whole {duration:g} s: {m['status']} ({m['reason'] or 'within its limits'}), "
+        f"peak force {m['force_peak']:.3g} N"
+    )
+
+
+def scenario_told_normal(traj: object) -> np.ndarray:
+    """The normal of the plane the controller was told (the sphere's at the path's start)."""
+    surface = traj.meta["surface"]  # type: ignore[attr-defined]
+    return np.asarray(surface["normal"], dtype=float)
 
 
 def main() -> None:
@@ -57,14 +89,15 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=3.0, help="simulated time [s]")
     args = parser.parse_args()
     print(
-        "| arm | surface | path | compensator | plant | status | force err RMS [N] "
+        "| arm | surface | path | compensator | plant | status | travel [cm] | force err RMS [N] "
         "| peak force [N] | pos err RMS [mm] | peak tau / effort |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name, surface, path, extra in CASES:
         for plant in PLANTS:
             for comp in COMPENSATORS:
                 print(row(name, surface, path, extra, comp, plant, args.duration), flush=True)
+    print(f"\nThe sphere told as its tangent plane (nominal-nn, built-in plant): {how_far()}")
 
 
 if __name__ == "__main__":

@@ -306,3 +306,23 @@ def test_a_sphere_told_as_a_plane_holds_within_2_percent(mu: float) -> None:
     assert m["force_error_max"] < 0.2  # 2 % of 10 N, after the loading
     travel = np.linalg.norm(np.diff(traj.x, axis=0), axis=1).sum()
     assert travel > 0.1
+
+
+@pytest.mark.parametrize("name", ["sphere", "pipe", "heightmap"])
+def test_a_path_in_surface_coordinates_against_finite_differences(name: str) -> None:
+    """``xd`` on the surface, ``xd'`` tangent to it, both rates the differences' (ramp on)."""
+    s = SURFACES[name]()
+    start = [0.15, 0.1] if name == "heightmap" else [0.5, 0.2]
+    path = SurfacePath(s, start, [0.03, 0.04] if name == "heightmap" else [0.3, 0.5])
+    h = 1e-5
+    for t in (0.05, 0.6):
+        ref = path(t)
+        assert s.penetration(ref.value) == pytest.approx(0.0, abs=1e-12)
+        assert abs(s.local(ref.value).normal @ ref.rate) < 1e-12  # tangent
+        np.testing.assert_allclose(path.point(t), ref.value, atol=1e-15)
+        np.testing.assert_allclose(
+            ref.rate, (path(t + h).value - path(t - h).value) / (2 * h), atol=1e-8
+        )
+        np.testing.assert_allclose(
+            ref.accel, (path(t + h).rate - path(t - h).rate) / (2 * h), atol=1e-7
+        )

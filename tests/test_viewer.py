@@ -296,3 +296,23 @@ def test_html_replay_says_when_webgl_is_missing(short_run, tmp_path) -> None:
         ]
         dom = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=180).stdout
     assert 'id="hnn-no-webgl"' in dom and "This replay needs WebGL" in dom
+
+
+@pytest.mark.parametrize("example", ["panda_sphere_polish", "xarm7_heightmap_bump"])
+def test_a_curved_surface_is_drawn_and_its_arrow_follows_the_normal(example, tmp_path) -> None:
+    """The sphere (or height map) is the scene's surface; the arrow is along the local normal."""
+    from hybridnn.scenarios.build import load_scenario, run_scenario
+
+    scenario = load_scenario(
+        Path(__file__).resolve().parent.parent / "examples" / f"{example}.toml"
+    )
+    traj = run_scenario(scenario, duration=0.3)
+    scene = RunScene.from_trajectory(traj)
+    assert scene.curved is not None and type(scene.curved).__name__ in ("Sphere", "HeightMap")
+    x = traj.position[-1]
+    T, _ = scene.arrow(x, float(traj.force[-1, 0]))
+    np.testing.assert_allclose(T[:3, 1], scene.curved.local(x).normal, atol=1e-12)
+    if CHROMIUM is not None:
+        html = export_html(traj, tmp_path / "run.html")
+        img = _screenshot(html, 0.2, tmp_path / "shot.png")
+        assert _blue(img).sum() > 5000, "the curved surface is not drawn"

@@ -36,7 +36,7 @@ from hybridnn.control.moving_normal import MovingNormal
 from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.network_state import NetworkState
 from hybridnn.control.normal_estimate import EstimatedNormal
-from hybridnn.control.references import Profile, profile_maxima
+from hybridnn.control.references import Profile, Reference, profile_maxima
 from hybridnn.control.shaping import (
     BRAKING,
     TOUCH_SPEED,
@@ -50,11 +50,11 @@ from hybridnn.control.shaping import (
     soft_start_time,
     urdf_word,
 )
+from hybridnn.control.surface_path import desired_orientation
 from hybridnn.control.tuning import arm_defaults, checked_network
 from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.rotations import rotation_matrix
 from hybridnn.model.surface import Surface
 from hybridnn.model.terms import DynamicsModel
 
@@ -214,14 +214,7 @@ class HybridController(NetworkState, Controller):
         self.K = surface.K(robot.task)
         self.K_plus, self.K_minus = force_projectors(self.K)
         self.force_directions = surface.task_normals(robot.task)  # (p, m)
-        # A rotation that moves ([`NormalOrientation`][]: t -> (Rd, omega_d, alpha_d)), or not.
-        self.orientation_ref = orientation if callable(orientation) else None
-        start = orientation(0.0)[0] if callable(orientation) else orientation
-        self.orientation: np.ndarray | None = (
-            rotation_matrix(start, "a pose task's desired orientation")
-            if robot.task == "pose"
-            else None
-        )
+        self.orientation, self.orientation_ref = desired_orientation(orientation, robot.task)
         self.uses_network = compensator in USES_NETWORK
         held = held_torques(held_torque, robot, self.rest_posture)
         self.network: Network | None = None
@@ -319,25 +312,37 @@ class HybridController(NetworkState, Controller):
         t = model.terms(q, v)
         return t.M @ a + t.C @ w + t.G
 
+    def _follow(
+        self, moving: MovingNormal, x: np.ndarray, xdot: np.ndarray, xd: Reference
+    ) -> Reference:
+        """The gains and the force directions at ``x``; the told plane's path on the estimate."""
+        self.gains, self.force_directions = moving(self.gains, x, xdot, self.robot.m)
+        if isinstance(self.surface, EstimatedNormal):
+            return self.surface.lift(xd, x)
+        return xd
+
+    def _rotations(
+        self, t: float, rotation: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(R, Rd, omega_d, alpha_d)`` for the kernel (empty arrays: none, or still)."""
+        if self.orientation is None:
+            return _NO_MATRIX, _NO_MATRIX, _NO_STATE, _NO_STATE
+        if self.orientation_ref is None:
+            return rotation, self.orientation, _NO_STATE, _NO_STATE
+        Rd, w_d, a_d = self.orientation_ref(t)
+        return rotation, Rd, w_d, a_d
+
     def evaluate(self, measurement: Measurement) -> HybridOutput:
         """The torques of Eq. (28) and the weight rates of Eq. (38); nothing changes."""
         t, q, v, F = measurement.t, measurement.q, measurement.v, measurement.force
         robot = self.robot
         J, Jdot, position, rotation = robot.task_kinematics(q, v)
         x = position[:2] if robot.task == "planar" else position
-        if self.moving is not None:
-            xdot = (J @ v)[: x.size]
-            self.gains, self.force_directions = self.moving(self.gains, x, xdot, robot.m)
         fd = self.force_ref(t)
         xd = self.motion_ref(t)
-        if isinstance(self.surface, EstimatedNormal):  # the told plane's path, on the estimate
-            xd = self.surface.lift(xd, x)
-        R, Rd = (
-            (_NO_MATRIX, _NO_MATRIX) if self.orientation is None else (rotation, self.orientation)
-        )
-        spin = (_NO_STATE, _NO_STATE)
-        if self.orientation_ref is not None and self.orientation is not None:
-            Rd, *spin = self.orientation_ref(t)
+        if self.moving is not None:  # a curved surface: K and its rates, the path, at x
+            xd = self._follow(self.moving, x, (J @ v)[: x.size], xd)
+        R, Rd, w_d, a_d = self._rotations(t, rotation)
         qd_dot = qd_ddot = _NO_STATE  # no null-space objective: the J- terms vanish
         if self.posture_gain > 0.0:
             g = self.posture_gain
@@ -352,7 +357,7 @@ class HybridController(NetworkState, Controller):
         buf = np.empty(5 * nv + (0 if net is None else net.size))
         # The named groups go unpacked (mypy does not unpack a named tuple's fields).
         condition, mu, nullspace = hybrid_reference(
-            J, Jdot, v, x, F, *fd, *xd, R, Rd, *spin, *self.gains, qd_dot, qd_ddot, s, s_dot,  # type: ignore[arg-type]
+            J, Jdot, v, x, F, *fd, *xd, R, Rd, w_d, a_d, *self.gains, qd_dot, qd_ddot, s, s_dot,  # type: ignore[arg-type]
             self.touch.armed, self.integral.value, buf,
         )  # fmt: skip
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]

@@ -13,6 +13,7 @@ velocity tangent to it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,7 @@ import pinocchio as pin
 from hybridnn._checks import positive, vector
 from hybridnn.control.references import Reference, ramped
 from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.rotations import rotation_matrix
 
 
 class SurfacePath:
@@ -131,3 +133,18 @@ class NormalOrientation:
         before, now, after = self.rotation(t - h), self.rotation(t), self.rotation(t + h)
         first, second = pin.log3(now @ before.T), pin.log3(after @ now.T)
         return now, (first + second) / (2.0 * h), (second - first) / (h * h)
+
+
+def desired_orientation(
+    orientation: Any, task: str
+) -> tuple[np.ndarray | None, Callable[[float], Any] | None]:
+    """A pose task's desired rotation at the start, and the one that moves if given.
+
+    ``orientation``: a rotation, or ``t -> (Rd, omega_d, alpha_d)`` (a
+    [`NormalOrientation`][hybridnn.control.surface_path.NormalOrientation]).
+    """
+    moving = orientation if callable(orientation) else None
+    start = orientation(0.0)[0] if moving is not None else orientation
+    if task != "pose":
+        return None, None
+    return rotation_matrix(start, "a pose task's desired orientation"), moving

@@ -41,6 +41,13 @@ def curved_geometry(
     return mg.Box([size, size, 1e-3]), T
 
 
+def curved_material(surface: CurvedSurface, color: int) -> Any:
+    """Translucent ``color``; a height map's own colours (by height) instead."""
+    if isinstance(surface, HeightMap):
+        return mg.MeshLambertMaterial(vertexColors=True, opacity=0.8, transparent=True)
+    return mg.MeshLambertMaterial(color=color, opacity=0.45, transparent=True)
+
+
 def _height_mesh(surface: HeightMap) -> mg.TriangularMeshGeometry:
     """Two triangles per grid cell, at the grid's heights."""
     h = surface.heights
@@ -51,4 +58,7 @@ def _height_mesh(surface: HeightMap) -> mg.TriangularMeshGeometry:
     vertices = np.c_[x.ravel(), y.ravel(), h.ravel()]
     k = (i[:-1, :-1] * ny + j[:-1, :-1]).ravel()
     faces = np.r_[np.c_[k, k + ny, k + 1], np.c_[k + 1, k + ny, k + ny + 1]]
-    return mg.TriangularMeshGeometry(vertices, faces)
+    # Shaded by height (the mesh has no normals to light it): pale low, deep blue high.
+    s = (h.ravel() - h.min()) / max(float(np.ptp(h)), 1e-9)
+    low, high = np.array([0.62, 0.76, 1.0]), np.array([0.1, 0.25, 0.8])
+    return mg.TriangularMeshGeometry(vertices, faces, color=low + s[:, None] * (high - low))

@@ -25,7 +25,7 @@ from hybridnn.exceptions import HybridNNError
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.model.surface_io import curved_from_dict
-from hybridnn.reports.curved_scene import curved_geometry
+from hybridnn.reports.curved_scene import curved_geometry, curved_material
 from hybridnn.simulation.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -212,8 +212,7 @@ class RunScene:
             vis[node].set_transform(T)
         if self.curved is not None:
             geometry, T = curved_geometry(self.curved, np.r_[pos, path], size)
-            material = mg.MeshLambertMaterial(color=SURFACE_COLOR, opacity=0.45, transparent=True)
-            vis[f"{ROOT}/surface"].set_object(geometry, material)
+            vis[f"{ROOT}/surface"].set_object(geometry, curved_material(self.curved, SURFACE_COLOR))
             vis[f"{ROOT}/surface"].set_transform(T)
         if len(path) > 1:
             vis[f"{ROOT}/path"].set_object(_line(path, PATH_COLOR, 3.0))

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import erd_arm
 
 from hybridnn import ConfigurationError, HybridController, PinocchioPlant, RobotModel, simulate
 from hybridnn.control.decomposition import force_projector_rates, force_projectors
@@ -102,22 +103,12 @@ def test_projector_rates_against_finite_differences() -> None:
 
 @pytest.fixture(scope="module")
 def panda() -> RobotModel:
-    return RobotModel.from_example_robot_data(
-        "panda",
-        "panda_hand_tcp",
-        "position",
-        locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
-    )
+    return erd_arm("panda", "position")
 
 
 @pytest.fixture(scope="module")
 def panda_pose() -> RobotModel:
-    return RobotModel.from_example_robot_data(
-        "panda",
-        "panda_hand_tcp",
-        "pose",
-        locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
-    )
+    return erd_arm("panda", "pose")
 
 
 def _latitude_circle(sphere: Sphere) -> SurfacePath:

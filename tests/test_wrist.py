@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import erd_arm
 
 from hybridnn import ConfigurationError, RobotModel, ScenarioError
 from hybridnn.control.wrist import WristCompensation
@@ -35,12 +36,7 @@ SENSOR = [
 
 @pytest.fixture(scope="module")
 def panda() -> RobotModel:
-    return RobotModel.from_example_robot_data(
-        "panda",
-        "panda_hand_tcp",
-        "pose",
-        locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
-    )
+    return erd_arm("panda", "pose")
 
 
 def _mount(robot: RobotModel) -> WristMount:

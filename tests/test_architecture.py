@@ -13,12 +13,23 @@ PACKAGE = Path(__file__).resolve().parent.parent / "hybridnn"
 ALLOWED: dict[str, set[str]] = {
     "base": {"base"},
     "model": {"base", "model"},
+    "core": {"base", "core"},  # the compiled core: C++ on Pinocchio, beneath the plant
     "control": {"base", "model", "control"},
-    "simulation": {"base", "model", "control", "simulation"},
+    "simulation": {"base", "model", "control", "core", "simulation"},
     "reports": {"base", "model", "simulation", "reports"},
     "scenarios": {"base", "model", "control", "simulation", "scenarios"},
     "studies": {"base", "model", "control", "simulation", "scenarios", "reports", "studies"},
-    "cli": {"base", "model", "control", "simulation", "scenarios", "reports", "studies", "cli"},
+    "cli": {
+        "base",
+        "model",
+        "control",
+        "core",
+        "simulation",
+        "scenarios",
+        "reports",
+        "studies",
+        "cli",
+    },
 }
 #: The package root (``hybridnn/__init__.py``, the public API) is the top layer: it may
 #: import every layer, and no module of the package may import it.

@@ -95,3 +95,10 @@ def test_tail_table_matches_its_results() -> None:
     tail = _module(ROOT / "benchmarks" / "tail.py")
     result = json.loads((ROOT / "benchmarks" / "tail.json").read_text())
     assert tail.table(result) in (ROOT / "docs" / "benchmarks.md").read_text()
+
+
+def test_the_core_table_is_its_benchmark_results() -> None:
+    """docs/benchmarks.md's compiled-core table is benchmarks/core.json's."""
+    bench = _module(ROOT / "benchmarks" / "core.py")
+    rows = json.loads((ROOT / "benchmarks" / "core.json").read_text())
+    assert bench.table(rows) in (ROOT / "docs" / "benchmarks.md").read_text()

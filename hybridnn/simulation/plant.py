@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from hybridnn.core import CorePlant, load, say_missing
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.friction import NO_FRICTION, Friction
@@ -255,6 +256,8 @@ class PinocchioPlant(ArmPlant):
             else none,
             friction.joint_slip_speed,
         )
+        self._core: CorePlant | None = None  # the compiled step, once made (None: Python)
+        self._core_tried = False
         self._payload: pin.Model | None = None
         if faults.payload_mass > 0.0:
             # The same arm with a point mass at the tool: its own model and data.
@@ -315,6 +318,11 @@ class PinocchioPlant(ArmPlant):
         """
         if self.nq != self.nv or self._payload is not None:
             return super().step(q, v, tau, t, dt, contact)
+        compiled = self._compiled()
+        if compiled is not None:  # the same step in one compiled call
+            shift = self.faults.surface_offset
+            offsets = np.array([shift(t), shift(t + 0.5 * dt), shift(t + dt)])
+            return compiled.step(q, v, tau, dt, offsets)
         c1 = contact if contact is not None else self.contact(q, t, v)
         a1 = self.acceleration(q, v, tau, t, c1)
         n, half = self.nq, 0.5 * dt
@@ -326,6 +334,23 @@ class PinocchioPlant(ArmPlant):
         a4 = self._stage(x4[:n], x4[n:], tau, t + dt)
         out = rk4_finish(q, v, x2[n:], x3[n:], x4[n:], a1, a2, a3, a4, dt)
         return out[:n], out[n:]
+
+    def _compiled(self) -> CorePlant | None:
+        """The compiled core's step for planes (made on first use), or None: the Python path."""
+        if self._core is None and not self._core_tried:
+            self._core_tried = True
+            lib = load()
+            if lib is None or isinstance(self.surface, CurvedSurface):
+                if lib is None:
+                    say_missing()
+                return None
+            r = self.robot
+            damping, coulomb, slip = self._joint_friction
+            self._core = CorePlant(
+                lib, r.model, r.frame_id, self._planes, self._half, self.friction.slip_speed,
+                damping, coulomb, slip,
+            )  # fmt: skip
+        return self._core
 
     def _stage(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:
         """``q''`` at an RK4 stage: `contact` and `acceleration` fused."""

@@ -1,0 +1,134 @@
+// hybridnn's compiled core: the built-in plant's RK4 step on Pinocchio's C++ API.
+//
+// The same arithmetic as hybridnn.simulation.plant.PinocchioPlant.step's fused path (a vector
+// configuration space, planes): at each of the four RK4 stages the tool's frame Jacobian
+// (LOCAL_WORLD_ALIGNED) and pose, each plane's unilateral spring F_i = k_i max(n_i . (x - p_i)
+// - offset, 0) (zero off a finite square), the regularised Coulomb drag
+// mu_i F_i v_t / sqrt(|v_t|^2 + s^2), the joints' friction b q' + c tanh(q' / s_j), and ABA
+// on tau - J^T f - tau_friction. Exposed with a C ABI (ctypes releases the GIL around each
+// call). The Python functions stay the reference: tests compare the two.
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/serialization.hpp>
+
+#include <cmath>
+#include <string>
+
+namespace {
+
+using Vec = Eigen::VectorXd;
+using Map = Eigen::Map<const Eigen::VectorXd>;
+
+struct Plant {
+  pinocchio::Model model;
+  pinocchio::Data data;
+  pinocchio::FrameIndex frame;
+  int p;
+  Eigen::MatrixXd points, normals;  // (p, 3)
+  Vec stiffness, mu;                // (p,)
+  double half, slip;
+  Vec damping, coulomb;  // (nv,) or empty
+  double joint_slip;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J6;
+
+  Plant(const std::string& serialized, int frame_id) {
+    model.loadFromString(serialized);
+    data = pinocchio::Data(model);
+    frame = static_cast<pinocchio::FrameIndex>(frame_id);
+    J6.setZero(6, model.nv);
+  }
+
+  // q'' at (q, v) under tau with the surface displaced by offset (one RK4 stage).
+  Vec stage(const Vec& q, const Vec& v, const Vec& tau, double offset) {
+    J6.setZero();
+    pinocchio::computeFrameJacobian(model, data, q, frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
+    pinocchio::updateFramePlacement(model, data, frame);
+    const Eigen::Vector3d x = data.oMf[frame].translation();
+    const auto J = J6.topRows<3>();
+    const Eigen::Vector3d xdot = J * v;
+    Eigen::Vector3d f = Eigen::Vector3d::Zero();
+    for (int i = 0; i < p; ++i) {
+      const Eigen::Vector3d n = normals.row(i).transpose();
+      const Eigen::Vector3d d = x - points.row(i).transpose();
+      const double along_n = n.dot(d);
+      double depth = along_n - offset;
+      if (half >= 0.0 && (d - along_n * n).cwiseAbs().maxCoeff() > half) depth = 0.0;
+      const double F = stiffness[i] * std::max(depth, 0.0);
+      f += F * n;
+      if (mu[i] != 0.0 && F > 0.0) {
+        const Eigen::Vector3d s = xdot - n.dot(xdot) * n;
+        f += (mu[i] * F / std::sqrt(s.dot(s) + slip * slip)) * s;
+      }
+    }
+    Vec friction = Vec::Zero(model.nv);
+    if (damping.size() > 0) friction += damping.cwiseProduct(v);
+    if (coulomb.size() > 0)
+      for (int j = 0; j < model.nv; ++j) friction[j] += coulomb[j] * std::tanh(v[j] / joint_slip);
+    const Vec drive = tau - (J.transpose() * f + friction);
+    pinocchio::aba(model, data, q, v, drive);
+    return data.ddq;
+  }
+};
+
+}  // namespace
+
+extern "C" {
+
+// A plant: the model serialised by pinocchio.Model.saveToString, the tool frame, the planes
+// (points, normals row-major (p, 3)), their stiffness and mu, the finite square's half side
+// (negative: none), the drag's slip speed, the joints' damping and Coulomb friction (null:
+// none) and their slip speed. Returns null if the model does not load.
+void* hybridnn_plant_new(const char* model, long length, int frame, int p, const double* points,
+                         const double* normals, const double* stiffness, const double* mu,
+                         double half, double slip, const double* damping, const double* coulomb,
+                         double joint_slip) {
+  try {
+    auto* plant = new Plant(std::string(model, static_cast<size_t>(length)), frame);
+    const int nv = plant->model.nv;
+    plant->p = p;
+    plant->points = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+        points, p, 3);
+    plant->normals = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+        normals, p, 3);
+    plant->stiffness = Eigen::Map<const Vec>(stiffness, p);
+    plant->mu = Eigen::Map<const Vec>(mu, p);
+    plant->half = half;
+    plant->slip = slip;
+    if (damping) plant->damping = Eigen::Map<const Vec>(damping, nv);
+    if (coulomb) plant->coulomb = Eigen::Map<const Vec>(coulomb, nv);
+    plant->joint_slip = joint_slip;
+    return plant;
+  } catch (...) {
+    return nullptr;
+  }
+}
+
+void hybridnn_plant_free(void* plant) { delete static_cast<Plant*>(plant); }
+
+int hybridnn_plant_nv(void* plant) { return static_cast<Plant*>(plant)->model.nv; }
+
+// One classical RK4 step of dt under a held tau; offsets: the surface's displacement at t,
+// t + dt / 2 and t + dt. Writes q and v at t + dt into q_out, v_out.
+void hybridnn_plant_step(void* handle, const double* q_in, const double* v_in,
+                         const double* tau_in, double dt, const double* offsets, double* q_out,
+                         double* v_out) {
+  auto& P = *static_cast<Plant*>(handle);
+  const int n = P.model.nv;
+  const Vec q = Map(q_in, n), v = Map(v_in, n), tau = Map(tau_in, n);
+  const double half = 0.5 * dt;
+  const Vec a1 = P.stage(q, v, tau, offsets[0]);
+  const Vec v2 = v + half * a1;
+  const Vec a2 = P.stage(q + half * v, v2, tau, offsets[1]);
+  const Vec v3 = v + half * a2;
+  const Vec a3 = P.stage(q + half * v2, v3, tau, offsets[1]);
+  const Vec v4 = v + dt * a3;
+  const Vec a4 = P.stage(q + dt * v3, v4, tau, offsets[2]);
+  Eigen::Map<Vec>(q_out, n) = q + dt / 6 * (v + 2 * v2 + 2 * v3 + v4);
+  Eigen::Map<Vec>(v_out, n) = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+}
+
+}  // extern "C"

@@ -1,0 +1,120 @@
+"""The compiled core against the Python path: the same plant step, and the GIL left free."""
+
+from __future__ import annotations
+
+import shutil
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridnn import core
+from hybridnn.scenarios.build import build_scenario, load_scenario
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+#: Planes, friction, a redundant arm, two planes, a finite surface and its step-away fault.
+CASES = [
+    ("panda_table_circle", []),
+    ("panda_table_circle", ["surface.friction=0.3", "joints.damping=0.5", "joints.friction=0.2"]),
+    ("ur5_tilted_plane", ["joints.armature=0.05"]),
+    ("three_link_corner", ["surface.friction=0.2"]),
+    ("paper_wall_defaults", ["faults.surface_half_size=0.05", "faults.step_time=0.05",
+                             "faults.step_duration=1.0", "faults.step_distance=0.0005"]),
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def lib():  # type: ignore[no-untyped-def]
+    """The core, built if it is not (about a minute); skipped without a compiler."""
+    if shutil.which("g++") is None and shutil.which("c++") is None:
+        pytest.skip("no C++ compiler: the core cannot be built here")
+    if core.load() is None:
+        core.build()
+    loaded = core.load()
+    assert loaded is not None
+    return loaded
+
+
+def _plant_and_state(name: str, sets: list[str]):  # type: ignore[no-untyped-def]
+    built = build_scenario(load_scenario(EXAMPLES / f"{name}.toml", sets), 0.1)
+    rng = np.random.default_rng(7)
+    plant = built.plant
+    J = plant.contact(built.q0, 0.0).jacobian
+    into = plant.surface.normals.sum(axis=0)  # 1 mm into every plane: in contact
+    q = built.q0 + np.linalg.pinv(J) @ (1e-3 * into)
+    return plant, q, 0.3 * rng.standard_normal(plant.nv), 5.0 * rng.standard_normal(plant.nv)
+
+
+@pytest.mark.parametrize(("name", "sets"), CASES)
+def test_the_compiled_step_is_the_python_step(lib, name: str, sets: list[str], monkeypatch) -> None:
+    """One RK4 step and 200 chained ones: the core gives the Python path's numbers (1e-12)."""
+    plant, q, v, tau = _plant_and_state(name, sets)
+    assert plant.contact(q, 0.0, v).force.min() > 0.0  # every plane pressed
+    compiled = plant._compiled()  # noqa: SLF001 - the plant's own choice of path, made here
+    assert compiled is not None
+    monkeypatch.setattr(plant, "_compiled", lambda: None)  # the Python path
+    for steps in (1, 200):
+        qa, va, qb, vb = q, v, q, v
+        for k in range(steps):
+            t = k * 1e-3
+            shift = plant.faults.surface_offset
+            qa, va = compiled.step(
+                qa, va, tau, 1e-3, np.array([shift(t), shift(t + 5e-4), shift(t + 1e-3)])
+            )
+            qb, vb = plant.step(qb, vb, tau, t, 1e-3)
+        np.testing.assert_allclose(qa, qb, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(va, vb, rtol=1e-12, atol=1e-12)
+
+
+def test_the_compiled_step_leaves_the_gil_free(lib) -> None:
+    """Two threads stepping two plants together: the core runs while the other holds no GIL.
+
+    Measured as the calls made in the same time, without a clock: one thread's loop in C++
+    while the other counts in Python; with the GIL held the counter could not advance.
+    """
+    plant, q, v, tau = _plant_and_state("panda_table_circle", [])
+    compiled = plant._compiled()  # noqa: SLF001
+    assert compiled is not None
+    done = threading.Event()
+    counted = [0]
+
+    def count() -> None:
+        while not done.is_set():
+            counted[0] += 1
+
+    other = threading.Thread(target=count)
+    other.start()
+    before = counted[0]
+    offsets = np.zeros(3)
+    for _ in range(2000):
+        compiled.step(q, v, tau, 1e-3, offsets)
+    done.set()
+    other.join()
+    assert counted[0] - before > 1000  # the other thread ran while the core stepped
+
+
+def test_without_the_core_the_python_path_runs_and_says_so(capsys, monkeypatch) -> None:
+    """``HYBRIDNN_CORE=0``: no core; a fresh plant steps in Python (the message once)."""
+    monkeypatch.setenv("HYBRIDNN_CORE", "0")
+    assert core.load() is None
+    plant, q, v, tau = _plant_and_state("panda_table_circle", [])
+    assert plant._compiled() is None  # noqa: SLF001
+    monkeypatch.setenv("HYBRIDNN_CORE", "1")
+    monkeypatch.setattr(core, "_told", False)
+    monkeypatch.setattr(core, "library_path", lambda: Path("/nonexistent/core.so"))
+    monkeypatch.setattr(core, "_lib", None)
+    fresh, *_ = _plant_and_state("panda_table_circle", [])
+    fresh.step(q, v, tau, 0.0, 1e-3)
+    fresh.step(q, v, tau, 0.0, 1e-3)
+    err = capsys.readouterr().err
+    assert err.count("the compiled core is not built") == 1 and "hybridnn compile --core" in err
+
+
+def test_the_compile_command_builds_the_core(lib, capsys) -> None:
+    """``hybridnn compile --core``: the core where a plant finds it (built once)."""
+    from hybridnn.cli.main import main
+
+    assert main(["compile", "--core"]) == 0
+    out = capsys.readouterr().out
+    assert str(core.library_path()) in out and "plants step with it" in out

@@ -118,3 +118,18 @@ def test_the_compile_command_builds_the_core(lib, capsys) -> None:
     assert main(["compile", "--core"]) == 0
     out = capsys.readouterr().out
     assert str(core.library_path()) in out and "plants step with it" in out
+
+
+def test_a_sampled_run_is_the_same_with_the_core_and_without(lib, monkeypatch) -> None:
+    """The panda's circle, 0.3 s at 1 kHz through ``run_scenario``: the same trajectory."""
+    from hybridnn.scenarios.build import run_scenario
+
+    runs = {}
+    for on in ("0", "1"):
+        monkeypatch.setenv("HYBRIDNN_CORE", on)
+        scenario = load_scenario(EXAMPLES / "panda_table_circle.toml", ["surface.friction=0.2"])
+        runs[on] = run_scenario(scenario, duration=0.3)
+    for name in ("q", "v", "tau", "force"):
+        np.testing.assert_allclose(
+            getattr(runs["1"], name), getattr(runs["0"], name), rtol=1e-12, atol=1e-12
+        )

@@ -3,9 +3,11 @@
 For the benchmark arms of ``benchmarks/run.py`` (the two-link arm, ur5, panda, a 30-link
 chain): the built-in plant's RK4 step with the compiled core and without it, beside its
 floor (the Pinocchio calls it makes, timed from Python); the sampled 1 kHz closed loop's
-real-time factor (nominal-nn) both ways; and two threads stepping two plants through the
+real-time factor (nominal-nn) both ways; two threads stepping two plants through the
 core, against one (the GIL is released in the core's call, so two threads on two cores
-should step close to twice as many). Needs the core (``hybridnn compile --core``).
+should step close to twice as many); and the tail of 100,000 panda plant steps: the Python
+path, the core called from a Python loop, the core's own C++ loop. Needs the core
+(``hybridnn compile --core``).
 Run: ``python benchmarks/core.py`` (writes ``benchmarks/core.json``, prints the table).
 """
 
@@ -21,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridnn import PinocchioPlant, core
+from hybridnn.control.timing import step_summary
 
 HERE = Path(__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("bench_run", HERE / "run.py")
@@ -77,8 +80,48 @@ def main() -> None:
         row.update(threads_1_per_s=one, threads_2_per_s=two)
         rows[name] = row
         print(name, {k: round(x, 2) for k, x in row.items()}, flush=True)
+    rows["tail"] = tail()
     (HERE / "core.json").write_text(json.dumps(rows, indent=1) + "\n")
     print(table(rows))
+    print(tail_table(rows["tail"]))
+
+
+def tail(steps: int = 100_000) -> dict[str, dict[str, float]]:
+    """The panda's plant step timed ``steps`` times, three ways.
+
+    The Python path, the core from a Python loop, the core's own C++ loop (no Python, no GIL).
+    """
+    robot, surface, q = bench.arms()["panda"]
+    v, tau = np.zeros(robot.nv), np.zeros(robot.nv)
+    out = {}
+    for name, on in (("python", False), ("core, Python loop", True)):
+        _with_core(on)
+        plant = PinocchioPlant(robot, surface)
+        times = np.empty(steps)
+        for k in range(steps):
+            t0 = time.perf_counter_ns()
+            plant.step(q, v, tau, 0.0, 1e-3)
+            times[k] = 1e-3 * (time.perf_counter_ns() - t0)
+        out[name] = step_summary(times)
+    plant = PinocchioPlant(robot, surface)
+    compiled = plant._compiled()  # noqa: SLF001 - the plant's compiled step, for its C++ loop
+    assert compiled is not None
+    out["core, C++ loop"] = step_summary(compiled.run(q, v, tau, 1e-3, steps)[2])
+    return out
+
+
+def tail_table(rows: dict[str, dict[str, float]]) -> str:
+    """The tail's markdown table."""
+    out = [
+        "| panda plant step, 100,000 | p50 [us] | p99 [us] | p99.9 [us] | max [us] | > 300 us |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, r in rows.items():
+        out.append(
+            f"| {name} | {r['p50_us']:.1f} | {r['p99_us']:.1f} | {r['p999_us']:.1f} "
+            f"| {r['max_us']:.0f} | {r['over_300_us']} |"
+        )
+    return "\n".join(out)
 
 
 def table(rows: dict[str, dict[str, float]]) -> str:
@@ -89,6 +132,8 @@ def table(rows: dict[str, dict[str, float]]) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, r in rows.items():
+        if name == "tail":
+            continue
         out.append(
             f"| {name} | {r['step_python_us']:.1f} | {r['step_core_us']:.1f} | {r['floor_us']:.1f} "
             f"| {r['step_python_us'] / r['step_core_us']:.2f}x | {r['rtf_sampled_python']:.1f}x "

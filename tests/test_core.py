@@ -133,3 +133,17 @@ def test_a_sampled_run_is_the_same_with_the_core_and_without(lib, monkeypatch) -
         np.testing.assert_allclose(
             getattr(runs["1"], name), getattr(runs["0"], name), rtol=1e-12, atol=1e-12
         )
+
+
+def test_a_loop_in_cpp_steps_as_the_calls_do(lib) -> None:
+    """``CorePlant.run``: the chained steps' final state (bit-equal), each step timed."""
+    plant, q, v, tau = _plant_and_state("ur5_tilted_plane", [])
+    compiled = plant._compiled()  # noqa: SLF001
+    assert compiled is not None
+    qa, va, times = compiled.run(q, v, tau, 1e-3, 300)
+    qb, vb = q, v
+    for _ in range(300):
+        qb, vb = compiled.step(qb, vb, tau, 1e-3, np.zeros(3))
+    np.testing.assert_array_equal(qa, qb)
+    np.testing.assert_array_equal(va, vb)
+    assert times.shape == (300,) and np.all(np.isfinite(times)) and times.min() > 0.0

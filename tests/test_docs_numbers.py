@@ -102,3 +102,10 @@ def test_the_core_table_is_its_benchmark_results() -> None:
     bench = _module(ROOT / "benchmarks" / "core.py")
     rows = json.loads((ROOT / "benchmarks" / "core.json").read_text())
     assert bench.table(rows) in (ROOT / "docs" / "benchmarks.md").read_text()
+
+
+def test_the_core_tail_table_is_its_benchmark_results() -> None:
+    """docs/benchmarks.md's tail table of the compiled core is benchmarks/core.json's."""
+    bench = _module(ROOT / "benchmarks" / "core.py")
+    rows = json.loads((ROOT / "benchmarks" / "core.json").read_text())
+    assert bench.tail_table(rows["tail"]) in (ROOT / "docs" / "benchmarks.md").read_text()

@@ -98,6 +98,10 @@ def build(compiler: str | None = None, *, force: bool = False) -> tuple[Path, fl
         tmp.unlink(missing_ok=True)
         raise ConfigurationError(f"building the core failed:\n{proc.stderr[-4000:]}")
     tmp.replace(out)  # whole or not at all: another process may be loading it
+    stem = out.name.rsplit("-", 1)[0]  # this version's cores of an older source: stale
+    for old in out.parent.glob(f"{stem}-*.so"):
+        if old != out:
+            old.unlink(missing_ok=True)
     return out, time.perf_counter() - t0
 
 
@@ -127,6 +131,7 @@ def load() -> Any:
         ]  # fmt: skip
         lib.hybridnn_plant_free.argtypes = [vp]
         lib.hybridnn_plant_step.argtypes = [vp, p, p, p, d, p, p, p]
+        lib.hybridnn_plant_run.argtypes = [vp, p, p, p, d, p, ctypes.c_long, p, p, p]
         _lib = lib
     return _lib
 
@@ -207,6 +212,22 @@ class CorePlant:
         buffers[0][:], buffers[1][:], buffers[2][:], buffers[3][:] = q, v, tau, offsets
         self._lib.hybridnn_plant_step(self._handle, *self._before, float(dt), *self._after)
         return buffers[4].copy(), buffers[5].copy()
+
+    def run(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, steps: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``steps`` steps in a C++ loop (no Python, no GIL): final ``(q, v)``, each step's [us].
+
+        The surface is not displaced (offsets zero); the torque is held.
+        """
+        times, q_out, v_out = np.empty(int(steps)), np.empty(self.nv), np.empty(self.nv)
+        qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
+        zero = np.zeros(3)
+        self._lib.hybridnn_plant_run(
+            self._handle, _ptr(qa), _ptr(va), _ptr(ta), float(dt), _ptr(zero), int(steps),
+            _ptr(times), _ptr(q_out), _ptr(v_out),
+        )  # fmt: skip
+        return q_out, v_out, times
 
     def __del__(self) -> None:
         """Free the core's plant."""

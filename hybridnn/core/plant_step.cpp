@@ -15,6 +15,7 @@
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -129,6 +130,29 @@ void hybridnn_plant_step(void* handle, const double* q_in, const double* v_in,
   const Vec a4 = P.stage(q + dt * v3, v4, tau, offsets[2]);
   Eigen::Map<Vec>(q_out, n) = q + dt / 6 * (v + 2 * v2 + 2 * v3 + v4);
   Eigen::Map<Vec>(v_out, n) = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+}
+
+// A loop of steps in C++, without Python or the GIL: steps of dt under a held tau from
+// (q, v) (offsets as in hybridnn_plant_step, held), each step's wall time [us] into times.
+// Writes the final q and v into q_out, v_out.
+void hybridnn_plant_run(void* handle, const double* q_in, const double* v_in,
+                        const double* tau_in, double dt, const double* offsets, long steps,
+                        double* times, double* q_out, double* v_out) {
+  auto& P = *static_cast<Plant*>(handle);
+  const int n = P.model.nv;
+  Vec q = Map(q_in, n), v = Map(v_in, n);
+  Vec q_next(n), v_next(n);
+  for (long k = 0; k < steps; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    hybridnn_plant_step(handle, q.data(), v.data(), tau_in, dt, offsets, q_next.data(),
+                        v_next.data());
+    const auto t1 = std::chrono::steady_clock::now();
+    times[k] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    q.swap(q_next);
+    v.swap(v_next);
+  }
+  Eigen::Map<Vec>(q_out, n) = q;
+  Eigen::Map<Vec>(v_out, n) = v;
 }
 
 }  // extern "C"

@@ -9,7 +9,8 @@ form with ``K+``, ``K-`` and ``Fbar``'s direction taken at ``x``; ``qr''`` gains
 
     K' = k [n'^T, 0],    n' = H(x) x',    H = grad n
 
-([`force_projector_rates`][hybridnn.control.decomposition.force_projector_rates]). The
+([`force_projector_rates`][hybridnn.control.decomposition.force_projector_rates], written
+out for its one row). The
 approach cap's gap is the exact distance: the local plane's offset ``n . x - d``.
 """
 
@@ -19,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from hybridnn.control.decomposition import force_projector_rates, force_projectors
 from hybridnn.control.kernels import ReferenceGains
+from hybridnn.model.terms import TASK_DIMS
 
 
 class MovingNormal:
@@ -38,6 +39,7 @@ class MovingNormal:
         """Store the surface; nothing evaluated yet."""
         self.surface, self.task, self.touch = surface, task, touch
         self._rows = 2 if task == "planar" else 3
+        self._eye = np.eye(TASK_DIMS[task])
 
     def __call__(
         self, gains: ReferenceGains, position: np.ndarray, velocity: np.ndarray, m: int
@@ -52,10 +54,15 @@ class MovingNormal:
         normals = np.zeros((1, m))  # PlaneSurface.task_normals of the tangent plane
         normals[0, :rows] = n[:rows]
         K = k * normals
-        K_plus, K_minus = force_projectors(K)
         K_dot = np.zeros((1, m))
         K_dot[0, :rows] = k * (H @ v)[:rows]
-        K_plus_rate, K_minus_rate = force_projector_rates(K, K_dot, K_plus)
+        # One row: force_projectors and force_projector_rates with S = K K^T a number.
+        S = float(K[0] @ K[0])
+        K_plus = K.T / S
+        K_minus = self._eye - K_plus @ K
+        S_dot = 2.0 * float(K_dot[0] @ K[0])
+        K_plus_rate = K_dot.T / S - K_plus * (S_dot / S)
+        K_minus_rate = -(K_plus_rate @ K + K_plus @ K_dot)
         offsets = gains.offsets
         if offsets.size:  # the approach cap's gap: the distance to the surface
             offsets = np.array([n @ x - d])

@@ -65,7 +65,7 @@ def _aligning(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     w = np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
     c = float(a @ b)
     W = np.array([[c, -w[2], w[1]], [w[2], c, -w[0]], [-w[1], w[0], c]])
-    return W + np.outer(w, w) / (1.0 + c)  # c I + [w]x + w w^T / (1 + c)
+    return W + (w[:, None] * w) / (1.0 + c)  # c I + [w]x + w w^T / (1 + c)
 
 
 class NormalOrientation:
@@ -116,7 +116,7 @@ class NormalOrientation:
     def _normal(self, t: float) -> np.ndarray:
         point = getattr(self.path, "point", None)  # a path on the surface: its point alone
         x = point(t) if point is not None else np.asarray(self.path(t).value, dtype=float)
-        return np.asarray(self.surface.geometry(x)[1])
+        return np.asarray(self.surface.normal_at(x))
 
     def rotation(self, t: float) -> np.ndarray:
         """``Rd(t)``."""

@@ -42,6 +42,7 @@ SIDES = ("outside", "inside")
 
 #: Closer to the axis or the centre than this, the normal is not defined [m].
 _MIN_RADIUS = 1e-9
+_EYE = np.eye(3)
 
 
 class CurvedSurface(ABC):
@@ -77,6 +78,10 @@ class CurvedSurface(ABC):
     def surface_point(self, u: np.ndarray) -> np.ndarray:
         """The surface point at coordinates ``u`` (2,) (``chart``'s first value, alone)."""
         return self.chart(u)[0]
+
+    def normal_at(self, x: np.ndarray) -> np.ndarray:
+        """The unit normal at ``x`` alone (``geometry``'s second value)."""
+        return self.geometry(x)[1]
 
     def local(self, x: np.ndarray) -> PlaneSurface:
         """The tangent plane at the surface point nearest ``x``: the contact there."""
@@ -160,7 +165,7 @@ def _radial(w: np.ndarray, sign: float, across: np.ndarray) -> tuple[float, np.n
     if r < _MIN_RADIUS:
         raise ConfigurationError("the tool is on the surface's centre or axis: no normal there")
     u = w / r
-    return r, sign * u, sign * (across - np.outer(u, u)) / r
+    return r, sign * u, sign * (across - u[:, None] * u) / r
 
 
 class Sphere(CurvedSurface):
@@ -193,7 +198,7 @@ class Sphere(CurvedSurface):
 
     def geometry(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """``(d, n, H)`` in closed form (the module's formulas)."""
-        r, n, H = _radial(x - self.center, self._sign, np.eye(3))
+        r, n, H = _radial(x - self.center, self._sign, _EYE)
         return self._sign * (r - self.radius), n, H
 
     def surface_point(self, u: np.ndarray) -> np.ndarray:

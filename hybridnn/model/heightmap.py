@@ -75,6 +75,7 @@ class HeightMap(CurvedSurface):
         values = spline(X, Y).reshape(h.shape[0] - 1, 4, h.shape[1] - 1, 4)
         V_inv = np.linalg.inv(np.vander(o, 4, increasing=True))
         self._coeffs = np.einsum("pa,iajb,qb->ijpq", V_inv, values, V_inv)
+        self._cells = self._coeffs.tolist()  # the same, as floats for the per-step arithmetic
         self.spline = spline
         centre = np.array([xs.mean(), ys.mean(), 0.0])
         centre[2] = self._h(centre[:2])[0]
@@ -106,19 +107,34 @@ class HeightMap(CurvedSurface):
 
         Past the grid's edge, the edge cell's (as the spline extrapolates).
         """
-        fx = (float(u[0]) - self.origin[0]) / self.cell
-        fy = (float(u[1]) - self.origin[1]) / self.cell
+        return np.array(self._derivatives(float(u[0]), float(u[1])))
+
+    def _derivatives(self, x: float, y: float) -> tuple[float, ...]:
+        """``_h`` in floats: the cell's ``C[a][b]`` against powers of the offsets."""
+        fx, fy = (x - self.origin[0]) / self.cell, (y - self.origin[1]) / self.cell
         i = min(max(int(math.floor(fx)), 0), self._coeffs.shape[0] - 1)
         j = min(max(int(math.floor(fy)), 0), self._coeffs.shape[1] - 1)
         dx, dy = (fx - i) * self.cell, (fy - j) * self.cell
-        px = np.array([[1, dx, dx * dx, dx**3], [0, 1, 2 * dx, 3 * dx * dx], [0, 0, 2, 6 * dx]])
-        py = np.array([[1, dy, dy * dy, dy**3], [0, 1, 2 * dy, 3 * dy * dy], [0, 0, 2, 6 * dy]])
-        V = px @ self._coeffs[i, j] @ py.T  # V[a, b]: d^a/dx^a d^b/dy^b of h
-        return np.array([V[0, 0], V[1, 0], V[0, 1], V[2, 0], V[1, 1], V[0, 2]])
+        C = self._cells[i][j]
+        # c_a(y) = sum_b C[a][b] dy^b and its first two y-derivatives, per power a of dx
+        c = [r[0] + dy * (r[1] + dy * (r[2] + dy * r[3])) for r in C]
+        cy = [r[1] + dy * (2 * r[2] + 3 * dy * r[3]) for r in C]
+        cyy = [2 * r[2] + 6 * dy * r[3] for r in C]
+
+        def along_x(v: list[float]) -> tuple[float, float, float]:
+            return (
+                v[0] + dx * (v[1] + dx * (v[2] + dx * v[3])),
+                v[1] + dx * (2 * v[2] + 3 * dx * v[3]),
+                2 * v[2] + 6 * dx * v[3],
+            )
+
+        h, hx, hxx = along_x(c)
+        hy, hxy, _ = along_x(cy)
+        return h, hx, hy, hxx, hxy, along_x(cyy)[0]
 
     def surface_point(self, u: np.ndarray) -> np.ndarray:
         """``(x, y, h(x, y))``."""
-        return np.array([u[0], u[1], self._h(u)[0]])
+        return np.array([u[0], u[1], self._derivatives(float(u[0]), float(u[1]))[0]])
 
     def chart(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x, y) -> (x, y, h)`` and its rates."""
@@ -128,16 +144,11 @@ class HeightMap(CurvedSurface):
         d2[2] = [[hxx, hxy], [hxy, hyy]]
         return np.array([u[0], u[1], h]), d1, d2
 
-    def geometry(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """``(d, n, H)`` at the foot point (the module's formulas, written for this chart).
-
-        With ``p = (u, h(u))``: ``P^T P = I + g g^T`` (``g = (h_x, h_y)``), ``p_ij`` is
-        ``(0, 0, h_ij)``, so ``A = I + g g^T - w_z Hh`` (``Hh`` the height's Hessian) and
-        ``nu = (-h_x, -h_y, 1)``, ``nu_j = (-h_xj, -h_yj, 0)``.
-        """
+    def _foot(self, x: np.ndarray) -> tuple[float, ...]:
+        """Newton on the foot point: the height's derivatives there, ``w``, and ``A``."""
         ux, uy = float(x[0]), float(x[1])
         for step in range(_FOOT_STEPS + 1):
-            h, hx, hy, hxx, hxy, hyy = self._h(np.array([ux, uy]))
+            h, hx, hy, hxx, hxy, hyy = self._derivatives(ux, uy)
             wx, wy, wz = x[0] - ux, x[1] - uy, x[2] - h
             a11, a12, a22 = 1 + hx * hx - wz * hxx, hx * hy - wz * hxy, 1 + hy * hy - wz * hyy
             det = a11 * a22 - a12 * a12
@@ -145,6 +156,21 @@ class HeightMap(CurvedSurface):
             if step == _FOOT_STEPS or b1 * b1 + b2 * b2 < 1e-24:
                 break
             ux, uy = ux + (a22 * b1 - a12 * b2) / det, uy + (a11 * b2 - a12 * b1) / det
+        return hx, hy, hxx, hxy, hyy, wx, wy, wz, a11, a12, a22, det
+
+    def normal_at(self, x: np.ndarray) -> np.ndarray:
+        """The normal at the foot point alone."""
+        hx, hy = self._foot(x)[:2]
+        return np.array([hx, hy, -1.0]) / math.sqrt(1.0 + hx * hx + hy * hy)
+
+    def geometry(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """``(d, n, H)`` at the foot point (the module's formulas, written for this chart).
+
+        With ``p = (u, h(u))``: ``P^T P = I + g g^T`` (``g = (h_x, h_y)``), ``p_ij`` is
+        ``(0, 0, h_ij)``, so ``A = I + g g^T - w_z Hh`` (``Hh`` the height's Hessian) and
+        ``nu = (-h_x, -h_y, 1)``, ``nu_j = (-h_xj, -h_yj, 0)``.
+        """
+        hx, hy, hxx, hxy, hyy, wx, wy, wz, a11, a12, a22, det = self._foot(x)
         length = math.sqrt(1.0 + hx * hx + hy * hy)
         N = np.array([hx, hy, -1.0]) / length  # -nu / |nu|: the tool pushes down
         dnu = np.array([[-hxx, -hxy], [-hxy, -hyy], [0.0, 0.0]])

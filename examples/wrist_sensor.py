@@ -6,8 +6,9 @@ low-pass, with a 2 N offset on each axis and 0.05 N of noise. "on": the sensor i
 at the start posture (off the surface) and the tool's wrench is removed (Pinocchio)
 before the law uses the reading; "gravity only": its inertial wrench is left in; "off": the
 reading is taken for the contact. Two arms, each with its flange sensor: the panda tracing
-its circle on the table and the ur5 sliding on its tilted plane, 1 kHz sampled control,
-the known model and nominal-nn. The table gives the run's status, the force error's RMS
+its circle on the table and the ur5 sliding on its tilted plane, on the built-in plant and
+on MuJoCo (the tool a body of the arm in both), 1 kHz sampled control, the known model and
+nominal-nn. The table gives the run's status, the force error's RMS
 after the first second, the peak force of the whole run, the position error's RMS and the
 peak |tau| over the URDF's effort. Then the tool is identified from the sensor's readings
 at five static postures ([`identify_tool`][hybridnn.model.tool.identify_tool]).
@@ -57,22 +58,33 @@ def arm_sets(arm: str) -> list[str]:
 def table(duration: float) -> None:
     """The runs' table."""
     print(
-        "| arm | compensator | compensation | status | force err RMS [N] | peak force [N] "
-        "| pos err RMS [mm] | peak tau / effort |"
+        "| arm | plant | compensator | compensation | status | force err RMS [N] "
+        "| peak force [N] | pos err RMS [mm] | peak tau / effort |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for arm, (file, _, _) in ARMS.items():
-        for compensator in ("known", "nominal-nn"):
-            for mode, extra in MODES.items():
-                sets = [*arm_sets(arm), *extra, f"controller.compensator='{compensator}'"]
-                traj = run_scenario(load_scenario(HERE / file, sets), duration=duration)
-                m = compute_metrics(traj)
-                status = m["status"] if m["status"] == "ok" else f"{m['status']}: {m['reason']}"
-                print(
-                    f"| {arm} | {compensator} | {mode} | {status} | {m['force_error_rms']:.3g} "
-                    f"| {m['force_peak']:.4g} | {1e3 * m['position_error_rms']:.3g} "
-                    f"| {m['effort_used']:.2f} |"
-                )
+        for plant in ("pinocchio", "mujoco"):
+            for compensator in ("known", "nominal-nn"):
+                for mode, extra in MODES.items():
+                    print(row(arm, file, plant, compensator, mode, extra, duration), flush=True)
+
+
+def row(
+    arm: str, file: str, plant: str, compensator: str, mode: str, extra: list[str], duration: float
+) -> str:
+    """One run's row."""
+    sets = [
+        *arm_sets(arm),
+        *extra,
+        f"controller.compensator='{compensator}'",
+        f"simulation.plant='{plant}'",
+    ]
+    m = compute_metrics(run_scenario(load_scenario(HERE / file, sets), duration=duration))
+    status = m["status"] if m["status"] == "ok" else f"{m['status']}: {m['reason']}"
+    return (
+        f"| {arm} | {plant} | {compensator} | {mode} | {status} | {m['force_error_rms']:.3g} "
+        f"| {m['force_peak']:.4g} | {1e3 * m['position_error_rms']:.3g} | {m['effort_used']:.2f} |"
+    )
 
 
 def identification(arm: str, postures: int = 5, seed: int = 1) -> None:

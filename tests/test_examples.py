@@ -90,10 +90,10 @@ def test_wrist_sensor(tmp_path) -> None:
     """The wrist-sensor table: every compensated run ok, every uncompensated one not."""
     out = _run("wrist_sensor.py", "--duration", "1.2", cwd=tmp_path)
     rows = [line for line in out.splitlines() if line.startswith(("| panda", "| ur5"))]
-    assert len(rows) == 12
+    assert len(rows) == 24  # two arms, two plants, two compensators, three compensations
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split("|")]
-        assert (cells[3] == "ok") == (cells[2] != "off"), row
+        assert (cells[4] == "ok") == (cells[3] != "off"), row
     assert out.count("mass 1.0000 kg") == 2
 
 

@@ -160,3 +160,13 @@ def test_bad_samples_of_the_wrist_sensor_never_reach_the_torque() -> None:
 def test_a_wrist_sensor_the_scenario_cannot_have_is_refused(extra, message) -> None:
     with pytest.raises(ScenarioError, match=message):
         build_scenario(load_scenario(CIRCLE, [*SENSOR, *extra]))
+
+
+def test_the_wrist_sensor_on_mujoco_carries_the_tool_and_holds_the_force() -> None:
+    """MuJoCo's model gets the tool's 1 kg; compensated, the circle holds as on the built-in."""
+    mujoco = [*SENSOR, "simulation.plant='mujoco'"]
+    with_tool = build_scenario(load_scenario(CIRCLE, mujoco), 0.1).plant.model
+    without = build_scenario(load_scenario(CIRCLE, ["simulation.plant='mujoco'"]), 0.1).plant.model
+    assert with_tool.body_mass.sum() - without.body_mass.sum() == pytest.approx(1.0, abs=1e-12)
+    m = compute_metrics(run_scenario(load_scenario(CIRCLE, mujoco), duration=1.5))
+    assert m["status"] == "ok" and m["force_error_rms"] < 0.05 and m["force_peak"] < 10.3

@@ -165,7 +165,7 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
     )
     with blame(scenario, "simulation"):
         plant = PLANTS.builder(scenario.simulation.plant)(plant_context)
-    if scenario.sensor.wrist and isinstance(plant, ArmPlant):  # the pinocchio plant (schema)
+    if scenario.sensor.wrist and isinstance(plant, ArmPlant):  # the library's plants (schema)
         with blame(scenario, "sensor"):
             plant.wrist = scenario.sensor.channel(
                 robot, surface.normals, hybrid.period, faults.bad_sample_rate, faults.seed

@@ -142,6 +142,8 @@ def mujoco_plant(ctx: PlantContext) -> Plant:
     """``plant = "mujoco"``: MuJoCo from the same URDF (the ``mujoco`` extra)."""
     from hybridnn.simulation.mujoco_plant import MujocoPlant
 
+    sensor = ctx.scenario.sensor  # a wrist sensor's tool: a body of the arm in MuJoCo too
+    payload = sensor.mount(ctx.robot).payload() if sensor.wrist else None
     with blame(ctx.scenario, "mujoco", "simulation", "faults", "surface"):
         return MujocoPlant(
             ctx.robot,
@@ -150,6 +152,7 @@ def mujoco_plant(ctx: PlantContext) -> Plant:
             ctx.friction,
             dt=ctx.scenario.simulation.dt,
             armature=ctx.armature,
+            payload=payload,
             **section_kwargs(ctx.scenario, "mujoco"),
         )
 

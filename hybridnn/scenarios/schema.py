@@ -281,15 +281,15 @@ _FORCE_SENSOR_KEYS = ("force_noise", "force_bias", "wrench_sensor", "sensor_dela
 
 
 def _check_wrist(scenario: Scenario) -> None:
-    """A wrist sensor is the built-in plant's, sampled, in place of the [faults] sensor."""
+    """A wrist sensor is a plant's of the library, sampled, in place of the [faults] sensor."""
     if not scenario.sensor.wrist:
         return
     where = scenario.where("sensor", "type")
     sim = scenario.simulation
-    if sim.mode != "sampled" or sim.plant != "pinocchio":
+    if sim.mode != "sampled" or sim.plant not in ("pinocchio", "mujoco"):
         raise ScenarioError(
-            f'{where} = "wrist": a wrist sensor needs [simulation] mode = "sampled" and plant = '
-            f'"pinocchio" (got mode = {sim.mode!r}, plant = {sim.plant!r})',
+            f'{where} = "wrist": a wrist sensor needs [simulation] mode = "sampled" and the '
+            f"built-in or the MuJoCo plant (got mode = {sim.mode!r}, plant = {sim.plant!r})",
             param="type",
         )
     given = [k for k in _FORCE_SENSOR_KEYS if ("faults", k) in scenario.given]

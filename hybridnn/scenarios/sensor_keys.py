@@ -1,7 +1,7 @@
 """``[sensor]``: a wrist force/torque sensor with a tool below it, and how a run gets one.
 
-With ``type = "wrist"`` the built-in plant's arm carries the tool (its mass and inertia,
-in the controller's model too: the user declared it), the sensor reads what a real one
+With ``type = "wrist"`` the plant's arm carries the tool (its mass and inertia, in the
+built-in plant's model, MuJoCo's and the controller's: the user declared it), the sensor reads what a real one
 does ([`hybridnn.simulation.wrist_sensor`][hybridnn.simulation.wrist_sensor]) and the
 controller gets the contact from it through
 [`WristCompensation`][hybridnn.control.wrist.WristCompensation]. The bad samples and their
@@ -34,7 +34,7 @@ class SensorSection:
     type: str = key(
         "none",
         '"none": the [faults] sensor (the contact force with its noise and bias); "wrist": a '
-        "6-axis sensor at a frame with a tool below it (built-in plant, sampled mode)",
+        "6-axis sensor at a frame with a tool below it (built-in or MuJoCo plant, sampled mode)",
         choices=SENSOR_TYPES,
     )
     frame: str | None = key(None, "the frame the sensor is fixed to (default: the tool frame)")

@@ -109,8 +109,10 @@ class MujocoPlant(ArmPlant):
         impedance: float = 0.01,
         impratio: float = 100.0,
         armature: np.ndarray | None = None,
+        payload: tuple[int, pin.Inertia] | None = None,
     ) -> None:
         mj = _mujoco()
+        self.payload = payload  # a tool's body: (joint, its inertia in the joint's frame)
         if faults.step_time is not None or faults.surface_half_size is not None:
             raise ConfigurationError(
                 "the mujoco plant has an infinite, fixed plane: no step_time or surface_half_size",
@@ -161,6 +163,13 @@ class MujocoPlant(ArmPlant):
         for eq in list(spec.equalities):  # a URDF <mimic> of a locked joint
             if {eq.name1, eq.name2} & locked:
                 spec.delete(eq)
+        if self.payload is not None:  # a tool fixed to a joint's body (a wrist sensor's)
+            joint, inertia = self.payload
+            body = spec.joint(robot.model.names[joint]).parent.add_body()
+            body.name, body.explicitinertial = "hybridnn_tool_body", True
+            body.pos, body.mass = np.asarray(inertia.lever), float(inertia.mass)
+            I = np.asarray(inertia.inertia)  # noqa: E741 - about the com, the joint's axes
+            body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
         frame = robot.model.frames[robot.frame_id]
         parent = robot.model.names[frame.parentJoint]
         tool_body = spec.joint(parent).parent

@@ -1,8 +1,9 @@
 """``[sensor]``: a wrist force/torque sensor with a tool below it, and how a run gets one.
 
 With ``type = "wrist"`` the plant's arm carries the tool (its mass and inertia, in the
-built-in plant's model, MuJoCo's and the controller's: the user declared it), the sensor reads what a real one
-does ([`hybridnn.simulation.wrist_sensor`][hybridnn.simulation.wrist_sensor]) and the
+built-in plant's model, MuJoCo's and the controller's: the user declared it), the sensor
+reads what a real one does
+([`hybridnn.simulation.wrist_sensor`][hybridnn.simulation.wrist_sensor]) and the
 controller gets the contact from it through
 [`WristCompensation`][hybridnn.control.wrist.WristCompensation]. The bad samples and their
 seed are ``[faults] bad_sample_rate`` and ``seed``; ``[faults] max_bad_samples`` stops the

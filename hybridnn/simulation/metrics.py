@@ -46,7 +46,7 @@ def position_error(traj: Trajectory) -> np.ndarray:
     if curved is not None:
         out = np.empty(len(traj))
         for k, x in enumerate(traj.x):
-            n = curved.local(np.r_[x, 0.0] if nx == 2 else x).normal[:nx]
+            n = curved.normal_at(np.r_[x, 0.0] if nx == 2 else x)[:nx]
             out[k] = np.linalg.norm(e[k] - (e[k] @ n) / (n @ n) * n)
         return out
     N = _normals(traj.meta["surface"], nx)

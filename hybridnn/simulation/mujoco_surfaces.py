@@ -113,7 +113,7 @@ def _height_field(mj: Any, spec: Any, geom: Any, surface: HeightMap, radius: flo
 def contact_normals(surface: Surface, position: np.ndarray) -> np.ndarray:
     """The contact's normals at the tool ``(p, 3)``: a curved surface's where it is."""
     if isinstance(surface, CurvedSurface):
-        return surface.local(position).normals
+        return surface.normal_at(position)[None, :]
     return surface.normals
 
 

@@ -276,8 +276,8 @@ class PinocchioPlant(ArmPlant):
         """The kernels' planes: the surface's, or a curved one's tangent plane at the tool."""
         if not isinstance(self.surface, CurvedSurface):
             return self._planes
-        plane = self.surface.local(position)  # the contact at the tool's tangent plane
-        return plane.point[None, :], plane.normal[None, :], self._planes[2], self._planes[3]
+        d, n, _ = self.surface.geometry(position)  # the contact at the tool's tangent plane
+        return (position - d * n)[None, :], n[None, :], self._planes[2], self._planes[3]
 
     def contact(self, q: np.ndarray, t: float, v: np.ndarray | None = None) -> Contact:
         """Force, tool point, linear tool Jacobian and wrench: one kinematic pass.

@@ -39,7 +39,7 @@ def main() -> None:
     nv, none = robot.nv, np.zeros(0)
     buf = np.empty(5 * nv + (0 if net is None else net.size))
     ref_args = (
-        J, Jdot, v, x, F, *fd, *xd, R, Rd, *c.gains, none, none, 0.5, 1.0,
+        J, Jdot, v, x, F, *fd, *xd, R, Rd, none, none, *c.gains, none, none, 0.5, 1.0,
         c.touch.armed, c.integral.value, buf,
     )  # fmt: skip
     cmd_args = (

@@ -14,7 +14,7 @@ ALLOWED: dict[str, set[str]] = {
     "base": {"base"},
     "model": {"base", "model"},
     "core": {"base", "core"},  # the compiled core: C++ on Pinocchio, beneath the plant
-    "control": {"base", "model", "control"},
+    "control": {"base", "model", "core", "control"},
     "simulation": {"base", "model", "control", "core", "simulation"},
     "reports": {"base", "model", "simulation", "reports"},
     "scenarios": {"base", "model", "control", "simulation", "scenarios"},

@@ -27,9 +27,10 @@ from hybridnn.control.compensators import (
     Compensator,
     nominal_model,
 )
+from hybridnn.control.compiled import compiled_controller
 from hybridnn.control.decomposition import Damping, force_projectors
 from hybridnn.control.feasibility import check_path_on_surface
-from hybridnn.control.hybrid_output import HybridOutput
+from hybridnn.control.hybrid_output import HybridOutput, step_output
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.kernels import ReferenceGains, hybrid_command, hybrid_reference
 from hybridnn.control.moving_normal import MovingNormal
@@ -52,6 +53,7 @@ from hybridnn.control.shaping import (
 )
 from hybridnn.control.surface_path import desired_orientation
 from hybridnn.control.tuning import arm_defaults, checked_network
+from hybridnn.core.controller import CoreController
 from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
@@ -249,6 +251,9 @@ class HybridController(NetworkState, Controller):
         self.touch_speed = self.touch.speed
         self.integral = ForceIntegral(force_integral, self.lam, self.period, maxima)
         self.gains = self.reference_gains()
+        #: The compiled core's evaluation of this controller (None: the Python path;
+        #: [`hybridnn.control.compiled`][]). Set it to None for the Python path.
+        self.core = compiled_controller(self)
 
     def learned(self) -> dict[str, Any]:
         """The network's weights and the arm they were learned on (empty without one)."""
@@ -332,26 +337,46 @@ class HybridController(NetworkState, Controller):
         Rd, w_d, a_d = self.orientation_ref(t)
         return rotation, Rd, w_d, a_d
 
+    def _compiled(
+        self, core: CoreController, m: Measurement, fd: Reference, xd: Reference,
+        posture: tuple[np.ndarray, np.ndarray], ramp: tuple[float, float], wrench: np.ndarray,
+    ) -> HybridOutput:  # fmt: skip
+        """The evaluation by the compiled core (bound again to a network put in since)."""
+        if core.network is not self.network:
+            core.bind(self.network)
+        _, Rd, w_d, a_d = self._rotations(m.t, _NO_MATRIX)
+        armed = self.touch.armed if self.gains.offsets.size else _NO_STATE
+        last = self.limits.last if self._rated and self.limits.last.size else None
+        out = core.evaluate(
+            ramp, last, wrench if wrench.size else None, (m.q, m.v, m.force), (*fd, *xd),
+            (Rd, w_d, a_d, *posture, armed, self.integral.value),
+        )  # fmt: skip
+        return step_output(out.buffer, self.robot.nv, fd.value, xd.value, out.x, *out[2:])
+
     def evaluate(self, measurement: Measurement) -> HybridOutput:
         """The torques of Eq. (28) and the weight rates of Eq. (38); nothing changes."""
         t, q, v, F = measurement.t, measurement.q, measurement.v, measurement.force
-        robot = self.robot
-        J, Jdot, position, rotation = robot.task_kinematics(q, v)
-        x = position[:2] if robot.task == "planar" else position
-        fd = self.force_ref(t)
-        xd = self.motion_ref(t)
-        if self.moving is not None:  # a curved surface: K and its rates, the path, at x
-            xd = self._follow(self.moving, x, (J @ v)[: x.size], xd)
-        R, Rd, w_d, a_d = self._rotations(t, rotation)
+        fd, xd = self.force_ref(t), self.motion_ref(t)
         qd_dot = qd_ddot = _NO_STATE  # no null-space objective: the J- terms vanish
         if self.posture_gain > 0.0:
             g = self.posture_gain
-            qd_dot, qd_ddot = -g * robot.difference(self.rest_posture, q), -g * v
+            qd_dot, qd_ddot = -g * self.robot.difference(self.rest_posture, q), -g * v
         s, s_dot = 1.0, 0.0
         if self.soft_start > 0.0:
             s, s_dot = soft_ramp(t - (self._t0 or 0.0), self.soft_start)
-        # Eq. (24)-(26), (48)-(49) and their rates; F' = K J q' in contact (Assumption 2).
+        w = measurement.wrench
+        wrench = w if w is not None and self.wrench_feedforward else _NO_STATE
+        if self.core is not None:  # the same arithmetic in one compiled call
+            ramp = (s, s_dot)
+            return self._compiled(self.core, measurement, fd, xd, (qd_dot, qd_ddot), ramp, wrench)
+        robot = self.robot
+        J, Jdot, position, rotation = robot.task_kinematics(q, v)
+        x = position[:2] if robot.task == "planar" else position
+        if self.moving is not None:  # a curved surface: K and its rates, the path, at x
+            xd = self._follow(self.moving, x, (J @ v)[: x.size], xd)
+        R, Rd, w_d, a_d = self._rotations(t, rotation)
         nv = robot.nv
+        # Eq. (24)-(26), (48)-(49) and their rates; F' = K J q' in contact (Assumption 2).
         net = self.network
         # The step's buffer: qr', qr'', r, tau, h_hat, then the weight rates.
         buf = np.empty(5 * nv + (0 if net is None else net.size))
@@ -365,27 +390,10 @@ class HybridController(NetworkState, Controller):
         h_model = self._model_h(q, v, qr_dot, qr_ddot)
         if self.joint_friction is not None:  # the model's joint friction, at qr'
             h_model = h_model + self.joint_friction.joint_torque(qr_dot)
-        w = measurement.wrench
-        wrench = w if w is not None and self.wrench_feedforward else _NO_STATE
         # Eq. (2), (28), (38): tau = J^T Fbar + h_hat - Kd r within the limits, W' and V'.
         bounds = self.limits.bounds if self._rated else self.limits.unrated
         saturated = hybrid_command(
             J, h_model, self.Kd, F, self.force_directions, wrench, q, v, *bounds,
             *(NO_NETWORK if net is None else net.kernel_settings), buf,  # type: ignore[arg-type]
         )  # fmt: skip
-        tau = buf[3 * nv : 4 * nv]
-        return HybridOutput(
-            tau=tau,
-            state_rate=buf[5 * nv :],
-            r=buf[2 * nv : 3 * nv],
-            qr_dot=qr_dot,
-            qr_ddot=qr_ddot,
-            h_hat=buf[4 * nv : 5 * nv],
-            force_desired=fd.value,
-            x=x,
-            x_desired=xd.value,
-            condition=condition,
-            damping=mu,
-            nullspace_error=nullspace,
-            saturated=saturated,
-        )
+        return step_output(buf, nv, fd.value, xd.value, x, condition, mu, nullspace, saturated)

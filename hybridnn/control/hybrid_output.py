@@ -42,3 +42,32 @@ class HybridOutput(ControlOutput):
             "damping": self.damping,
             "nullspace_error": self.nullspace_error,
         }
+
+
+def step_output(
+    buf: np.ndarray,
+    nv: int,
+    force_desired: np.ndarray,
+    x_desired: np.ndarray,
+    x: np.ndarray,
+    condition: float,
+    damping: float,
+    nullspace_error: float,
+    saturated: bool,
+) -> HybridOutput:
+    """The record of one step's buffer: ``qr'``, ``qr''``, ``r``, ``tau``, ``h_hat``, rates."""
+    return HybridOutput(
+        tau=buf[3 * nv : 4 * nv],
+        state_rate=buf[5 * nv :],
+        r=buf[2 * nv : 3 * nv],
+        qr_dot=buf[:nv],
+        qr_ddot=buf[nv : 2 * nv],
+        h_hat=buf[4 * nv : 5 * nv],
+        force_desired=force_desired,
+        x=x,
+        x_desired=x_desired,
+        condition=condition,
+        damping=damping,
+        nullspace_error=nullspace_error,
+        saturated=saturated,
+    )

@@ -33,7 +33,9 @@ from hybridnn.exceptions import ConfigurationError
 
 _log = logging.getLogger(__name__)
 
-SOURCE = Path(__file__).with_name("plant_step.cpp")
+#: The core's sources: the plant's step, the controller's evaluation and its arithmetic.
+SOURCES = tuple(Path(__file__).with_name(n) for n in ("plant_step.cpp", "controller_step.cpp"))
+HEADERS = (Path(__file__).with_name("hybrid_math.hpp"),)
 #: Pinocchio's interface definitions, as its own CMake config gives them to a user.
 DEFINES = (
     "BOOST_MPL_LIMIT_LIST_SIZE=30",
@@ -58,9 +60,40 @@ def prefix() -> Path:
 def library_path() -> Path:
     """Where the core of this source, this library and this Pinocchio is built."""
     root = os.environ.get("HYBRIDNN_CORE_DIR") or Path.home() / ".cache" / "hybridnn"
-    digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:12]
+    digest = hashlib.sha256(b"".join(f.read_bytes() for f in SOURCES + HEADERS)).hexdigest()[:12]
     tag = f"core-{version('hybridnn')}-pin{pin.__version__}-{digest}"
     return Path(root) / f"{tag}.so"
+
+
+def _compile(cxx: str, root: Path, tmp: Path) -> None:
+    """Each source compiled at once (a core each), then linked into ``tmp``.
+
+    Raises:
+        ConfigurationError: when g++ fails (its output in the message).
+    """
+    eigen = root / "include" / "eigen3"
+    flags = [cxx, "-std=c++17", "-O2", "-fPIC", *(f"-D{d}" for d in DEFINES),
+             f"-I{root / 'include'}", f"-I{eigen}"]  # fmt: skip
+    objects = [tmp.with_suffix(f".{src.stem}.o") for src in SOURCES]
+    link = [cxx, "-shared", *map(str, objects), f"-L{root / 'lib'}", "-lpinocchio_default",
+            "-lboost_serialization", f"-Wl,-rpath,{root / 'lib'}", "-o", str(tmp)]  # fmt: skip
+    try:
+        jobs = [
+            subprocess.Popen(
+                [*flags, "-c", str(src), "-o", str(obj)], stderr=subprocess.PIPE, text=True
+            )  # fmt: skip
+            for src, obj in zip(SOURCES, objects, strict=True)
+        ]
+        logs = [job.communicate()[1] for job in jobs]  # read to the end: no full pipe
+        errors = [log for job, log in zip(jobs, logs, strict=True) if job.returncode]
+        proc = subprocess.run(link, capture_output=True, text=True) if not errors else None
+        if errors or proc is None or proc.returncode != 0:
+            tmp.unlink(missing_ok=True)
+            log = "".join(errors) or ("" if proc is None else proc.stderr)
+            raise ConfigurationError(f"building the core failed:\n{log[-4000:]}")
+    finally:
+        for obj in objects:
+            obj.unlink(missing_ok=True)
 
 
 def build(compiler: str | None = None, *, force: bool = False) -> tuple[Path, float]:
@@ -85,18 +118,8 @@ def build(compiler: str | None = None, *, force: bool = False) -> tuple[Path, fl
     out = library_path()
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(f".{os.getpid()}.tmp")
-    cmd = [
-        cxx, "-std=c++17", "-O2", "-shared", "-fPIC",
-        *(f"-D{d}" for d in DEFINES),
-        f"-I{root / 'include'}", f"-I{eigen}", str(SOURCE),
-        f"-L{root / 'lib'}", "-lpinocchio_default", "-lboost_serialization",
-        f"-Wl,-rpath,{root / 'lib'}", "-o", str(tmp),
-    ]  # fmt: skip
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        raise ConfigurationError(f"building the core failed:\n{proc.stderr[-4000:]}")
+    _compile(cxx, root, tmp)
     tmp.replace(out)  # whole or not at all: another process may be loading it
     stem = out.name.rsplit("-", 1)[0]  # this version's cores of an older source: stale
     for old in out.parent.glob(f"{stem}-*.so"):
@@ -132,6 +155,16 @@ def load() -> Any:
         lib.hybridnn_plant_free.argtypes = [vp]
         lib.hybridnn_plant_step.argtypes = [vp, p, p, p, d, p, p, p]
         lib.hybridnn_plant_run.argtypes = [vp, p, p, p, d, p, ctypes.c_long, p, p, p]
+        long, cp = ctypes.c_long, ctypes.c_char_p
+        lib.hybridnn_controller_new.restype = vp
+        lib.hybridnn_controller_new.argtypes = [cp, long, cp, long, i, i, i, i]
+        lib.hybridnn_controller_free.argtypes = [vp]
+        lib.hybridnn_controller_set.argtypes = [vp, cp, vp, long, long]
+        lib.hybridnn_controller_network.argtypes = [vp, vp, long, long]
+        for name in ("input_size", "output_size"):
+            getattr(lib, f"hybridnn_controller_{name}").restype = long
+            getattr(lib, f"hybridnn_controller_{name}").argtypes = [vp]
+        lib.hybridnn_controller_evaluate.argtypes = [vp, vp, vp]
         _lib = lib
     return _lib
 

@@ -1,0 +1,61 @@
+"""The hybrid controller's compiled evaluation: which controllers the core takes, and how.
+
+[`HybridController`][hybridnn.control.hybrid.HybridController] evaluates by one call of the
+compiled core ([`hybridnn.core.controller`][]) when it is built and the controller is one
+it computes: a surface of planes as the controller knows it (not a curved one, whose
+``K`` moves with the tool, nor an estimated normal), a model that is a
+[`RobotModel`][hybridnn.model.robot.RobotModel] (or none). Otherwise, or with
+``HYBRIDNN_CORE=0``, the Python path (the same arithmetic, tested equal to 1e-12) runs.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from hybridnn.control.normal_estimate import EstimatedNormal
+from hybridnn.core import load
+from hybridnn.core.controller import CoreController
+from hybridnn.model.robot import RobotModel
+
+if TYPE_CHECKING:
+    from hybridnn.control.hybrid import HybridController
+
+_NONE = np.zeros(0)
+
+
+def compiled_controller(ctrl: HybridController) -> CoreController | None:
+    """The core's evaluation of ``ctrl`` (its settings handed over), or None: Python's."""
+    lib = load()
+    if lib is None or ctrl.moving is not None or isinstance(ctrl.surface, EstimatedNormal):
+        return None
+    model = {"known": ctrl.robot, "nn": None}.get(ctrl.compensator, ctrl.nominal)
+    if model is not None and not isinstance(model, RobotModel):
+        return None  # a closed-form model: Python's
+    robot, gains, lim = ctrl.robot, ctrl.gains, ctrl.limits
+    friction = ctrl.joint_friction
+    settings: dict[str, Any] = {
+        "K": gains.K, "K_plus": gains.K_plus, "K_minus": gains.K_minus, "lam": gains.lam,
+        "threshold": gains.threshold, "max_damping": gains.max_damping,
+        "offsets": gains.offsets, "touch_speed": gains.touch_speed, "braking": gains.braking,
+        "ki": gains.ki, "normals": ctrl.force_directions, "Kd": ctrl.Kd,
+        "torque_limit": _NONE if lim.torque_limit is None else lim.torque_limit,
+        "max_change": _NONE if lim.torque_rate_limit is None
+        else lim.torque_rate_limit * ctrl.period,
+        "orientation": ctrl.orientation is not None,
+        "moving": ctrl.orientation is not None and ctrl.orientation_ref is not None,
+        "posture": ctrl.posture_gain > 0.0, "integral": ctrl.integral.value.size > 0,
+    }  # fmt: skip
+    if friction is not None:
+        for name in ("joint_damping", "joint_coulomb"):
+            value = getattr(friction, name)
+            settings[name] = _NONE if value is None else value
+        settings["joint_slip"] = friction.joint_slip_speed
+    nx = 2 if robot.task == "planar" else 3
+    core = CoreController(
+        lib, robot.model, None if model is None else model.model, robot.frame_id, robot.m, nx,
+        ctrl.surface.p, settings,
+    )  # fmt: skip
+    core.bind(ctrl.network)
+    return core

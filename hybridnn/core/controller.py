@@ -1,0 +1,167 @@
+"""The compiled evaluation of one hybrid controller (``controller_step.cpp`` beside this file).
+
+[`HybridController.evaluate`][hybridnn.control.hybrid.HybridController.evaluate] hands its
+kinematic pass, both kernels and its model's RNEA to one call of this when the core is built
+([`hybridnn.core.load`][]); its settings are handed over once, by name, and each call writes
+one input buffer and reads one output buffer, in the layouts this module alone knows.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from hybridnn.exceptions import ConfigurationError
+
+_ZERO6 = np.zeros(6)
+
+
+class CoreOutput(NamedTuple):
+    """One evaluation: the step's buffer (``qr'``, ``qr''``, ``r``, ``tau``, ``h_hat``, rates).
+
+    Attributes:
+        buffer: ``qr'``, ``qr''``, ``r``, ``tau``, ``h_hat`` (``nv`` each), the weight rates.
+        x: The tool's position rows.
+        condition: ``cond J``.
+        damping: The damped ``J+``'s ``mu``.
+        nullspace_error: ``|J- (q' - qd')|``.
+        saturated: Whether the limits cut the command.
+    """
+
+    buffer: np.ndarray
+    x: np.ndarray
+    condition: float
+    damping: float
+    nullspace_error: float
+    saturated: bool
+
+
+class CoreController:
+    """One controller's compiled evaluation.
+
+    Args:
+        lib: The loaded core ([`load`][hybridnn.core.load]).
+        model: The controller's Pinocchio model (its kinematics).
+        dynamics: The model whose ``h`` it adds (``"known"``: the same; a nominal one), or None.
+        frame: The tool frame's id.
+        rows: The task's rows ``m``; ``position_rows``: its translational rows ``nx``.
+        planes: The force directions ``p``.
+        settings: The constant settings by name (``controller_step.cpp``'s ``set``): floats,
+            vectors, row-major matrices; empty arrays are not handed over (none).
+
+    Raises:
+        ConfigurationError: if the core cannot load a model or takes no such setting.
+    """
+
+    def __init__(
+        self,
+        lib: Any,
+        model: pin.Model,
+        dynamics: pin.Model | None,
+        frame: int,
+        rows: int,
+        position_rows: int,
+        planes: int,
+        settings: dict[str, Any],
+    ) -> None:
+        """Hand the models and the settings to the core."""
+        self._lib = lib
+        data = model.saveToString().encode()
+        extra = None if dynamics is None else dynamics.saveToString().encode()
+        self._handle = lib.hybridnn_controller_new(
+            data, len(data), extra, 0 if extra is None else len(extra), int(frame), int(rows),
+            int(position_rows), int(planes),
+        )  # fmt: skip
+        if not self._handle:
+            raise ConfigurationError("the compiled core could not load the controller's model")
+        self.nv, self.nx = model.nv, int(position_rows)
+        for name, value in settings.items():
+            self.set(name, value)
+        self.network: Any = None
+        self._bind(None)
+
+    def set(self, name: str, value: Any) -> None:
+        """One setting (an empty array: none; not handed over).
+
+        Raises:
+            ConfigurationError: for a name the core does not take.
+        """
+        a = np.ascontiguousarray(np.atleast_1d(np.asarray(value, dtype=float)))
+        if a.size == 0:
+            return
+        rows, cols = (a.shape[0], a.shape[1]) if a.ndim == 2 else (a.size, 1)
+        if self._lib.hybridnn_controller_set(
+            self._handle, name.encode(), a.ctypes.data, rows, cols
+        ):
+            raise ConfigurationError(f"the compiled core takes no setting {name!r}")
+
+    def bind(self, network: Any) -> None:
+        """Read this [`Network`][hybridnn.control.network.Network]'s weights at each call."""
+        self._bind(network)
+
+    def _bind(self, network: Any) -> None:
+        self.network = network
+        lib, h = self._lib, self._handle
+        if network is None:
+            lib.hybridnn_controller_network(h, None, 0, 0)
+        else:
+            k = network.kernel_settings  # W, V (views of one flat buffer), then the gains
+            self._theta = k.W.base if k.W.base is not None else k.W
+            for name, value in zip(
+                ("scale_aug", "gamma", "fw", "Fw", "gv", "Gv", "law", "kappa"), k[2:], strict=True
+            ):
+                self.set(name, value)
+            lib.hybridnn_controller_network(
+                h, self._theta.ctypes.data, network.n_inputs, network.hidden
+            )
+        n_in, n_out = (
+            lib.hybridnn_controller_input_size(h),
+            lib.hybridnn_controller_output_size(h),
+        )
+        self._in, self._out = np.zeros(n_in), np.zeros(n_out)
+        self._in_ptr, self._out_ptr = self._in.ctypes.data, self._out.ctypes.data
+        self._tail = n_out - self.nx - 4  # qr', qr'', r, tau, h_hat, the rates; x; four
+
+    def evaluate(
+        self,
+        s: tuple[float, float],
+        last: np.ndarray | None,
+        wrench: np.ndarray | None,
+        state: tuple[np.ndarray, np.ndarray, np.ndarray],
+        references: tuple[np.ndarray, ...],
+        optional: tuple[np.ndarray, ...],
+    ) -> CoreOutput:
+        """One evaluation.
+
+        Args:
+            s: The soft start's ``(s, s')``.
+            last: The previous command when the rate limit acts, else None.
+            wrench: The measured wrench fed forward ``(6,)``, or None.
+            state: ``(q, q', F)``.
+            references: ``(Fd, Fd', Fd'', xd, xd', xd'')``.
+            optional: ``(Rd, omega_d, alpha_d, qd', qd'', armed, integral)``, each empty where
+                the controller has none (as it was set up: a size that does not fit raises
+                ``ValueError``).
+        """
+        buf = self._in
+        buf[0], buf[1] = s
+        buf[2] = 0.0 if last is None else 1.0
+        buf[3] = 0.0 if wrench is None else 1.0
+        parts = [*state, _ZERO6 if wrench is None else wrench, *references]
+        parts += [a.ravel() for a in optional if a.size]
+        if last is not None:
+            parts.append(last)
+        np.concatenate(parts, out=buf[4 : buf.size - (0 if last is not None else self.nv)])
+        self._lib.hybridnn_controller_evaluate(self._handle, self._in_ptr, self._out_ptr)
+        out = self._out.copy()
+        k, nx = self._tail, self.nx
+        condition, mu, drift, cut = out[k + nx :].tolist()
+        return CoreOutput(out[:k], out[k : k + nx], condition, mu, drift, cut != 0.0)
+
+    def __del__(self) -> None:
+        """Free the core's controller."""
+        if getattr(self, "_handle", None):
+            self._lib.hybridnn_controller_free(self._handle)
+            self._handle = None

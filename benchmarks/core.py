@@ -104,7 +104,7 @@ def tail(steps: int = 100_000) -> dict[str, dict[str, float]]:
             times[k] = 1e-3 * (time.perf_counter_ns() - t0)
         out[name] = step_summary(times)
     plant = PinocchioPlant(robot, surface)
-    compiled = plant._compiled()  # noqa: SLF001 - the plant's compiled step, for its C++ loop
+    compiled = plant.compiled()
     assert compiled is not None
     out["core, C++ loop"] = step_summary(compiled.run(q, v, tau, 1e-3, steps)[2])
     return out

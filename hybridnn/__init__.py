@@ -47,6 +47,7 @@ from hybridnn.scenarios.registry import (
 )
 from hybridnn.scenarios.scenario import Scenario
 from hybridnn.scenarios.task import ScenarioTask, scenario_task
+from hybridnn.simulation.compiled_loop import CompiledRun, run_compiled
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
 from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
@@ -56,6 +57,7 @@ from hybridnn.studies.recorder import Recorder
 __version__ = "0.5.0"
 
 __all__ = [
+    "CompiledRun",
     "ConfigurationError",
     "Contact",
     "ControlOutput",
@@ -103,6 +105,7 @@ __all__ = [
     "register_controller",
     "register_plant",
     "register_surface",
+    "run_compiled",
     "run_scenario",
     "scenario_task",
     "simulate",

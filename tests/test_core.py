@@ -51,9 +51,9 @@ def test_the_compiled_step_is_the_python_step(lib, name: str, sets: list[str], m
     """One RK4 step and 200 chained ones: the core gives the Python path's numbers (1e-12)."""
     plant, q, v, tau = _plant_and_state(name, sets)
     assert plant.contact(q, 0.0, v).force.min() > 0.0  # every plane pressed
-    compiled = plant._compiled()  # noqa: SLF001 - the plant's own choice of path, made here
+    compiled = plant.compiled()
     assert compiled is not None
-    monkeypatch.setattr(plant, "_compiled", lambda: None)  # the Python path
+    monkeypatch.setattr(plant, "compiled", lambda: None)  # the Python path
     for steps in (1, 200):
         qa, va, qb, vb = q, v, q, v
         for k in range(steps):
@@ -74,7 +74,7 @@ def test_the_compiled_step_leaves_the_gil_free(lib) -> None:
     while the other counts in Python; with the GIL held the counter could not advance.
     """
     plant, q, v, tau = _plant_and_state("panda_table_circle", [])
-    compiled = plant._compiled()  # noqa: SLF001
+    compiled = plant.compiled()
     assert compiled is not None
     done = threading.Event()
     counted = [0]
@@ -99,7 +99,7 @@ def test_without_the_core_the_python_path_runs_and_says_so(capsys, monkeypatch) 
     monkeypatch.setenv("HYBRIDNN_CORE", "0")
     assert core.load() is None
     plant, q, v, tau = _plant_and_state("panda_table_circle", [])
-    assert plant._compiled() is None  # noqa: SLF001
+    assert plant.compiled() is None
     monkeypatch.setenv("HYBRIDNN_CORE", "1")
     monkeypatch.setattr(core, "_told", False)
     monkeypatch.setattr(core, "library_path", lambda: Path("/nonexistent/core.so"))
@@ -138,7 +138,7 @@ def test_a_sampled_run_is_the_same_with_the_core_and_without(lib, monkeypatch) -
 def test_a_loop_in_cpp_steps_as_the_calls_do(lib) -> None:
     """``CorePlant.run``: the chained steps' final state (bit-equal), each step timed."""
     plant, q, v, tau = _plant_and_state("ur5_tilted_plane", [])
-    compiled = plant._compiled()  # noqa: SLF001
+    compiled = plant.compiled()
     assert compiled is not None
     qa, va, times = compiled.run(q, v, tau, 1e-3, 300)
     qb, vb = q, v

@@ -301,6 +301,16 @@ class ForceIntegral:
         self._bound = 0.5 * force_max / (self.ki or 1.0)
         self._band = ENGAGE_BAND * force_max
 
+    @property
+    def band(self) -> np.ndarray:
+        """The band around ``Fd`` that engages the integral, per direction [N]."""
+        return self._band
+
+    @property
+    def bound(self) -> np.ndarray:
+        """The bound on ``|I|`` per direction [N s]."""
+        return self._bound
+
     def record(self, force: np.ndarray, force_desired: np.ndarray, limited: bool) -> None:
         """After a period: integrate ``F - Fd`` where engaged, unless the command was limited."""
         if self.value.size:

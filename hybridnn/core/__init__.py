@@ -165,6 +165,9 @@ def load() -> Any:
             getattr(lib, f"hybridnn_controller_{name}").restype = long
             getattr(lib, f"hybridnn_controller_{name}").argtypes = [vp]
         lib.hybridnn_controller_evaluate.argtypes = [vp, vp, vp]
+        lib.hybridnn_plant_contact.argtypes = [vp, p, p, d, p]
+        lib.hybridnn_loop_run.restype = long
+        lib.hybridnn_loop_run.argtypes = [vp, vp, vp, vp, long, long, vp, vp, vp, vp]
         _lib = lib
     return _lib
 
@@ -245,6 +248,11 @@ class CorePlant:
         buffers[0][:], buffers[1][:], buffers[2][:], buffers[3][:] = q, v, tau, offsets
         self._lib.hybridnn_plant_step(self._handle, *self._before, float(dt), *self._after)
         return buffers[4].copy(), buffers[5].copy()
+
+    @property
+    def handle(self) -> Any:
+        """The core's plant (for the core's closed loop, [`CoreController.run`][])."""
+        return self._handle
 
     def run(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, steps: int

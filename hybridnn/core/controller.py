@@ -160,6 +160,40 @@ class CoreController:
         condition, mu, drift, cut = out[k + nx :].tolist()
         return CoreOutput(out[:k], out[k : k + nx], condition, mu, drift, cut != 0.0)
 
+    def run(
+        self,
+        plant: Any,
+        q: np.ndarray,
+        v: np.ndarray,
+        substeps: int,
+        references: np.ndarray,
+        state: np.ndarray,
+    ) -> tuple[int, np.ndarray, np.ndarray]:
+        """The closed loop with a plant of the core, in C++ without the GIL.
+
+        Args:
+            plant: The plant's core ([`CorePlant`][hybridnn.core.CorePlant]).
+            q: The start configuration, overwritten with the end's; ``v`` likewise.
+            v: The start velocity.
+            substeps: The plant's RK4 steps per control period.
+            references: Per step ``(steps, 3 + 3 p + 3 nx)``: ``t, s, s'``, ``Fd`` and its two
+                rates, ``xd`` and its two rates.
+            state: ``armed, integral, engaged`` (``p`` each), ``has_last``, the last command
+                (``nv``), updated in place.
+
+        Returns:
+            ``(steps made, log (steps, nq + 2 nv + p): q, q', tau, F, each step's time [us])``.
+        """
+        steps = references.shape[0]
+        log = np.zeros((steps, q.size + 2 * self.nv + (references.shape[1] - 3 - 3 * self.nx) // 3))
+        times = np.zeros(steps)
+        made = self._lib.hybridnn_loop_run(
+            self._handle, plant.handle, q.ctypes.data, v.ctypes.data, steps, int(substeps),
+            np.ascontiguousarray(references).ctypes.data, state.ctypes.data, log.ctypes.data,
+            times.ctypes.data,
+        )  # fmt: skip
+        return int(made), log[:made], times[:made]
+
     def __del__(self) -> None:
         """Free the core's controller."""
         if getattr(self, "_handle", None):

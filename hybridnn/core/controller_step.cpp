@@ -11,16 +11,25 @@
 // (hybridnn.core.controller.CoreController) writes down once.
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
 
+#include <chrono>
 #include <cstring>
 #include <memory>
 #include <string>
 
 #include "hybrid_math.hpp"
+
+extern "C" {
+void hybridnn_plant_contact(void* plant, const double* q, const double* v, double offset,
+                            double* out);
+void hybridnn_plant_step(void* plant, const double* q, const double* v, const double* tau,
+                         double dt, const double* offsets, double* q_out, double* v_out);
+}
 
 namespace {
 
@@ -61,6 +70,11 @@ struct Controller {
   // The settings (hybridnn_controller_set's names).
   double lam = 1.0, threshold = 0.0, max_damping = 0.0, touch_speed = 0.0, braking = 1.0;
   double ki = 0.0, joint_slip = 1.0;
+  // The closed loop's (hybridnn_loop_run): the records after each step, the posture, Rd.
+  double period = 1e-3, posture_gain = 0.0, free_gap = 0.0, max_norm = 0.0;
+  Vec rest, release, band, bound;
+  Mat Rd;
+  bool measured_wrench = false;
   Mat K, K_plus, K_minus, K_plus_rate, K_minus_rate, normals, Kd;
   Vec offsets, torque_limit, max_change, joint_damping, joint_coulomb;
   bool orientation = false, moving = false, posture = false, integral = false;
@@ -94,24 +108,26 @@ struct Controller {
         {"lam", &lam},         {"threshold", &threshold}, {"max_damping", &max_damping},
         {"touch_speed", &touch_speed}, {"braking", &braking}, {"ki", &ki},
         {"joint_slip", &joint_slip},   {"fw", &net.fw},      {"gv", &net.gv},
-        {"kappa", &net.kappa}};
+        {"kappa", &net.kappa},         {"period", &period},   {"posture_gain", &posture_gain},
+        {"free_gap", &free_gap},       {"max_norm", &max_norm}};
     for (const auto& [key, target] : scalars)
       if (name == key) return *target = x[0], true;
     const std::pair<const char*, Mat*> matrices[] = {
         {"K", &K},   {"K_plus", &K_plus}, {"K_minus", &K_minus}, {"K_plus_rate", &K_plus_rate},
         {"K_minus_rate", &K_minus_rate}, {"normals", &normals}, {"Kd", &Kd},
-        {"gamma", &net.gamma}, {"Fw", &net.Fw}, {"Gv", &net.Gv}};
+        {"gamma", &net.gamma}, {"Fw", &net.Fw}, {"Gv", &net.Gv}, {"Rd", &Rd}};
     for (const auto& [key, target] : matrices)
       if (name == key) return *target = matrix(), true;
     const std::pair<const char*, Vec*> vectors[] = {
         {"offsets", &offsets},         {"torque_limit", &torque_limit},
         {"max_change", &max_change},   {"joint_damping", &joint_damping},
-        {"joint_coulomb", &joint_coulomb}, {"scale_aug", &net.scale_aug}};
+        {"joint_coulomb", &joint_coulomb}, {"scale_aug", &net.scale_aug},
+        {"rest", &rest}, {"release", &release}, {"band", &band}, {"bound", &bound}};
     for (const auto& [key, target] : vectors)
       if (name == key) return *target = vector(), true;
     const std::pair<const char*, bool*> flags[] = {
         {"orientation", &orientation}, {"moving", &moving}, {"posture", &posture},
-        {"integral", &integral}};
+        {"integral", &integral}, {"measured_wrench", &measured_wrench}};
     for (const auto& [key, target] : flags)
       if (name == key) return *target = x[0] != 0.0, true;
     if (name == "law") return net.law = static_cast<int>(x[0]), true;
@@ -119,6 +135,8 @@ struct Controller {
   }
 
   void evaluate(const double* in, double* out);
+  long run(void* plant, Vec& q, Vec& v, long steps, long substeps, const double* refs,
+           double* state, double* log, double* times);
 };
 
 // The input, in order: s, s', rated, has_wrench; q, q', F, the wrench (6), Fd and its two
@@ -245,6 +263,94 @@ void Controller::evaluate(const double* in, double* out) {
   tail[nx + 3] = cut ? 1.0 : 0.0;
 }
 
+
+// The closed loop in C++ (hybridnn.simulation.compiled_loop.run_compiled): each period, the
+// plant's contact at (q, v), the controller's sampled step (HybridController.step: evaluate
+// with the rate limit, then the weights' Euler step and norm bound, the last command, the
+// force integral, the touch latch) and the plant's RK4 steps under the held torque.
+// refs, per step: t, s, s', Fd and its two rates (p each), xd and its two rates (nx each).
+// state: armed, the integral, engaged (p each), has_last, the last command (nv); updated.
+// log, per step: q (nq), q' (nv), tau (nv), F (p). Returns the steps made (fewer: a
+// non-finite state, at which the loop stops).
+long Controller::run(void* plant, Vec& q, Vec& v, long steps, long substeps, const double* refs,
+                     double* state, double* log, double* times) {
+  const Eigen::Index nq = model.nq, n = model.nv, ref_size = 3 + 3 * p + 3 * nx;
+  double *armed = state, *value = state + p, *engaged = state + 2 * p, *last = state + 3 * p + 1;
+  Vec in(input_size()), out(output_size()), contact(p + 6), q_next(nq), v_next(n);
+  const Eigen::Index nw = weights(), log_size = nq + 2 * n + p;
+  const double zero_offsets[3] = {0.0, 0.0, 0.0};
+  for (long k = 0; k < steps; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const double* r = refs + k * ref_size;
+    hybridnn_plant_contact(plant, q.data(), v.data(), 0.0, contact.data());
+    double* c = in.data();
+    c[0] = r[1], c[1] = r[2], c[2] = state[3 * p], c[3] = measured_wrench ? 1.0 : 0.0;
+    c += 4;
+    const auto put = [&c](const double* x, Eigen::Index size) { c = std::copy(x, x + size, c); };
+    put(q.data(), nq), put(v.data(), n), put(contact.data(), p), put(contact.data() + p, 6);
+    put(r + 3, 3 * p + 3 * nx);
+    if (orientation) {
+      const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Rd;
+      put(R.data(), 9);
+    }
+    if (posture) {
+      Vec qd_dot(n);
+      pinocchio::difference(model, rest, q, qd_dot);
+      qd_dot *= -posture_gain;
+      const Vec qd_ddot = -posture_gain * v;
+      put(qd_dot.data(), n), put(qd_ddot.data(), n);
+    }
+    put(armed, offsets.size());
+    if (integral) put(value, p);
+    put(last, n);
+    evaluate(in.data(), out.data());
+    const double* tau = out.data() + 3 * n;
+    if (theta != nullptr) {  // the weights' Euler step, then the norm bound (Network.advance)
+      Eigen::Map<Vec>(theta, nw) += period * Eigen::Map<const Vec>(out.data() + 5 * n, nw);
+      const Eigen::Index nW = (hidden + 1) * n;
+      for (auto [at, size] : {std::pair{theta, nW}, std::pair{theta + nW, nw - nW}}) {
+        Eigen::Map<Vec> M(at, size);
+        const double norm = M.norm();
+        if (max_norm > 0.0 && norm > max_norm) M *= max_norm / norm;
+      }
+    }
+    const double* fd = r + 3;
+    const double* x = out.data() + 5 * n + nw;
+    const bool cut = x[nx + 3] != 0.0;
+    std::copy(tau, tau + n, last);  // CommandLimits.record
+    state[3 * p] = 1.0;
+    for (Eigen::Index i = 0; integral && i < p; ++i) {  // ForceIntegral.record
+      const double F = contact[i], error = F - fd[i];
+      engaged[i] = F > 0.0 && (engaged[i] != 0.0 || std::abs(error) <= band[i]) ? 1.0 : 0.0;
+      if (engaged[i] != 0.0 && !cut)
+        value[i] = std::min(std::max(value[i] + period * error, -bound[i]), bound[i]);
+    }
+    for (Eigen::Index i = 0; i < offsets.size(); ++i) {  // TouchCap.record
+      if (contact[i] > 0.0) {
+        if (fd[i] - contact[i] <= release[i]) armed[i] = 0.0;
+      } else if (offsets[i] - normals.row(i).head(nx).dot(Eigen::Map<const Vec>(x, nx)) >
+                 free_gap) {
+        armed[i] = 1.0;
+      }
+    }
+    double* row = log + k * log_size;
+    row = std::copy(q.data(), q.data() + nq, row);
+    row = std::copy(v.data(), v.data() + n, row);
+    row = std::copy(tau, tau + n, row);
+    std::copy(contact.data(), contact.data() + p, row);
+    for (long j = 0; j < substeps; ++j) {
+      hybridnn_plant_step(plant, q.data(), v.data(), tau, period / substeps, zero_offsets,
+                          q_next.data(), v_next.data());
+      q.swap(q_next);
+      v.swap(v_next);
+    }
+    times[k] = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
+                   .count();
+    if (!q.allFinite() || !v.allFinite()) return k + 1;
+  }
+  return steps;
+}
+
 }  // namespace
 
 extern "C" {
@@ -293,6 +399,17 @@ long hybridnn_controller_output_size(void* ctrl) {
 
 void hybridnn_controller_evaluate(void* ctrl, const double* in, double* out) {
   static_cast<Controller*>(ctrl)->evaluate(in, out);
+}
+
+// The closed loop with a plant of the core (Controller::run); q, v: the start, then the end.
+long hybridnn_loop_run(void* ctrl, void* plant, double* q, double* v, long steps, long substeps,
+                       const double* refs, double* state, double* log, double* times) {
+  auto& C = *static_cast<Controller*>(ctrl);
+  Vec qa = CMap(q, C.model.nq), va = CMap(v, C.model.nv);
+  const long made = C.run(plant, qa, va, steps, substeps, refs, state, log, times);
+  Eigen::Map<Vec>(q, C.model.nq) = qa;
+  Eigen::Map<Vec>(v, C.model.nv) = va;
+  return made;
 }
 
 }  // extern "C"

@@ -43,14 +43,14 @@ struct Plant {
     J6.setZero(6, model.nv);
   }
 
-  // q'' at (q, v) under tau with the surface displaced by offset (one RK4 stage).
-  Vec stage(const Vec& q, const Vec& v, const Vec& tau, double offset) {
+  // The planes' forces (into forces, if given) and their total force on the tool, with the
+  // drag along the slip (hybridnn.simulation.kernels.plane_contact); J6 and the pose at q.
+  Eigen::Vector3d contact(const Vec& q, const Vec& v, double offset, double* forces) {
     J6.setZero();
     pinocchio::computeFrameJacobian(model, data, q, frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
     pinocchio::updateFramePlacement(model, data, frame);
     const Eigen::Vector3d x = data.oMf[frame].translation();
-    const auto J = J6.topRows<3>();
-    const Eigen::Vector3d xdot = J * v;
+    const Eigen::Vector3d xdot = J6.topRows<3>() * v;
     Eigen::Vector3d f = Eigen::Vector3d::Zero();
     for (int i = 0; i < p; ++i) {
       const Eigen::Vector3d n = normals.row(i).transpose();
@@ -59,12 +59,20 @@ struct Plant {
       double depth = along_n - offset;
       if (half >= 0.0 && (d - along_n * n).cwiseAbs().maxCoeff() > half) depth = 0.0;
       const double F = stiffness[i] * std::max(depth, 0.0);
+      if (forces != nullptr) forces[i] = F;
       f += F * n;
       if (mu[i] != 0.0 && F > 0.0) {
         const Eigen::Vector3d s = xdot - n.dot(xdot) * n;
         f += (mu[i] * F / std::sqrt(s.dot(s) + slip * slip)) * s;
       }
     }
+    return f;
+  }
+
+  // q'' at (q, v) under tau with the surface displaced by offset (one RK4 stage).
+  Vec stage(const Vec& q, const Vec& v, const Vec& tau, double offset) {
+    const Eigen::Vector3d f = contact(q, v, offset, nullptr);
+    const auto J = J6.topRows<3>();
     Vec friction = Vec::Zero(model.nv);
     if (damping.size() > 0) friction += damping.cwiseProduct(v);
     if (coulomb.size() > 0)
@@ -111,6 +119,16 @@ void* hybridnn_plant_new(const char* model, long length, int frame, int p, const
 void hybridnn_plant_free(void* plant) { delete static_cast<Plant*>(plant); }
 
 int hybridnn_plant_nv(void* plant) { return static_cast<Plant*>(plant)->model.nv; }
+
+// The contact at (q, v), the surface displaced by offset: each plane's force into out[:p], the
+// wrench on the tool (its force with the drag, then a zero torque) into out[p : p + 6].
+void hybridnn_plant_contact(void* handle, const double* q, const double* v, double offset,
+                            double* out) {
+  auto& P = *static_cast<Plant*>(handle);
+  const int n = P.model.nv;
+  const Eigen::Vector3d f = P.contact(Map(q, n), Map(v, n), offset, out);
+  Eigen::Map<Eigen::Matrix<double, 6, 1>>(out + P.p) << f, Eigen::Vector3d::Zero();
+}
 
 // One classical RK4 step of dt under a held tau; offsets: the surface's displacement at t,
 // t + dt / 2 and t + dt. Writes q and v at t + dt into q_out, v_out.

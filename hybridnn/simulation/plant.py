@@ -318,7 +318,7 @@ class PinocchioPlant(ArmPlant):
         """
         if self.nq != self.nv or self._payload is not None:
             return super().step(q, v, tau, t, dt, contact)
-        compiled = self._compiled()
+        compiled = self.compiled()
         if compiled is not None:  # the same step in one compiled call
             shift = self.faults.surface_offset
             offsets = np.array([shift(t), shift(t + 0.5 * dt), shift(t + dt)])
@@ -335,8 +335,10 @@ class PinocchioPlant(ArmPlant):
         out = rk4_finish(q, v, x2[n:], x3[n:], x4[n:], a1, a2, a3, a4, dt)
         return out[:n], out[n:]
 
-    def _compiled(self) -> CorePlant | None:
-        """The compiled core's step for planes (made on first use), or None: the Python path."""
+    def compiled(self) -> CorePlant | None:
+        """The compiled core's step (planes, ``nq = nv``, no payload), or None: Python's."""
+        if self.nq != self.nv or self._payload is not None:
+            return None
         if self._core is None and not self._core_tried:
             self._core_tried = True
             lib = load()

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hybridnn.control.normal_estimate import EstimatedNormal
+from hybridnn.control.shaping import FREE_GAP
 from hybridnn.core import load
 from hybridnn.core.controller import CoreController
 from hybridnn.model.robot import RobotModel
@@ -46,6 +47,11 @@ def compiled_controller(ctrl: HybridController) -> CoreController | None:
         "orientation": ctrl.orientation is not None,
         "moving": ctrl.orientation is not None and ctrl.orientation_ref is not None,
         "posture": ctrl.posture_gain > 0.0, "integral": ctrl.integral.value.size > 0,
+        # A step's records and the posture, for the core's own loops (run_compiled, continuous).
+        "period": ctrl.period, "posture_gain": ctrl.posture_gain, "rest": ctrl.rest_posture,
+        "free_gap": FREE_GAP, "release": ctrl.touch.release, "band": ctrl.integral.band,
+        "bound": ctrl.integral.bound,
+        "Rd": _NONE if ctrl.orientation is None else ctrl.orientation,
     }  # fmt: skip
     if friction is not None:
         for name in ("joint_damping", "joint_coulomb"):
@@ -59,3 +65,9 @@ def compiled_controller(ctrl: HybridController) -> CoreController | None:
     )  # fmt: skip
     core.bind(ctrl.network)
     return core
+
+
+def reference_row(ctrl: HybridController, t: float) -> np.ndarray:
+    """The references at ``t`` as the core's loops take them: ``t, s, s', Fd..., xd...``."""
+    fd, xd, ramp = ctrl.references(t)
+    return np.concatenate([[t, *ramp], *fd, *xd])

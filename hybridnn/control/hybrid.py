@@ -308,8 +308,7 @@ class HybridController(NetworkState, Controller):
 
     def _model_h(self, q: np.ndarray, v: np.ndarray, w: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``M a + C w + G`` of the model or nominal model (RNEA for a robot), 0 for none."""
-        model = self.nominal if self.compensator in USES_NOMINAL else None
-        model = self.robot if self.compensator == "known" else model
+        model = {"known": self.robot, "nn": None}.get(self.compensator, self.nominal)
         if model is None:
             return self._zero_h
         if isinstance(model, RobotModel):
@@ -337,6 +336,11 @@ class HybridController(NetworkState, Controller):
         Rd, w_d, a_d = self.orientation_ref(t)
         return rotation, Rd, w_d, a_d
 
+    def references(self, t: float) -> tuple[Reference, Reference, tuple[float, float]]:
+        """``(Fd, xd, (s, s'))`` at ``t``: the force and motion references, the soft start's."""
+        ramp = soft_ramp(t - (self._t0 or 0.0), self.soft_start) if self.soft_start else (1.0, 0.0)
+        return self.force_ref(t), self.motion_ref(t), ramp
+
     def _compiled(
         self, core: CoreController, m: Measurement, fd: Reference, xd: Reference,
         posture: tuple[np.ndarray, np.ndarray], ramp: tuple[float, float], wrench: np.ndarray,
@@ -356,14 +360,11 @@ class HybridController(NetworkState, Controller):
     def evaluate(self, measurement: Measurement) -> HybridOutput:
         """The torques of Eq. (28) and the weight rates of Eq. (38); nothing changes."""
         t, q, v, F = measurement.t, measurement.q, measurement.v, measurement.force
-        fd, xd = self.force_ref(t), self.motion_ref(t)
+        fd, xd, (s, s_dot) = self.references(t)
         qd_dot = qd_ddot = _NO_STATE  # no null-space objective: the J- terms vanish
         if self.posture_gain > 0.0:
             g = self.posture_gain
             qd_dot, qd_ddot = -g * self.robot.difference(self.rest_posture, q), -g * v
-        s, s_dot = 1.0, 0.0
-        if self.soft_start > 0.0:
-            s, s_dot = soft_ramp(t - (self._t0 or 0.0), self.soft_start)
         w = measurement.wrench
         wrench = w if w is not None and self.wrench_feedforward else _NO_STATE
         if self.core is not None:  # the same arithmetic in one compiled call

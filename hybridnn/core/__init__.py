@@ -166,6 +166,7 @@ def load() -> Any:
             getattr(lib, f"hybridnn_controller_{name}").argtypes = [vp]
         lib.hybridnn_controller_evaluate.argtypes = [vp, vp, vp]
         lib.hybridnn_plant_contact.argtypes = [vp, p, p, d, p]
+        lib.hybridnn_continuous_step.argtypes = [vp, vp, vp, vp, vp, vp, vp, vp, d]
         lib.hybridnn_loop_run.restype = long
         lib.hybridnn_loop_run.argtypes = [vp, vp, vp, vp, long, long, vp, vp, vp, vp]
         _lib = lib

@@ -76,7 +76,8 @@ class CoreController:
         )  # fmt: skip
         if not self._handle:
             raise ConfigurationError("the compiled core could not load the controller's model")
-        self.nv, self.nx = model.nv, int(position_rows)
+        self.nq, self.nv, self.nx = model.nq, model.nv, int(position_rows)
+        self._flags: dict[str, bool] = {}
         for name, value in settings.items():
             self.set(name, value)
         self.network: Any = None
@@ -97,6 +98,12 @@ class CoreController:
         ):
             raise ConfigurationError(f"the compiled core takes no setting {name!r}")
 
+    def flag(self, name: str, on: bool) -> None:
+        """A setting that is a flag (``measured_wrench``), handed over only when it changes."""
+        if self._flags.get(name) != on:
+            self.set(name, float(on))
+            self._flags[name] = on
+
     def bind(self, network: Any) -> None:
         """Read this [`Network`][hybridnn.control.network.Network]'s weights at each call."""
         self._bind(network)
@@ -116,6 +123,7 @@ class CoreController:
             lib.hybridnn_controller_network(
                 h, self._theta.ctypes.data, network.n_inputs, network.hidden
             )
+            self.set("max_norm", network.max_norm or 0.0)
         n_in, n_out = (
             lib.hybridnn_controller_input_size(h),
             lib.hybridnn_controller_output_size(h),
@@ -159,6 +167,49 @@ class CoreController:
         k, nx = self._tail, self.nx
         condition, mu, drift, cut = out[k + nx :].tolist()
         return CoreOutput(out[:k], out[k : k + nx], condition, mu, drift, cut != 0.0)
+
+    def continuous_step(
+        self, plant: Any, q: np.ndarray, v: np.ndarray, h: float, offsets: np.ndarray
+    ) -> tuple[CoreOutput, np.ndarray, np.ndarray]:
+        """One continuous-time RK4 step of plant, controller and weights, in C++.
+
+        Its references and state are written beforehand into [`step_buffers`][]'s arrays.
+
+        Args:
+            plant: The plant's core ([`CorePlant`][hybridnn.core.CorePlant]).
+            q: The configuration at the step's start; ``v`` the velocity.
+            v: The velocity.
+            h: The step [s].
+            offsets: The surface's displacement at ``t``, ``t + h/2``, ``t + h``.
+
+        Returns:
+            The first stage's evaluation (the step's record), and ``(q, q')`` at the end.
+        """
+        qb, vb, off = self._step[:3]
+        qb[:], vb[:], off[:] = q, v, offsets
+        self._lib.hybridnn_continuous_step(self._handle, plant.handle, *self._step_ptrs, float(h))
+        out = self._out.copy()
+        k, nx = self._tail, self.nx
+        condition, mu, drift, cut = out[k + nx :].tolist()
+        record = CoreOutput(out[:k], out[k : k + nx], condition, mu, drift, cut != 0.0)
+        return record, qb.copy(), vb.copy()
+
+    def step_buffers(self, planes: int) -> tuple[np.ndarray, np.ndarray]:
+        """The arrays [`continuous_step`][] reads: references (3 rows of ``run``'s layout), state.
+
+        The state is ``armed, integral`` (``p`` each), then what an unrated step leaves unread.
+        """
+        if not hasattr(self, "_step"):
+            nq = self.nq
+            refs = np.zeros((3, 3 + 3 * planes + 3 * self.nx))
+            state = np.zeros(3 * planes + 1 + self.nv)
+            self._step = (np.zeros(nq), np.zeros(self.nv), np.zeros(3), refs, state)
+            q, v, off = self._step[:3]
+            self._step_ptrs = (
+                q.ctypes.data, v.ctypes.data, refs.ctypes.data, off.ctypes.data,
+                state.ctypes.data, self._out_ptr,
+            )  # fmt: skip
+        return self._step[3], self._step[4]
 
     def run(
         self,

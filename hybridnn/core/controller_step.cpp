@@ -29,6 +29,8 @@ void hybridnn_plant_contact(void* plant, const double* q, const double* v, doubl
                             double* out);
 void hybridnn_plant_step(void* plant, const double* q, const double* v, const double* tau,
                          double dt, const double* offsets, double* q_out, double* v_out);
+void hybridnn_plant_acceleration(void* plant, const double* q, const double* v,
+                                 const double* tau, double offset, double* a_out);
 }
 
 namespace {
@@ -135,6 +137,11 @@ struct Controller {
   }
 
   void evaluate(const double* in, double* out);
+  void fill(double* in, const Vec& q, const Vec& v, const double* contact, const double* r,
+            const double* state, bool rated);
+  void project();
+  void continuous(void* plant, Vec& q, Vec& v, double h, const double* refs,
+                  const double* offsets, const double* state, double* out1);
   long run(void* plant, Vec& q, Vec& v, long steps, long substeps, const double* refs,
            double* state, double* log, double* times);
 };
@@ -264,6 +271,84 @@ void Controller::evaluate(const double* in, double* out) {
 }
 
 
+// The evaluation's input at (q, v): the plant's contact (p forces, then the wrench), one row of
+// references (t, s, s', Fd and its rates, xd and its rates), the state (armed, the integral,
+// engaged, has_last, the last command; the last command only if rated).
+void Controller::fill(double* in, const Vec& q, const Vec& v, const double* contact,
+                      const double* r, const double* state, bool rated) {
+  const Eigen::Index nq = model.nq, n = model.nv;
+  double* c = in;
+  c[0] = r[1], c[1] = r[2], c[2] = rated ? state[3 * p] : 0.0, c[3] = measured_wrench ? 1.0 : 0.0;
+  c += 4;
+  const auto put = [&c](const double* x, Eigen::Index size) { c = std::copy(x, x + size, c); };
+  put(q.data(), nq), put(v.data(), n), put(contact, p), put(contact + p, 6);
+  put(r + 3, 3 * p + 3 * nx);
+  if (orientation) {
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Rd;
+    put(R.data(), 9);
+  }
+  if (posture) {
+    Vec qd_dot(n);
+    pinocchio::difference(model, rest, q, qd_dot);
+    qd_dot *= -posture_gain;
+    const Vec qd_ddot = -posture_gain * v;
+    put(qd_dot.data(), n), put(qd_ddot.data(), n);
+  }
+  put(state, offsets.size());
+  if (integral) put(state + p, p);
+  if (rated) put(state + 3 * p + 1, n);
+}
+
+// Each weight matrix scaled back onto its norm bound, if any (Network.project).
+void Controller::project() {
+  const Eigen::Index nW = (hidden + 1) * model.nv, nw = weights();
+  for (auto [at, size] : {std::pair{theta, nW}, std::pair{theta + nW, nw - nW}}) {
+    Eigen::Map<Vec> M(at, size);
+    const double norm = M.norm();
+    if (max_norm > 0.0 && norm > max_norm) M *= max_norm / norm;
+  }
+}
+
+// One RK4 step of plant, controller and weights together (simulation.continuous.
+// rk4_closed_loop): refs, three rows at t, t + h / 2, t + h; offsets, the surface's there;
+// state as fill's (no rate limit); out1, the first stage's output. q, v: the step's end.
+void Controller::continuous(void* plant, Vec& q, Vec& v, double h, const double* refs,
+                            const double* offsets, const double* state, double* out1) {
+  const Eigen::Index n = model.nv, nw = weights(), ref_size = 3 + 3 * p + 3 * nx;
+  Vec in(input_size()), contact(p + 6), o2(output_size()), o3(output_size()), o4(output_size());
+  const Vec x0 = theta ? Vec(Eigen::Map<const Vec>(theta, nw)) : Vec();
+  const auto stage = [&](const Vec& qs, const Vec& vs, int row, double* out) {
+    hybridnn_plant_contact(plant, qs.data(), vs.data(), offsets[row], contact.data());
+    fill(in.data(), qs, vs, contact.data(), refs + row * ref_size, state, false);
+    evaluate(in.data(), out);
+    Vec a(n);
+    hybridnn_plant_acceleration(plant, qs.data(), vs.data(), out + 3 * n, offsets[row], a.data());
+    return a;
+  };
+  const auto trial = [&](double step, const double* out) {
+    if (theta) Eigen::Map<Vec>(theta, nw) = x0 + step * Eigen::Map<const Vec>(out + 5 * n, nw);
+  };
+  const double half = 0.5 * h;
+  const Vec a1 = stage(q, v, 0, out1);
+  const Vec v2 = v + half * a1;
+  trial(half, out1);
+  const Vec a2 = stage(q + half * v, v2, 1, o2.data());
+  const Vec v3 = v + half * a2;
+  trial(half, o2.data());
+  const Vec a3 = stage(q + half * v2, v3, 1, o3.data());
+  const Vec v4 = v + h * a3;
+  trial(h, o3.data());
+  const Vec a4 = stage(q + h * v3, v4, 2, o4.data());
+  if (theta) {
+    const auto k = [&](const double* out) { return Eigen::Map<const Vec>(out + 5 * n, nw); };
+    const Vec increment = 6.0 / 6 * (k(out1) + 2 * k(o2.data()) + 2 * k(o3.data()) + k(o4.data()));
+    Eigen::Map<Vec>(theta, nw) = x0 + h / 6 * increment;
+    project();
+  }
+  q = q + h / 6 * (v + 2 * v2 + 2 * v3 + v4);
+  v = v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+}
+
 // The closed loop in C++ (hybridnn.simulation.compiled_loop.run_compiled): each period, the
 // plant's contact at (q, v), the controller's sampled step (HybridController.step: evaluate
 // with the rate limit, then the weights' Euler step and norm bound, the last command, the
@@ -283,36 +368,12 @@ long Controller::run(void* plant, Vec& q, Vec& v, long steps, long substeps, con
     const auto t0 = std::chrono::steady_clock::now();
     const double* r = refs + k * ref_size;
     hybridnn_plant_contact(plant, q.data(), v.data(), 0.0, contact.data());
-    double* c = in.data();
-    c[0] = r[1], c[1] = r[2], c[2] = state[3 * p], c[3] = measured_wrench ? 1.0 : 0.0;
-    c += 4;
-    const auto put = [&c](const double* x, Eigen::Index size) { c = std::copy(x, x + size, c); };
-    put(q.data(), nq), put(v.data(), n), put(contact.data(), p), put(contact.data() + p, 6);
-    put(r + 3, 3 * p + 3 * nx);
-    if (orientation) {
-      const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Rd;
-      put(R.data(), 9);
-    }
-    if (posture) {
-      Vec qd_dot(n);
-      pinocchio::difference(model, rest, q, qd_dot);
-      qd_dot *= -posture_gain;
-      const Vec qd_ddot = -posture_gain * v;
-      put(qd_dot.data(), n), put(qd_ddot.data(), n);
-    }
-    put(armed, offsets.size());
-    if (integral) put(value, p);
-    put(last, n);
+    fill(in.data(), q, v, contact.data(), r, state, true);
     evaluate(in.data(), out.data());
     const double* tau = out.data() + 3 * n;
     if (theta != nullptr) {  // the weights' Euler step, then the norm bound (Network.advance)
       Eigen::Map<Vec>(theta, nw) += period * Eigen::Map<const Vec>(out.data() + 5 * n, nw);
-      const Eigen::Index nW = (hidden + 1) * n;
-      for (auto [at, size] : {std::pair{theta, nW}, std::pair{theta + nW, nw - nW}}) {
-        Eigen::Map<Vec> M(at, size);
-        const double norm = M.norm();
-        if (max_norm > 0.0 && norm > max_norm) M *= max_norm / norm;
-      }
+      project();
     }
     const double* fd = r + 3;
     const double* x = out.data() + 5 * n + nw;
@@ -399,6 +460,17 @@ long hybridnn_controller_output_size(void* ctrl) {
 
 void hybridnn_controller_evaluate(void* ctrl, const double* in, double* out) {
   static_cast<Controller*>(ctrl)->evaluate(in, out);
+}
+
+// One continuous-time RK4 step (Controller::continuous); q, v: the start, then the end.
+void hybridnn_continuous_step(void* ctrl, void* plant, double* q, double* v,
+                              const double* refs, const double* offsets, const double* state,
+                              double* out1, double h) {
+  auto& C = *static_cast<Controller*>(ctrl);
+  Vec qa = CMap(q, C.model.nq), va = CMap(v, C.model.nv);
+  C.continuous(plant, qa, va, h, refs, offsets, state, out1);
+  Eigen::Map<Vec>(q, C.model.nq) = qa;
+  Eigen::Map<Vec>(v, C.model.nv) = va;
 }
 
 // The closed loop with a plant of the core (Controller::run); q, v: the start, then the end.

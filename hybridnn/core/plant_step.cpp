@@ -120,6 +120,14 @@ void hybridnn_plant_free(void* plant) { delete static_cast<Plant*>(plant); }
 
 int hybridnn_plant_nv(void* plant) { return static_cast<Plant*>(plant)->model.nv; }
 
+// q'' at (q, v) under tau, the surface displaced by offset (one RK4 stage's), into a_out.
+void hybridnn_plant_acceleration(void* handle, const double* q, const double* v,
+                                 const double* tau, double offset, double* a_out) {
+  auto& P = *static_cast<Plant*>(handle);
+  const int n = P.model.nv;
+  Eigen::Map<Vec>(a_out, n) = P.stage(Map(q, n), Map(v, n), Map(tau, n), offset);
+}
+
 // The contact at (q, v), the surface displaced by offset: each plane's force into out[:p], the
 // wrench on the tool (its force with the drag, then a zero torque) into out[p : p + 6].
 void hybridnn_plant_contact(void* handle, const double* q, const double* v, double offset,

@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import vector
+from hybridnn.control.compiled import reference_row
 from hybridnn.control.hybrid import HybridController
-from hybridnn.control.shaping import FREE_GAP, soft_ramp
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.plant import PinocchioPlant
@@ -71,33 +71,9 @@ def _check(plant: PinocchioPlant, controller: HybridController) -> None:
         raise _refuse("the controller's sizes differ from the plant's")
 
 
-def _settings(controller: HybridController, plant: PinocchioPlant) -> None:
-    """What the loop needs beyond one evaluation: the records, the posture, ``Rd``."""
-    core, c = controller.core, controller
-    assert core is not None
-    net = c.network
-    values = {
-        "period": c.period, "posture_gain": c.posture_gain, "rest": c.rest_posture,
-        "free_gap": FREE_GAP, "release": c.touch.release, "band": c.integral.band,
-        "bound": c.integral.bound, "measured_wrench": plant.faults.wrench_sensor,
-        "max_norm": 0.0 if net is None or net.max_norm is None else net.max_norm,
-    }  # fmt: skip
-    if c.orientation is not None:
-        values["Rd"] = c.orientation
-    for name, value in values.items():
-        core.set(name, value)
-    if not c.wrench_feedforward:
-        core.set("measured_wrench", 0.0)
-
-
 def _references(controller: HybridController, steps: int) -> np.ndarray:
     """Per step ``t, s, s', Fd, Fd', Fd'', xd, xd', xd''`` (the first step at ``t = 0``)."""
-    rows = []
-    for k in range(steps):
-        t = k * controller.period
-        s = soft_ramp(t, controller.soft_start) if controller.soft_start > 0.0 else (1.0, 0.0)
-        rows.append(np.concatenate([[t, *s], *controller.force_ref(t), *controller.motion_ref(t)]))
-    return np.array(rows)
+    return np.array([reference_row(controller, k * controller.period) for k in range(steps)])
 
 
 def _status(plant: PinocchioPlant, made: int, steps: int, q: np.ndarray, tau: np.ndarray) -> str:
@@ -148,7 +124,6 @@ def run_compiled(
     q = vector(q0, plant.nq, "q0").copy()
     v = np.zeros(plant.nv) if v0 is None else vector(v0, plant.nv, "v0").copy()
     controller.reset()
-    _settings(controller, plant)
     c, p = controller, plant.p
     last = c.limits.last
     state = np.concatenate(
@@ -158,6 +133,7 @@ def run_compiled(
     refs = _references(controller, steps)
     core, compiled = c.core, plant.compiled()
     assert core is not None and compiled is not None
+    core.flag("measured_wrench", plant.faults.wrench_sensor and c.wrench_feedforward)
     made, log, times = core.run(compiled, q, v, substeps, refs, state)
     nq, nv = plant.nq, plant.nv
     c.touch.armed[:] = state[:p]

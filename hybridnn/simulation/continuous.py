@@ -1,12 +1,57 @@
-"""The continuous-time closed loop: plant, controller and its adaptive state in one RK4 step."""
+"""The continuous-time closed loop: plant, controller and its adaptive state in one RK4 step.
+
+With the compiled core built, a [`HybridController`][hybridnn.control.hybrid.HybridController]
+with its core on a [`PinocchioPlant`][hybridnn.simulation.plant.PinocchioPlant] with its own, an
+ideal sensor and a desired rotation that stays put, the whole step is one compiled call (the
+same arithmetic, tested equal); otherwise the Python stages below run.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+from hybridnn.control.compiled import reference_row
+from hybridnn.control.hybrid import HybridController
+from hybridnn.control.hybrid_output import step_output
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.simulation.kernels import axpy, rk4_increment
-from hybridnn.simulation.plant import Contact, Plant
+from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
+
+
+def compiled_rk4(
+    plant: Plant,
+    ctrl: Controller,
+    q: np.ndarray,
+    v: np.ndarray,
+    t: float,
+    h: float,
+    sensor_error: np.ndarray,
+    wrench: np.ndarray | None,
+) -> tuple[ControlOutput, np.ndarray, np.ndarray] | None:
+    """[`rk4_closed_loop`][]'s step by the compiled core, or None where it does not apply."""
+    if not isinstance(ctrl, HybridController) or ctrl.core is None or sensor_error.any():
+        return None
+    core = ctrl.core
+    compiled = plant.compiled() if isinstance(plant, PinocchioPlant) else None
+    if compiled is None or ctrl.orientation_ref is not None:
+        return None
+    if core.network is not ctrl.network:  # a network put in since
+        core.bind(ctrl.network)
+    assert isinstance(plant, PinocchioPlant)
+    core.flag("measured_wrench", wrench is not None and ctrl.wrench_feedforward)
+    times = (t, t + 0.5 * h, t + h)
+    p, value = ctrl.surface.p, ctrl.integral.value
+    refs, state = core.step_buffers(p)
+    for i, ts in enumerate(times):
+        refs[i] = reference_row(ctrl, ts)
+    state[:p] = ctrl.touch.armed
+    state[p : 2 * p] = value if value.size else 0.0
+    offsets = np.array([plant.faults.surface_offset(ts) for ts in times])
+    out, q_end, v_end = core.continuous_step(compiled, q, v, h, offsets)
+    nx = out.x.size  # the record's references: copies (the buffer is the next step's)
+    fd, xd = refs[0, 3 : 3 + p].copy(), refs[0, 3 + 3 * p : 3 + 3 * p + nx].copy()
+    step = step_output(out.buffer, ctrl.nv, fd, xd, out.x, *out[2:])
+    return step, q_end, v_end
 
 
 def rk4_closed_loop(
@@ -27,6 +72,10 @@ def rk4_closed_loop(
     own wrench plus that one's error; ``contact`` is the plant's contact at ``(q, t)``.
     """
     wrench_error = None if wrench is None or contact.wrench is None else wrench - contact.wrench
+    ideal = wrench_error is None or not wrench_error.any()
+    compiled = compiled_rk4(plant, ctrl, q, v, t, h, sensor_error, wrench) if ideal else None
+    if compiled is not None:
+        return compiled
     integ = plant.integrate
     x0 = ctrl.get_state()
     adaptive = x0.size > 0

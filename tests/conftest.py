@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -45,3 +47,17 @@ def random_state(robot: RobotModel, rng: np.random.Generator) -> tuple[np.ndarra
     q = robot.integrate(robot.reference_configuration, rng.uniform(-1.5, 1.5, robot.nv))
     v = rng.uniform(-1.5, 1.5, robot.nv)
     return q, v
+
+
+@pytest.fixture(scope="session")
+def lib():  # type: ignore[no-untyped-def]
+    """The compiled core, built if it is not (about a minute); skipped without a compiler."""
+    from hybridnn import core
+
+    if shutil.which("g++") is None and shutil.which("c++") is None:
+        pytest.skip("no C++ compiler: the core cannot be built here")
+    if core.load() is None:
+        core.build()
+    loaded = core.load()
+    assert loaded is not None
+    return loaded

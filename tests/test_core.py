@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 import threading
 from pathlib import Path
 
@@ -22,18 +21,6 @@ CASES = [
     ("paper_wall_defaults", ["faults.surface_half_size=0.05", "faults.step_time=0.05",
                              "faults.step_duration=1.0", "faults.step_distance=0.0005"]),
 ]  # fmt: skip
-
-
-@pytest.fixture(scope="module")
-def lib():  # type: ignore[no-untyped-def]
-    """The core, built if it is not (about a minute); skipped without a compiler."""
-    if shutil.which("g++") is None and shutil.which("c++") is None:
-        pytest.skip("no C++ compiler: the core cannot be built here")
-    if core.load() is None:
-        core.build()
-    loaded = core.load()
-    assert loaded is not None
-    return loaded
 
 
 def _plant_and_state(name: str, sets: list[str]):  # type: ignore[no-untyped-def]

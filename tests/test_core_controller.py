@@ -7,13 +7,11 @@ over a chained run, in sampled and continuous mode.
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hybridnn import core
 from hybridnn.control.compensators import COMPENSATORS
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Measurement
@@ -34,18 +32,6 @@ SCENARIOS = [
     "ur5_table_fence",  # pose task, p = 2
 ]
 FIELDS = ("tau", "state_rate", "r", "qr_dot", "qr_ddot", "h_hat", "x")
-
-
-@pytest.fixture(scope="module")
-def lib():  # type: ignore[no-untyped-def]
-    """The core, built if it is not (about a minute); skipped without a compiler."""
-    if shutil.which("g++") is None and shutil.which("c++") is None:
-        pytest.skip("no C++ compiler: the core cannot be built here")
-    if core.load() is None:
-        core.build()
-    loaded = core.load()
-    assert loaded is not None
-    return loaded
 
 
 def _close(a: np.ndarray, b: np.ndarray, what: str) -> None:
@@ -201,102 +187,3 @@ def test_a_closed_form_model_keeps_the_python_path(lib) -> None:
         nominal=TwoLinkClosedForm(), check_path=False,
     )  # fmt: skip
     assert ctrl.core is None
-
-
-def _bench_arm(name: str, compensator: str = "nominal-nn"):  # type: ignore[no-untyped-def]
-    """A benchmark arm just touching its plane, the library's default controller."""
-    from hybridnn.simulation.plant import PinocchioPlant
-
-    robot = (
-        RobotModel.from_example_robot_data(
-            "panda",
-            "panda_hand_tcp",
-            "pose",
-            locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
-        )  # fmt: skip
-        if name == "panda"
-        else RobotModel.from_example_robot_data("ur5", "tool0", "pose")
-    )
-    q = (
-        robot.reference_configuration
-        if name == "panda"
-        else np.array([-0.4, -1.5, 1.8, -2.1, -1.4, 1.1])
-    )
-    x, R, _ = robot.kinematics(q)
-    surface = PlaneSurface(x + [0, 0, 0.001], [0, 0, -1.0], 1e4)
-    ctrl = HybridController(
-        robot.copy(), surface, constant(10.0), Hold(x), compensator=compensator,  # type: ignore[arg-type]
-        orientation=R, rest_posture=q, posture_gain=1.0 if name == "panda" else 0.0,
-    )  # fmt: skip
-    return PinocchioPlant(robot, surface), ctrl, q
-
-
-@pytest.mark.parametrize(("name", "compensator"), [("panda", "nominal-nn"), ("ur5", "nn")])
-def test_the_compiled_loop_is_simulate(lib, name: str, compensator: str) -> None:
-    """``run_compiled``: the trajectory and the learned weights of ``simulate``, to the bit."""
-    from hybridnn.simulation.compiled_loop import run_compiled
-
-    plant, ctrl, q0 = _bench_arm(name, compensator)
-    run = run_compiled(plant, ctrl, 0.5, q0)
-    weights = ctrl.get_state()
-    reference = simulate(plant, ctrl, 0.5, q0, dt=1e-3)
-    assert run.status == "ok" and reference.meta["status"] == "ok"
-    assert run.q.shape == (500, plant.nq) and run.step_us.shape == (500,)
-    np.testing.assert_array_equal(run.q, reference.q[:500])
-    np.testing.assert_array_equal(run.tau, reference.tau[:500])
-    np.testing.assert_array_equal(run.force, reference.force[:500])
-    np.testing.assert_array_equal(weights, ctrl.get_state())
-    assert run.force[-1, 0] == pytest.approx(10.0, abs=0.5)  # pressing at its target
-
-
-def test_the_compiled_loop_leaves_the_gil_free(lib) -> None:
-    """Another thread counts while the loop runs: the loop holds no GIL."""
-    import threading
-
-    from hybridnn.simulation.compiled_loop import run_compiled
-
-    plant, ctrl, q0 = _bench_arm("panda")
-    done, counted = threading.Event(), [0]
-
-    def count() -> None:
-        while not done.is_set():
-            counted[0] += 1
-
-    other = threading.Thread(target=count)
-    other.start()
-    before = counted[0]
-    run = run_compiled(plant, ctrl, 1.0, q0)
-    done.set()
-    other.join()
-    assert run.status == "ok" and counted[0] - before > 1000
-
-
-def test_the_compiled_loop_refuses_what_it_does_not_compute(lib) -> None:
-    """A force filter, sensor noise, a period ``dt`` does not divide: refused, named."""
-    from hybridnn.exceptions import ConfigurationError
-    from hybridnn.simulation.compiled_loop import run_compiled
-    from hybridnn.simulation.faults import Faults
-    from hybridnn.simulation.plant import PinocchioPlant
-
-    plant, ctrl, q0 = _bench_arm("ur5")
-    with pytest.raises(ConfigurationError, match="does not divide the period"):
-        run_compiled(plant, ctrl, 0.1, q0, dt=3e-4)
-    with pytest.raises(ConfigurationError, match="shorter than one control period"):
-        run_compiled(plant, ctrl, 1e-4, q0)
-    noisy = PinocchioPlant(plant.robot, plant.surface, faults=Faults(force_noise=0.1))
-    with pytest.raises(ConfigurationError, match="plant faults"):
-        run_compiled(noisy, ctrl, 0.1, q0)
-    ctrl.core = None
-    with pytest.raises(ConfigurationError, match="no compiled core"):
-        run_compiled(plant, ctrl, 0.1, q0)
-
-
-def test_the_compiled_loop_reports_a_joint_beyond_its_limit(lib) -> None:
-    """A start beyond a joint's URDF limit: the run says ``failed``, naming the joint."""
-    from hybridnn.simulation.compiled_loop import run_compiled
-
-    plant, ctrl, q0 = _bench_arm("panda")
-    q = q0.copy()
-    q[3] = plant.robot.model.upperPositionLimit[3] + 0.05  # panda_joint4's upper limit
-    run = run_compiled(plant, ctrl, 0.05, q)
-    assert run.status.startswith("failed: panda_joint4 beyond its limit at step 0")

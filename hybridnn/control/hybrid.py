@@ -255,12 +255,6 @@ class HybridController(NetworkState, Controller):
         #: [`hybridnn.control.compiled`][]). Set it to None for the Python path.
         self.core = compiled_controller(self)
 
-    def learned(self) -> dict[str, Any]:
-        """The network's weights and the arm they were learned on (empty without one)."""
-        if self.network is None:
-            return {}
-        return {"joint_names": list(self.robot.joint_names), **self.network.learned()}
-
     def reference_gains(self) -> ReferenceGains:
         """The settings the reference kernel takes (made again where ``K`` changes)."""
         t, d = self.touch, self.damping
@@ -335,6 +329,10 @@ class HybridController(NetworkState, Controller):
             return rotation, self.orientation, _NO_STATE, _NO_STATE
         Rd, w_d, a_d = self.orientation_ref(t)
         return rotation, Rd, w_d, a_d
+
+    def started(self, t: float) -> None:
+        """Take ``t`` as the first step's time (steps made elsewhere: a compiled loop)."""
+        self._t0 = t
 
     def references(self, t: float) -> tuple[Reference, Reference, tuple[float, float]]:
         """``(Fd, xd, (s, s'))`` at ``t``: the force and motion references, the soft start's."""

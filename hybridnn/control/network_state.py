@@ -8,16 +8,26 @@ the weights ``W`` then ``V``, the tuning law's integration, the norm bound.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from hybridnn.control.interface import Controller
 from hybridnn.control.network import Network
+from hybridnn.model.robot import RobotModel
 
 
 class NetworkState(Controller):
     """The state hooks of a controller with ``self.network`` (None: no adaptive state)."""
 
     network: Network | None
+    robot: RobotModel
+
+    def learned(self) -> dict[str, Any]:
+        """The network's weights and the arm they were learned on (empty without one)."""
+        if self.network is None:
+            return {}
+        return {"joint_names": list(self.robot.joint_names), **self.network.learned()}
 
     def get_state(self) -> np.ndarray:
         """The network's weights, ``W`` then ``V`` (empty without a network)."""

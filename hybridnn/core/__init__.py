@@ -161,9 +161,9 @@ def load() -> Any:
         lib.hybridnn_controller_free.argtypes = [vp]
         lib.hybridnn_controller_set.argtypes = [vp, cp, vp, long, long]
         lib.hybridnn_controller_network.argtypes = [vp, vp, long, long]
-        for name in ("input_size", "output_size"):
-            getattr(lib, f"hybridnn_controller_{name}").restype = long
-            getattr(lib, f"hybridnn_controller_{name}").argtypes = [vp]
+        for name in ("controller_input_size", "controller_output_size", "loop_log_size"):
+            getattr(lib, f"hybridnn_{name}").restype = long
+            getattr(lib, f"hybridnn_{name}").argtypes = [vp]
         lib.hybridnn_controller_evaluate.argtypes = [vp, vp, vp]
         lib.hybridnn_plant_contact.argtypes = [vp, p, p, d, p]
         lib.hybridnn_continuous_step.argtypes = [vp, vp, vp, vp, vp, vp, vp, vp, d]

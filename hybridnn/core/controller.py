@@ -233,10 +233,12 @@ class CoreController:
                 (``nv``), updated in place.
 
         Returns:
-            ``(steps made, log (steps, nq + 2 nv + p): q, q', tau, F, each step's time [us])``.
+            ``(steps made, log (steps, its row's size), each step's time [us])``; the log's
+            row: ``q, q', x``, the tool's position (3), ``F, tau``, saturated, ``r``, cond J,
+            the damping, the null-space drift, ``|W|, |V|``, the controller's time [us].
         """
         steps = references.shape[0]
-        log = np.zeros((steps, q.size + 2 * self.nv + (references.shape[1] - 3 - 3 * self.nx) // 3))
+        log = np.zeros((steps, self._lib.hybridnn_loop_log_size(self._handle)))
         times = np.zeros(steps)
         made = self._lib.hybridnn_loop_run(
             self._handle, plant.handle, q.ctypes.data, v.ctypes.data, steps, int(substeps),

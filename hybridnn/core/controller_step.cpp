@@ -74,7 +74,8 @@ struct Controller {
   double ki = 0.0, joint_slip = 1.0;
   // The closed loop's (hybridnn_loop_run): the records after each step, the posture, Rd.
   double period = 1e-3, posture_gain = 0.0, free_gap = 0.0, max_norm = 0.0;
-  Vec rest, release, band, bound;
+  double max_torque = 1e300, max_velocity = 1e300, max_weight_norm = 1e300;  // safety limits
+  Vec rest, release, band, bound, effort, max_force;
   Mat Rd;
   bool measured_wrench = false;
   Mat K, K_plus, K_minus, K_plus_rate, K_minus_rate, normals, Kd;
@@ -111,7 +112,9 @@ struct Controller {
         {"touch_speed", &touch_speed}, {"braking", &braking}, {"ki", &ki},
         {"joint_slip", &joint_slip},   {"fw", &net.fw},      {"gv", &net.gv},
         {"kappa", &net.kappa},         {"period", &period},   {"posture_gain", &posture_gain},
-        {"free_gap", &free_gap},       {"max_norm", &max_norm}};
+        {"free_gap", &free_gap},       {"max_norm", &max_norm},
+        {"max_torque", &max_torque},   {"max_velocity", &max_velocity},
+        {"max_weight_norm", &max_weight_norm}};
     for (const auto& [key, target] : scalars)
       if (name == key) return *target = x[0], true;
     const std::pair<const char*, Mat*> matrices[] = {
@@ -124,7 +127,8 @@ struct Controller {
         {"offsets", &offsets},         {"torque_limit", &torque_limit},
         {"max_change", &max_change},   {"joint_damping", &joint_damping},
         {"joint_coulomb", &joint_coulomb}, {"scale_aug", &net.scale_aug},
-        {"rest", &rest}, {"release", &release}, {"band", &band}, {"bound", &bound}};
+        {"rest", &rest}, {"release", &release}, {"band", &band}, {"bound", &bound},
+        {"effort", &effort}, {"max_force", &max_force}};
     for (const auto& [key, target] : vectors)
       if (name == key) return *target = vector(), true;
     const std::pair<const char*, bool*> flags[] = {
@@ -144,6 +148,9 @@ struct Controller {
                   const double* offsets, const double* state, double* out1);
   long run(void* plant, Vec& q, Vec& v, long steps, long substeps, const double* refs,
            double* state, double* log, double* times);
+  bool breaks(const Vec& q, const Vec& v, const double* tau, const double* norms,
+              const double* force) const;
+  Eigen::Index log_size() const { return model.nq + 3 * model.nv + nx + 3 + p + 1 + 6; }
 };
 
 // The input, in order: s, s', rated, has_wrench; q, q', F, the wrench (6), Fd and its two
@@ -315,7 +322,7 @@ void Controller::project() {
 void Controller::continuous(void* plant, Vec& q, Vec& v, double h, const double* refs,
                             const double* offsets, const double* state, double* out1) {
   const Eigen::Index n = model.nv, nw = weights(), ref_size = 3 + 3 * p + 3 * nx;
-  Vec in(input_size()), contact(p + 6), o2(output_size()), o3(output_size()), o4(output_size());
+  Vec in(input_size()), contact(p + 9), o2(output_size()), o3(output_size()), o4(output_size());
   const Vec x0 = theta ? Vec(Eigen::Map<const Vec>(theta, nw)) : Vec();
   const auto stage = [&](const Vec& qs, const Vec& vs, int row, double* out) {
     hybridnn_plant_contact(plant, qs.data(), vs.data(), offsets[row], contact.data());
@@ -349,25 +356,55 @@ void Controller::continuous(void* plant, Vec& q, Vec& v, double h, const double*
   v = v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
 }
 
-// The closed loop in C++ (hybridnn.simulation.compiled_loop.run_compiled): each period, the
-// plant's contact at (q, v), the controller's sampled step (HybridController.step: evaluate
-// with the rate limit, then the weights' Euler step and norm bound, the last command, the
-// force integral, the touch latch) and the plant's RK4 steps under the held torque.
+// Frobenius norm, summed in order (network_kernels.frobenius).
+double frobenius(const double* x, Eigen::Index size) {
+  double total = 0.0;
+  for (Eigen::Index i = 0; i < size; ++i) total += x[i] * x[i];
+  return std::sqrt(total);
+}
+
+// A step the run's safety limits stop (simulation.kernels.breach, the weight norms, the
+// contact force bound), checked as the Python loop checks it.
+bool Controller::breaks(const Vec& q, const Vec& v, const double* tau, const double* norms,
+                        const double* force) const {
+  double total = 0.0;
+  for (Eigen::Index i = 0; i < q.size(); ++i) total += q[i];
+  for (Eigen::Index i = 0; i < v.size(); ++i) total += v[i];
+  for (Eigen::Index i = 0; i < v.size(); ++i) total += tau[i];
+  if (!std::isfinite(total)) return true;
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    if (std::abs(tau[i]) > max_torque || std::abs(v[i]) > max_velocity) return true;
+    if (effort.size() > 0 && std::abs(tau[i]) - effort[i] * (1.0 + 1e-9) > 0.0) return true;
+  }
+  for (int i = 0; theta != nullptr && i < 2; ++i)
+    if (!std::isfinite(norms[i]) || norms[i] > max_weight_norm) return true;
+  for (Eigen::Index i = 0; i < max_force.size(); ++i)
+    if (force[i] > max_force[i]) return true;
+  return false;
+}
+
+// The closed loop in C++ (hybridnn.simulation.compiled_loop): each period, the plant's
+// contact at (q, v), the controller's sampled step (HybridController.step: evaluate with the
+// rate limit, then the weights' Euler step and norm bound, the last command, the force
+// integral, the touch latch) and the plant's RK4 steps under the held torque.
 // refs, per step: t, s, s', Fd and its two rates (p each), xd and its two rates (nx each).
 // state: armed, the integral, engaged (p each), has_last, the last command (nv); updated.
-// log, per step: q (nq), q' (nv), tau (nv), F (p). Returns the steps made (fewer: a
-// non-finite state, at which the loop stops).
+// log, per step (log_size()): q, q', x, the tool's position (3), F, tau, saturated, r,
+// cond J, the damping, the null-space drift, |W|, |V|, the controller's time [us].
+// times: each step's whole time [us]. Returns the steps made: fewer where a step broke the
+// safety limits (that step logged), at which the loop stops.
 long Controller::run(void* plant, Vec& q, Vec& v, long steps, long substeps, const double* refs,
                      double* state, double* log, double* times) {
   const Eigen::Index nq = model.nq, n = model.nv, ref_size = 3 + 3 * p + 3 * nx;
   double *armed = state, *value = state + p, *engaged = state + 2 * p, *last = state + 3 * p + 1;
-  Vec in(input_size()), out(output_size()), contact(p + 6), q_next(nq), v_next(n);
-  const Eigen::Index nw = weights(), log_size = nq + 2 * n + p;
+  Vec in(input_size()), out(output_size()), contact(p + 9), q_next(nq), v_next(n);
+  const Eigen::Index nw = weights(), nW = (hidden + 1) * n;
   const double zero_offsets[3] = {0.0, 0.0, 0.0};
   for (long k = 0; k < steps; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     const double* r = refs + k * ref_size;
     hybridnn_plant_contact(plant, q.data(), v.data(), 0.0, contact.data());
+    const auto t1 = std::chrono::steady_clock::now();
     fill(in.data(), q, v, contact.data(), r, state, true);
     evaluate(in.data(), out.data());
     const double* tau = out.data() + 3 * n;
@@ -386,19 +423,26 @@ long Controller::run(void* plant, Vec& q, Vec& v, long steps, long substeps, con
       if (engaged[i] != 0.0 && !cut)
         value[i] = std::min(std::max(value[i] + period * error, -bound[i]), bound[i]);
     }
-    for (Eigen::Index i = 0; i < offsets.size(); ++i) {  // TouchCap.record
+    for (Eigen::Index i = 0; i < offsets.size(); ++i) {  // TouchCap.record (touch_latch)
       if (contact[i] > 0.0) {
         if (fd[i] - contact[i] <= release[i]) armed[i] = 0.0;
-      } else if (offsets[i] - normals.row(i).head(nx).dot(Eigen::Map<const Vec>(x, nx)) >
-                 free_gap) {
-        armed[i] = 1.0;
+      } else {
+        double gap = offsets[i];
+        for (Eigen::Index j = 0; j < nx; ++j) gap -= normals(i, j) * x[j];
+        if (gap > free_gap) armed[i] = 1.0;
       }
     }
-    double* row = log + k * log_size;
-    row = std::copy(q.data(), q.data() + nq, row);
-    row = std::copy(v.data(), v.data() + n, row);
-    row = std::copy(tau, tau + n, row);
-    std::copy(contact.data(), contact.data() + p, row);
+    const double norms[2] = {theta ? frobenius(theta, nW) : 0.0,
+                             theta ? frobenius(theta + nW, nw - nW) : 0.0};
+    const auto t2 = std::chrono::steady_clock::now();
+    double* row = log + k * log_size();
+    const auto put = [&row](const double* from, Eigen::Index size) {
+      row = std::copy(from, from + size, row);
+    };
+    put(q.data(), nq), put(v.data(), n), put(x, nx), put(contact.data() + p + 6, 3);
+    put(contact.data(), p), put(tau, n), *row++ = cut ? 1.0 : 0.0, put(out.data() + 2 * n, n);
+    put(x + nx, 3), put(norms, 2);
+    *row = std::chrono::duration<double, std::micro>(t2 - t1).count();
     for (long j = 0; j < substeps; ++j) {
       hybridnn_plant_step(plant, q.data(), v.data(), tau, period / substeps, zero_offsets,
                           q_next.data(), v_next.data());
@@ -407,7 +451,7 @@ long Controller::run(void* plant, Vec& q, Vec& v, long steps, long substeps, con
     }
     times[k] = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
                    .count();
-    if (!q.allFinite() || !v.allFinite()) return k + 1;
+    if (breaks(q, v, tau, norms, contact.data())) return k + 1;
   }
   return steps;
 }
@@ -452,6 +496,10 @@ void hybridnn_controller_network(void* handle, double* theta, long n_in, long hi
 
 long hybridnn_controller_input_size(void* ctrl) {
   return static_cast<long>(static_cast<Controller*>(ctrl)->input_size());
+}
+
+long hybridnn_loop_log_size(void* ctrl) {
+  return static_cast<long>(static_cast<Controller*>(ctrl)->log_size());
 }
 
 long hybridnn_controller_output_size(void* ctrl) {

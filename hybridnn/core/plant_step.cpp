@@ -129,13 +129,15 @@ void hybridnn_plant_acceleration(void* handle, const double* q, const double* v,
 }
 
 // The contact at (q, v), the surface displaced by offset: each plane's force into out[:p], the
-// wrench on the tool (its force with the drag, then a zero torque) into out[p : p + 6].
+// wrench on the tool (its force with the drag, then a zero torque) into out[p : p + 6], the
+// tool's position into out[p + 6 : p + 9].
 void hybridnn_plant_contact(void* handle, const double* q, const double* v, double offset,
                             double* out) {
   auto& P = *static_cast<Plant*>(handle);
   const int n = P.model.nv;
   const Eigen::Vector3d f = P.contact(Map(q, n), Map(v, n), offset, out);
-  Eigen::Map<Eigen::Matrix<double, 6, 1>>(out + P.p) << f, Eigen::Vector3d::Zero();
+  Eigen::Map<Eigen::Matrix<double, 9, 1>>(out + P.p) << f, Eigen::Vector3d::Zero(),
+      P.data.oMf[P.frame].translation();
 }
 
 // One classical RK4 step of dt under a held tau; offsets: the surface's displacement at t,

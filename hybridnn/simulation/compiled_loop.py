@@ -1,15 +1,20 @@
 """The sampled closed loop in C++: the controller and the plant of the core, no Python per step.
 
-[`run_compiled`][] runs what [`simulate`][hybridnn.simulation.loop.simulate] runs in sampled
-mode with an ideal sensor (each period: the contact at the sample, the controller's
-[`step`][hybridnn.control.hybrid.HybridController.step], the plant's RK4 steps under the held
-torque) as one call of the compiled core, which holds no GIL: a real-time thread of one's own
-can run it while Python does other work. The references are sampled in Python beforehand
-(they depend on time alone). It takes what the core computes: a
+Each period (as [`simulate`][hybridnn.simulation.loop.simulate] in sampled mode with an ideal
+sensor): the contact at the sample, the controller's
+[`step`][hybridnn.control.hybrid.HybridController.step] (its records: the weights' Euler step,
+the last command, the force integral, the touch latch), the plant's RK4 steps under the held
+torque, the safety limits. One call of the compiled core runs many periods and holds no GIL,
+so a real-time thread of one's own can run it while Python does other work; the references
+are sampled in Python beforehand (they depend on time alone).
+
+It takes what the core computes: a
 [`HybridController`][hybridnn.control.hybrid.HybridController] with its core (planes, a
 constant desired rotation, no force filter or normal estimate) and a
-[`PinocchioPlant`][hybridnn.simulation.plant.PinocchioPlant] with its core (planes, no faults
-but a finite square and a 6-axis sensor); anything else is refused, named.
+[`PinocchioPlant`][hybridnn.simulation.plant.PinocchioPlant] with its own (planes; no sensor
+faults, steps or payload; a finite square is taken). [`simulate`][hybridnn.simulation.loop.simulate]
+runs through it wherever it applies (the same numbers, to the bit: tested), [`run_compiled`][]
+is it alone.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -24,9 +30,159 @@ import numpy.typing as npt
 from hybridnn._checks import vector
 from hybridnn.control.compiled import reference_row
 from hybridnn.control.hybrid import HybridController
+from hybridnn.control.interface import Controller
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.simulation.faults import Faults
-from hybridnn.simulation.plant import PinocchioPlant
+from hybridnn.simulation.limits import SafetyLimits, force_breach, step_breach
+from hybridnn.simulation.plant import PinocchioPlant, Plant
+from hybridnn.simulation.step_log import StepLog
+
+#: Periods per compiled call in `simulate` (a progress bar and Ctrl-C act between calls).
+CHUNK = 2000
+#: The log's columns of one number per period (the others are rows of a vector).
+_SCALARS = frozenset(
+    {"saturated", "condition", "damping", "nullspace_error", "weight_norm_W", "weight_norm_V",
+     "step_us"}
+)  # fmt: skip
+
+
+def unsupported(plant: Plant, controller: Controller) -> str:
+    """Why the compiled loop cannot run this plant and controller (empty: it can)."""
+    if not isinstance(controller, HybridController) or controller.core is None:
+        return "the controller has no compiled core (not built, or not one it computes)"
+    if controller.force_filter is not None or controller.orientation_ref is not None:
+        return "a force filter or a moving desired rotation (Python's loop runs them)"
+    if not isinstance(plant, PinocchioPlant) or plant.compiled() is None:
+        return "the plant has no compiled step (a curved surface, a payload, nq != nv)"
+    if dataclasses.replace(plant.faults, surface_half_size=None, seed=0) != Faults():
+        return "plant faults (a sensor's noise, bias, delay or wrench; steps; a payload)"
+    if (plant.nq, plant.nv, plant.p) != (controller.nq, controller.nv, controller.p):
+        return "the controller's sizes differ from the plant's"
+    return ""
+
+
+class CompiledLoop:
+    """One run's loop in the core: the controller reset and started, stepped in chunks.
+
+    Raises:
+        ConfigurationError: for a plant or controller it does not take (named).
+    """
+
+    def __init__(
+        self,
+        plant: Plant,
+        controller: Controller,
+        substeps: int,
+        limits: SafetyLimits,
+        effort: np.ndarray | None,
+        max_force: np.ndarray | None,
+    ) -> None:
+        """Hand the run's settings to the core; reset the controller as a run does."""
+        why = unsupported(plant, controller)
+        if why:
+            raise ConfigurationError(f"the compiled loop cannot run this: {why}")
+        assert isinstance(controller, HybridController) and isinstance(plant, PinocchioPlant)
+        self.plant, self.ctrl, self.substeps = plant, controller, int(substeps)
+        core = controller.core
+        assert core is not None
+        self.core, self.compiled = core, plant.compiled()
+        controller.reset()
+        controller.started(0.0)
+        nv, p, inf = plant.nv, plant.p, math.inf
+        values: dict[str, Any] = {
+            "max_torque": limits.max_torque, "max_velocity": limits.max_velocity,
+            "max_weight_norm": limits.max_weight_norm,
+            "effort": np.full(nv, inf) if effort is None else effort,
+            "max_force": np.full(p, inf) if max_force is None else max_force,
+        }  # fmt: skip
+        for name, value in values.items():
+            core.set(name, value)
+        core.flag("measured_wrench", False)
+        c, last = controller, controller.limits.last
+        self.state = np.concatenate(
+            [c.touch.armed, c.integral.value if c.integral.value.size else np.zeros(p),
+             c.integral.engaged if c.integral.value.size else np.zeros(p),
+             [float(last.size > 0)], last if last.size else np.zeros(nv)]
+        )  # fmt: skip
+
+    def steps(
+        self, q: np.ndarray, v: np.ndarray, start: int, count: int
+    ) -> tuple[int, dict[str, np.ndarray], np.ndarray]:
+        """Periods ``start .. start + count`` from ``(q, v)`` (overwritten with the end).
+
+        Returns:
+            ``(periods made, the log's columns by name, each period's whole time [us])``;
+            fewer periods where one broke the safety limits (it is the last logged).
+        """
+        c = self.ctrl
+        refs = np.array([reference_row(c, (start + k) * c.period) for k in range(count)])
+        made, log, times = self.core.run(self.compiled, q, v, self.substeps, refs, self.state)
+        nq, nv, p, nx = c.nq, c.nv, c.p, refs.shape[1] // 3 - 1 - c.p
+        cols, at = {}, 0
+        for name, size in (
+            ("q", nq), ("v", nv), ("x", nx), ("position", 3), ("force", p), ("tau", nv),
+            ("saturated", 1), ("r", nv), ("condition", 1), ("damping", 1),
+            ("nullspace_error", 1), ("weight_norm_W", 1), ("weight_norm_V", 1), ("step_us", 1),
+        ):  # fmt: skip
+            cols[name] = log[:, at] if name in _SCALARS else log[:, at : at + size]
+            at += size
+        cols["t"] = refs[:made, 0]
+        cols["force_desired"] = refs[:made, 3 : 3 + p]
+        cols["x_desired"] = refs[:made, 3 + 3 * p : 3 + 3 * p + nx]
+        return made, cols, times
+
+    def finish(self) -> None:
+        """The controller left as the loop leaves it (its latch, integral, last command)."""
+        c, p, state = self.ctrl, self.ctrl.p, self.state
+        c.touch.armed[:] = state[:p]
+        if c.integral.value.size:
+            c.integral.value[:] = state[p : 2 * p]
+            c.integral.engaged[:] = state[2 * p : 3 * p] != 0.0
+        c.limits.record(state[3 * p + 1 :].copy())
+
+
+def compiled_simulation(
+    plant: Plant,
+    controller: Controller,
+    q: np.ndarray,
+    v: np.ndarray,
+    steps: int,
+    substeps: int,
+    limits: SafetyLimits,
+    effort: np.ndarray | None,
+    max_force: np.ndarray | None,
+    log_: StepLog,
+    bar: Any,
+) -> tuple[int, str]:
+    """`simulate`'s sampled run through the core: the rows made, why it stopped (or empty)."""
+    loop = CompiledLoop(plant, controller, substeps, limits, effort, max_force)
+    q, v = q.copy(), v.copy()  # the loop's state, stepped in place (not the caller's start)
+    diag_names = ("r", "condition", "damping", "nullspace_error")
+    monitored = () if controller.get_state().size == 0 else ("weight_norm_W", "weight_norm_V")
+    done, reason = 0, ""
+    try:
+        while done < steps and not reason:
+            count = min(CHUNK, steps - done)
+            made, cols, _ = loop.steps(q, v, done, count)
+            rows = {k: cols[k] for k in ("t", "q", "v", "x", "x_desired", "position", "force")}
+            rows.update(force_desired=cols["force_desired"], force_measured=cols["force"])
+            rows.update(tau=cols["tau"], saturated=cols["saturated"] != 0.0)
+            log_.fill(
+                done, rows, {k: cols[k] for k in diag_names}, {k: cols[k] for k in monitored},
+                cols["step_us"],
+            )  # fmt: skip
+            if made < count:  # the last period broke a limit: its reason, as Python's loop says
+                k = done + made - 1
+                tau, force = cols["tau"][-1], cols["force"][-1]
+                reason = step_breach(q, v, "", tau, log_.monitored, limits, effort)
+                reason = reason or force_breach(force, max_force, None, k)
+                reason = f"t = {cols['t'][-1]:.4f} s: {reason or 'a limit of the compiled loop'}"
+            done += made
+            if bar is not None:
+                bar.update(made)
+    finally:
+        loop.finish()
+    return done, reason
 
 
 @dataclass(frozen=True)
@@ -35,13 +191,13 @@ class CompiledRun:
 
     Attributes:
         t: Each step's time ``(N,)`` [s].
-        q: The configuration at each step ``(N, nq)``; ``v`` the velocity.
-        v: ``(N, nv)``.
+        q: The configuration at each step ``(N, nq)``.
+        v: The velocity ``(N, nv)``.
         tau: The command of each step ``(N, nv)`` [N m].
         force: The measured force ``(N, p)`` [N].
         step_us: Each step's wall time in C++ (controller and plant) ``(N,)`` [us].
-        status: ``"ok"``, or why it stopped or failed (a non-finite state, a joint beyond
-            its limit, a command beyond the URDF's effort).
+        status: ``"ok"``, or ``"failed: ..."``: a safety limit (the run stopped there), a joint
+            beyond its URDF limit, a command beyond the URDF's effort.
     """
 
     t: np.ndarray
@@ -53,45 +209,17 @@ class CompiledRun:
     status: str
 
 
-def _refuse(why: str) -> ConfigurationError:
-    return ConfigurationError(f"the compiled loop cannot run this: {why}")
-
-
-def _check(plant: PinocchioPlant, controller: HybridController) -> None:
-    if controller.core is None:
-        raise _refuse("the controller has no compiled core (not built, or not one it computes)")
-    if controller.force_filter is not None or controller.orientation_ref is not None:
-        raise _refuse("a force filter or a moving desired rotation (Python's loop runs them)")
-    if plant.compiled() is None:
-        raise _refuse("the plant has no compiled step (a curved surface, a payload, nq != nv)")
-    bare = dataclasses.replace(plant.faults, surface_half_size=None, wrench_sensor=False, seed=0)
-    if bare != Faults():
-        raise _refuse("plant faults (noise, bias, delay, steps, payload): use simulate()")
-    if (plant.nq, plant.nv, plant.p) != (controller.nq, controller.nv, controller.p):
-        raise _refuse("the controller's sizes differ from the plant's")
-
-
-def _references(controller: HybridController, steps: int) -> np.ndarray:
-    """Per step ``t, s, s', Fd, Fd', Fd'', xd, xd', xd''`` (the first step at ``t = 0``)."""
-    return np.array([reference_row(controller, k * controller.period) for k in range(steps)])
-
-
-def _status(plant: PinocchioPlant, made: int, steps: int, q: np.ndarray, tau: np.ndarray) -> str:
-    """``"ok"``, or the first limit broken (the joints', the URDF's effort) or the early stop."""
-    if made < steps or not np.all(np.isfinite(q)):
-        return f"failed: a non-finite state at step {made}"
+def _joint_limits(plant: PinocchioPlant, q: np.ndarray) -> str:
+    """The first joint beyond its URDF limit, or empty."""
     model = plant.robot.model
     low, high = model.lowerPositionLimit, model.upperPositionLimit
     bounded = np.isfinite(low) & np.isfinite(high) & (high > low)
     beyond = (q[:, bounded] < low[bounded] - 1e-9) | (q[:, bounded] > high[bounded] + 1e-9)
-    if beyond.any():
-        k, j = np.argwhere(beyond)[0]
-        name = plant.robot.joint_names[int(np.flatnonzero(bounded)[j])]
-        return f"failed: {name} beyond its limit at step {k}"
-    effort = plant.robot.effort_bounds()
-    if effort is not None and np.any(np.abs(tau) > effort * (1 + 1e-9)):
-        return "failed: a command beyond the URDF's effort"
-    return "ok"
+    if not beyond.any():
+        return ""
+    k, j = np.argwhere(beyond)[0]
+    name = plant.robot.joint_names[int(np.flatnonzero(bounded)[j])]
+    return f"failed: {name} beyond its limit at step {k}"
 
 
 def run_compiled(
@@ -101,20 +229,19 @@ def run_compiled(
     q0: npt.ArrayLike,
     v0: npt.ArrayLike | None = None,
     dt: float | None = None,
+    limits: SafetyLimits | None = None,
 ) -> CompiledRun:
-    """The sampled loop of ``duration`` [s] at the controller's period, in C++.
+    """The sampled loop of ``duration`` [s] at the controller's period, in one C++ call.
 
     ``dt``: the plant's RK4 step, a whole fraction of the period (None: the period).
-
+    ``limits``: the run's safety limits (default: [`SafetyLimits`][], the URDF's efforts).
     The controller starts as a run of [`simulate`][hybridnn.simulation.loop.simulate] starts
-    it (reset, the first step at ``t = 0``) and ends as the run leaves it: its weights, the
-    force integral, the touch latch and the last command are the loop's.
+    it and ends with the loop's weights, force integral, touch latch and last command.
 
     Raises:
-            ConfigurationError: for a plant or controller the compiled loop does not take
-                (named), or a duration shorter than one period.
+        ConfigurationError: for a plant or controller the compiled loop does not take
+            (named), a duration shorter than one period, a ``dt`` that does not divide it.
     """
-    _check(plant, controller)
     steps = int(math.floor(duration / controller.period + 1e-9))
     if steps < 1:
         raise ConfigurationError(f"duration {duration!r} is shorter than one control period")
@@ -123,25 +250,14 @@ def run_compiled(
         raise ConfigurationError(f"dt {dt!r} does not divide the period {controller.period!r}")
     q = vector(q0, plant.nq, "q0").copy()
     v = np.zeros(plant.nv) if v0 is None else vector(v0, plant.nv, "v0").copy()
-    controller.reset()
-    c, p = controller, plant.p
-    last = c.limits.last
-    state = np.concatenate(
-        [c.touch.armed, np.resize(c.integral.value, p), np.resize(c.integral.engaged, p),
-         [float(last.size > 0)], last if last.size else np.zeros(plant.nv)]
-    )  # fmt: skip
-    refs = _references(controller, steps)
-    core, compiled = c.core, plant.compiled()
-    assert core is not None and compiled is not None
-    core.flag("measured_wrench", plant.faults.wrench_sensor and c.wrench_feedforward)
-    made, log, times = core.run(compiled, q, v, substeps, refs, state)
-    nq, nv = plant.nq, plant.nv
-    c.touch.armed[:] = state[:p]
-    if c.integral.value.size:
-        c.integral.value[:], c.integral.engaged[:] = state[p : 2 * p], state[2 * p : 3 * p] != 0
-    c.limits.record(state[3 * p + 1 :].copy())
-    qs, taus = log[:, :nq], log[:, nq + nv : nq + 2 * nv]
+    effort = plant.robot.effort_bounds()
+    loop = CompiledLoop(plant, controller, substeps, limits or SafetyLimits(), effort, None)
+    try:
+        made, cols, times = loop.steps(q, v, 0, steps)
+    finally:
+        loop.finish()
+    status = "ok" if made == steps else f"failed: a safety limit at step {made - 1}"
+    status = _joint_limits(plant, cols["q"]) or status
     return CompiledRun(
-        refs[:made, 0], qs, log[:, nq : nq + nv], taus, log[:, nq + 2 * nv :], times,
-        _status(plant, made, steps, qs, taus),
-    )  # fmt: skip
+        cols["t"], cols["q"], cols["v"], cols["tau"], cols["force"], times, status
+    )

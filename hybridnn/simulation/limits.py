@@ -12,6 +12,14 @@ import numpy as np
 from hybridnn._checks import positive
 from hybridnn.control.references import profile_maxima
 from hybridnn.model.robot import RobotModel
+from hybridnn.simulation.faults import LinkRun
+from hybridnn.simulation.kernels import (
+    BREACH_EFFORT,
+    BREACH_NAN,
+    BREACH_SPEED,
+    BREACH_TORQUE,
+    breach,
+)
 
 
 @dataclass(frozen=True)
@@ -92,3 +100,54 @@ def arm_limits(robot: RobotModel) -> dict[str, Any]:
         else None,
         "effort_limits": None if effort is None else _finite(effort),
     }
+
+
+_NO_EFFORT = np.zeros(0)
+
+
+def step_breach(
+    q: np.ndarray,
+    v: np.ndarray,
+    fault: str,
+    tau: np.ndarray,
+    monitored: dict[str, float],
+    limits: SafetyLimits,
+    effort: np.ndarray | None,
+) -> str:
+    """Why a step's end state, command or weights stop the run (empty: they do not).
+
+    ``fault`` is the controller's own reason to stop (its sensor, say), first.
+    """
+    if fault:
+        return fault
+    code, j, value = breach(
+        q, v, tau, _NO_EFFORT if effort is None else effort, limits.max_torque,
+        limits.max_velocity,
+    )  # fmt: skip
+    if code == BREACH_NAN:
+        return "NaN in the state or the torques"
+    if code == BREACH_TORQUE:
+        return f"torque {value:.3g} N m beyond {limits.max_torque:g}"
+    if code == BREACH_EFFORT and effort is not None:
+        return (
+            f"torque {value:.4g} N m on joint {limits.joint(j)} beyond its effort limit "
+            f"{effort[j]:g} N m"
+        )
+    if code == BREACH_SPEED:
+        return f"joint speed {value:.3g} rad/s beyond {limits.max_velocity:g}"
+    for name, value in monitored.items():
+        if not math.isfinite(value) or value > limits.max_weight_norm:
+            return f"{name.replace('_', ' ')} {value:.3g} beyond {limits.max_weight_norm:g}"
+    return ""
+
+
+def force_breach(
+    force: np.ndarray, max_force: np.ndarray | None, run: LinkRun | None, k: int
+) -> str:
+    """The force bound a contact force breaks, or the misses that stop the arm, or empty."""
+    if run is not None and k == run.stop:
+        return f"{run.max_missed} control cycles missed in a row (a real arm stops)"
+    if max_force is None or not np.any(force > max_force):
+        return ""
+    i = int(np.argmax(force - max_force))
+    return f"contact force {force[i]:.4g} N beyond its bound {max_force[i]:.4g} N"

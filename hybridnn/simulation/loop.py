@@ -29,16 +29,10 @@ from hybridnn._checks import positive, vector
 from hybridnn._jit import COMPILED
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.exceptions import ConfigurationError, Interrupted
+from hybridnn.simulation.compiled_loop import compiled_simulation, unsupported
 from hybridnn.simulation.continuous import rk4_closed_loop
 from hybridnn.simulation.faults import ControlLink, LinkRun
-from hybridnn.simulation.kernels import (
-    BREACH_EFFORT,
-    BREACH_NAN,
-    BREACH_SPEED,
-    BREACH_TORQUE,
-    breach,
-)
-from hybridnn.simulation.limits import SafetyLimits
+from hybridnn.simulation.limits import SafetyLimits, force_breach, step_breach
 from hybridnn.simulation.plant import Contact, Plant
 from hybridnn.simulation.step_log import StepLog
 from hybridnn.simulation.trajectory import Trajectory
@@ -146,33 +140,28 @@ def simulate(
     status, reason = "ok", ""
     wall = time.perf_counter()
     bar = _progress(steps, progress, meta)
-    tick = max(1, steps // 100)
-    sensor = _sensor(plant, mode)
     run = _link_run(link, steps, mode)
-    effort = None if limits.effort is None else np.asarray(limits.effort, dtype=float)
-    max_force = None if limits.max_force is None else np.asarray(limits.max_force, dtype=float)
-    k = -1
+    effort, max_force = _bounds(limits)
+    at = [-1]  # the period being stepped (for an interruption)
     interrupted = 0
+    fast = mode == "sampled" and link is None and callback is None
+    fast = fast and not unsupported(plant, controller)
     try:
-        for k in range(steps):
-            t = k * period
-            q, v, out, contact = _control_step(
-                plant, controller, sensor, log_, k, t, q, v, mode, dt, substeps, run
+        if fast:  # the same loop in C++ (compiled_loop)
+            steps, reason = compiled_simulation(
+                plant, controller, q, v, steps, substeps, limits, effort, max_force, log_, bar
             )
-            if callback is not None:
-                callback(k, t, q, v, contact.force, out)
-            bad = _check(q, v, out, log_.monitored, limits, effort) or _over(
-                contact.force, max_force, run, k
-            )
-            if bad:
-                status, reason = "failed", f"t = {t:.4f} s: {bad}"
-                log.warning("run stopped: %s", reason)
-                steps = k + 1
-                break
-            if bar is not None and (k + 1) % tick == 0:
-                bar.update(tick)
+        else:
+            steps, reason = _python_periods(
+                plant, controller, _sensor(plant, mode), log_, q, v, (period, dt, substeps),
+                mode, run, callback, limits, (effort, max_force), bar, at,
+            )  # fmt: skip
+        status = "failed" if reason else "ok"
+        if reason:
+            log.warning("run stopped: %s", reason)
     except KeyboardInterrupt as exc:
         # Keep what was simulated: the caller writes it and reports the interruption.
+        k = max(at[0], log_.filled)  # the rows a compiled loop made
         status, reason = "failed", f"interrupted at t = {max(k, 0) * period:.4f} s"
         steps = max(k, 0)
         interrupted = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
@@ -191,6 +180,7 @@ def simulate(
         mode=mode,
         compensator=controller.name,
         compiled=COMPILED,  # whether the kernels ran compiled (numba) or as Python
+        loop="compiled" if fast else "python",  # the periods stepped in C++, or in Python
         wall_time=time.perf_counter() - wall,
         interrupted=interrupted,
         effort_limits=_finite_or_none(effort),
@@ -256,6 +246,50 @@ def _control_step(
     )
     log_.record(k, t, q, v, contact, measured, out, controller)
     return q_end, v_end, out, contact
+
+
+def _bounds(limits: SafetyLimits) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The limits' effort and contact-force bounds as arrays (None: none)."""
+    effort = None if limits.effort is None else np.asarray(limits.effort, dtype=float)
+    max_force = None if limits.max_force is None else np.asarray(limits.max_force, dtype=float)
+    return effort, max_force
+
+
+def _python_periods(
+    plant: Plant,
+    controller: Controller,
+    sensor: Any,
+    log_: StepLog,
+    q: np.ndarray,
+    v: np.ndarray,
+    steps_of: tuple[float, float, int],
+    mode: str,
+    run: LinkRun | None,
+    callback: StepCallback | None,
+    limits: SafetyLimits,
+    bounds: tuple[np.ndarray | None, np.ndarray | None],
+    bar: Any,
+    at: list[int],
+) -> tuple[int, str]:
+    """The periods in Python, each recorded and checked: the rows made, why it stopped."""
+    (period, dt, substeps), (effort, max_force) = steps_of, bounds
+    steps = log_.steps
+    tick = max(1, steps // 100)
+    for k in range(steps):
+        at[0] = k
+        t = k * period
+        q, v, out, contact = _control_step(
+            plant, controller, sensor, log_, k, t, q, v, mode, dt, substeps, run
+        )
+        if callback is not None:
+            callback(k, t, q, v, contact.force, out)
+        bad = step_breach(q, v, out.fault, out.tau, log_.monitored, limits, effort)
+        bad = bad or force_breach(contact.force, max_force, run, k)
+        if bad:
+            return k + 1, f"t = {t:.4f} s: {bad}"
+        if bar is not None and (k + 1) % tick == 0:
+            bar.update(tick)
+    return steps, ""
 
 
 def _check_setup(
@@ -326,16 +360,6 @@ def _link_run(link: ControlLink | None, steps: int, mode: str) -> LinkRun | None
     return LinkRun(link, steps)
 
 
-def _over(force: np.ndarray, max_force: np.ndarray | None, run: LinkRun | None, k: int) -> str:
-    """The force bound a contact force breaks, or the misses that stop the arm, or empty."""
-    if run is not None and k == run.stop:
-        return f"{run.max_missed} control cycles missed in a row (a real arm stops)"
-    if max_force is None or not np.any(force > max_force):
-        return ""
-    i = int(np.argmax(force - max_force))
-    return f"contact force {force[i]:.4g} N beyond its bound {max_force[i]:.4g} N"
-
-
 def _progress(steps: int, enabled: bool, meta: dict[str, Any] | None) -> Any:
     if not enabled:
         return None
@@ -345,39 +369,3 @@ def _progress(steps: int, enabled: bool, meta: dict[str, Any] | None) -> Any:
     return tqdm(total=steps, desc=str(label), unit="step", leave=False)
 
 
-_NO_EFFORT = np.zeros(0)
-
-
-def _check(
-    q: np.ndarray,
-    v: np.ndarray,
-    out: ControlOutput,
-    monitored: dict[str, float],
-    limits: SafetyLimits,
-    effort: np.ndarray | None,
-) -> str:
-    if out.fault:  # the controller's own reason to stop (its sensor, say)
-        return out.fault
-    code, j, value = breach(
-        q,
-        v,
-        out.tau,
-        _NO_EFFORT if effort is None else effort,
-        limits.max_torque,
-        limits.max_velocity,
-    )
-    if code == BREACH_NAN:
-        return "NaN in the state or the torques"
-    if code == BREACH_TORQUE:
-        return f"torque {value:.3g} N m beyond {limits.max_torque:g}"
-    if code == BREACH_EFFORT and effort is not None:
-        return (
-            f"torque {value:.4g} N m on joint {limits.joint(j)} beyond its effort limit "
-            f"{effort[j]:g} N m"
-        )
-    if code == BREACH_SPEED:
-        return f"joint speed {value:.3g} rad/s beyond {limits.max_velocity:g}"
-    for name, value in monitored.items():
-        if not math.isfinite(value) or value > limits.max_weight_norm:
-            return f"{name.replace('_', ' ')} {value:.3g} beyond {limits.max_weight_norm:g}"
-    return ""

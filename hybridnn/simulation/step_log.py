@@ -21,6 +21,8 @@ class StepLog:
         self.monitored: dict[str, float] = {}
         self.arrays: dict[str, np.ndarray] = {}
         self.diagnostics: dict[str, np.ndarray] = {}
+        #: Rows written by `fill` (a compiled loop's), for a run interrupted between calls.
+        self.filled = 0
 
     def _allocate(
         self,
@@ -85,6 +87,33 @@ class StepLog:
             d[name][k] = value
         for name, value in self.monitored.items():
             d[name][k] = value
+
+    def fill(
+        self,
+        start: int,
+        rows: dict[str, np.ndarray],
+        diagnostics: dict[str, np.ndarray],
+        monitored: dict[str, np.ndarray],
+        step_time_us: np.ndarray,
+    ) -> None:
+        """Rows ``start`` on at once (a compiled loop's): `record`'s arrays, by name.
+
+        ``diagnostics``: the controller's per step; ``monitored``: its monitored values per
+        step (their last row becomes ``monitored``), recorded with the diagnostics.
+        """
+        n = step_time_us.size
+        both = {**diagnostics, **monitored}
+        if not self.arrays:
+            n_all = self.steps
+            self.arrays = {k: np.zeros((n_all, *r.shape[1:]), r.dtype) for k, r in rows.items()}
+            self.diagnostics = {k: np.zeros((n_all, *d.shape[1:])) for k, d in both.items()}
+        for name, r in rows.items():
+            self.arrays[name][start : start + n] = r
+        for name, d in both.items():
+            self.diagnostics[name][start : start + n] = d
+        self.monitored = {k: float(d[-1]) for k, d in monitored.items()}
+        self.step_time_us[start : start + n] = step_time_us
+        self.filled = start + n
 
     def trajectory(self, steps: int, nq: int, nv: int, p: int) -> Trajectory:
         """The first ``steps`` rows as a trajectory (an empty one if none was recorded)."""

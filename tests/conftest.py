@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import shutil
+import threading
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -61,3 +63,22 @@ def lib():  # type: ignore[no-untyped-def]
     loaded = core.load()
     assert loaded is not None
     return loaded
+
+
+def counted_while(work: Callable[[], object]) -> int:
+    """How far another thread counts in Python while ``work`` runs (0: the GIL held)."""
+    done, counted = threading.Event(), [0]
+
+    def count() -> None:
+        while not done.is_set():
+            counted[0] += 1
+
+    other = threading.Thread(target=count)
+    other.start()
+    before = counted[0]
+    try:
+        work()
+    finally:
+        done.set()
+        other.join()
+    return counted[0] - before

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import counted_while
 
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import Hold, constant
@@ -128,22 +129,10 @@ def test_the_compiled_loop_is_simulate(lib, name: str, compensator: str) -> None
 
 def test_the_compiled_loop_leaves_the_gil_free(lib) -> None:
     """Another thread counts while the loop runs: the loop holds no GIL."""
-    import threading
-
     plant, ctrl, q0 = _bench_arm("panda")
-    done, counted = threading.Event(), [0]
-
-    def count() -> None:
-        while not done.is_set():
-            counted[0] += 1
-
-    other = threading.Thread(target=count)
-    other.start()
-    before = counted[0]
-    run = run_compiled(plant, ctrl, 1.0, q0)
-    done.set()
-    other.join()
-    assert run.status == "ok" and counted[0] - before > 1000
+    runs = []
+    assert counted_while(lambda: runs.append(run_compiled(plant, ctrl, 1.0, q0))) > 1000
+    assert runs[0].status == "ok"
 
 
 def test_the_compiled_loop_refuses_what_it_does_not_compute(lib) -> None:

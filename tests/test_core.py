@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import counted_while
 
 from hybridnn import core
 from hybridnn.scenarios.build import build_scenario, load_scenario
@@ -63,22 +63,13 @@ def test_the_compiled_step_leaves_the_gil_free(lib) -> None:
     plant, q, v, tau = _plant_and_state("panda_table_circle", [])
     compiled = plant.compiled()
     assert compiled is not None
-    done = threading.Event()
-    counted = [0]
-
-    def count() -> None:
-        while not done.is_set():
-            counted[0] += 1
-
-    other = threading.Thread(target=count)
-    other.start()
-    before = counted[0]
     offsets = np.zeros(3)
-    for _ in range(2000):
-        compiled.step(q, v, tau, 1e-3, offsets)
-    done.set()
-    other.join()
-    assert counted[0] - before > 1000  # the other thread ran while the core stepped
+
+    def steps() -> None:
+        for _ in range(2000):
+            compiled.step(q, v, tau, 1e-3, offsets)
+
+    assert counted_while(steps) > 1000  # the other thread ran while the core stepped
 
 
 def test_without_the_core_the_python_path_runs_and_says_so(capsys, monkeypatch) -> None:

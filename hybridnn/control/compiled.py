@@ -64,10 +64,28 @@ def compiled_controller(ctrl: HybridController) -> CoreController | None:
         ctrl.surface.p, settings,
     )  # fmt: skip
     core.bind(ctrl.network)
+    core.gains = ctrl.gains
     return core
+
+
+def sync_gains(core: CoreController, ctrl: HybridController) -> None:
+    """Hand over the gains that moved since (``K``, ``K+``, ``K-``, the normals)."""
+    g = ctrl.gains
+    for name, value in (("K", g.K), ("K_plus", g.K_plus), ("K_minus", g.K_minus)):
+        core.set(name, value)
+    core.set("normals", ctrl.force_directions)
+    core.gains = g
 
 
 def reference_row(ctrl: HybridController, t: float) -> np.ndarray:
     """The references at ``t`` as the core's loops take them: ``t, s, s', Fd..., xd...``."""
     fd, xd, ramp = ctrl.references(t)
     return np.concatenate([[t, *ramp], *fd, *xd])
+
+
+def own_step(ctrl: HybridController) -> bool:
+    """Whether a subclass steps or evaluates its own way (a loop in the core would skip it)."""
+    from hybridnn.control.hybrid import HybridController
+
+    kind = type(ctrl)
+    return kind.step is not HybridController.step or kind.evaluate is not HybridController.evaluate

@@ -166,6 +166,7 @@ def load() -> Any:
             getattr(lib, f"hybridnn_{name}").argtypes = [vp]
         lib.hybridnn_controller_evaluate.argtypes = [vp, vp, vp]
         lib.hybridnn_plant_contact.argtypes = [vp, p, p, d, p]
+        lib.hybridnn_controller_time.argtypes = [vp, vp, vp, long, i, vp]
         lib.hybridnn_continuous_step.argtypes = [vp, vp, vp, vp, vp, vp, vp, vp, d]
         lib.hybridnn_loop_run.restype = long
         lib.hybridnn_loop_run.argtypes = [vp, vp, vp, vp, long, long, vp, vp, vp, vp]
@@ -252,7 +253,10 @@ class CorePlant:
 
     @property
     def handle(self) -> Any:
-        """The core's plant (for the core's closed loop, [`CoreController.run`][])."""
+        """The core's plant, for the core's closed loop.
+
+        ([`CoreController.run`][hybridnn.core.controller.CoreController.run]).
+        """
         return self._handle
 
     def run(

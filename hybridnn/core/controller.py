@@ -81,6 +81,8 @@ class CoreController:
         for name, value in settings.items():
             self.set(name, value)
         self.network: Any = None
+        #: The controller's reference gains last handed over (they move in a subclass's step).
+        self.gains: Any = None
         self._bind(None)
 
     def set(self, name: str, value: Any) -> None:
@@ -168,12 +170,25 @@ class CoreController:
         condition, mu, drift, cut = out[k + nx :].tolist()
         return CoreOutput(out[:k], out[k : k + nx], condition, mu, drift, cut != 0.0)
 
+    def time(self, count: int, floor: bool = False) -> np.ndarray:
+        """Each of ``count`` calls' time in C++ [us]: the last evaluation again, or its floor.
+
+        The floor is the Pinocchio calls one evaluation makes (the kinematic pass, the frame's
+        Jacobian and its rate, two RNEA passes where a model is added), timed the same way.
+        """
+        times = np.zeros(int(count))
+        self._lib.hybridnn_controller_time(
+            self._handle, self._in_ptr, self._out_ptr, int(count), int(floor), times.ctypes.data
+        )
+        return times
+
     def continuous_step(
         self, plant: Any, q: np.ndarray, v: np.ndarray, h: float, offsets: np.ndarray
     ) -> tuple[CoreOutput, np.ndarray, np.ndarray]:
         """One continuous-time RK4 step of plant, controller and weights, in C++.
 
-        Its references and state are written beforehand into [`step_buffers`][]'s arrays.
+        Its references and state are written beforehand into the arrays of
+        [`step_buffers`][hybridnn.core.controller.CoreController.step_buffers].
 
         Args:
             plant: The plant's core ([`CorePlant`][hybridnn.core.CorePlant]).
@@ -195,7 +210,9 @@ class CoreController:
         return record, qb.copy(), vb.copy()
 
     def step_buffers(self, planes: int) -> tuple[np.ndarray, np.ndarray]:
-        """The arrays [`continuous_step`][] reads: references (3 rows of ``run``'s layout), state.
+        """The references (3 rows of ``run``'s layout) and the state a continuous step reads.
+
+        ([`continuous_step`][hybridnn.core.controller.CoreController.continuous_step]).
 
         The state is ``armed, integral`` (``p`` each), then what an unrated step leaves unread.
         """

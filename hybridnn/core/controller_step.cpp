@@ -521,6 +521,31 @@ void hybridnn_continuous_step(void* ctrl, void* plant, double* q, double* v,
   Eigen::Map<Vec>(v, C.model.nv) = va;
 }
 
+// Timing, without Python: the last input evaluated count times (times: each call's [us]), or,
+// with floor set, the Pinocchio calls one evaluation makes (the kinematic pass, the frame's
+// Jacobian and its rate, two RNEA passes with a model) count times.
+void hybridnn_controller_time(void* handle, const double* in, double* out, long count,
+                              int floor, double* times) {
+  auto& C = *static_cast<Controller*>(handle);
+  const Eigen::Index nq = C.model.nq, n = C.model.nv;
+  const CMap q(in + 4, nq), v(in + 4 + nq, n);
+  for (long k = 0; k < count; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (floor == 0) {
+      C.evaluate(in, out);
+    } else {
+      pinocchio::computeJointJacobiansTimeVariation(C.model, C.data, q, v);
+      pinocchio::updateFramePlacement(C.model, C.data, C.frame);
+      pinocchio::getFrameJacobian(C.model, C.data, C.frame, pinocchio::LOCAL_WORLD_ALIGNED, C.J6);
+      pinocchio::getFrameJacobianTimeVariation(C.model, C.data, C.frame,
+                                               pinocchio::LOCAL_WORLD_ALIGNED, C.Jdot6);
+      if (C.dynamics) C.dynamics->h(q, v, v, v);
+    }
+    times[k] = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
+                   .count();
+  }
+}
+
 // The closed loop with a plant of the core (Controller::run); q, v: the start, then the end.
 long hybridnn_loop_run(void* ctrl, void* plant, double* q, double* v, long steps, long substeps,
                        const double* refs, double* state, double* log, double* times) {

@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import vector
-from hybridnn.control.compiled import reference_row
+from hybridnn.control.compiled import own_step, reference_row
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Controller
 from hybridnn.exceptions import ConfigurationError
@@ -50,6 +50,8 @@ def unsupported(plant: Plant, controller: Controller) -> str:
     """Why the compiled loop cannot run this plant and controller (empty: it can)."""
     if not isinstance(controller, HybridController) or controller.core is None:
         return "the controller has no compiled core (not built, or not one it computes)"
+    if own_step(controller):
+        return f"{type(controller).__name__} has a step of its own (Python's loop runs it)"
     if controller.force_filter is not None or controller.orientation_ref is not None:
         return "a force filter or a moving desired rotation (Python's loop runs them)"
     if not isinstance(plant, PinocchioPlant) or plant.compiled() is None:
@@ -258,6 +260,4 @@ def run_compiled(
         loop.finish()
     status = "ok" if made == steps else f"failed: a safety limit at step {made - 1}"
     status = _joint_limits(plant, cols["q"]) or status
-    return CompiledRun(
-        cols["t"], cols["q"], cols["v"], cols["tau"], cols["force"], times, status
-    )
+    return CompiledRun(cols["t"], cols["q"], cols["v"], cols["tau"], cols["force"], times, status)

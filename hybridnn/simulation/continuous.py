@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybridnn.control.compiled import reference_row
+from hybridnn.control.compiled import own_step, reference_row
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.hybrid_output import step_output
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
@@ -30,6 +30,8 @@ def compiled_rk4(
 ) -> tuple[ControlOutput, np.ndarray, np.ndarray] | None:
     """[`rk4_closed_loop`][]'s step by the compiled core, or None where it does not apply."""
     if not isinstance(ctrl, HybridController) or ctrl.core is None or sensor_error.any():
+        return None
+    if own_step(ctrl):  # a subclass's evaluation: its own stages
         return None
     core = ctrl.core
     compiled = plant.compiled() if isinstance(plant, PinocchioPlant) else None

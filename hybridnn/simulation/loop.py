@@ -367,5 +367,3 @@ def _progress(steps: int, enabled: bool, meta: dict[str, Any] | None) -> Any:
 
     label = (meta or {}).get("case", "simulate")
     return tqdm(total=steps, desc=str(label), unit="step", leave=False)
-
-

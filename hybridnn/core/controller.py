@@ -255,8 +255,13 @@ class CoreController:
             the damping, the null-space drift, ``|W|, |V|``, the controller's time [us].
         """
         steps = references.shape[0]
-        log = np.zeros((steps, self._lib.hybridnn_loop_log_size(self._handle)))
-        times = np.zeros(steps)
+        # Written here first, so that the loop meets no page fault: a fresh zeroed array's
+        # pages are mapped on first write, a 2 MB huge page zeroed at once (5-7 ms stalls, one
+        # every 2 MB of log, measured on the development machine).
+        log = np.empty((steps, self._lib.hybridnn_loop_log_size(self._handle)))
+        times = np.empty(steps)
+        log.fill(0.0)
+        times.fill(0.0)
         made = self._lib.hybridnn_loop_run(
             self._handle, plant.handle, q.ctypes.data, v.ctypes.data, steps, int(substeps),
             np.ascontiguousarray(references).ctypes.data, state.ctypes.data, log.ctypes.data,

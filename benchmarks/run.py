@@ -16,7 +16,10 @@ Measures, in one run, on the two-link arm, ur5, panda and a 30-joint planar chai
 - per-step cost against the number of joints (planar chains of 2 to 30 links), as a PNG;
 - sweep throughput (short paper runs) with 1 and 2 worker processes.
 
-Every time is the median of several repetitions, with the interquartile range.
+Every time is the median of several repetitions, with the interquartile range. The step runs
+as the library runs it: in the compiled C++ core where it is built (``hybridnn compile
+--core``), else the Python path (``HYBRIDNN_CORE=0`` forces it; ``benchmarks/core.py``
+measures both in one run).
 Run: ``python benchmarks/run.py [--quick] [--out DIR]``; it prints a table and writes
 ``DIR/benchmarks.json`` and ``DIR/cost_vs_dof.png``.
 """
@@ -36,7 +39,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from hybridnn import RobotModel, perturbed, planar_chain, two_link_planar
+from hybridnn import RobotModel, core, perturbed, planar_chain, two_link_planar
 from hybridnn.control.hybrid import COMPENSATORS, HybridController
 from hybridnn.control.references import Hold, constant
 from hybridnn.model.surface import PlaneSurface
@@ -247,6 +250,7 @@ def main() -> None:
         "pinocchio": pin.__version__,
         "numpy": np.__version__,
         "numba": _numba_version(),
+        "core": "built" if core.load() is not None else "not built",
     }
     rng = np.random.default_rng(0)
     per_arm: dict[str, dict[str, object]] = {}
@@ -375,7 +379,8 @@ def readme_table(result: dict) -> str:
 def table(result: dict) -> str:
     lines = [
         f"machine: {result['machine']}; Python {result['python']}, Pinocchio "
-        f"{result['pinocchio']}, NumPy {result['numpy']}, numba {result.get('numba', '-')}",
+        f"{result['pinocchio']}, NumPy {result['numpy']}, numba {result.get('numba', '-')}, "
+        f"compiled core {result.get('core', 'not built')}",
         "",
         "Controller update [us] and its ratio to the Pinocchio calls it makes (the floor):",
         "",

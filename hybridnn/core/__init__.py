@@ -1,13 +1,15 @@
-"""The compiled core: the built-in plant's RK4 step in C++ on Pinocchio's own API.
+"""The compiled core: the step in C++ on Pinocchio's own API, called without the GIL.
 
-The first piece of the step moved out of Python (``plant_step.cpp`` beside this file): one
-call does the four RK4 stages of
-[`PinocchioPlant.step`][hybridnn.simulation.plant.PinocchioPlant.step] (frame Jacobian and
-pose, the planes' springs and drag, joint friction, ABA), with the GIL released
-(``ctypes`` releases it around a foreign call). It is built on demand, not at install:
+``plant_step.cpp`` (the four RK4 stages of
+[`PinocchioPlant.step`][hybridnn.simulation.plant.PinocchioPlant.step]: frame Jacobian and
+pose, the planes' springs and drag, joint friction, ABA) and ``controller_step.cpp`` (the
+hybrid controller's evaluation, [`hybridnn.core.controller`][], its arithmetic in
+``hybrid_math.hpp``; the continuous-time RK4 step of plant and controller; the sampled
+closed loop of [`hybridnn.simulation.compiled_loop`][]), bound through ``ctypes``, which
+releases the GIL around a foreign call. It is built on demand, not at install:
 ``hybridnn compile --core`` runs g++ on it against the headers and libraries the ``pin``
 wheel ships (its ``cmeel.prefix``) and Eigen's from ``cmeel-eigen`` (the ``core`` extra),
-about a minute and 3 GB of memory, into the user's cache (``HYBRIDNN_CORE_DIR``, else
+about a minute (its two sources side by side, 3.3 GB for the larger), into the user's cache (``HYBRIDNN_CORE_DIR``, else
 ``~/.cache/hybridnn``). Without it, or with ``HYBRIDNN_CORE=0``, the Python path runs, the
 same arithmetic; the first plant that could have used it says so once.
 """

@@ -95,7 +95,7 @@ def test_the_compile_command_builds_the_core(lib, capsys) -> None:
 
     assert main(["compile", "--core"]) == 0
     out = capsys.readouterr().out
-    assert str(core.library_path()) in out and "plants step with it" in out
+    assert str(core.library_path()) in out and "simulate's loops step with it" in out
 
 
 def test_a_sampled_run_is_the_same_with_the_core_and_without(lib, monkeypatch) -> None:

@@ -36,7 +36,11 @@ def compile_command(args: argparse.Namespace) -> int:
 
         path, seconds = build()
         done = f"built in {seconds:.1f} s" if seconds else "already built"
-        print(f"the compiled core: {path} ({done}); plants step with it", flush=True)
+        print(
+            f"the compiled core: {path} ({done}); controllers, plants and simulate's loops "
+            "step with it",
+            flush=True,
+        )
         return 0
 
     print(f"compiled the kernels in {compile_kernels():.1f} s; later runs load them", flush=True)

@@ -8,10 +8,11 @@ hybrid controller's evaluation, [`hybridnn.core.controller`][], its arithmetic i
 closed loop of [`hybridnn.simulation.compiled_loop`][]), bound through ``ctypes``, which
 releases the GIL around a foreign call. It is built on demand, not at install:
 ``hybridnn compile --core`` runs g++ on it against the headers and libraries the ``pin``
-wheel ships (its ``cmeel.prefix``) and Eigen's from ``cmeel-eigen`` (the ``core`` extra),
-about a minute (its two sources side by side, 3.3 GB for the larger), into the user's cache (``HYBRIDNN_CORE_DIR``, else
-``~/.cache/hybridnn``). Without it, or with ``HYBRIDNN_CORE=0``, the Python path runs, the
-same arithmetic; the first plant that could have used it says so once.
+wheel ships (its ``cmeel.prefix``) and Eigen's from ``cmeel-eigen`` (the ``core`` extra):
+its two sources side by side, about a minute, 3.3 GB for the larger, into the user's cache
+(``HYBRIDNN_CORE_DIR``, else ``~/.cache/hybridnn``). Without it, or with
+``HYBRIDNN_CORE=0``, the Python path runs, the same arithmetic; the first plant that could
+have used it says so once.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ DEFINES = (
 )
 #: What is printed once when a plant runs the Python path for want of the core.
 MISSING = (
-    "the compiled core is not built: the plant steps in Python (`hybridnn compile --core` "
+    "the compiled core is not built: the step runs in Python (`hybridnn compile --core` "
     "builds it, about a minute; it needs g++ and the `core` extra)"
 )
 

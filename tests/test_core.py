@@ -73,7 +73,7 @@ def test_the_compiled_step_leaves_the_gil_free(lib) -> None:
 
 
 def test_without_the_core_the_python_path_runs_and_says_so(capsys, monkeypatch) -> None:
-    """``HYBRIDNN_CORE=0``: no core; a fresh plant steps in Python (the message once)."""
+    """``HYBRIDNN_CORE=0``: no core; a fresh plant or controller runs Python's (said once)."""
     monkeypatch.setenv("HYBRIDNN_CORE", "0")
     assert core.load() is None
     plant, q, v, tau = _plant_and_state("panda_table_circle", [])
@@ -87,6 +87,9 @@ def test_without_the_core_the_python_path_runs_and_says_so(capsys, monkeypatch) 
     fresh.step(q, v, tau, 0.0, 1e-3)
     err = capsys.readouterr().err
     assert err.count("the compiled core is not built") == 1 and "hybridnn compile --core" in err
+    monkeypatch.setattr(core, "_told", False)  # a controller alone (a loop of one's own) says so
+    build_scenario(load_scenario(EXAMPLES / "paper_wall_defaults.toml", []), 0.1)
+    assert capsys.readouterr().err.count("the compiled core is not built") == 1
 
 
 def test_the_compile_command_builds_the_core(lib, capsys) -> None:

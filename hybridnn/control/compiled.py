@@ -16,7 +16,7 @@ import numpy as np
 
 from hybridnn.control.normal_estimate import EstimatedNormal
 from hybridnn.control.shaping import FREE_GAP
-from hybridnn.core import load
+from hybridnn.core import load, say_missing
 from hybridnn.core.controller import CoreController
 from hybridnn.model.robot import RobotModel
 
@@ -29,7 +29,10 @@ _NONE = np.zeros(0)
 def compiled_controller(ctrl: HybridController) -> CoreController | None:
     """The core's evaluation of ``ctrl`` (its settings handed over), or None: Python's."""
     lib = load()
-    if lib is None or ctrl.moving is not None or isinstance(ctrl.surface, EstimatedNormal):
+    if lib is None:
+        say_missing()  # once per process (not with HYBRIDNN_CORE=0)
+        return None
+    if ctrl.moving is not None or isinstance(ctrl.surface, EstimatedNormal):
         return None
     model = {"known": ctrl.robot, "nn": None}.get(ctrl.compensator, ctrl.nominal)
     if model is not None and not isinstance(model, RobotModel):

@@ -187,3 +187,16 @@ def test_a_closed_form_model_keeps_the_python_path(lib) -> None:
         nominal=TwoLinkClosedForm(), check_path=False,
     )  # fmt: skip
     assert ctrl.core is None
+
+
+def test_a_setting_changed_afterwards_takes_a_new_core(lib) -> None:
+    """``Kd`` and the posture put in after construction: the core follows (Python's numbers)."""
+    built = build_scenario(load_scenario(EXAMPLES / "panda_table_circle.toml", []), 0.5)
+    ctrl = built.controller
+    m = _states(ctrl, built.q0, np.random.default_rng(2))[1]
+    before, first = ctrl.evaluate(m).tau.copy(), ctrl.core
+    ctrl.Kd = 2.0 * ctrl.Kd
+    ctrl.posture_gain = 3.0
+    after = ctrl.evaluate(m).tau
+    assert ctrl.core is not first and not np.allclose(after, before)  # a new core
+    _same_outputs(ctrl, [m])  # with Python's numbers for the new Kd and posture

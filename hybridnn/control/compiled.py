@@ -6,6 +6,13 @@ it computes: a surface of planes as the controller knows it (not a curved one, w
 ``K`` moves with the tool, nor an estimated normal), a model that is a
 [`RobotModel`][hybridnn.model.robot.RobotModel] (or none). Otherwise, or with
 ``HYBRIDNN_CORE=0``, the Python path (the same arithmetic, tested equal to 1e-12) runs.
+
+The core takes the controller's settings when it is made, and each evaluation brings it up
+to date ([`current_core`][hybridnn.control.compiled.current_core]): the reference gains a
+subclass moves each step are handed over again, a network put in since is bound, and a
+setting put in since (``Kd``, ``lam``, the limits, the posture, the joint friction, the
+damping: a new object or value on the controller) makes a new core. An array changed in
+place (``ctrl.Kd[0, 0] = 5``) is not seen: put a new one in.
 """
 
 from __future__ import annotations
@@ -67,7 +74,30 @@ def compiled_controller(ctrl: HybridController) -> CoreController | None:
         ctrl.surface.p, settings,
     )  # fmt: skip
     core.bind(ctrl.network)
-    core.gains = ctrl.gains
+    core.gains, core.key = ctrl.gains, settings_key(ctrl)
+    return core
+
+
+def settings_key(ctrl: HybridController) -> tuple[Any, ...]:
+    """What the core copied of the controller beyond its gains and network, by identity."""
+    lim = ctrl.limits
+    return (
+        id(ctrl.Kd), ctrl.lam, ctrl.damping, ctrl.posture_gain, id(ctrl.rest_posture),
+        id(lim.torque_limit), id(lim.torque_rate_limit), ctrl.joint_friction, ctrl.period,
+        id(ctrl.orientation), ctrl.orientation_ref is None, id(ctrl.force_directions),
+    )  # fmt: skip
+
+
+def current_core(ctrl: HybridController, core: CoreController) -> CoreController:
+    """``core`` brought up to ``ctrl``'s settings: the gains and network again, or a new core."""
+    if core.key != settings_key(ctrl):
+        fresh = compiled_controller(ctrl)
+        if fresh is not None:
+            ctrl.core = core = fresh
+    if core.network is not ctrl.network:
+        core.bind(ctrl.network)
+    if core.gains is not ctrl.gains:
+        sync_gains(core, ctrl)
     return core
 
 

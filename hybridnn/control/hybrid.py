@@ -27,7 +27,7 @@ from hybridnn.control.compensators import (
     Compensator,
     nominal_model,
 )
-from hybridnn.control.compiled import compiled_controller, sync_gains
+from hybridnn.control.compiled import compiled_controller, current_core
 from hybridnn.control.decomposition import Damping, force_projectors
 from hybridnn.control.feasibility import check_path_on_surface
 from hybridnn.control.hybrid_output import HybridOutput, step_output
@@ -343,10 +343,8 @@ class HybridController(NetworkState, Controller):
         self, core: CoreController, m: Measurement, fd: Reference, xd: Reference,
         posture: tuple[np.ndarray, np.ndarray], ramp: tuple[float, float], wrench: np.ndarray,
     ) -> HybridOutput:  # fmt: skip
-        """The evaluation by the compiled core (bound again to a network put in since)."""
-        if core.network is not self.network or core.gains is not self.gains:  # moved since
-            core.bind(self.network) if core.network is not self.network else None
-            sync_gains(core, self)
+        """The evaluation by the compiled core (brought up to the controller's settings)."""
+        core = current_core(self, core)
         _, Rd, w_d, a_d = self._rotations(m.t, _NO_MATRIX)
         armed = self.touch.armed if self.gains.offsets.size else _NO_STATE
         last = self.limits.last if self._rated and self.limits.last.size else None

@@ -81,8 +81,10 @@ class CoreController:
         for name, value in settings.items():
             self.set(name, value)
         self.network: Any = None
-        #: The controller's reference gains last handed over (they move in a subclass's step).
+        #: The controller's reference gains last handed over (they move in a subclass's step),
+        #: and what else it took of the controller (``hybridnn.control.compiled``).
         self.gains: Any = None
+        self.key: tuple[Any, ...] = ()
         self._bind(None)
 
     def set(self, name: str, value: Any) -> None:

@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import vector
-from hybridnn.control.compiled import own_step, reference_row
+from hybridnn.control.compiled import current_core, own_step, reference_row
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Controller
 from hybridnn.exceptions import ConfigurationError
@@ -85,8 +85,8 @@ class CompiledLoop:
             raise ConfigurationError(f"the compiled loop cannot run this: {why}")
         assert isinstance(controller, HybridController) and isinstance(plant, PinocchioPlant)
         self.plant, self.ctrl, self.substeps = plant, controller, int(substeps)
-        core = controller.core
-        assert core is not None
+        assert controller.core is not None
+        core = current_core(controller, controller.core)  # settings put in since
         self.core, self.compiled = core, plant.compiled()
         controller.reset()
         controller.started(0.0)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybridnn.control.compiled import own_step, reference_row
+from hybridnn.control.compiled import current_core, own_step, reference_row
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.hybrid_output import step_output
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
@@ -37,8 +37,7 @@ def compiled_rk4(
     compiled = plant.compiled() if isinstance(plant, PinocchioPlant) else None
     if compiled is None or ctrl.orientation_ref is not None:
         return None
-    if core.network is not ctrl.network:  # a network put in since
-        core.bind(ctrl.network)
+    core = current_core(ctrl, core)  # settings, gains or a network put in since
     assert isinstance(plant, PinocchioPlant)
     core.flag("measured_wrench", wrench is not None and ctrl.wrench_feedforward)
     times = (t, t + 0.5 * h, t + h)

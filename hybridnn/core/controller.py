@@ -167,6 +167,10 @@ class CoreController:
             parts.append(last)
         np.concatenate(parts, out=buf[4 : buf.size - (0 if last is not None else self.nv)])
         self._lib.hybridnn_controller_evaluate(self._handle, self._in_ptr, self._out_ptr)
+        return self._output()
+
+    def _output(self) -> CoreOutput:
+        """The output buffer's evaluation, copied (the buffer is the next call's)."""
         out = self._out.copy()
         k, nx = self._tail, self.nx
         condition, mu, drift, cut = out[k + nx :].tolist()
@@ -205,11 +209,7 @@ class CoreController:
         qb, vb, off = self._step[:3]
         qb[:], vb[:], off[:] = q, v, offsets
         self._lib.hybridnn_continuous_step(self._handle, plant.handle, *self._step_ptrs, float(h))
-        out = self._out.copy()
-        k, nx = self._tail, self.nx
-        condition, mu, drift, cut = out[k + nx :].tolist()
-        record = CoreOutput(out[:k], out[k : k + nx], condition, mu, drift, cut != 0.0)
-        return record, qb.copy(), vb.copy()
+        return self._output(), qb.copy(), vb.copy()
 
     def step_buffers(self, planes: int) -> tuple[np.ndarray, np.ndarray]:
         """The references (3 rows of ``run``'s layout) and the state a continuous step reads.

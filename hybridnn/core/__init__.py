@@ -38,7 +38,10 @@ _log = logging.getLogger(__name__)
 
 #: The core's sources: the plant's step, the controller's evaluation and its arithmetic.
 SOURCES = tuple(Path(__file__).with_name(n) for n in ("plant_step.cpp", "controller_step.cpp"))
-HEADERS = (Path(__file__).with_name("hybrid_math.hpp"),)
+HEADERS = tuple(
+    Path(__file__).with_name(n)
+    for n in ("hybrid_math.hpp", "hybrid_controller.hpp", "closed_loops.hpp")
+)
 #: Pinocchio's interface definitions, as its own CMake config gives them to a user.
 DEFINES = (
     "BOOST_MPL_LIMIT_LIST_SIZE=30",

@@ -116,6 +116,12 @@ def reference_row(ctrl: HybridController, t: float) -> np.ndarray:
     return np.concatenate([[t, *ramp], *fd, *xd])
 
 
+def reference_values(rows: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t, Fd, xd)`` of `reference_row`'s rows ``(N, 3 + 3 p + 3 nx)``, copied."""
+    nx = (rows.shape[1] - 3) // 3 - p
+    return rows[:, 0].copy(), rows[:, 3 : 3 + p].copy(), rows[:, 3 + 3 * p : 3 + 3 * p + nx].copy()
+
+
 def own_step(ctrl: HybridController) -> bool:
     """Whether a subclass steps or evaluates its own way (a loop in the core would skip it)."""
     from hybridnn.control.hybrid import HybridController

@@ -85,7 +85,7 @@ class CoreController:
         #: and what else it took of the controller (``hybridnn.control.compiled``).
         self.gains: Any = None
         self.key: tuple[Any, ...] = ()
-        self._bind(None)
+        self.bind(None)
 
     def set(self, name: str, value: Any) -> None:
         """One setting (an empty array: none; not handed over).
@@ -110,9 +110,6 @@ class CoreController:
 
     def bind(self, network: Any) -> None:
         """Read this [`Network`][hybridnn.control.network.Network]'s weights at each call."""
-        self._bind(network)
-
-    def _bind(self, network: Any) -> None:
         self.network = network
         lib, h = self._lib, self._handle
         if network is None:
@@ -238,7 +235,7 @@ class CoreController:
         substeps: int,
         references: np.ndarray,
         state: np.ndarray,
-    ) -> tuple[int, np.ndarray, np.ndarray]:
+    ) -> tuple[int, dict[str, np.ndarray], np.ndarray]:
         """The closed loop with a plant of the core, in C++ without the GIL.
 
         Args:
@@ -252,9 +249,10 @@ class CoreController:
                 (``nv``), updated in place.
 
         Returns:
-            ``(steps made, log (steps, its row's size), each step's time [us])``; the log's
-            row: ``q, q', x``, the tool's position (3), ``F, tau``, saturated, ``r``, cond J,
-            the damping, the null-space drift, ``|W|, |V|``, the controller's time [us].
+            ``(steps made, the log's columns by name, each step's time [us])``: ``q, v, x``,
+            ``position`` (the tool's), ``force, tau``, ``saturated``, ``r``, ``condition``,
+            ``damping``, ``nullspace_error``, ``weight_norm_W``, ``weight_norm_V`` and
+            ``step_us`` (the controller's time), one row (or number) per step made.
         """
         steps = references.shape[0]
         # Written here first, so that the loop meets no page fault: a fresh zeroed array's
@@ -269,7 +267,29 @@ class CoreController:
             np.ascontiguousarray(references).ctypes.data, state.ctypes.data, log.ctypes.data,
             times.ctypes.data,
         )  # fmt: skip
-        return int(made), log[:made], times[:made]
+        p = (references.shape[1] - 3) // 3 - self.nx
+        # The row's order is closed_loops.hpp's (0: one number per step).
+        sizes = (
+            ("q", self.nq),
+            ("v", self.nv),
+            ("x", self.nx),
+            ("position", 3),
+            ("force", p),
+            ("tau", self.nv),
+            ("saturated", 0),
+            ("r", self.nv),
+            ("condition", 0),
+            ("damping", 0),
+            ("nullspace_error", 0),
+            ("weight_norm_W", 0),
+            ("weight_norm_V", 0),
+            ("step_us", 0),
+        )  # fmt: skip
+        cols, at = {}, 0
+        for name, size in sizes:
+            cols[name] = log[:made, at] if size == 0 else log[:made, at : at + size]
+            at += max(size, 1)
+        return int(made), cols, times[:made]
 
     def __del__(self) -> None:
         """Free the core's controller."""

@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import vector
-from hybridnn.control.compiled import current_core, own_step, reference_row
+from hybridnn.control.compiled import current_core, own_step, reference_row, reference_values
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Controller
 from hybridnn.exceptions import ConfigurationError
@@ -39,11 +39,6 @@ from hybridnn.simulation.step_log import StepLog
 
 #: Periods per compiled call in `simulate` (a progress bar and Ctrl-C act between calls).
 CHUNK = 2000
-#: The log's columns of one number per period (the others are rows of a vector).
-_SCALARS = frozenset(
-    {"saturated", "condition", "damping", "nullspace_error", "weight_norm_W", "weight_norm_V",
-     "step_us"}
-)  # fmt: skip
 
 
 def unsupported(plant: Plant, controller: Controller) -> str:
@@ -118,19 +113,8 @@ class CompiledLoop:
         """
         c = self.ctrl
         refs = np.array([reference_row(c, (start + k) * c.period) for k in range(count)])
-        made, log, times = self.core.run(self.compiled, q, v, self.substeps, refs, self.state)
-        nq, nv, p, nx = c.nq, c.nv, c.p, refs.shape[1] // 3 - 1 - c.p
-        cols, at = {}, 0
-        for name, size in (
-            ("q", nq), ("v", nv), ("x", nx), ("position", 3), ("force", p), ("tau", nv),
-            ("saturated", 1), ("r", nv), ("condition", 1), ("damping", 1),
-            ("nullspace_error", 1), ("weight_norm_W", 1), ("weight_norm_V", 1), ("step_us", 1),
-        ):  # fmt: skip
-            cols[name] = log[:, at] if name in _SCALARS else log[:, at : at + size]
-            at += size
-        cols["t"] = refs[:made, 0]
-        cols["force_desired"] = refs[:made, 3 : 3 + p]
-        cols["x_desired"] = refs[:made, 3 + 3 * p : 3 + 3 * p + nx]
+        made, cols, times = self.core.run(self.compiled, q, v, self.substeps, refs, self.state)
+        cols["t"], cols["force_desired"], cols["x_desired"] = reference_values(refs[:made], c.p)
         return made, cols, times
 
     def finish(self) -> None:

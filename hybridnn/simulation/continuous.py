@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybridnn.control.compiled import current_core, own_step, reference_row
+from hybridnn.control.compiled import current_core, own_step, reference_row, reference_values
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.hybrid_output import step_output
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
@@ -49,9 +49,8 @@ def compiled_rk4(
     state[p : 2 * p] = value if value.size else 0.0
     offsets = np.array([plant.faults.surface_offset(ts) for ts in times])
     out, q_end, v_end = core.continuous_step(compiled, q, v, h, offsets)
-    nx = out.x.size  # the record's references: copies (the buffer is the next step's)
-    fd, xd = refs[0, 3 : 3 + p].copy(), refs[0, 3 + 3 * p : 3 + 3 * p + nx].copy()
-    step = step_output(out.buffer, ctrl.nv, fd, xd, out.x, *out[2:])
+    _, fd, xd = reference_values(refs[:1], p)  # copies: the buffer is the next step's
+    step = step_output(out.buffer, ctrl.nv, fd[0], xd[0], out.x, *out[2:])
     return step, q_end, v_end
 
 

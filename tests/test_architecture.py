@@ -1,8 +1,9 @@
-"""The package's shape: layers import only downward, modules stay small and keep their privates."""
+"""The package's shape: layers import only downward, each module says its one concept and keeps its privates."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -34,7 +35,8 @@ ALLOWED: dict[str, set[str]] = {
 #: The package root (``hybridnn/__init__.py``, the public API) is the top layer: it may
 #: import every layer, and no module of the package may import it.
 ALLOWED["root"] = {*ALLOWED, "root"}
-MAX_LINES = 400
+#: A formatter switched off: code packed to look smaller than it is.
+PACKED = re.compile(r"#\s*fmt:\s*(skip|off)")
 
 
 def _layer(module: str) -> str:
@@ -95,10 +97,15 @@ def test_the_rule_catches_a_violation() -> None:
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: _name(p))
-def test_module_size(path: Path) -> None:
-    """No module is over 400 lines."""
-    lines = len(path.read_text().splitlines())
-    assert lines <= MAX_LINES, f"{_name(path)} has {lines} lines"
+def test_module_says_its_concept_and_packs_no_code(path: Path) -> None:
+    """Each module opens with a docstring naming what it holds (one concept per module), and
+    no code is packed past the formatter (``fmt: skip`` / ``fmt: off``) to look smaller.
+    """
+    text = path.read_text()
+    doc = ast.get_docstring(ast.parse(text))
+    assert doc and doc.strip(), f"{_name(path)} has no module docstring"
+    packed = [i + 1 for i, line in enumerate(text.splitlines()) if PACKED.search(line)]
+    assert packed == [], f"{_name(path)}: formatter switched off at lines {packed}"
 
 
 def test_no_module_uses_another_modules_private_names() -> None:

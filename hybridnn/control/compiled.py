@@ -47,22 +47,36 @@ def compiled_controller(ctrl: HybridController) -> CoreController | None:
     robot, gains, lim = ctrl.robot, ctrl.gains, ctrl.limits
     friction = ctrl.joint_friction
     settings: dict[str, Any] = {
-        "K": gains.K, "K_plus": gains.K_plus, "K_minus": gains.K_minus, "lam": gains.lam,
-        "threshold": gains.threshold, "max_damping": gains.max_damping,
-        "offsets": gains.offsets, "touch_speed": gains.touch_speed, "braking": gains.braking,
-        "ki": gains.ki, "normals": ctrl.force_directions, "Kd": ctrl.Kd,
+        "K": gains.K,
+        "K_plus": gains.K_plus,
+        "K_minus": gains.K_minus,
+        "lam": gains.lam,
+        "threshold": gains.threshold,
+        "max_damping": gains.max_damping,
+        "offsets": gains.offsets,
+        "touch_speed": gains.touch_speed,
+        "braking": gains.braking,
+        "ki": gains.ki,
+        "normals": ctrl.force_directions,
+        "Kd": ctrl.Kd,
         "torque_limit": _NONE if lim.torque_limit is None else lim.torque_limit,
-        "max_change": _NONE if lim.torque_rate_limit is None
+        "max_change": _NONE
+        if lim.torque_rate_limit is None
         else lim.torque_rate_limit * ctrl.period,
         "orientation": ctrl.orientation is not None,
         "moving": ctrl.orientation is not None and ctrl.orientation_ref is not None,
-        "posture": ctrl.posture_gain > 0.0, "integral": ctrl.integral.value.size > 0,
+        "posture": ctrl.posture_gain > 0.0,
+        "integral": ctrl.integral.value.size > 0,
         # A step's records and the posture, for the core's own loops (run_compiled, continuous).
-        "period": ctrl.period, "posture_gain": ctrl.posture_gain, "rest": ctrl.rest_posture,
-        "free_gap": FREE_GAP, "release": ctrl.touch.release, "band": ctrl.integral.band,
+        "period": ctrl.period,
+        "posture_gain": ctrl.posture_gain,
+        "rest": ctrl.rest_posture,
+        "free_gap": FREE_GAP,
+        "release": ctrl.touch.release,
+        "band": ctrl.integral.band,
         "bound": ctrl.integral.bound,
         "Rd": _NONE if ctrl.orientation is None else ctrl.orientation,
-    }  # fmt: skip
+    }
     if friction is not None:
         for name in ("joint_damping", "joint_coulomb"):
             value = getattr(friction, name)
@@ -70,9 +84,15 @@ def compiled_controller(ctrl: HybridController) -> CoreController | None:
         settings["joint_slip"] = friction.joint_slip_speed
     nx = 2 if robot.task == "planar" else 3
     core = CoreController(
-        lib, robot.model, None if model is None else model.model, robot.frame_id, robot.m, nx,
-        ctrl.surface.p, settings,
-    )  # fmt: skip
+        lib,
+        robot.model,
+        None if model is None else model.model,
+        robot.frame_id,
+        robot.m,
+        nx,
+        ctrl.surface.p,
+        settings,
+    )
     core.bind(ctrl.network)
     core.gains, core.key = ctrl.gains, settings_key(ctrl)
     return core
@@ -82,10 +102,19 @@ def settings_key(ctrl: HybridController) -> tuple[Any, ...]:
     """What the core copied of the controller beyond its gains and network, by identity."""
     lim = ctrl.limits
     return (
-        id(ctrl.Kd), ctrl.lam, ctrl.damping, ctrl.posture_gain, id(ctrl.rest_posture),
-        id(lim.torque_limit), id(lim.torque_rate_limit), ctrl.joint_friction, ctrl.period,
-        id(ctrl.orientation), ctrl.orientation_ref is None, id(ctrl.force_directions),
-    )  # fmt: skip
+        id(ctrl.Kd),
+        ctrl.lam,
+        ctrl.damping,
+        ctrl.posture_gain,
+        id(ctrl.rest_posture),
+        id(lim.torque_limit),
+        id(lim.torque_rate_limit),
+        ctrl.joint_friction,
+        ctrl.period,
+        id(ctrl.orientation),
+        ctrl.orientation_ref is None,
+        id(ctrl.force_directions),
+    )
 
 
 def current_core(ctrl: HybridController, core: CoreController) -> CoreController:

@@ -259,9 +259,19 @@ class HybridController(NetworkState, Controller):
         """The settings the reference kernel takes (made again where ``K`` changes)."""
         t, d = self.touch, self.damping
         return ReferenceGains(
-            self.K, self.K_plus, self.K_minus, float(self.lam), d.threshold, d.max_damping,
-            t.offsets, t.speed or 0.0, t.braking, self.integral.ki or 0.0, _NO_MATRIX, _NO_MATRIX,
-        )  # fmt: skip
+            self.K,
+            self.K_plus,
+            self.K_minus,
+            float(self.lam),
+            d.threshold,
+            d.max_damping,
+            t.offsets,
+            t.speed or 0.0,
+            t.braking,
+            self.integral.ki or 0.0,
+            _NO_MATRIX,
+            _NO_MATRIX,
+        )
 
     # ------------------------------------------------------------------ steps
     def reset_state(self) -> None:
@@ -340,18 +350,28 @@ class HybridController(NetworkState, Controller):
         return self.force_ref(t), self.motion_ref(t), ramp
 
     def _compiled(
-        self, core: CoreController, m: Measurement, fd: Reference, xd: Reference,
-        posture: tuple[np.ndarray, np.ndarray], ramp: tuple[float, float], wrench: np.ndarray,
-    ) -> HybridOutput:  # fmt: skip
+        self,
+        core: CoreController,
+        m: Measurement,
+        fd: Reference,
+        xd: Reference,
+        posture: tuple[np.ndarray, np.ndarray],
+        ramp: tuple[float, float],
+        wrench: np.ndarray,
+    ) -> HybridOutput:
         """The evaluation by the compiled core (brought up to the controller's settings)."""
         core = current_core(self, core)
         _, Rd, w_d, a_d = self._rotations(m.t, _NO_MATRIX)
         armed = self.touch.armed if self.gains.offsets.size else _NO_STATE
         last = self.limits.last if self._rated and self.limits.last.size else None
         out = core.evaluate(
-            ramp, last, wrench if wrench.size else None, (m.q, m.v, m.force), (*fd, *xd),
+            ramp,
+            last,
+            wrench if wrench.size else None,
+            (m.q, m.v, m.force),
+            (*fd, *xd),
             (Rd, w_d, a_d, *posture, armed, self.integral.value),
-        )  # fmt: skip
+        )
         return step_output(out.buffer, self.robot.nv, fd.value, xd.value, out.x, *out[2:])
 
     def evaluate(self, measurement: Measurement) -> HybridOutput:
@@ -380,9 +400,26 @@ class HybridController(NetworkState, Controller):
         buf = np.empty(5 * nv + (0 if net is None else net.size))
         # The named groups go unpacked (mypy does not unpack a named tuple's fields).
         condition, mu, nullspace = hybrid_reference(
-            J, Jdot, v, x, F, *fd, *xd, R, Rd, w_d, a_d, *self.gains, qd_dot, qd_ddot, s, s_dot,  # type: ignore[arg-type]
-            self.touch.armed, self.integral.value, buf,
-        )  # fmt: skip
+            J,
+            Jdot,
+            v,
+            x,
+            F,
+            *fd,
+            *xd,
+            R,
+            Rd,
+            w_d,
+            a_d,
+            *self.gains,
+            qd_dot,
+            qd_ddot,
+            s,
+            s_dot,  # type: ignore[arg-type]
+            self.touch.armed,
+            self.integral.value,
+            buf,
+        )
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]
         # h_hat = M qr'' + C qr' + G (Eq. 27) of the model, plus the network's (Eq. 23).
         h_model = self._model_h(q, v, qr_dot, qr_ddot)
@@ -391,7 +428,16 @@ class HybridController(NetworkState, Controller):
         # Eq. (2), (28), (38): tau = J^T Fbar + h_hat - Kd r within the limits, W' and V'.
         bounds = self.limits.bounds if self._rated else self.limits.unrated
         saturated = hybrid_command(
-            J, h_model, self.Kd, F, self.force_directions, wrench, q, v, *bounds,
-            *(NO_NETWORK if net is None else net.kernel_settings), buf,  # type: ignore[arg-type]
-        )  # fmt: skip
+            J,
+            h_model,
+            self.Kd,
+            F,
+            self.force_directions,
+            wrench,
+            q,
+            v,
+            *bounds,
+            *(NO_NETWORK if net is None else net.kernel_settings),
+            buf,  # type: ignore[arg-type]
+        )
         return step_output(buf, nv, fd.value, xd.value, x, condition, mu, nullspace, saturated)

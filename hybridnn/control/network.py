@@ -263,8 +263,9 @@ class Network:
         mine = {"n_inputs": self.n_inputs, "hidden": self.hidden, "n_outputs": self.n_outputs}
         theirs = {k: learned.get(k) for k in mine}
         if theirs != mine:
-            diff = ", ".join(f"{k} {theirs[k]} (this network: {v})" for k, v in mine.items()
-                             if theirs[k] != v)  # fmt: skip
+            diff = ", ".join(
+                f"{k} {theirs[k]} (this network: {v})" for k, v in mine.items() if theirs[k] != v
+            )
             raise ConfigurationError(f"the weights are of another network: {diff}", param="weights")
         W = np.asarray(learned["W"], dtype=float)
         V = np.asarray(learned["V"], dtype=float)

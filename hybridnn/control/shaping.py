@@ -315,9 +315,15 @@ class ForceIntegral:
         """After a period: integrate ``F - Fd`` where engaged, unless the command was limited."""
         if self.value.size:
             integrate_force_error(
-                self.value, self.engaged, force, force_desired, self._band, self._bound,
-                self.period, limited,
-            )  # fmt: skip
+                self.value,
+                self.engaged,
+                force,
+                force_desired,
+                self._band,
+                self._bound,
+                self.period,
+                limited,
+            )
 
     def reset(self) -> None:
         """Back to zero, disengaged."""

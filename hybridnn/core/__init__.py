@@ -78,16 +78,32 @@ def _compile(cxx: str, root: Path, tmp: Path) -> None:
         ConfigurationError: when g++ fails (its output in the message).
     """
     eigen = root / "include" / "eigen3"
-    flags = [cxx, "-std=c++17", "-O2", "-fPIC", *(f"-D{d}" for d in DEFINES),
-             f"-I{root / 'include'}", f"-I{eigen}"]  # fmt: skip
+    flags = [
+        cxx,
+        "-std=c++17",
+        "-O2",
+        "-fPIC",
+        *(f"-D{d}" for d in DEFINES),
+        f"-I{root / 'include'}",
+        f"-I{eigen}",
+    ]
     objects = [tmp.with_suffix(f".{src.stem}.o") for src in SOURCES]
-    link = [cxx, "-shared", *map(str, objects), f"-L{root / 'lib'}", "-lpinocchio_default",
-            "-lboost_serialization", f"-Wl,-rpath,{root / 'lib'}", "-o", str(tmp)]  # fmt: skip
+    link = [
+        cxx,
+        "-shared",
+        *map(str, objects),
+        f"-L{root / 'lib'}",
+        "-lpinocchio_default",
+        "-lboost_serialization",
+        f"-Wl,-rpath,{root / 'lib'}",
+        "-o",
+        str(tmp),
+    ]
     try:
         jobs = [
             subprocess.Popen(
                 [*flags, "-c", str(src), "-o", str(obj)], stderr=subprocess.PIPE, text=True
-            )  # fmt: skip
+            )
             for src, obj in zip(SOURCES, objects, strict=True)
         ]
         logs = [job.communicate()[1] for job in jobs]  # read to the end: no full pipe
@@ -156,8 +172,20 @@ def load() -> Any:
         )
         lib.hybridnn_plant_new.restype = vp
         lib.hybridnn_plant_new.argtypes = [
-            ctypes.c_char_p, ctypes.c_long, i, i, p, p, p, p, d, d, p, p, d,
-        ]  # fmt: skip
+            ctypes.c_char_p,
+            ctypes.c_long,
+            i,
+            i,
+            p,
+            p,
+            p,
+            p,
+            d,
+            d,
+            p,
+            p,
+            d,
+        ]
         lib.hybridnn_plant_free.argtypes = [vp]
         lib.hybridnn_plant_step.argtypes = [vp, p, p, p, d, p, p, p]
         lib.hybridnn_plant_run.argtypes = [vp, p, p, p, d, p, ctypes.c_long, p, p, p]
@@ -229,10 +257,20 @@ class CorePlant:
         ]
         points, normals, stiffness, mu = self._keep
         self._handle = lib.hybridnn_plant_new(
-            data, len(data), int(frame), int(normals.shape[0]), _ptr(points), _ptr(normals),
-            _ptr(stiffness), _ptr(mu), float(half), float(slip), _ptr(self._friction[0]),
-            _ptr(self._friction[1]), float(joint_slip),
-        )  # fmt: skip
+            data,
+            len(data),
+            int(frame),
+            int(normals.shape[0]),
+            _ptr(points),
+            _ptr(normals),
+            _ptr(stiffness),
+            _ptr(mu),
+            float(half),
+            float(slip),
+            _ptr(self._friction[0]),
+            _ptr(self._friction[1]),
+            float(joint_slip),
+        )
         if not self._handle:
             raise ConfigurationError("the compiled core could not load the arm's model")
         self.nv = model.nv
@@ -276,9 +314,17 @@ class CorePlant:
         qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
         zero = np.zeros(3)
         self._lib.hybridnn_plant_run(
-            self._handle, _ptr(qa), _ptr(va), _ptr(ta), float(dt), _ptr(zero), int(steps),
-            _ptr(times), _ptr(q_out), _ptr(v_out),
-        )  # fmt: skip
+            self._handle,
+            _ptr(qa),
+            _ptr(va),
+            _ptr(ta),
+            float(dt),
+            _ptr(zero),
+            int(steps),
+            _ptr(times),
+            _ptr(q_out),
+            _ptr(v_out),
+        )
         return q_out, v_out, times
 
     def __del__(self) -> None:

@@ -71,9 +71,15 @@ class CoreController:
         data = model.saveToString().encode()
         extra = None if dynamics is None else dynamics.saveToString().encode()
         self._handle = lib.hybridnn_controller_new(
-            data, len(data), extra, 0 if extra is None else len(extra), int(frame), int(rows),
-            int(position_rows), int(planes),
-        )  # fmt: skip
+            data,
+            len(data),
+            extra,
+            0 if extra is None else len(extra),
+            int(frame),
+            int(rows),
+            int(position_rows),
+            int(planes),
+        )
         if not self._handle:
             raise ConfigurationError("the compiled core could not load the controller's model")
         self.nq, self.nv, self.nx = model.nq, model.nv, int(position_rows)
@@ -222,9 +228,13 @@ class CoreController:
             self._step = (np.zeros(nq), np.zeros(self.nv), np.zeros(3), refs, state)
             q, v, off = self._step[:3]
             self._step_ptrs = (
-                q.ctypes.data, v.ctypes.data, refs.ctypes.data, off.ctypes.data,
-                state.ctypes.data, self._out_ptr,
-            )  # fmt: skip
+                q.ctypes.data,
+                v.ctypes.data,
+                refs.ctypes.data,
+                off.ctypes.data,
+                state.ctypes.data,
+                self._out_ptr,
+            )
         return self._step[3], self._step[4]
 
     def run(
@@ -263,10 +273,17 @@ class CoreController:
         log.fill(0.0)
         times.fill(0.0)
         made = self._lib.hybridnn_loop_run(
-            self._handle, plant.handle, q.ctypes.data, v.ctypes.data, steps, int(substeps),
-            np.ascontiguousarray(references).ctypes.data, state.ctypes.data, log.ctypes.data,
+            self._handle,
+            plant.handle,
+            q.ctypes.data,
+            v.ctypes.data,
+            steps,
+            int(substeps),
+            np.ascontiguousarray(references).ctypes.data,
+            state.ctypes.data,
+            log.ctypes.data,
             times.ctypes.data,
-        )  # fmt: skip
+        )
         p = (references.shape[1] - 3) // 3 - self.nx
         # The row's order is closed_loops.hpp's (0: one number per step).
         sizes = (
@@ -284,7 +301,7 @@ class CoreController:
             ("weight_norm_W", 0),
             ("weight_norm_V", 0),
             ("step_us", 0),
-        )  # fmt: skip
+        )
         cols, at = {}, 0
         for name, size in sizes:
             cols[name] = log[:made, at] if size == 0 else log[:made, at : at + size]

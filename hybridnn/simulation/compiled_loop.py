@@ -87,20 +87,25 @@ class CompiledLoop:
         controller.started(0.0)
         nv, p, inf = plant.nv, plant.p, math.inf
         values: dict[str, Any] = {
-            "max_torque": limits.max_torque, "max_velocity": limits.max_velocity,
+            "max_torque": limits.max_torque,
+            "max_velocity": limits.max_velocity,
             "max_weight_norm": limits.max_weight_norm,
             "effort": np.full(nv, inf) if effort is None else effort,
             "max_force": np.full(p, inf) if max_force is None else max_force,
-        }  # fmt: skip
+        }
         for name, value in values.items():
             core.set(name, value)
         core.flag("measured_wrench", False)
         c, last = controller, controller.limits.last
         self.state = np.concatenate(
-            [c.touch.armed, c.integral.value if c.integral.value.size else np.zeros(p),
-             c.integral.engaged if c.integral.value.size else np.zeros(p),
-             [float(last.size > 0)], last if last.size else np.zeros(nv)]
-        )  # fmt: skip
+            [
+                c.touch.armed,
+                c.integral.value if c.integral.value.size else np.zeros(p),
+                c.integral.engaged if c.integral.value.size else np.zeros(p),
+                [float(last.size > 0)],
+                last if last.size else np.zeros(nv),
+            ]
+        )
 
     def steps(
         self, q: np.ndarray, v: np.ndarray, start: int, count: int
@@ -154,9 +159,12 @@ def compiled_simulation(
             rows.update(force_desired=cols["force_desired"], force_measured=cols["force"])
             rows.update(tau=cols["tau"], saturated=cols["saturated"] != 0.0)
             log_.fill(
-                done, rows, {k: cols[k] for k in diag_names}, {k: cols[k] for k in monitored},
+                done,
+                rows,
+                {k: cols[k] for k in diag_names},
+                {k: cols[k] for k in monitored},
                 cols["step_us"],
-            )  # fmt: skip
+            )
             if made < count:  # the last period broke a limit: its reason, as Python's loop says
                 k = done + made - 1
                 tau, force = cols["tau"][-1], cols["force"][-1]

@@ -121,9 +121,13 @@ def step_breach(
     if fault:
         return fault
     code, j, value = breach(
-        q, v, tau, _NO_EFFORT if effort is None else effort, limits.max_torque,
+        q,
+        v,
+        tau,
+        _NO_EFFORT if effort is None else effort,
+        limits.max_torque,
         limits.max_velocity,
-    )  # fmt: skip
+    )
     if code == BREACH_NAN:
         return "NaN in the state or the torques"
     if code == BREACH_TORQUE:

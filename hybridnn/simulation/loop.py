@@ -153,9 +153,21 @@ def simulate(
             )
         else:
             steps, reason = _python_periods(
-                plant, controller, _sensor(plant, mode), log_, q, v, (period, dt, substeps),
-                mode, run, callback, limits, (effort, max_force), bar, at,
-            )  # fmt: skip
+                plant,
+                controller,
+                _sensor(plant, mode),
+                log_,
+                q,
+                v,
+                (period, dt, substeps),
+                mode,
+                run,
+                callback,
+                limits,
+                (effort, max_force),
+                bar,
+                at,
+            )
         status = "failed" if reason else "ok"
         if reason:
             log.warning("run stopped: %s", reason)

@@ -43,8 +43,11 @@ from hybridnn.simulation.plant import ArmPlant, Contact
 INTEGRATORS = ("RK4", "Euler", "implicitfast")
 #: Damping ratio of the contact's normal spring (MuJoCo's friction needs some damping).
 CONTACT_DAMPING = 0.05
-#: The tool's solmix: a contact takes its plane's solref (each plane has its stiffness).
-SOLMIX_TOOL = 1e-6
+#: The surface's contact priority over the tool's (0): a contact takes its plane's solref,
+#: solimp and friction (each plane has its stiffness). MuJoCo 4.2 removed the per-geom
+#: `solmix` (the mixing rule is now the model's `option.solmix`); a geom's `priority`, which
+#: every MuJoCo 3.x and 4.x has, picks one geom's parameters outright.
+SURFACE_PRIORITY = 1
 #: Radius of the tool's contact sphere [m] (the plane is shifted by it).
 TOOL_RADIUS = 1e-3
 #: The start check refuses a contact whose static force misses K d by more than this.
@@ -180,12 +183,12 @@ class MujocoPlant(ArmPlant):
         tool.name = "hybridnn_tool"
         planes = add_surface(mj, spec, s, TOOL_RADIUS)
         mu = self.friction.mu
-        for i, g in enumerate((tool, *planes)):  # a contact takes the larger: the plane's
+        for i, g in enumerate((tool, *planes)):  # the plane has priority: its friction
             g.condim = 3 if mu > 0.0 else 1
             g.friction = [0.0 if g is tool else self.friction.mu_of(i - 1), 0.0, 0.0]
             g.solimp = [self.impedance, self.impedance, 0.001, 0.5, 2.0]
             g.margin = 0.0
-            g.solmix = 1.0 if g is not tool else SOLMIX_TOOL  # each plane's solref rules
+            g.priority = 0 if g is tool else SURFACE_PRIORITY  # each plane's solref rules
         ours = {"hybridnn_tool", *(f"hybridnn_surface_{i}" for i in range(s.p))}
         for g in spec.geoms:  # only the tool touches the surface
             if g.name not in ours:

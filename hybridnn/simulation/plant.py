@@ -349,9 +349,16 @@ class PinocchioPlant(ArmPlant):
             r = self.robot
             damping, coulomb, slip = self._joint_friction
             self._core = CorePlant(
-                lib, r.model, r.frame_id, self._planes, self._half, self.friction.slip_speed,
-                damping, coulomb, slip,
-            )  # fmt: skip
+                lib,
+                r.model,
+                r.frame_id,
+                self._planes,
+                self._half,
+                self.friction.slip_speed,
+                damping,
+                coulomb,
+                slip,
+            )
         return self._core
 
     def _stage(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:

@@ -73,9 +73,18 @@ class Trajectory:
         """A run with no sample (stopped before its first step)."""
         z = np.zeros
         return cls(
-            z(0), z((0, nq)), z((0, nv)), z((0, nx)), z((0, nx)), z((0, 3)),
-            z((0, p)), z((0, p)), z((0, p)), z((0, nv)), z(0, dtype=bool),
-        )  # fmt: skip
+            z(0),
+            z((0, nq)),
+            z((0, nv)),
+            z((0, nx)),
+            z((0, nx)),
+            z((0, 3)),
+            z((0, p)),
+            z((0, p)),
+            z((0, p)),
+            z((0, nv)),
+            z(0, dtype=bool),
+        )
 
     def __len__(self) -> int:
         """Number of samples."""

@@ -207,8 +207,10 @@ def _start_scenario(r: ArmReport) -> dict[str, Any]:
     """
     if r.key == "name" or r.arm in SHIPPED_ARMS:
         arm = Arm(r.arm, r.locked, r.frame, planar=r.arm in SHIPPED_ARMS)
-        return {**cell_scenario(arm, "table", "nominal 0.7 + nn", duration=2.0),
-                "name": f"{r.arm}_start"}  # fmt: skip
+        return {
+            **cell_scenario(arm, "table", "nominal 0.7 + nn", duration=2.0),
+            "name": f"{r.arm}_start",
+        }
     return {
         "duration": 2.0,
         "robot": {
@@ -217,12 +219,12 @@ def _start_scenario(r: ArmReport) -> dict[str, Any]:
             "task": "pose",
             "locked_joints": list(r.locked),
             "ik_seed": r.work.tolist(),
-        },  # fmt: skip
+        },
         "surface": {
             "point": r.work_position.tolist(),
             "normal": r.work_axis.tolist(),
             "stiffness": 1e4,
-        },  # fmt: skip
+        },
         "force": {"desired": 5.0},
     }
 

@@ -16,7 +16,7 @@ with it ("after"):
 - the tail of 100,000 panda periods: the plant step three ways, the compiled closed loop;
 - the paper reproduction (``reproduce``, in-process) wall time.
 
-Needs the core (``hybridnn compile --core``).
+Needs the core (built at install: ``pip install .``).
 Run: ``python benchmarks/core.py`` (writes ``benchmarks/core.json``, prints the tables).
 """
 
@@ -149,7 +149,7 @@ def reproduction() -> dict[str, float]:
 
 def main() -> None:
     if core.load() is None:
-        raise SystemExit("the core is not built: hybridnn compile --core")
+        raise SystemExit("the core is not built: pip install . builds it")
     rows: dict[str, object] = {}
     for name, (robot, surface, q) in bench.arms().items():
         rows[name] = row = per_arm(name, robot, surface, q)

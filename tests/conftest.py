@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 import threading
 from collections.abc import Callable
 
@@ -53,15 +52,12 @@ def random_state(robot: RobotModel, rng: np.random.Generator) -> tuple[np.ndarra
 
 @pytest.fixture(scope="session")
 def lib():  # type: ignore[no-untyped-def]
-    """The compiled core, built if it is not (about a minute); skipped without a compiler."""
+    """The compiled core, built at install (`pip install .`); skipped where it is not."""
     from hybridnn import core
 
-    if shutil.which("g++") is None and shutil.which("c++") is None:
-        pytest.skip("no C++ compiler: the core cannot be built here")
-    if core.load() is None:
-        core.build()
     loaded = core.load()
-    assert loaded is not None
+    if loaded is None:
+        pytest.skip("the compiled core is not built (or HYBRIDNN_CORE=0)")
     return loaded
 
 

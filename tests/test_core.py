@@ -76,29 +76,57 @@ def test_without_the_core_the_python_path_runs_and_says_so(capsys, monkeypatch) 
     """``HYBRIDNN_CORE=0``: no core; a fresh plant or controller runs Python's (said once)."""
     monkeypatch.setenv("HYBRIDNN_CORE", "0")
     assert core.load() is None
-    plant, q, v, tau = _plant_and_state("panda_table_circle", [])
+    plant, q, v, tau = _plant_and_state("ur5_tilted_plane", [])
     assert plant.compiled() is None
+    assert "compiled core" not in capsys.readouterr().err  # chosen: nothing to say
     monkeypatch.setenv("HYBRIDNN_CORE", "1")
-    monkeypatch.setattr(core, "_told", False)
-    monkeypatch.setattr(core, "library_path", lambda: Path("/nonexistent/core.so"))
+    monkeypatch.setattr(core, "library_path", lambda: None)  # an install without the core
     monkeypatch.setattr(core, "_lib", None)
-    fresh, *_ = _plant_and_state("panda_table_circle", [])
+    monkeypatch.setattr(core, "_tried", False)
+    monkeypatch.setattr(core, "_told", False)
+    fresh, *_ = _plant_and_state("ur5_tilted_plane", [])
     fresh.step(q, v, tau, 0.0, 1e-3)
     fresh.step(q, v, tau, 0.0, 1e-3)
+    build_scenario(load_scenario(EXAMPLES / "paper_wall_defaults.toml", []), 0.1)  # a controller
     err = capsys.readouterr().err
-    assert err.count("the compiled core is not built") == 1 and "hybridnn compile --core" in err
-    monkeypatch.setattr(core, "_told", False)  # a controller alone (a loop of one's own) says so
-    build_scenario(load_scenario(EXAMPLES / "paper_wall_defaults.toml", []), 0.1)
-    assert capsys.readouterr().err.count("the compiled core is not built") == 1
+    assert err.count("the compiled core is not built") == 1 and "pip install" in err
+    assert err.count("\n") == 1  # one line, once per process
 
 
-def test_the_compile_command_builds_the_core(lib, capsys) -> None:
-    """``hybridnn compile --core``: the core where a plant finds it (built once)."""
+def test_a_core_built_against_another_pinocchio_is_refused(lib, capsys, monkeypatch) -> None:
+    """A Pinocchio at run time other than the core's: refused in one line, Python's path."""
+    built = lib.hybridnn_pinocchio_version().decode()
+    monkeypatch.setattr(core, "pinocchio_version", lambda: "0.0.1")
+    monkeypatch.setattr(core, "_lib", None)
+    monkeypatch.setattr(core, "_tried", False)
+    monkeypatch.setattr(core, "_told", False)
+    assert core.load() is None
+    plant, *_ = _plant_and_state("ur5_tilted_plane", [])
+    assert plant.compiled() is None
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"built against Pinocchio {built}, this is 0.0.1" in err
+    assert "the step runs in Python" in err
+
+
+def test_importing_the_library_says_nothing_of_the_core() -> None:
+    """The notice comes from a plant or controller that could use the core, never on import."""
+    import subprocess
+    import sys
+
+    code = "import hybridnn, hybridnn.core, hybridnn.simulation.plant, hybridnn.control.hybrid"
+    for on in ("0", "1"):
+        env = {**__import__("os").environ, "HYBRIDNN_CORE": on}
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        assert done.returncode == 0 and "core" not in done.stderr, done.stderr
+
+
+def test_the_compile_command_no_longer_builds_a_core(capsys) -> None:
+    """``hybridnn compile --core`` is gone: the core is built at install."""
     from hybridnn.cli.main import main
 
-    assert main(["compile", "--core"]) == 0
-    out = capsys.readouterr().out
-    assert str(core.library_path()) in out and "simulate's loops step with it" in out
+    assert main(["compile", "--core"]) == 2
+    assert "unrecognized arguments: --core" in capsys.readouterr().err
 
 
 def test_a_sampled_run_is_the_same_with_the_core_and_without(lib, monkeypatch) -> None:

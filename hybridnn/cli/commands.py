@@ -25,23 +25,8 @@ def first_use() -> None:
 
 
 def compile_command(args: argparse.Namespace) -> int:
-    """``hybridnn compile``: the kernels compiled and cached ahead of the first run.
-
-    ``--core``: the C++ core built instead ([`hybridnn.core`][hybridnn.core]).
-    """
+    """``hybridnn compile``: the kernels compiled and cached ahead of the first run."""
     from hybridnn.studies.compiling import compile_kernels
-
-    if args.core:
-        from hybridnn.core import build
-
-        path, seconds = build()
-        done = f"built in {seconds:.1f} s" if seconds else "already built"
-        print(
-            f"the compiled core: {path} ({done}); controllers, plants and simulate's loops "
-            "step with it",
-            flush=True,
-        )
-        return 0
 
     print(f"compiled the kernels in {compile_kernels():.1f} s; later runs load them", flush=True)
     return 0

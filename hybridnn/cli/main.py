@@ -221,11 +221,6 @@ def build_parser() -> argparse.ArgumentParser:
     tool.set_defaults(func=commands.identify_tool_command)
 
     comp = sub.add_parser("compile", help="compile and cache the kernels ahead of the first run")
-    comp.add_argument(
-        "--core",
-        action="store_true",
-        help="build the compiled C++ core instead (g++, about a minute and 3 GB)",
-    )
     comp.set_defaults(func=commands.compile_command)
     return parser
 

@@ -6,26 +6,19 @@ pose, the planes' springs and drag, joint friction, ABA) and ``controller_step.c
 hybrid controller's evaluation, [`hybridnn.core.controller`][], its arithmetic in
 ``hybrid_math.hpp``; the continuous-time RK4 step of plant and controller; the sampled
 closed loop of [`hybridnn.simulation.compiled_loop`][]), bound through ``ctypes``, which
-releases the GIL around a foreign call. It is built on demand, not at install:
-``hybridnn compile --core`` runs g++ on it against the headers and libraries the ``pin``
-wheel ships (its ``cmeel.prefix``) and Eigen's from ``cmeel-eigen`` (the ``core`` extra):
-its two sources side by side, about a minute, 3.3 GB for the larger, into the user's cache
-(``HYBRIDNN_CORE_DIR``, else ``~/.cache/hybridnn``). Without it, or with
-``HYBRIDNN_CORE=0``, the Python path runs, the same arithmetic; the first plant that could
-have used it says so once.
+releases the GIL around a foreign call. It is built when the package is installed
+(scikit-build-core runs ``CMakeLists.txt`` against the ``pin`` wheel's own CMake config and
+``cmeel-eigen``) and records the Pinocchio it was compiled against: a different Pinocchio at
+run time refuses it, in one line. Without it, or with ``HYBRIDNN_CORE=0``, the NumPy
+reference path runs, the same arithmetic; the first plant or controller that could have
+used it says so once (never on import).
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import logging
 import os
-import shutil
-import subprocess
 import sys
-import time
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -34,186 +27,118 @@ import pinocchio as pin
 
 from hybridnn.exceptions import ConfigurationError
 
-_log = logging.getLogger(__name__)
-
-#: The core's sources: the plant's step, the controller's evaluation and its arithmetic.
-SOURCES = tuple(Path(__file__).with_name(n) for n in ("plant_step.cpp", "controller_step.cpp"))
-HEADERS = tuple(
-    Path(__file__).with_name(n)
-    for n in ("hybrid_math.hpp", "hybrid_controller.hpp", "closed_loops.hpp")
-)
-#: Pinocchio's interface definitions, as its own CMake config gives them to a user.
-DEFINES = (
-    "BOOST_MPL_LIMIT_LIST_SIZE=30",
-    "BOOST_MPL_LIMIT_VECTOR_SIZE=30",
-    "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
-    "BOOST_FUSION_INVOKE_MAX_ARITY=12",
-    "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
-    "NDEBUG",
-)
-#: What is printed once when a plant runs the Python path for want of the core.
+#: The core's file in the package (an editable install keeps it in its build tree).
+LIBRARY = "hybridnn_core.so"
+#: What is printed once when a plant or controller runs the reference path for want of it.
 MISSING = (
-    "the compiled core is not built: the step runs in Python (`hybridnn compile --core` "
-    "builds it, about a minute; it needs g++ and the `core` extra)"
+    "the compiled core is not built: the step runs in Python (`pip install .` builds it at "
+    "install; it needs a C++ compiler)"
 )
 
 
-def prefix() -> Path:
-    """The ``pin`` wheel's prefix (``cmeel.prefix``: include/, lib/)."""
-    return Path(pin.__file__).resolve().parents[4]
+def library_path() -> Path | None:
+    """The installed core: the first of the package's folders that holds it, or None."""
+    for folder in __path__:
+        path = Path(folder) / LIBRARY
+        if path.is_file():
+            return path
+    return None
 
 
-def library_path() -> Path:
-    """Where the core of this source, this library and this Pinocchio is built."""
-    root = os.environ.get("HYBRIDNN_CORE_DIR") or Path.home() / ".cache" / "hybridnn"
-    digest = hashlib.sha256(b"".join(f.read_bytes() for f in SOURCES + HEADERS)).hexdigest()[:12]
-    tag = f"core-{version('hybridnn')}-pin{pin.__version__}-{digest}"
-    return Path(root) / f"{tag}.so"
-
-
-def _compile(cxx: str, root: Path, tmp: Path) -> None:
-    """Each source compiled at once (a core each), then linked into ``tmp``.
-
-    Raises:
-        ConfigurationError: when g++ fails (its output in the message).
-    """
-    eigen = root / "include" / "eigen3"
-    flags = [
-        cxx,
-        "-std=c++17",
-        "-O2",
-        "-fPIC",
-        *(f"-D{d}" for d in DEFINES),
-        f"-I{root / 'include'}",
-        f"-I{eigen}",
-    ]
-    objects = [tmp.with_suffix(f".{src.stem}.o") for src in SOURCES]
-    link = [
-        cxx,
-        "-shared",
-        *map(str, objects),
-        f"-L{root / 'lib'}",
-        "-lpinocchio_default",
-        "-lboost_serialization",
-        f"-Wl,-rpath,{root / 'lib'}",
-        "-o",
-        str(tmp),
-    ]
-    try:
-        jobs = [
-            subprocess.Popen(
-                [*flags, "-c", str(src), "-o", str(obj)], stderr=subprocess.PIPE, text=True
-            )
-            for src, obj in zip(SOURCES, objects, strict=True)
-        ]
-        logs = [job.communicate()[1] for job in jobs]  # read to the end: no full pipe
-        errors = [log for job, log in zip(jobs, logs, strict=True) if job.returncode]
-        proc = subprocess.run(link, capture_output=True, text=True) if not errors else None
-        if errors or proc is None or proc.returncode != 0:
-            tmp.unlink(missing_ok=True)
-            log = "".join(errors) or ("" if proc is None else proc.stderr)
-            raise ConfigurationError(f"building the core failed:\n{log[-4000:]}")
-    finally:
-        for obj in objects:
-            obj.unlink(missing_ok=True)
-
-
-def build(compiler: str | None = None, *, force: bool = False) -> tuple[Path, float]:
-    """Compile the core; return its path and the compile time [s] (0: already built).
-
-    Raises:
-        ConfigurationError: without a C++ compiler or Eigen's headers, or when g++ fails
-            (its output in the message).
-    """
-    if library_path().is_file() and not force:
-        return library_path(), 0.0
-    cxx = compiler or os.environ.get("CXX") or shutil.which("g++") or shutil.which("c++")
-    if cxx is None:
-        raise ConfigurationError("no C++ compiler found (g++): the core cannot be built")
-    root = prefix()
-    eigen = root / "include" / "eigen3"
-    if not (eigen / "Eigen").is_dir():
-        raise ConfigurationError(
-            f"Eigen's headers are not under {root / 'include'}: pip install 'hybridnn[core]' "
-            "(cmeel-eigen)"
-        )
-    out = library_path()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(f".{os.getpid()}.tmp")
-    t0 = time.perf_counter()
-    _compile(cxx, root, tmp)
-    tmp.replace(out)  # whole or not at all: another process may be loading it
-    stem = out.name.rsplit("-", 1)[0]  # this version's cores of an older source: stale
-    for old in out.parent.glob(f"{stem}-*.so"):
-        if old != out:
-            old.unlink(missing_ok=True)
-    return out, time.perf_counter() - t0
+def pinocchio_version() -> str:
+    """The Pinocchio this process runs (the core must have been compiled against it)."""
+    return str(pin.__version__)
 
 
 _lib: Any = None
+_tried = False
 _told = False
 
 
 def load() -> Any:
-    """The built core (a ``ctypes`` library), or None (not built, or ``HYBRIDNN_CORE=0``)."""
-    global _lib
+    """The built core (a ``ctypes`` library), or None (not built, refused, ``HYBRIDNN_CORE=0``).
+
+    A core compiled against another Pinocchio than the one running is refused (its ABI
+    differs): one line says so, once, and the reference path runs.
+    """
+    global _lib, _tried
     if os.environ.get("HYBRIDNN_CORE", "1") == "0":
         return None
-    if _lib is None:
+    if _lib is None and not _tried:
+        _tried = True
         path = library_path()
-        if not path.is_file():
+        if path is None:
             return None
         lib = ctypes.CDLL(str(path))
-        d, p, i, vp = (
-            ctypes.c_double,
-            ctypes.POINTER(ctypes.c_double),
-            ctypes.c_int,
-            ctypes.c_void_p,
-        )
-        lib.hybridnn_plant_new.restype = vp
-        lib.hybridnn_plant_new.argtypes = [
-            ctypes.c_char_p,
-            ctypes.c_long,
-            i,
-            i,
-            p,
-            p,
-            p,
-            p,
-            d,
-            d,
-            p,
-            p,
-            d,
-        ]
-        lib.hybridnn_plant_free.argtypes = [vp]
-        lib.hybridnn_plant_step.argtypes = [vp, p, p, p, d, p, p, p]
-        lib.hybridnn_plant_run.argtypes = [vp, p, p, p, d, p, ctypes.c_long, p, p, p]
-        long, cp = ctypes.c_long, ctypes.c_char_p
-        lib.hybridnn_controller_new.restype = vp
-        lib.hybridnn_controller_new.argtypes = [cp, long, cp, long, i, i, i, i]
-        lib.hybridnn_controller_free.argtypes = [vp]
-        lib.hybridnn_controller_set.argtypes = [vp, cp, vp, long, long]
-        lib.hybridnn_controller_network.argtypes = [vp, vp, long, long]
-        for name in ("controller_input_size", "controller_output_size", "loop_log_size"):
-            getattr(lib, f"hybridnn_{name}").restype = long
-            getattr(lib, f"hybridnn_{name}").argtypes = [vp]
-        lib.hybridnn_controller_evaluate.argtypes = [vp, vp, vp]
-        lib.hybridnn_plant_contact.argtypes = [vp, p, p, d, p]
-        lib.hybridnn_controller_time.argtypes = [vp, vp, vp, long, i, vp]
-        lib.hybridnn_continuous_step.argtypes = [vp, vp, vp, vp, vp, vp, vp, vp, d]
-        lib.hybridnn_loop_run.restype = long
-        lib.hybridnn_loop_run.argtypes = [vp, vp, vp, vp, long, long, vp, vp, vp, vp]
+        lib.hybridnn_pinocchio_version.restype = ctypes.c_char_p
+        built = lib.hybridnn_pinocchio_version().decode()
+        if built != pinocchio_version():
+            _say(
+                f"the compiled core was built against Pinocchio {built}, this is "
+                f"{pinocchio_version()}: the step runs in Python (reinstall hybridnn to rebuild it)"
+            )
+            return None
+        _bind(lib)
         _lib = lib
     return _lib
 
 
-def say_missing() -> None:
-    """Say once per process that the core is missing (on the log's info level and stderr)."""
+def _bind(lib: Any) -> None:
+    """The C functions' argument and result types."""
+    d, p, i, vp = (
+        ctypes.c_double,
+        ctypes.POINTER(ctypes.c_double),
+        ctypes.c_int,
+        ctypes.c_void_p,
+    )
+    lib.hybridnn_plant_new.restype = vp
+    lib.hybridnn_plant_new.argtypes = [
+        ctypes.c_char_p,
+        ctypes.c_long,
+        i,
+        i,
+        p,
+        p,
+        p,
+        p,
+        d,
+        d,
+        p,
+        p,
+        d,
+    ]
+    lib.hybridnn_plant_free.argtypes = [vp]
+    lib.hybridnn_plant_step.argtypes = [vp, p, p, p, d, p, p, p]
+    lib.hybridnn_plant_run.argtypes = [vp, p, p, p, d, p, ctypes.c_long, p, p, p]
+    long, cp = ctypes.c_long, ctypes.c_char_p
+    lib.hybridnn_controller_new.restype = vp
+    lib.hybridnn_controller_new.argtypes = [cp, long, cp, long, i, i, i, i]
+    lib.hybridnn_controller_free.argtypes = [vp]
+    lib.hybridnn_controller_set.argtypes = [vp, cp, vp, long, long]
+    lib.hybridnn_controller_network.argtypes = [vp, vp, long, long]
+    for name in ("controller_input_size", "controller_output_size", "loop_log_size"):
+        getattr(lib, f"hybridnn_{name}").restype = long
+        getattr(lib, f"hybridnn_{name}").argtypes = [vp]
+    lib.hybridnn_controller_evaluate.argtypes = [vp, vp, vp]
+    lib.hybridnn_plant_contact.argtypes = [vp, p, p, d, p]
+    lib.hybridnn_controller_time.argtypes = [vp, vp, vp, long, i, vp]
+    lib.hybridnn_continuous_step.argtypes = [vp, vp, vp, vp, vp, vp, vp, vp, d]
+    lib.hybridnn_loop_run.restype = long
+    lib.hybridnn_loop_run.argtypes = [vp, vp, vp, vp, long, long, vp, vp, vp, vp]
+
+
+def _say(line: str) -> None:
+    """One line about the core on stderr, once per process."""
     global _told
-    if not _told and os.environ.get("HYBRIDNN_CORE", "1") != "0":
+    if not _told:
         _told = True
-        print(f"hybridnn: {MISSING}", file=sys.stderr)
+        print(f"hybridnn: {line}", file=sys.stderr)
+
+
+def say_missing() -> None:
+    """Say once per process that the core is missing (not with ``HYBRIDNN_CORE=0``)."""
+    if os.environ.get("HYBRIDNN_CORE", "1") != "0":
+        _say(MISSING)
 
 
 def _ptr(a: np.ndarray | None) -> Any:

@@ -7,6 +7,9 @@
 
 extern "C" {
 
+// The Pinocchio version the core was compiled against (CMakeLists.txt): its ABI.
+const char* hybridnn_pinocchio_version() { return HYBRIDNN_PINOCCHIO_VERSION; }
+
 // A controller: its model serialised by pinocchio.Model.saveToString, the tool frame, the
 // task's rows m and position rows nx, the number of force directions p; the model whose h it
 // adds (null: none). Returns null if a model does not load.

@@ -4,9 +4,12 @@ A reading carries, besides the contact, the sensor's offset and the tool's own w
 weight and its inertia, Eq. 1 of [`hybridnn.model.wrist`][hybridnn.model.wrist]), in the
 sensor's axes. [`WristCompensation`][] removes both and transports the rest to the tool
 point in world axes; the force along the contact's normals is what the law feeds back.
-A loop of one's own calls it once per control step::
+Those normals are the contact's where the tool is: a plane's (or each of several planes')
+own, a curved surface's (sphere, cylinder, height map, implicit) local normal at the tool
+point of each reading, so the measured force is the one the surface pushes with however far
+the normal has turned from the start. A loop of one's own calls it once per control step::
 
-    comp = WristCompensation(mount, surface.normals, period=1e-3)
+    comp = WristCompensation(mount, surface, period=1e-3)
     comp.zero(q, readings)            # off the surface, at rest: the offset
     m = comp.measurement(t, q, v, reading)
     out = controller.step(m)
@@ -19,7 +22,7 @@ range on any axis, or with a NaN, becomes a NaN measurement: the controller's
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -27,7 +30,36 @@ import numpy.typing as npt
 from hybridnn._checks import per_axis, positive
 from hybridnn.control.interface import Measurement
 from hybridnn.exceptions import ConfigurationError
+from hybridnn.model.curved import CurvedSurface
+from hybridnn.model.surface import Planes, PlaneSurface, Surface
 from hybridnn.model.wrist import WristMount
+
+#: The contact's normals ``(p, 3)`` at a tool point ``(3,)`` [m].
+NormalsAt = Callable[[np.ndarray], np.ndarray]
+
+
+def normals_at(normals: Surface | npt.ArrayLike) -> NormalsAt | np.ndarray:
+    """The contact's normals: a curved surface's at the tool point, else fixed ``(p, 3)``.
+
+    Args:
+        normals: A surface (a plane, several planes, or a curved surface: its local normal
+            at the tool) or the fixed normals ``(p, 3)`` of a contact that does not turn.
+
+    Raises:
+        ConfigurationError: for normals that are not rows of 3 numbers.
+    """
+    if isinstance(normals, CurvedSurface):
+        curved = normals
+        return lambda x: curved.normal_at(x)[None, :]
+    if isinstance(normals, PlaneSurface | Planes):
+        return normals.normals
+    n = np.atleast_2d(np.asarray(normals, dtype=float))
+    if n.ndim != 2 or n.shape[1] != 3 or not np.all(np.isfinite(n)):
+        raise ConfigurationError(
+            f"normals must be a surface or rows of 3 finite numbers (p, 3), got shape {n.shape}",
+            param="normals",
+        )
+    return n
 
 
 class WristCompensation:
@@ -35,8 +67,9 @@ class WristCompensation:
 
     Args:
         mount: The sensor and the tool as the controller knows them.
-        normals: The contact's normals ``(p, 3)`` (the measured force is the contact
-            force split along them).
+        normals: The contact: its surface (a plane, planes, or a curved surface, whose
+            normal is taken at the tool point of each reading) or fixed normals ``(p, 3)``;
+            the measured force is the contact force split along them.
         period: The control period [s] (the velocity's backward difference).
         compensate: Remove the tool's own wrench (gravity, and with ``inertial`` its
             motion); without, the zeroed reading is taken for the contact.
@@ -48,7 +81,7 @@ class WristCompensation:
     def __init__(
         self,
         mount: WristMount,
-        normals: npt.ArrayLike,
+        normals: Surface | npt.ArrayLike,
         period: float,
         *,
         compensate: bool = True,
@@ -58,8 +91,9 @@ class WristCompensation:
     ) -> None:
         """Store the mount and the settings; no reading seen yet."""
         self.mount = mount
-        n = np.atleast_2d(np.asarray(normals, dtype=float))
-        self._split = np.linalg.pinv(n.T)  # F = pinv(N^T) f
+        at = normals_at(normals)
+        self._normals_at: NormalsAt | None = None if isinstance(at, np.ndarray) else at
+        self._split = np.linalg.pinv(at.T) if isinstance(at, np.ndarray) else np.zeros((1, 3))
         self.period = positive(period, "period")
         self.compensate, self.inertial = bool(compensate), bool(inertial)
         self.offset = np.zeros(6) if offset is None else per_axis(offset, "offset")
@@ -102,5 +136,15 @@ class WristCompensation:
         ):
             nan = np.full(6, np.nan)
             return Measurement(t, q, v, self._split @ nan[:3], nan)
-        w = self.mount.contact_wrench(q, v, accel, r - self.offset, own=self.compensate)
-        return Measurement(t, q, v, self._split @ w[:3], w)
+        w, tool = self.mount.contact(q, v, accel, r - self.offset, own=self.compensate)
+        return Measurement(t, q, v, self.split(tool) @ w[:3], w)
+
+    def split(self, tool: np.ndarray) -> np.ndarray:
+        """``pinv(N^T)`` ``(p, 3)``: a force ``f`` at the tool point ``tool`` along the normals.
+
+        A curved surface's normal is its local one at ``tool`` [m] (``F = n(x) . f``); a
+        plane's is fixed.
+        """
+        if self._normals_at is not None:  # one unit normal: pinv(n^T) = n
+            self._split = self._normals_at(tool)
+        return self._split

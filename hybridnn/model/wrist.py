@@ -158,7 +158,23 @@ class WristMount:
             own: Remove the tool's own wrench (gravity and inertia); without, the reading
                 is taken for the contact alone.
         """
+        return self.contact(q, v, a, reading, own=own)[0]
+
+    def contact(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        reading: np.ndarray,
+        *,
+        own: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """[`contact_wrench`][]'s wrench ``(6,)`` and the tool point it is about ``(3,)`` [m].
+
+        The tool point is where a curved surface's local normal is taken (the contact's
+        normal at the tool, [`WristCompensation`][hybridnn.control.wrist.WristCompensation]).
+        """
         oMs, v_s, a_s, tool = self._kinematics(q, v, a)
         w_s = (self._own(oMs, v_s, a_s) if own else 0.0) - np.asarray(reading, dtype=float)
         in_world = oMs.act(pin.Force(w_s))
-        return np.asarray(pin.SE3(np.eye(3), tool).actInv(in_world).vector)
+        return np.asarray(pin.SE3(np.eye(3), tool).actInv(in_world).vector), tool

@@ -167,8 +167,8 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
         plant = PLANTS.builder(scenario.simulation.plant)(plant_context)
     if scenario.sensor.wrist and isinstance(plant, ArmPlant):  # the library's plants (schema)
         with blame(scenario, "sensor"):
-            plant.wrist = scenario.sensor.channel(
-                robot, surface.normals, hybrid.period, faults.bad_sample_rate, faults.seed
+            plant.wrist = scenario.sensor.channel(  # the force along the local normal
+                robot, surface, hybrid.period, faults.bad_sample_rate, faults.seed
             )
     return BuiltScenario(plant, ctrl, q0, scenario, limits, hybrid, scenario.faults.link())
 

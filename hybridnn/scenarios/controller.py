@@ -48,8 +48,9 @@ def scenario_nominal(scenario: Scenario, robot: RobotModel) -> RobotModel:
                 f"{scenario.where('controller', 'nominal_urdf')} = {path!r}: no such file {file}"
             )
         base = robot.with_urdf(file.read_text())
-        return perturbed(base, c.mass_scale, c.link_scales or None)
-    return perturbed(robot, c.mass_scale, c.link_scales or None)
+        return scenario.sensor.with_tool(perturbed(base, c.mass_scale, c.link_scales or None))
+    # A URDF's text has no wrist sensor's tool: it is put back, as declared.
+    return scenario.sensor.with_tool(perturbed(robot, c.mass_scale, c.link_scales or None))
 
 
 def _check_links(robot: RobotModel, link_scales: dict[str, float]) -> None:

@@ -19,6 +19,7 @@ import numpy as np
 
 from hybridnn.control.wrist import WristCompensation
 from hybridnn.model.robot import RobotModel
+from hybridnn.model.surface import Surface
 from hybridnn.model.wrist import Tool, WristMount
 from hybridnn.scenarios.keys import default_of, key
 from hybridnn.simulation.wrist_sensor import WristChannel, WristSignal
@@ -92,6 +93,17 @@ class SensorSection:
         """The sensor on ``robot``, the tool below it."""
         return WristMount(robot, self.frame, self.xyz, self.rpy, self.tool())
 
+    def with_tool(self, robot: RobotModel) -> RobotModel:
+        """``robot`` carrying the declared tool as a body (``robot`` itself without one).
+
+        The arm the plant simulates, the controller's model and its nominal model all carry
+        it (the nominal's masses are scaled, the tool's are as declared): the torque that
+        holds the arm, and the network's start less the nominal's gravity, include its load.
+        """
+        if not self.wrist or self.tool_mass <= 0.0:
+            return robot
+        return robot.copy(payload=self.mount(robot).payload())
+
     def signal(self, bad_rate: float, seed: int) -> WristSignal:
         """Its electronics, with the [faults] bad-sample rate and seed."""
         return WristSignal(
@@ -106,9 +118,23 @@ class SensorSection:
         )
 
     def channel(
-        self, robot: RobotModel, normals: np.ndarray, period: float, bad_rate: float, seed: int
+        self,
+        robot: RobotModel,
+        normals: Surface | np.ndarray,
+        period: float,
+        bad_rate: float,
+        seed: int,
     ) -> Callable[[], WristChannel]:
-        """What makes a fresh sensor channel for each run of the plant."""
+        """What makes a fresh sensor channel for each run of the plant.
+
+        Args:
+            robot: The arm (with the tool as a body, as the plant has it).
+            normals: The contact's surface (its normals at the tool at each reading: a
+                curved surface's local one) or fixed normals ``(p, 3)``.
+            period: The control period [s].
+            bad_rate: ``[faults] bad_sample_rate``.
+            seed: ``[faults] seed``.
+        """
         signal = self.signal(bad_rate, seed)
 
         def fresh() -> WristChannel:

@@ -170,7 +170,10 @@ class MujocoPlant(ArmPlant):
             joint, inertia = self.payload
             body = spec.joint(robot.model.names[joint]).parent.add_body()
             body.name, body.explicitinertial = "hybridnn_tool_body", True
-            body.pos, body.mass = np.asarray(inertia.lever), float(inertia.mass)
+            # At the joint's origin, its centre of mass the inertial frame's offset (a body
+            # placed at the com was fused into its parent with the com offset twice).
+            body.pos, body.mass = np.zeros(3), float(inertia.mass)
+            body.ipos = np.asarray(inertia.lever)
             I = np.asarray(inertia.inertia)  # noqa: E741 - about the com, the joint's axes
             body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
         frame = robot.model.frames[robot.frame_id]

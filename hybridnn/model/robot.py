@@ -9,6 +9,7 @@ Pinocchio's own algorithms, evaluated once per state by [`RobotModel.terms`][].
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,6 +21,7 @@ import pinocchio as pin
 
 from hybridnn._checks import vector
 from hybridnn.exceptions import ConfigurationError, RobotLoadError
+from hybridnn.model.joints import JointTable
 from hybridnn.model.terms import TASK_DIMS, RobotTerms, Task, polarization
 from hybridnn.model.urdf import (
     LoadedURDF,
@@ -122,7 +124,9 @@ class RobotModel:
         frame = model.frames[len(model.frames) - 1].name if frame is None else frame
         robot = cls(model, frame, task, source=loaded.source, **kwargs)
         if loaded.reference is not None and loaded.reference.shape == (model.nq,):
-            robot.reference_configuration = robot.reduce_configuration(loaded.reference)
+            # The same pose, each joint read inside its URDF range (whole turns added).
+            reference = robot.reduce_configuration(loaded.reference)
+            robot.reference_configuration = robot.joints.into_range(reference)
         return robot
 
     @classmethod
@@ -264,14 +268,27 @@ class RobotModel:
         """Names of the (unlocked) joints."""
         return list(self.model.names)[1:]
 
+    @functools.cached_property
+    def joints(self) -> JointTable:
+        """The joints, one row each: kind, place in ``q`` and ``v``, URDF limits.
+
+        Per joint, not per entry of ``q``: a continuous joint's angle and its missing range
+        ([`JointTable`][hybridnn.model.joints.JointTable]), where `lower_limits` is
+        Pinocchio's per entry of ``q`` (``-1.01 .. 1.01`` on a continuous joint's cosine).
+
+        Raises:
+            ConfigurationError: for a joint of several degrees of freedom.
+        """
+        return JointTable.from_model(self.model)
+
     @property
     def lower_limits(self) -> np.ndarray:
-        """Joint position lower limits [rad or m]."""
+        """Pinocchio's position lower limits per entry of ``q`` [rad or m] (see `joints`)."""
         return np.array(self.model.lowerPositionLimit)
 
     @property
     def upper_limits(self) -> np.ndarray:
-        """Joint position upper limits [rad or m]."""
+        """Pinocchio's position upper limits per entry of ``q`` [rad or m] (see `joints`)."""
         return np.array(self.model.upperPositionLimit)
 
     @property

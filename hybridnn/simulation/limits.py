@@ -1,4 +1,4 @@
-"""The bounds a run stops at: torque, speed, weights, effort, contact force."""
+"""The bounds a run is held to: torque, speed, weights, effort, joint range, contact force."""
 
 from __future__ import annotations
 
@@ -11,7 +11,9 @@ import numpy as np
 
 from hybridnn._checks import positive
 from hybridnn.control.references import profile_maxima
+from hybridnn.model.joints import JointTable
 from hybridnn.model.robot import RobotModel
+from hybridnn.simulation.collisions import LinkClearance
 from hybridnn.simulation.faults import LinkRun
 from hybridnn.simulation.kernels import (
     BREACH_EFFORT,
@@ -36,6 +38,8 @@ class SafetyLimits:
             default: [`FORCE_BOUND`][] times the largest desired force), or None: a
             run whose force goes beyond it stops, as a real arm's collision reflex would.
         joint_names: Names of the joints, for the messages (default: 1, 2, ...).
+        workpiece: The arm's links checked against the workpiece, or None: a link inside
+            it stops the run ([`hybridnn.simulation.collisions`][]).
     """
 
     max_torque: float = 1e5
@@ -44,6 +48,7 @@ class SafetyLimits:
     effort: tuple[float, ...] | None = None
     max_force: tuple[float, ...] | None = None
     joint_names: tuple[str, ...] = ()
+    workpiece: LinkClearance | None = None
 
     def __post_init__(self) -> None:
         positive(self.max_torque, "max_torque")
@@ -85,21 +90,73 @@ def _finite(values: np.ndarray) -> list[float | None]:
 
 
 def arm_limits(robot: RobotModel) -> dict[str, Any]:
-    """An arm's joint names, ranges (None off a vector space) and URDF efforts, JSON-able.
+    """An arm's joints, their ranges and URDF efforts, JSON-able, per joint.
 
-    What a run stores, so that
+    ``joint_names``; ``joint_limits``: ``[lower, upper]``, one entry per joint in its own
+    coordinate (None where a joint has no range: a continuous one); ``effort_limits``; and
+    ``joints``: the [`JointTable`][hybridnn.model.joints.JointTable]'s rows (kind, place in
+    ``q``), so that a record of ``q`` is read per joint. What a run stores, so that
     [`hybridnn.simulation.metrics.limit_breach`][hybridnn.simulation.metrics.limit_breach] can check
     a record against them.
     """
     effort = robot.effort_bounds()
-    vector_space = robot.nq == robot.nv
+    table = robot.joints
     return {
-        "joint_names": robot.joint_names,
-        "joint_limits": [_finite(robot.lower_limits), _finite(robot.upper_limits)]
-        if vector_space
-        else None,
+        "joint_names": table.names,
+        "joint_limits": [[j.lower for j in table], [j.upper for j in table]],
         "effort_limits": None if effort is None else _finite(effort),
+        "joints": table.to_dict(),
     }
+
+
+def run_joints(meta: dict[str, Any], nq: int) -> JointTable | None:
+    """The joint table a run stored, or the one its older record implies, or None.
+
+    A run stores ``joints`` ([`arm_limits`][]); one saved before that has per-entry ranges
+    of ``q`` (``joint_limits`` of ``nq`` entries, a vector-space arm), read as joints whose
+    coordinates are ``q`` itself.
+    """
+    rows = meta.get("joints")
+    if rows:
+        table = JointTable.from_dict(rows)
+        return table if table.nq == nq else None
+    ranges, names = meta.get("joint_limits"), list(meta.get("joint_names") or ())
+    if ranges is None or len(ranges) != 2 or len(ranges[0]) != nq:
+        return None
+    names = names if len(names) == nq else [str(i + 1) for i in range(nq)]
+    return JointTable.from_ranges(names, ranges[0], ranges[1])
+
+
+#: A joint this far past an end of its range [rad or m] is beyond it (the integrator's
+#: rounding at a limit is not).
+RANGE_TOLERANCE = 1e-6
+
+
+def joint_range_breach(table: JointTable, t: np.ndarray, q: np.ndarray) -> str:
+    """The first joint a record ``q`` ``(N, nq)`` takes beyond its URDF range, or empty.
+
+    Each joint is read in its own coordinate ([`JointTable.positions`][
+    hybridnn.model.joints.JointTable.positions]): a continuous joint has no range; a
+    revolute or prismatic one beyond an end by more than [`RANGE_TOLERANCE`][] breaks it.
+    The message names the joint, the time it left its range, and how deep it went.
+    """
+    if not len(t) or not table.bounded.any():
+        return ""
+    positions = table.positions(q)
+    beyond = table.excess(positions)
+    over = np.nan_to_num(beyond, nan=-np.inf) > RANGE_TOLERANCE
+    if not over.any():
+        return ""
+    k = int(np.flatnonzero(over.any(axis=1))[0])
+    j = int(np.nanargmax(np.where(over[k], beyond[k], np.nan)))
+    deepest = int(np.nanargmax(beyond[:, j]))
+    joint, unit = table[j], table[j].unit
+    ends = f"[{table.lower[j]:.4g}, {table.upper[j]:.4g}] {unit}"
+    return (
+        f"t = {t[k]:.4f} s: joint {joint.name!r} at {positions[k, j]:.4g} {unit} is beyond "
+        f"its limit {ends}; deepest {positions[deepest, j]:.4g} {unit} "
+        f"({beyond[deepest, j]:.3g} {unit} beyond) at t = {t[deepest]:.4f} s"
+    )
 
 
 _NO_EFFORT = np.zeros(0)

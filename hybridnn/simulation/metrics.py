@@ -8,7 +8,7 @@ import numpy as np
 
 from hybridnn.control.timing import step_summary
 from hybridnn.model.surface_io import curved_from_dict
-from hybridnn.simulation.limits import joint_label
+from hybridnn.simulation.limits import joint_label, joint_range_breach, run_joints
 from hybridnn.simulation.trajectory import Trajectory
 
 #: A run that stays within its limits but whose force error RMS is above this fraction of
@@ -138,17 +138,10 @@ def limit_breach(traj: Trajectory) -> str:
                 f"{joint_label(names, j)} beyond its effort limit {limits[j]:g} N m "
                 f"({used[k, j]:.0%} of it)"
             )
-    joint_limits = traj.meta.get("joint_limits")
-    if joint_limits is not None and len(traj):
-        lo, hi = (np.array([np.nan if v is None else v for v in b], float) for b in joint_limits)
-        beyond = np.fmax(lo - traj.q, traj.q - hi)  # > 0 past a limit, NaN without one
-        worst = _worst(beyond - 1e-6)
-        if worst is not None:
-            k, j = worst
-            return (
-                f"t = {traj.t[k]:.4f} s: joint {joint_label(names, j)} at {traj.q[k, j]:.4g} "
-                f"rad, {beyond[k, j]:.3g} rad beyond its limit [{lo[j]:.4g}, {hi[j]:.4g}]"
-            )
+    table = run_joints(traj.meta, traj.q.shape[1])
+    beyond = "" if table is None else joint_range_breach(table, traj.t, traj.q)
+    if beyond:
+        return beyond
     bound = traj.meta.get("max_force")
     if bound is not None and len(traj):
         worst = _worst(traj.force - np.asarray(bound, dtype=float))
@@ -159,6 +152,31 @@ def limit_breach(traj: Trajectory) -> str:
                 f"its bound {np.atleast_1d(bound)[i]:.4g} N"
             )
     return ""
+
+
+def joint_ranges(traj: Trajectory) -> list[dict[str, Any]] | None:
+    """Per joint, its URDF range and what the run used of it (None: the joints are unknown).
+
+    Each joint in its own coordinate (a continuous joint's angle, unwrapped): ``joint``,
+    ``kind``, ``lower``/``upper`` (None without a range), ``min``/``max`` reached and
+    ``margin``, the smallest distance to an end of the range (negative: beyond it) [rad or m].
+    """
+    table = run_joints(traj.meta, traj.q.shape[1])
+    if table is None:
+        return None
+    reached = table.unwrapped(traj.q)
+    reached = reached[np.isfinite(reached).all(axis=1)]  # a failed run's last state may be NaN
+    rows = []
+    for j, joint in enumerate(table):
+        row = {"joint": joint.name, "kind": joint.kind, "lower": joint.lower, "upper": joint.upper}
+        row.update(min=None, max=None, margin=None)
+        if len(reached):
+            lo, hi = float(reached[:, j].min()), float(reached[:, j].max())
+            row.update(min=lo, max=hi)
+            if joint.lower is not None and joint.upper is not None:
+                row["margin"] = min(lo - joint.lower, joint.upper - hi)
+        rows.append(row)
+    return rows
 
 
 def rms_window_start(traj: Trajectory, window_start: float | None = None) -> float:
@@ -227,6 +245,8 @@ def compute_metrics(
         ``saturated_fraction`` (of the control steps), ``torque_rate_peak`` (the largest
         change of a torque from one control step to the next, per second) [N m/s],
         ``effort_used`` (the peak of ``|tau_j| / effort_j``; None without effort limits),
+        ``joint_limits`` (per joint, its range and the part of it the run used:
+        [`joint_ranges`][]),
         the peak force of the whole run ([`force_peak`][]),
         ``weight_norm_max`` (None without a network), ``condition_max``,
         ``damping_max``, ``wall_time`` [s], ``step_time`` (the controller's time per sampled
@@ -263,6 +283,7 @@ def compute_metrics(
         "saturated_fraction": float(np.mean(traj.saturated)) if len(traj) else None,
         "torque_rate_peak": _torque_rate_peak(traj),
         "effort_used": _effort_used(traj),
+        "joint_limits": joint_ranges(traj),
         "weight_norm_max": _weight_norm_max(d, len(traj)),
         "condition_max": _max(d.get("condition")),
         "damping_max": _max(d.get("damping")),

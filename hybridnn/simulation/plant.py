@@ -204,6 +204,7 @@ class ArmPlant(Plant):
             "surface": self.surface.to_dict(),
             "joint_names": limits["joint_names"],
             "joint_limits": limits["joint_limits"],
+            "joints": limits["joints"],  # per joint: kind and place in q (JointTable)
         }
 
 

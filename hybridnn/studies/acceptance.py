@@ -6,7 +6,8 @@ Each arm with 6 or 7 joints once its gripper is locked presses on planes of seve
 and motion given: the library derives every gain. Each cell runs with the known model and
 with a nominal model whose masses are all 30 % low plus the network, as a 1 kHz digital
 controller. A cell passes when the run ends ``ok`` with force RMS <= 1 % of Fd, position
-RMS <= 1 mm, and every torque within the URDF's effort limit. The shipped planar arms are
+RMS <= 1 mm, every torque within the URDF's effort limit and every joint within its URDF
+range (each in its own coordinate: a continuous joint has none). The shipped planar arms are
 in the grid too, on lines of their plane (a wall, a floor, a tilted line), sliding 2 cm/s.
 """
 
@@ -21,10 +22,10 @@ import numpy as np
 from hybridnn.control.feasibility import InfeasibleTaskError
 from hybridnn.control.tuning import default_rate
 from hybridnn.model.arms import robots_dir
-from hybridnn.model.ik import limit_margin
 from hybridnn.model.robot import RobotModel
 from hybridnn.scenarios.build import parse_scenario, run_scenario
 from hybridnn.scenarios.keys import default_of
+from hybridnn.simulation.limits import RANGE_TOLERANCE
 from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.metrics import compute_metrics
 
@@ -147,27 +148,29 @@ def fixed_base_arms(joints: tuple[int, ...] = ARM_JOINTS) -> list[Arm]:
 def work_posture(robot: RobotModel) -> np.ndarray:
     """The reference posture, or a better one near it (deterministic).
 
-    Postures within 0.5 rad of the reference (inside the joint limits) are sampled; the
-    kept one has its gravity within ``MAX_GRAVITY_SHARE`` of each effort limit (or, if none
-    has, the least gravity share), then is at least ``MIN_LIMIT_MARGIN`` of each range from
-    the joint limits (or as far as any), then has the smallest condition number of the
-    translational Jacobian.
+    Postures within 0.5 rad of the reference in each joint's own coordinate (inside the
+    joint ranges; a continuous joint's angle turned, its cosine and sine kept on the unit
+    circle) are sampled; the kept one has its gravity within ``MAX_GRAVITY_SHARE`` of each
+    effort limit (or, if none has, the least gravity share), then is at least
+    ``MIN_LIMIT_MARGIN`` of each range from the joint limits (or as far as any), then has
+    the smallest condition number of the translational Jacobian.
     """
-    q_ref = robot.reference_configuration
+    joints = robot.joints
+    q_ref = joints.into_range(robot.reference_configuration)
     effort = np.where(robot.effort_limits > 0, robot.effort_limits, np.inf)
     zero = np.zeros(robot.nv)
 
     def score(q: np.ndarray) -> tuple[float, float, float]:
         share = float(np.max(np.abs(robot.terms(q, zero).G) / effort))
         cond = float(np.linalg.cond(robot.task_kinematics(q, zero)[0][:3]))
-        margin = min(limit_margin(robot, q), MIN_LIMIT_MARGIN)
+        margin = min(joints.margin(joints.positions(q)), MIN_LIMIT_MARGIN)
         return (max(share, MAX_GRAVITY_SHARE), -margin, cond)
 
     if score(q_ref) <= (MAX_GRAVITY_SHARE, -MIN_LIMIT_MARGIN, MAX_CONDITION):
         return q_ref
     rng = np.random.default_rng(0)
-    samples = q_ref + rng.uniform(-0.5, 0.5, (WORK_SAMPLES, robot.nq))
-    samples = np.clip(samples, robot.lower_limits, robot.upper_limits)
+    around = joints.positions(q_ref) + rng.uniform(-0.5, 0.5, (WORK_SAMPLES, robot.nv))
+    samples = [joints.configuration(p, q_ref) for p in joints.clip(around)]
     return min(samples, key=score)
 
 
@@ -285,22 +288,35 @@ def run_cell(
     m = compute_metrics(traj)
     fd = row["force_desired"]
     peak_bound = PEAK_FROM_REST if STARTS[start] == 0.0 else PEAK_AFTER_APPROACH
+    margin = joint_margin(m)
     passed = (
         m["status"] == "ok"
         and m["force_error_rms"] <= FORCE_TOLERANCE * fd
         and m["position_error_rms"] <= POSITION_TOLERANCE
         and (m["effort_used"] is None or m["effort_used"] <= 1.0 + 1e-9)
+        and (margin is None or margin >= -RANGE_TOLERANCE)
         and m["force_peak_ratio"] <= peak_bound
     )
     keys = ("status", "reason", "force_error_rms", "position_error_rms", "force_peak_ratio")
     row.update(
         {k: m[k] for k in keys},
         effort_used=m["effort_used"],
+        joint_margin=margin,
         torque_rate_peak=m["torque_rate_peak"],
         wall_time=m["wall_time"],
         passed=bool(passed),
     )
     return row
+
+
+def joint_margin(metrics: dict[str, Any]) -> float | None:
+    """The smallest distance of a run's joints to an end of their ranges [rad or m].
+
+    Negative: a joint went beyond its range; None: no joint has a range (or the run's
+    joints are unknown).
+    """
+    margins = [j["margin"] for j in metrics.get("joint_limits") or () if j["margin"] is not None]
+    return min(margins) if margins else None
 
 
 def grid_markdown(rows: list[dict[str, Any]]) -> str:

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
+from hybridnn.model.joints import Joint, JointTable
 from hybridnn.model.robot import RobotModel
 from hybridnn.studies.acceptance import (
     GRIPPER_WORDS,
@@ -29,17 +30,6 @@ SHIPPED_ARMS = ("two_link_planar", "three_link_planar")
 
 
 @dataclass(frozen=True)
-class Joint:
-    """One joint: its name and limits (``inf`` where the URDF gives none)."""
-
-    name: str
-    lower: float
-    upper: float
-    velocity: float
-    effort: float
-
-
-@dataclass(frozen=True)
 class ArmReport:
     """What [`inspect_arm`][] finds.
 
@@ -47,15 +37,18 @@ class ArmReport:
         arm: The name or path inspected.
         key: The ``[robot]`` key that loads it: ``name`` or ``urdf``.
         locked: The gripper joints locked (named ``*finger*`` or ``*gripper*``).
-        joints: The joints left, with their limits.
+        joints: The joints left, one row each, in their own coordinates (kind, range:
+            none for a continuous joint, effort, speed).
         frames: Every frame of the arm, by kind (``body``, ``joint``, ``fixed``, ...).
         frame: The tool frame reported.
         task: The task rows a scenario would use.
-        reference: The reference posture.
+        reference: The reference posture (a configuration ``q``; its joint positions are
+            ``joints.positions(reference)``).
         tool_position: The tool point at the reference posture [m].
         tool_axes: The tool frame's x, y, z axes in the world at the reference posture.
         condition: The condition number of the translational Jacobian there.
-        work: A comfortable posture (the reference or one near it).
+        work: A comfortable posture (the reference or one near it), a configuration inside
+            the joint ranges.
         work_position: The tool point at ``work`` [m]: where a surface can be.
         work_axis: The tool's z axis at ``work``: the surface's normal there, so the arm
             touches it in that posture, no turn of the wrist needed.
@@ -64,7 +57,7 @@ class ArmReport:
     arm: str
     key: str
     locked: tuple[str, ...]
-    joints: tuple[Joint, ...]
+    joints: JointTable
     frames: dict[str, tuple[str, ...]]
     frame: str
     task: str
@@ -118,18 +111,6 @@ def inspect_arm(arm: str, frame: str | None = None) -> ArmReport:
         InvalidFrameError: for a frame the arm does not have (lists its frames).
     """
     robot, key, locked = _load(arm, frame)
-    model = robot.model
-    effort = robot.effort_limits
-    joints = tuple(
-        Joint(
-            name,
-            float(robot.lower_limits[i]),
-            float(robot.upper_limits[i]),
-            float(model.velocityLimit[i]),
-            float(effort[i]) if effort[i] > 0 else float("inf"),
-        )
-        for i, name in enumerate(robot.joint_names)
-    )
     frames: dict[str, list[str]] = {}
     for f in robot.full_model.frames:
         kind = str(f.type).rsplit(".", 1)[-1].lower()
@@ -144,7 +125,7 @@ def inspect_arm(arm: str, frame: str | None = None) -> ArmReport:
         arm=arm,
         key=key,
         locked=locked,
-        joints=joints,
+        joints=robot.joints,
         frames={k: tuple(v) for k, v in frames.items()},
         frame=robot.frame,
         task=robot.task,
@@ -162,8 +143,45 @@ def _vec(v: np.ndarray) -> str:
     return "[" + ", ".join(f"{x:.3f}".replace("-0.000", "0.000") for x in v) + "]"
 
 
-def _limit(x: float) -> str:
-    return "-" if not np.isfinite(x) or abs(x) > 1e6 else f"{x:.3g}"
+def _limit(x: float | None) -> str:
+    return "-" if x is None or not np.isfinite(x) or abs(x) > 1e6 else f"{x:.3g}"
+
+
+def _joint_row(j: Joint) -> str:
+    """One joint's line of the table: its range in its own coordinate, its limits, kind."""
+    return (
+        f"| {j.name} | {_limit(j.lower)} | {_limit(j.upper)} | {_limit(j.velocity)} | "
+        f"{_limit(j.effort)} | {j.kind} [{j.unit}] |"
+    )
+
+
+def _posture(r: ArmReport, q: np.ndarray) -> str:
+    """A posture as its joint positions [rad or m], one per joint."""
+    return _vec(r.joints.positions(q))
+
+
+def _outside(r: ArmReport, q: np.ndarray) -> list[str]:
+    """The joints of ``q`` beyond their range, each with where it is and its range."""
+    positions = r.joints.positions(q)
+    beyond = np.nan_to_num(r.joints.excess(positions), nan=-1.0) > 0.0
+    return [
+        f"{j.name} at {positions[i]:.3g} {j.unit} is outside its range "
+        f"{_limit(j.lower)}..{_limit(j.upper)}"
+        for i, j in enumerate(r.joints)
+        if beyond[i]
+    ]
+
+
+def _configuration_note(r: ArmReport) -> list[str]:
+    """For an arm whose ``q`` is not its joint positions: how ``q`` is laid out."""
+    turning = [j.name for j in r.joints if j.kind == "continuous"]
+    if not turning:
+        return []
+    return [
+        f"continuous joints (no range): {', '.join(turning)}; a configuration q has "
+        f"nq = {r.joints.nq} entries for the {r.joints.nv} joints, a continuous joint's "
+        "angle as its cosine and sine",
+    ]
 
 
 def report_text(r: ArmReport) -> str:
@@ -171,18 +189,19 @@ def report_text(r: ArmReport) -> str:
     lines = [f"# {r.arm}", ""]
     if r.locked:
         lines.append(f"gripper joints locked: {', '.join(r.locked)}")
-    lines += ["", "| joint | lower | upper | velocity | effort [N m] |", "|---|---|---|---|---|"]
     lines += [
-        f"| {j.name} | {_limit(j.lower)} | {_limit(j.upper)} | {_limit(j.velocity)} | "
-        f"{_limit(j.effort)} |"
-        for j in r.joints
+        "",
+        "| joint | lower | upper | velocity | effort [N m] | kind |",
+        "|---|---|---|---|---|---|",
     ]
-    lines.append("")
+    lines += [_joint_row(j) for j in r.joints]
+    lines += ["", *_configuration_note(r)]
     for kind, names in r.frames.items():
         lines.append(f"{kind} frames: {', '.join(names)}")
     lines += [
         "",
-        f"tool frame {r.frame!r} at the reference posture {_vec(r.reference)}:",
+        f"tool frame {r.frame!r} at the reference posture (joint positions) "
+        f"{_posture(r, r.reference)}:",
         f"  position {_vec(r.tool_position)} m",
         f"  axes x {_vec(r.tool_axes[0])}, y {_vec(r.tool_axes[1])}, z {_vec(r.tool_axes[2])}",
         f"  condition number of the translational Jacobian: {r.condition:.3g}"
@@ -192,9 +211,18 @@ def report_text(r: ArmReport) -> str:
             else ""
         ),
     ]
+    lines += [f"  the reference posture's {what}" for what in _outside(r, r.reference)]
     if not r.task == "planar" and not np.allclose(r.work, r.reference):
-        lines.append(f"a more comfortable posture near it: {_vec(r.work)}")
-    lines += ["", "a scenario to start from:", "", "```toml", _toml(_start_scenario(r)), "```"]
+        lines.append(f"a more comfortable posture near it (joint positions): {_posture(r, r.work)}")
+    toml = _toml(_start_scenario(r))
+    if r.joints.nq != r.joints.nv:  # the seed is a configuration, not the joints' positions
+        toml = toml.replace(
+            "\nik_seed = ",
+            f"\n# ik_seed is a configuration q ({r.joints.nq} entries: a continuous joint's "
+            f"cosine and sine), the joint positions {_posture(r, r.work)}\nik_seed = ",
+            1,
+        )
+    lines += ["", "a scenario to start from:", "", "```toml", toml, "```"]
     return "\n".join(lines) + "\n"
 
 

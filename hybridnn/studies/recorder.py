@@ -15,8 +15,10 @@ figures of ``hybridnn run``), with the metrics of
     rec.write("out/my_loop")
 
 Given the controller, the recorder holds the loop to what a run is held to: the arm's
-effort limits and joint ranges (from its URDF) and the force bound (``FORCE_BOUND`` times
-the largest desired force); a record beyond any of them is ``failed``, never ``ok``. It
+effort limits and joint ranges (from its URDF, each joint in its own coordinate: a
+continuous joint has no range) and the force bound (``FORCE_BOUND`` times the largest
+desired force); a record beyond any of them is ``failed``, never ``ok``; a loop that stops
+on a limit of its own says so with [`Recorder.stop`][]. It
 records the controller's [`monitor`][hybridnn.control.interface.Controller.monitor] (the weight
 norms) and stores the arm and the surface, so ``hybridnn view`` draws the output.
 """
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +70,7 @@ class Recorder:
         **meta: Any,
     ) -> None:
         self.controller = source if isinstance(source, Controller) else None
+        self._nq = source.robot.nq if isinstance(source, HybridController) else None
         surface = source.surface if isinstance(source, HybridController) else source
         if not isinstance(surface, PlaneSurface | Planes):
             raise ShapeError(
@@ -118,12 +122,19 @@ class Recorder:
                 ``metrics.json`` then gives the tail (``step_time``).
 
         Raises:
-            ShapeError: for a non-finite time or one before the last.
+            ShapeError: for a non-finite time or one before the last, or a ``q`` that is not
+                the arm's configuration (a continuous joint takes its cosine and sine).
         """
         t = float(t)
         times = self._rows.get("t")
         if not math.isfinite(t) or (times and t < times[-1]):
             raise ShapeError(f"time must be finite and not go back, got {t!r}", param="t")
+        if self._nq is not None and np.shape(q) != (self._nq,):
+            raise ShapeError(
+                f"expected q of shape ({self._nq},) (the arm's configuration: a continuous "
+                f"joint takes its cosine and sine), got {np.shape(q)}",
+                param="q",
+            )
         x = np.array(out.x, dtype=float)
         if position is None:
             point = np.r_[x, 0.0] if x.size == 2 else np.resize(x, 3)
@@ -152,6 +163,25 @@ class Recorder:
         diag["step_time_us"] = math.nan if step_time is None else 1e6 * float(step_time)
         for name, value in diag.items():
             self._diagnostics.setdefault(name, []).append(value)
+
+    def stop(self, reason: str) -> None:
+        """Mark the run failed: the loop stopped on a limit of its own (named in ``reason``).
+
+        A run the loop stops is ``failed`` with this reason, whatever its records show.
+        """
+        self.meta.update(status="failed", reason=str(reason))
+
+    def fail(self, reason: str) -> None:
+        """Deprecated: [`stop`][hybridnn.studies.recorder.Recorder.stop] (the same, by its name).
+
+        Warns with a ``DeprecationWarning``.
+        """
+        warnings.warn(
+            "Recorder.fail(reason) is deprecated; use Recorder.stop(reason)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        self.stop(reason)
 
     def trajectory(self) -> Trajectory:
         """The records as a [`Trajectory`][] (``duration``: the last time recorded)."""

@@ -7,6 +7,12 @@ controller, so a comparison differs in the control law only.
 
 from __future__ import annotations
 
+from hybridnn.control.anchors.admittance import AdmittanceController
+from hybridnn.control.anchors.base import AnchorController
+from hybridnn.control.anchors.franka_force import FrankaForceController
+from hybridnn.control.anchors.fzi_compliance import CartesianComplianceController
+from hybridnn.control.anchors.fzi_force import CartesianForceController
+from hybridnn.control.anchors.osc import OperationalSpaceController
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.impedance import ImpedanceController
 from hybridnn.control.interface import Controller
@@ -43,3 +49,42 @@ def raibert_craig(ctx: ControllerContext) -> Controller:
 def impedance(ctx: ControllerContext) -> Controller:
     """``"impedance"``: Cartesian impedance control, the force from a set-point into the surface."""
     return _cartesian(ImpedanceController, ctx)
+
+
+def _anchor(cls: type[AnchorController], ctx: ControllerContext) -> Controller:
+    """An anchor law on the context's task, its gravity (and inertia) from the nominal model."""
+    return cls(
+        ctx.robot.copy(),
+        ctx.surface,
+        ctx.force,
+        ctx.motion,
+        ctx.nominal,
+        ctx.q0,
+        period=ctx.period,
+        orientation=ctx.orientation,
+    )
+
+
+def admittance(ctx: ControllerContext) -> Controller:
+    """``"admittance"``: ros2_controllers' admittance controller on a joint loop."""
+    return _anchor(AdmittanceController, ctx)
+
+
+def fzi_force(ctx: ControllerContext) -> Controller:
+    """``"fzi-force"``: the FZI cartesian force controller on its forward-dynamics solver."""
+    return _anchor(CartesianForceController, ctx)
+
+
+def fzi_compliance(ctx: ControllerContext) -> Controller:
+    """``"fzi-compliance"``: the FZI cartesian compliance controller (a spring to the path)."""
+    return _anchor(CartesianComplianceController, ctx)
+
+
+def franka_force(ctx: ControllerContext) -> Controller:
+    """``"franka-force"``: libfranka's PI force example over the nominal gravity."""
+    return _anchor(FrankaForceController, ctx)
+
+
+def osc(ctx: ControllerContext) -> Controller:
+    """``"osc"``: Isaac Lab's operational-space controller, motion and wrench axes."""
+    return _anchor(OperationalSpaceController, ctx)

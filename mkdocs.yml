@@ -19,6 +19,7 @@ nav:
   - Scenario keys: scenario-keys.md
   - Faults, robust learning and sweeps: faults-and-sweeps.md
   - Side by side with the classic controllers: comparison.md
+  - The anchors, ported: anchors.md
   - The viewer: viewer.md
   - Benchmarks: benchmarks.md
   - Design: design.md

@@ -1,8 +1,10 @@
-"""The controllers the library registers (``[controller] type``): the paper's and two baselines.
+"""The controllers the library registers (``[controller] type``): the paper's, baselines, anchors.
 
-Each builder takes a [`ControllerContext`][]. The
-baselines compensate gravity with the nominal model the scenario gives the paper's
-controller, so a comparison differs in the control law only.
+Each builder takes a [`ControllerContext`][]. The two textbook baselines and the anchor
+laws ported from the force controllers people use
+([`hybridnn.control.anchors`][hybridnn.control.anchors]: ``admittance``, ``fzi-force``,
+``fzi-compliance``, ``franka-force``, ``osc``) compensate gravity with the nominal model
+the scenario gives the paper's controller, so a comparison differs in the control law only.
 """
 
 from __future__ import annotations

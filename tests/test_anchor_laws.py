@@ -358,3 +358,12 @@ def test_anchors_are_named_in_a_scenario_and_in_compare(tmp_path: Path) -> None:
     rows = compare(load_scenario(TABLE), names, tmp_path / "cmp", duration=0.02)
     assert [r["controller"] for r in rows] == names
     assert (tmp_path / "cmp" / "compare.md").read_text().count("| admittance |") == 1
+
+
+def test_anchors_refuse_a_moving_tool_rotation() -> None:
+    """On a curved surface (a rotation that follows the normal) an anchor is refused, named."""
+    from hybridnn.exceptions import ScenarioError
+
+    scenario = load_scenario(EXAMPLES / "panda_sphere_polish.toml", ["controller.type='osc'"])
+    with pytest.raises(ScenarioError, match="osc holds one tool rotation"):
+        build_scenario(scenario, 0.01)

@@ -34,6 +34,7 @@ from hybridnn._checks import vector
 from hybridnn.control.cartesian import CartesianOutput
 from hybridnn.control.interface import Controller, Measurement
 from hybridnn.control.references import Profile, Reference
+from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import orientation_error, rotation_matrix
 from hybridnn.model.surface import Surface
@@ -101,6 +102,13 @@ class AnchorController(Controller):
         self.S = self.N.T @ np.linalg.solve(self.N @ self.N.T, self.N)
         self.P = np.eye(self.m) - self.S
         start = robot.terms(self.q0, np.zeros(robot.nv))
+        if orientation is not None and not isinstance(orientation, np.ndarray | list | tuple):
+            raise ConfigurationError(
+                f"{self.name} holds one tool rotation; a moving one "
+                f"({type(orientation).__name__}, a curved surface's) is not among its inputs: "
+                "use a plane, or a controller that follows the normal (hybridnn)",
+                param="orientation",
+            )
         self.orientation = (
             rotation_matrix(orientation, "orientation")
             if orientation is not None

@@ -67,7 +67,10 @@ def test_metrics_give_the_peak_of_the_whole_run() -> None:
             ["motion.type='line'", "motion.direction=[1, 0, 0]", "motion.speed=0.2"],
             r"the path meets a singularity of 'panda_hand_tcp'|leaves the reach",
         ),
-        (["surface.normal=[0, 0, 1]"], r"\[surface\] normal = .* flip its sign"),
+        (  # a ceiling: the arm reaches up to it, not a table it is told to flip
+            ["surface.normal=[0, 0, 1]"],
+            r"the path leaves the reach of 'panda_hand_tcp': at t = 1\.5\d+ s",
+        ),
     ],
 )
 def test_a_task_the_arm_cannot_do_is_refused_before_simulating(sets, message) -> None:

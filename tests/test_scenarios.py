@@ -38,6 +38,7 @@ task = "planar"
 locked_joints = []
 q0 = [0.7, -1.0, -1.05]
 ik_seed = [0.7, -1.0, -1.05]
+tool_axis = "z"
 gravity = [0.0, -9.8, 0.0]
 [surface]
 type = "plane"
@@ -54,6 +55,8 @@ type = "line"
 start = [0.61, -0.1]
 direction = [0.0, 1.0]
 speed = 0.1
+length = 0.5
+profile = "trapezoid"
 ramp = 0.2
 [controller]
 type = "hybridnn"
@@ -415,3 +418,151 @@ def test_torque_figure_names_the_urdf_joints_and_their_limits(tmp_path) -> None:
     assert traj.meta["effort_limits"] == [1000.0, 1000.0]
     img = imread(plot_torques(traj, tmp_path / "torques.png"))
     assert img.shape[0] > 600  # two panels: torques, and their share of the effort limits
+
+
+def _table_scenario(arm: str, frame: str, point: list[float], **robot) -> dict:
+    """A pose task pressing 10 N down on a table at ``point`` (its normal -z), held.
+
+    The links' clearance from the table is not checked here (another check's: the
+    kinova's fingers reach 2.4 mm past its end-effector frame, the z1's jaw 2.2 cm past
+    gripperStator).
+    """
+    return {
+        "duration": 0.15,
+        "settle": 0.1,
+        "robot": {"name": arm, "frame": frame, "task": "pose", **robot},
+        "surface": {
+            "point": point,
+            "normal": [0.0, 0.0, -1.0],
+            "stiffness": 1e4,
+            "clearance": "none",
+        },
+        "force": {"desired": 10.0},
+        "motion": {"type": "hold", "start": point},
+        "controller": {"compensator": "known"},
+    }
+
+
+def test_the_tool_axis_check_is_made_at_the_real_start() -> None:
+    """The kinova's reference posture has its tool z up: a q0 with z down is accepted.
+
+    Its tool z pointing up (the reference posture as q0) is refused, naming the axis and
+    the angle, with advice that keeps the table (no other normal).
+    """
+    from hybridnn import RobotModel
+    from hybridnn.control.feasibility import InfeasibleTaskError, check_task
+    from hybridnn.control.references import Hold, constant
+    from hybridnn.model.tool_axis import tool_rotation
+
+    kinova = RobotModel.from_example_robot_data("kinova", "j2s6s200_end_effector", "pose")
+    up = kinova.kinematics(kinova.reference_configuration)[1]
+    assert up[:, 2] @ [0.0, 0.0, 1.0] > 0.999  # the reference posture: tool z up
+    point = np.array([0.45, 0.0, 0.25])
+    table = PlaneSurface(point, [0.0, 0.0, -1.0], 1e4)
+    down = tool_rotation(table.normal, "z", up)
+    q0 = solve_start(kinova, point, down, seeds=40).q
+    checked = check_task(kinova, table, constant(10.0), Hold(point), q0, 0.1, orientation=down)
+    assert checked.q.shape == (6, 9)  # accepted: six samples of the 9 coordinates
+    start = kinova.reference_configuration
+    at_top = PlaneSurface(kinova.kinematics(start)[0], [0.0, 0.0, -1.0], 1e4)
+    with pytest.raises(InfeasibleTaskError) as info:
+        check_task(
+            kinova,
+            at_top,
+            constant(10.0),
+            Hold(at_top.point),
+            start,
+            0.1,
+            orientation=tool_rotation(at_top.normal, "z", up),
+            tool_axis="z",
+        )
+    message = str(info.value)
+    assert message.startswith("at the start, the tool's 'z' axis [0.0, 0.0, 1.0] is 180 deg")
+    assert "[robot] tool_axis = 'x'" in message and "sign" not in message
+    assert info.value.param == "normal"
+
+
+def test_a_kinova_pose_task_presses_a_table_from_above() -> None:
+    """Tool axis x (the kinova's hand points along it), seeded pointing down: ok, from above.
+
+    The run holds 10 N: the tool 1 mm into the table (below its top), the table pushing
+    the tool up, the wrist 16 cm above the tool.
+    """
+    from hybridnn import RobotModel
+    from hybridnn.model.tool_axis import joint_behind_tool, tool_rotation
+
+    kinova = RobotModel.from_example_robot_data("kinova", "j2s6s200_end_effector", "pose")
+    point = [0.4, 0.0, 0.2]
+    down = tool_rotation(
+        [0.0, 0.0, -1.0], "x", kinova.kinematics(kinova.reference_configuration)[1]
+    )
+    seed = solve_start(kinova, point, down).q
+    data = _table_scenario(
+        "kinova", "j2s6s200_end_effector", point, tool_axis="x", ik_seed=seed.tolist()
+    )
+    scenario = parse_scenario(data)
+    built = build_scenario(scenario)
+    traj = run_scenario(scenario, built=built)
+    assert traj.meta["status"] == "ok"
+    robot = built.hybrid.robot
+    tool, rotation, _ = robot.kinematics(traj.q[-1])
+    assert rotation[:, 0] @ [0.0, 0.0, -1.0] > 1 - 1e-6  # the hand points down
+    assert 0.0 < 0.2 - tool[2] < 2e-3  # below the table's top: pressing into it from above
+    assert traj.force[-1, 0] == pytest.approx(1e4 * (0.2 - tool[2]), rel=1e-6)
+    assert traj.force[-1, 0] == pytest.approx(10.0, abs=0.5)
+    _, behind, _ = joint_behind_tool(robot, traj.q[-1])
+    assert behind[2] == pytest.approx(0.16, abs=1e-3)  # the wrist above the tool
+
+
+def test_a_pose_tasks_tool_axis_is_chosen_the_z1_approaches_along_x() -> None:
+    """The z1's frame points along x: with z it is refused naming z; tool_axis = "x" builds."""
+    data = _table_scenario(
+        "z1",
+        "gripperStator",
+        [0.1217, -0.0579, 0.2939],
+        locked_joints=["jointGripper"],
+        ik_seed=[-0.4783, 0.7528, -0.4656, -0.0391, 0.0455, -0.2104],
+    )
+    with pytest.raises(UnreachableStartError) as info:
+        build_scenario(parse_scenario(data))
+    assert "the tool's 'z' axis along [0.0, 0.0, -1.0], with 2% margin" in str(info.value)
+    assert str(info.value).endswith(
+        "or put the axis the tool points along (away from its wrist) on the normal: "
+        "[robot] tool_axis = 'x'"
+    )
+    data["robot"]["tool_axis"] = "x"
+    built = build_scenario(parse_scenario(data))
+    rotation = built.hybrid.robot.kinematics(built.q0)[1]
+    assert rotation[:, 0] @ [0.0, 0.0, -1.0] == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", ["z", "x", "y", "-z", "-x", "-y"])
+def test_tool_rotation_puts_the_named_axis_on_the_normal(name: str) -> None:
+    """Each tool axis along the normal, a rotation, nearest the reference; z as before."""
+    from hybridnn.model.rotations import tool_axis_rotation
+    from hybridnn.model.tool_axis import TOOL_AXES, axis_of, tool_rotation
+
+    assert name in TOOL_AXES
+    normal = np.array([0.3, -0.2, -1.0]) / np.linalg.norm([0.3, -0.2, -1.0])
+    reference = tool_axis_rotation([0.1, 0.2, 1.0], [0.0, 1.0, 0.0])
+    R = tool_rotation(normal, name, reference)
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(axis_of(R, name), normal, atol=1e-12)
+    if name == "z":
+        np.testing.assert_array_equal(R, tool_axis_rotation(normal, reference[:, 0]))
+
+
+def test_ik_limits_are_per_joint_not_per_cosine() -> None:
+    """A continuous joint's cos/sin are no range: the kinova with them at 0 rad has margin."""
+    from hybridnn import RobotModel
+    from hybridnn.model.ik import limit_margin, limited_velocity_rows
+
+    kinova = RobotModel.from_example_robot_data("kinova", "j2s6s200_end_effector", "pose")
+    iq, iv = limited_velocity_rows(kinova)
+    assert iq.tolist() == [2, 3, 6] and iv.tolist() == [1, 2, 4]  # joints 2, 3, 5
+    q = kinova.reference_configuration.copy()
+    q[[0, 1, 4, 5, 7, 8]] = [1.0, 0.0, 1.0, 0.0, 1.0, 0.0]  # joints 1, 4, 6 at 0 rad
+    lo, hi = kinova.lower_limits[iq], kinova.upper_limits[iq]
+    expected = np.min(np.minimum(q[iq] - lo, hi - q[iq]) / (hi - lo))
+    assert limit_margin(kinova, q) == pytest.approx(expected, abs=1e-15) and expected > 0.05

@@ -10,14 +10,18 @@ naming the first point and why:
 - a joint whose effort limit is below what the task needs there: gravity ``G(q)``, the
   desired force ``J^T (n Fd)`` (Eq. 2) and the path's motion ``M q'' + C q'`` (with
   ``q' = J+ xd'`` and ``q'' = J+ (xd'' - J' q')``);
-- a surface whose normal points toward the arm: the tool would push from the far side
-  (a pose task whose tool would turn around, or a planar arm whose elbow is behind the
-  surface; for a 3-D position task, whose tool orientation is free, a wrist behind the
-  surface is a warning: the arm would pass through a solid surface).
+- a start on the wrong side of the surface, judged at the start ``q0`` itself (not at
+  the arm's reference posture): a pose task whose tool axis (``tool_axis``) is there more
+  than 45 degrees from the normal the task puts it on (the arm would turn its tool first),
+  or a start whose joint behind the tool lies inside the surface, so that the tool would
+  reach it from its solid side (for a 3-D position task, whose tool orientation is free, a
+  warning: the arm would pass through a solid surface). The advice keeps the task: a
+  start posture on the free side, or another tool axis; never another normal.
 
 It also checks that the desired path moves along the surface (its velocity has no
-component along a normal). A scenario runs it before every run; a user's own loop can call
-it with the same objects it gives the controller.
+component along a normal) and, on a height map, stays over its grid (past the grid's
+edge the spline's heights are invented). A scenario runs it before every run; a user's own
+loop can call it with the same objects it gives the controller.
 """
 
 from __future__ import annotations
@@ -34,8 +38,16 @@ from hybridnn.control.decomposition import Damping
 from hybridnn.control.references import Profile
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.curved import CurvedSurface
+from hybridnn.model.ik import limited_velocity_rows
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Surface
+from hybridnn.model.tool_axis import (
+    BEHIND,
+    approach_axis,
+    axis_of,
+    joint_behind_tool,
+    nearest_axis,
+)
 
 #: Time between two checked points of the path [s], and the most points checked.
 SAMPLE_TIME = 0.02
@@ -45,6 +57,9 @@ MAX_SAMPLES = 400
 SINGULAR_SHARE = 0.05
 #: A path point counts as reached within this distance [m] (and this angle [rad]).
 REACH_TOLERANCE = 1e-3
+#: A pose task's start may have its tool axis at most this far from where the task puts
+#: it [deg] (the controller turns it there first).
+MAX_START_TURN = 45.0
 
 
 class InfeasibleTaskError(ConfigurationError):
@@ -79,10 +94,8 @@ def _track(
     """
     model, data, fid = robot.model, robot.data, robot.frame_id
     lo, hi = robot.lower_limits, robot.upper_limits
-    vector_space = robot.nq == robot.nv
-    mask = vector_space & np.isfinite(lo) & np.isfinite(hi)
-    mid = np.where(mask, 0.5 * (lo + hi), 0.0)
-    span = np.where(mask, hi - lo, 1.0)
+    iq, iv = limited_velocity_rows(robot)  # the joints with a range (not a continuous one's)
+    mid, span = 0.5 * (lo[iq] + hi[iq]), hi[iq] - lo[iq]
     rows = 2 if robot.task == "planar" else 3
     err = np.zeros(rows)
     for _ in range(60):
@@ -97,64 +110,77 @@ def _track(
             break
         Jp = J.T @ np.linalg.inv(J @ J.T + 1e-8 * np.eye(J.shape[0]))
         dq = -Jp @ err
-        if vector_space and J.shape[0] < robot.nv:
-            dq += (np.eye(robot.nv) - Jp @ J) @ (-0.05 * np.where(mask, (q - mid) / span, 0.0))
+        if iq.size and J.shape[0] < robot.nv:
+            pull = np.zeros(robot.nv)
+            pull[iv] = -0.05 * (q[iq] - mid) / span
+            dq += (np.eye(robot.nv) - Jp @ J) @ pull
         step = float(np.linalg.norm(dq))
         if step > 0.2:
             dq *= 0.2 / step
         q = robot.integrate(q, dq)
-        q = np.clip(q, lo, hi) if vector_space else q
+        q[iq] = np.clip(q[iq], lo[iq], hi[iq])
     return q, float(np.linalg.norm(err))
 
 
 def _wrong_side(robot: RobotModel, q: np.ndarray, surface: Surface) -> str:
     """Why the arm would push on a plane from its far side at ``q``, or ``""``.
 
-    The tool pushes along the normal, so the joint behind it (the tool frame's parent
-    joint, the first one up the chain at least 1 cm from the tool) lies on the free side.
-    A normal that points toward the arm puts that joint more than half its distance to
-    the tool into the surface; a normal along which the arm's wrist is beside the tool
-    (a wall beside a hand pointing down) is not refused.
+    The tool pushes along the normal, so the joint behind it
+    ([`joint_behind_tool`][hybridnn.model.tool_axis.joint_behind_tool]) lies on the free
+    side. A start that puts that joint more than half its distance to the tool into the
+    surface reaches the surface from its solid side; a normal along which the arm's wrist
+    is beside the tool (a wall beside a hand pointing down) is not refused.
     """
-    model, data = robot.model, robot.data
-    pin.forwardKinematics(model, data, q)
-    pin.updateFramePlacements(model, data)
-    tool = data.oMf[robot.frame_id].translation
-    joint = model.frames[robot.frame_id].parentJoint
-    while joint > 0 and np.linalg.norm(data.oMi[joint].translation - tool) < 0.01:
-        joint = model.parents[joint]
-    behind = data.oMi[joint].translation - tool
+    joint, behind, _ = joint_behind_tool(robot, q)
     reach = float(np.linalg.norm(behind))
     for i, plane in enumerate(surface.planes):
         into = float(plane.normal @ behind)
-        if reach >= 0.01 and into > 0.5 * reach:
+        if reach >= BEHIND and into > 0.5 * reach:
             which = f"plane {i + 1}'s normal" if surface.p > 1 else "the surface normal"
             return (
-                f"{which} {np.round(plane.normal, 4).tolist()} points toward the arm: at the "
-                f"start, joint {model.names[joint]!r} is {100 * into:.3g} cm into the surface "
-                "behind the tool, so the tool would push from the surface's far side; the "
-                "normal is the direction the tool pushes (into the surface, away from the "
-                "arm): flip its sign"
+                f"at the start, joint {robot.model.names[joint]!r} is {100 * into:.3g} cm "
+                f"into the surface behind the tool: {which} "
+                f"{_shown(plane.normal)} is the direction the tool pushes "
+                "(into the surface, away from the arm), so the arm would reach the surface "
+                "from its solid side; start from a posture with the arm on the free side "
+                "([robot] q0, or ik_seed for the inverse kinematics), or move the surface "
+                "where the arm reaches its free side"
             )
     return ""
 
 
-def _turned_tool(robot: RobotModel, surface: Surface) -> str:
-    """Why a pose task's tool would turn around to push along the normal, or ``""``.
+def _turned_tool(
+    robot: RobotModel, q0: np.ndarray, surface: Surface, R: np.ndarray, tool_axis: str | None
+) -> str:
+    """Why a pose task's tool would turn around at the start ``q0``, or ``""``.
 
-    A pose task aligns the tool's z axis with the normals' mean; if the arm's reference
-    posture has that axis pointing against it, the normal points toward the arm.
+    The pose task puts the tool axis ``tool_axis`` (None: the axis of ``R`` nearest the
+    normals' mean) where ``R`` has it, along the normal; a start whose axis is more than
+    [`MAX_START_TURN`][hybridnn.control.feasibility.MAX_START_TURN] from there would turn
+    the tool first.
     """
-    axis = robot.kinematics(robot.reference_configuration)[1][:, 2]
     mean = np.sum([pl.normal for pl in surface.planes], axis=0)
     mean = mean / max(float(np.linalg.norm(mean)), 1e-12)
-    if float(axis @ mean) >= 0.0:
+    name = tool_axis if tool_axis is not None else nearest_axis(R, mean)[0]
+    want = axis_of(R, name)
+    rotation = robot.kinematics(q0)[1]
+    axis = axis_of(rotation, name)
+    turn = float(np.degrees(np.arccos(np.clip(axis @ want, -1.0, 1.0))))
+    if turn <= MAX_START_TURN:
         return ""
+    approach, _ = approach_axis(robot, q0)
+    hint = (
+        ""
+        if approach == name
+        else f", or name the axis the tool points along there: [robot] tool_axis = {approach!r}"
+    )
     return (
-        f"the surface normal {np.round(mean, 4).tolist()} points against the tool's axis "
-        f"{np.round(axis, 3).tolist()} at the arm's reference posture: the arm would turn "
-        "its tool around and push from the surface's far side; the normal is the direction "
-        "the tool pushes (into the surface, away from the arm): flip its sign"
+        f"at the start, the tool's {name!r} axis {_shown(axis, 3)} is {turn:.0f} "
+        f"deg from {_shown(want)}, where the pose task puts it (along the "
+        f"surface normal {_shown(mean)}, the direction the tool pushes, into "
+        f"the surface): the arm would first turn its tool by that much, more than "
+        f"{MAX_START_TURN:g} deg; start from a posture whose {name!r} axis points into the "
+        f"surface ([robot] q0, or ik_seed for the inverse kinematics){hint}"
     )
 
 
@@ -185,14 +211,58 @@ def check_path_on_surface(
                 )
 
 
+def check_path_on_domain(motion_ref: Profile, surface: Surface, duration: float) -> None:
+    """Refuse a desired path that leaves where the surface is known (a height map's grid).
+
+    The path's samples over ``duration`` (as [`check_task`][] takes them), the first off
+    the surface's domain (its ``off_domain``), then bisection between it and the sample
+    before (to 1e-6 s) for the time the path crosses the domain's edge. A plane, a
+    sphere and a cylinder are known everywhere.
+
+    Raises:
+        InfeasibleTaskError: naming the time and the point where the path leaves it.
+    """
+    if not isinstance(surface, CurvedSurface):
+        return
+    times = _times(duration)
+
+    def off(t: float) -> str:
+        return surface.off_domain(_point(motion_ref(t).value))
+
+    for k, t in enumerate(times):
+        if not off(float(t)):
+            continue
+        before, after = (float(times[k - 1]), float(t)) if k else (float(t), float(t))
+        while after - before > 1e-6:
+            middle = 0.5 * (before + after)
+            before, after = (before, middle) if off(middle) else (middle, after)
+        where = _point(motion_ref(after).value)
+        raise InfeasibleTaskError(
+            f"the desired path leaves the surface at t = {after:.3f} s, at "
+            f"{_shown(where)} m, {off(after)}; shorten the path (its duration "
+            "or speed) or move it, or extend the surface",
+            param="motion",
+        )
+
+
+def _shown(v: np.ndarray, digits: int = 4) -> list[float]:
+    """A vector as a message shows it: rounded, without negative zeros."""
+    return (np.round(np.asarray(v, dtype=float), digits) + 0.0).tolist()
+
+
+def _point(x: npt.ArrayLike) -> np.ndarray:
+    """A path value as a 3-D point (a planar path's z is 0)."""
+    given = np.asarray(x, dtype=float).ravel()[:3]
+    point = np.zeros(3)
+    point[: given.size] = given
+    return point
+
+
 def _at(surface: Any, x: npt.ArrayLike) -> Any:
     """The surface near ``x``: a curved one's tangent plane there, else itself."""
     if not isinstance(surface, CurvedSurface):
         return surface
-    given = np.asarray(x, dtype=float).ravel()[:3]
-    point = np.zeros(3)
-    point[: given.size] = given
-    return surface.local(point)
+    return surface.local(_point(x))
 
 
 def _times(duration: float) -> np.ndarray:
@@ -211,6 +281,7 @@ def check_task(
     orientation: npt.ArrayLike | None = None,
     effort: npt.ArrayLike | None = None,
     damping: Damping | None = None,
+    tool_axis: str | None = None,
 ) -> TaskCheck:
     """Check a task along its whole path before it starts (see the module docstring).
 
@@ -226,6 +297,9 @@ def check_task(
             [`NormalOrientation`][hybridnn.control.surface_path.NormalOrientation]).
         effort: Effort limit per joint [N m] (``inf`` for none); None: not checked.
         damping: The controller's damping of ``J+`` (its threshold marks a singularity).
+        tool_axis: The tool axis a pose task puts along the normal (one of
+            [`TOOL_AXES`][hybridnn.model.tool_axis.TOOL_AXES]); None: the axis of
+            ``orientation`` nearest the normal at the path's start.
 
     Returns:
         The checked samples.
@@ -233,12 +307,14 @@ def check_task(
     Raises:
         InfeasibleTaskError: naming the first point that fails and why, with a fix.
     """
-    q = np.asarray(q0, dtype=float).copy()
+    start = np.asarray(q0, dtype=float).copy()
+    q = start.copy()
     threshold = (damping or Damping()).threshold
     moving = getattr(orientation, "rotation", None)  # a rotation that follows the surface
     R = None if orientation is None or moving else np.asarray(orientation, dtype=float)
     rows = 2 if robot.task == "planar" else 3
     check_path_on_surface(motion_ref, surface, duration, robot.task)
+    check_path_on_domain(motion_ref, surface, duration)
     times = _times(duration)
     qs, sv = np.zeros((times.size, robot.nq)), np.zeros(times.size)
     for k, t in enumerate(times):
@@ -251,8 +327,8 @@ def check_task(
         _check_reach(robot, q, t, xd[:rows], residual)
         sv[k] = _check_singularity(robot, q, t, xd[:rows], threshold)
         qs[k] = q
-        if k == 0:
-            _check_side(robot, q, surface, pose=R is not None)
+        if k == 0:  # from the real start, q0
+            _check_side(robot, start, _at(surface, xd), R, tool_axis)
     used = np.zeros(times.size)
     if effort is not None:
         effort = np.asarray(effort, dtype=float)
@@ -293,17 +369,20 @@ def _check_singularity(
     return smallest
 
 
-def _check_side(robot: RobotModel, q: np.ndarray, surface: Surface, pose: bool) -> None:
-    """Refuse a start on the wrong side of the surface (a position task is warned instead)."""
-    side = _turned_tool(robot, surface) if pose else ""
-    behind = _wrong_side(robot, q, surface)
+def _check_side(
+    robot: RobotModel, q0: np.ndarray, surface: Surface, R: np.ndarray | None, tool_axis: str | None
+) -> None:
+    """Refuse a start on the wrong side of the surface (a position task is warned instead).
+
+    Both from the start ``q0`` itself: a pose task's tool axis there (``_turned_tool``),
+    the arm's side of the surface (``_wrong_side``).
+    """
+    side = "" if R is None else _turned_tool(robot, q0, surface, R, tool_axis)
+    behind = _wrong_side(robot, q0, surface)
     if behind and robot.task == "position":  # the tool's orientation is free
         warnings.warn(
-            behind.replace(
-                "flip its sign",
-                "flip its sign, or if the surface is "
-                "solid use a pose task (the tool upright): the arm would pass through it",
-            ),
+            f"{behind}; if the surface is solid, use a pose task (the tool upright): the arm "
+            "would pass through it",
             stacklevel=3,
         )
     side = side or (behind if robot.task != "position" else "")
@@ -312,13 +391,12 @@ def _check_side(robot: RobotModel, q: np.ndarray, surface: Surface, pose: bool) 
 
 
 def _at_limits(robot: RobotModel, q: np.ndarray) -> str:
-    if robot.nq != robot.nv:
-        return ""
+    """The joints with a range that ``q`` puts at one of its ends, quoted and joined."""
     lo, hi = robot.lower_limits, robot.upper_limits
-    span = np.where(np.isfinite(hi - lo), hi - lo, np.inf)
-    near = np.minimum(q - lo, hi - q) < 1e-3 * span
-    names = [robot.joint_names[j] for j in np.flatnonzero(near)]
-    return ", ".join(repr(n) for n in names)
+    iq, iv = limited_velocity_rows(robot)
+    span = hi[iq] - lo[iq]
+    near = np.minimum(q[iq] - lo[iq], hi[iq] - q[iq]) < 1e-3 * span
+    return ", ".join(repr(robot.joint_names[j]) for j in iv[near])
 
 
 def _check_effort(

@@ -15,6 +15,13 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import positive
+from hybridnn.control.speed_profiles import (
+    SpeedProfile,
+    default_profile,
+    ramped,
+    speed_profile,
+)
+from hybridnn.exceptions import ConfigurationError
 
 
 class Reference(NamedTuple):
@@ -124,14 +131,6 @@ class ExponentialApproach:
         return Reference(self.start + d * (1 - e), d_rate * e, d_accel * e)
 
 
-def ramped(t: float, rate: float, ramp: float) -> tuple[float, float, float]:
-    """``s = rate (t - ramp (1 - exp(-t / ramp)))``: starts at rest, reaches ``rate``."""
-    if ramp <= 0.0:
-        return rate * t, rate, 0.0
-    e = math.exp(-t / ramp)
-    return rate * (t - ramp * (1.0 - e)), rate * (1.0 - e), rate / ramp * e
-
-
 @dataclass(frozen=True)
 class Hold:
     """Stay at ``point``."""
@@ -157,17 +156,26 @@ class Hold:
 class Line:
     """Slide from ``start`` along ``direction`` at ``speed``, starting from rest.
 
-    The speed ramps up as ``1 - exp(-t / ramp)`` so that the desired acceleration is
-    finite at ``t = 0``. [`to_point`][hybridnn.control.references.Line.to_point] makes a line that
-    stops at an end point.
+    How the speed runs is a named profile ([`hybridnn.control.speed_profiles`][], each
+    with its peak speed): ``"exponential"`` (the default of an endless line: the speed
+    ramps up as ``1 - exp(-t / ramp)``, so that the desired acceleration is finite at
+    ``t = 0``), ``"trapezoid"`` (the default with a ``length``: up to ``speed`` in
+    ``ramp`` seconds, exactly ``speed`` until it ramps down to stop after ``length``) or
+    ``"minimum-jerk"`` (the default with a ``duration``: ``speed * duration`` metres,
+    peaking at 15/8 of that mean speed). [`to_point`][hybridnn.control.references.Line.to_point]
+    makes a line that stops at an end point.
 
     Attributes:
         start: Start point [m].
         direction: Unit direction.
-        speed: Speed [m/s].
-        ramp: Time constant of the start [s].
-        duration: If set, a minimum-jerk move of length ``speed * duration`` ending at
-            rest at ``t = duration`` [s].
+        speed: Speed [m/s] (a minimum-jerk move's mean speed).
+        ramp: Time constant of the start (exponential), or each ramp's duration
+            (trapezoid) [s].
+        duration: If set, a move of length ``speed * duration`` ending at rest at
+            ``t = duration`` [s].
+        length: If set, the length of the line [m]: it stops at rest there.
+        profile: The speed profile ([`SpeedProfile`][hybridnn.control.speed_profiles.SpeedProfile]:
+            its ``name``, ``peak_speed`` and ``length``).
     """
 
     start: np.ndarray
@@ -175,6 +183,8 @@ class Line:
     speed: float
     ramp: float = 0.2
     duration: float | None = None
+    length: float | None = None
+    profile: SpeedProfile = field(init=False)
 
     def __init__(
         self,
@@ -183,38 +193,80 @@ class Line:
         speed: float,
         ramp: float = 0.2,
         duration: float | None = None,
+        *,
+        length: float | None = None,
+        profile: str | None = None,
     ) -> None:
+        """Check the line and make its speed profile.
+
+        ``profile`` is one of [`PROFILES`][hybridnn.control.speed_profiles.PROFILES]
+        (None: the default of the line's form, above).
+
+        Raises:
+            ConfigurationError: for a zero direction, both ``duration`` and ``length``, or
+                values the profile does not take.
+        """
         d = np.asarray(direction, dtype=float)
         norm = float(np.linalg.norm(d))
         if norm < 1e-12:
-            from hybridnn.exceptions import ConfigurationError
-
             raise ConfigurationError(f"line direction must be non-zero, got {direction!r}")
+        speed = positive(speed, "speed", allow_zero=True)
+        if duration is not None and length is not None:
+            raise ConfigurationError(
+                "a line takes a duration (its time) or a length, not both", param="length"
+            )
         object.__setattr__(self, "start", np.asarray(start, dtype=float))
         object.__setattr__(self, "direction", d / norm)
-        object.__setattr__(self, "speed", positive(speed, "speed", allow_zero=True))
+        object.__setattr__(self, "speed", speed)
         object.__setattr__(self, "ramp", positive(ramp, "ramp", allow_zero=True))
         object.__setattr__(
             self, "duration", None if duration is None else positive(duration, "time")
         )
+        object.__setattr__(self, "length", None if length is None else positive(length, "length"))
+        object.__setattr__(self, "profile", self._profile(profile))
+
+    def _profile(self, name: str | None) -> SpeedProfile:
+        if self.duration is not None:
+            length = self.speed * self.duration
+            return speed_profile(
+                name or default_profile(timed=True),
+                length=length,
+                time=self.duration,
+                ramp=self.ramp,
+            )
+        name = name or default_profile(length=self.length is not None)
+        return speed_profile(name, speed=self.speed, ramp=self.ramp, length=self.length)
 
     @classmethod
-    def to_point(cls, start: npt.ArrayLike, end: npt.ArrayLike, time: float) -> Line:
-        """A minimum-jerk move from ``start`` to ``end`` in ``time`` seconds."""
+    def to_point(
+        cls,
+        start: npt.ArrayLike,
+        end: npt.ArrayLike,
+        time: float,
+        *,
+        profile: str | None = None,
+        ramp: float = 0.2,
+    ) -> Line:
+        """A move from ``start`` to ``end`` in ``time`` seconds.
+
+        Minimum-jerk by default; ``profile = "trapezoid"`` for one at a constant speed
+        between ramps of ``ramp`` seconds.
+        """
         start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
         time = positive(time, "time")
-        return cls(start, end - start, float(np.linalg.norm(end - start)) / time, 0.0, time)
+        speed = float(np.linalg.norm(end - start)) / time
+        return cls(
+            start,
+            end - start,
+            speed,
+            ramp if profile == "trapezoid" else 0.0,
+            time,
+            profile=profile,
+        )
 
     def __call__(self, t: float) -> Reference:
         """Value, rate and acceleration at time ``t`` [s]."""
-        if self.duration is None:
-            s, ds, dds = ramped(t, self.speed, self.ramp)
-        else:
-            T, L = self.duration, self.speed * self.duration
-            u = min(max(t / T, 0.0), 1.0)
-            s = L * (10 * u**3 - 15 * u**4 + 6 * u**5)
-            ds = L / T * (30 * u**2 - 60 * u**3 + 30 * u**4) if u < 1 else 0.0
-            dds = L / T**2 * (60 * u - 180 * u**2 + 120 * u**3) if u < 1 else 0.0
+        s, ds, dds = self.profile(t)
         d = self.direction
         return Reference(self.start + s * d, ds * d, dds * d)
 

@@ -21,7 +21,8 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from hybridnn._checks import positive, vector
-from hybridnn.control.references import Reference, ramped
+from hybridnn.control.references import Reference
+from hybridnn.control.speed_profiles import ramped
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.rotations import rotation_matrix
 
@@ -72,14 +73,15 @@ class NormalOrientation:
     """A pose task's desired rotation that keeps the tool along the normal at the path.
 
     ``Rd(t) = A(n0, n(xd(t))) Rd0``: the start's rotation turned by the smallest rotation
-    taking the start's normal ``n0`` onto the normal under the desired point, so the tool's
-    z axis, along ``n0`` at the start, stays along the normal. Its angular velocity and
+    taking the start's normal ``n0`` onto the normal under the desired point, so the tool
+    axis along ``n0`` at the start (``[robot] tool_axis``, z by default) stays along the
+    normal. Its angular velocity and
     acceleration (world axes) are central differences over ``step`` seconds.
 
     Args:
         surface: The curved surface.
         path: The desired path on it.
-        start: ``Rd0`` ``(3, 3)``, its z axis along the normal at the path's start.
+        start: ``Rd0`` ``(3, 3)``, its tool axis along the normal at the path's start.
         max_rate: The largest angular speed the path may ask of the tool [rad/s].
         horizon: How far along the path that is checked [s].
         step: The differences' step [s].

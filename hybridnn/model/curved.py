@@ -83,6 +83,13 @@ class CurvedSurface(ABC):
         """The unit normal at ``x`` alone (``geometry``'s second value)."""
         return self.geometry(x)[1]
 
+    def off_domain(self, x: np.ndarray) -> str:
+        """Where ``x`` (3,) is beyond the part the surface is known on, or ``""``.
+
+        A sphere and a cylinder are known everywhere; a height map over its grid.
+        """
+        return ""
+
     def local(self, x: np.ndarray) -> PlaneSurface:
         """The tangent plane at the surface point nearest ``x``: the contact there."""
         d, n, _ = self.geometry(np.asarray(x, dtype=float))
@@ -232,16 +239,34 @@ class Sphere(CurvedSurface):
         }
 
 
+#: A cylinder's angle 0 points along world +z made perpendicular to its axis (the top of a
+#: level pipe); for a vertical axis, along world +x.
+ANGLE_ZERO = np.array([0.0, 0.0, 1.0])
+ANGLE_ZERO_VERTICAL = np.array([1.0, 0.0, 0.0])
+
+
 def _across(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors across ``axis``, right-handed with it."""
-    seed = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    b1 = seed - (seed @ axis) * axis
-    b1 /= np.linalg.norm(b1)
+    """Angle 0 and angle 90 degrees across unit ``axis``: ``b1``, and ``b2 = axis x b1``.
+
+    ``b1`` is [`ANGLE_ZERO`][hybridnn.model.curved.ANGLE_ZERO] made perpendicular to the
+    axis, or [`ANGLE_ZERO_VERTICAL`][hybridnn.model.curved.ANGLE_ZERO_VERTICAL] where the
+    axis is vertical (their part across the axis shorter than 1e-6); the angle turns
+    right-handed about the axis.
+    """
+    b1 = ANGLE_ZERO - (ANGLE_ZERO @ axis) * axis
+    if np.linalg.norm(b1) < 1e-6:
+        b1 = ANGLE_ZERO_VERTICAL - (ANGLE_ZERO_VERTICAL @ axis) * axis
+    b1 = b1 / np.linalg.norm(b1)
     return b1, np.cross(axis, b1)
 
 
 class Cylinder(CurvedSurface):
     """A compliant cylinder of infinite length.
+
+    Its chart is angle and height: the point ``c + h e + rho (cos(a) b1 + sin(a) b2)``,
+    ``c`` the given axis point, ``e`` the axis, angle ``a = 0`` along ``b1``, world +z made
+    perpendicular to the axis (the top of a level pipe, whichever way it lies; world +x
+    for a vertical axis), ``b2 = e x b1`` (the angle turns right-handed about the axis).
 
     Args:
         point: A point of its axis [m].
@@ -249,7 +274,8 @@ class Cylinder(CurvedSurface):
         radius: Its radius [m].
         stiffness: ``k`` [N/m].
         side: ``"outside"`` (a pipe's outside) or ``"inside"`` (a bore).
-        anchor: Where its tangent plane is taken (default: angle 0, height 0 of its chart).
+        anchor: Where its tangent plane is taken (default: angle 0, height 0 of its chart:
+            the top above ``point``).
     """
 
     def __init__(
@@ -291,7 +317,7 @@ class Cylinder(CurvedSurface):
         return self.point + u[1] * self.axis + self.radius * radial
 
     def chart(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Angle ``u[0]`` [rad] about the axis and height ``u[1]`` [m] along it."""
+        """Angle ``u[0]`` [rad] about the axis (0: the top) and height ``u[1]`` [m] along it."""
         a, h = float(u[0]), float(u[1])
         rho, b1, b2 = self.radius, self._b1, self._b2
         radial = np.cos(a) * b1 + np.sin(a) * b2

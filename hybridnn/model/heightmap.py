@@ -81,6 +81,28 @@ class HeightMap(CurvedSurface):
         centre[2] = self._h(centre[:2])[0]
         self.anchor = centre if anchor is None else self.project(vector(anchor, 3, "anchor"))
 
+    @property
+    def extent(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The grid's ``(x_min, x_max), (y_min, y_max)`` [m]: where its heights are known."""
+        nx, ny = self.heights.shape
+        x0, y0 = float(self.origin[0]), float(self.origin[1])
+        return (x0, x0 + (nx - 1) * self.cell), (y0, y0 + (ny - 1) * self.cell)
+
+    def off_domain(self, x: np.ndarray) -> str:
+        """Why ``x`` is not over the grid, or ``""``.
+
+        Past the grid's edge the spline's heights are an extrapolation of the edge cells,
+        not the map's.
+        """
+        (x_lo, x_hi), (y_lo, y_hi) = self.extent
+        slack = 1e-9 * self.cell
+        if x_lo - slack <= x[0] <= x_hi + slack and y_lo - slack <= x[1] <= y_hi + slack:
+            return ""
+        return (
+            f"off the height map's grid (x {x_lo:.4g} .. {x_hi:.4g} m, "
+            f"y {y_lo:.4g} .. {y_hi:.4g} m)"
+        )
+
     @classmethod
     def from_file(
         cls, path: str | Path, cell: float, scale: float = 1.0, **kwargs: Any

@@ -2,9 +2,13 @@
 
 Damped least squares (Levenberg-Marquardt) on the Pinocchio model, for the tool
 position and, for a pose task, the tool orientation; a null-space pull toward the
-middle of the joint range keeps the solution away from joint limits. Several seeds
-are tried (the reference posture first, then seeded random ones); the first
-solution within tolerance and with a margin to every joint limit wins.
+middle of the joint range keeps the solution away from joint limits (the joints with a
+range: a continuous joint's cosine and sine are none). Several seeds are tried (the given
+one first, else the reference posture, then seeded random ones around it); the first
+solution within tolerance and with a margin to every joint limit wins. A pose task's
+target names the tool axis it puts along the normal
+([`hybridnn.model.tool_axis`][hybridnn.model.tool_axis]); a start it cannot reach says
+which axis, and which one the tool points along if that is another.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import pinocchio as pin
 from hybridnn._checks import vector
 from hybridnn.exceptions import HybridNNError
 from hybridnn.model.robot import RobotModel
+from hybridnn.model.tool_axis import approach_axis, axis_of
 
 log = logging.getLogger(__name__)
 
@@ -48,10 +53,33 @@ class IKResult:
 
 
 def _limited(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Finite lower/upper limits of the one-dof joints, as (mask, lower, upper) on q."""
+    """Finite lower/upper limits of the one-coordinate joints, as (mask, lower, upper) on q.
+
+    A continuous joint's two coordinates (its angle's cosine and sine) have no limit: the
+    bounds Pinocchio gives them (about +-1) are the unit circle's, not a range.
+    """
     lo, hi = robot.lower_limits, robot.upper_limits
     mask = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e3) & (hi > lo)
-    return mask, lo, hi
+    one = np.zeros(robot.nq, dtype=bool)
+    for joint in robot.model.joints[1:]:
+        if joint.nq == 1 and joint.nv == 1:
+            one[joint.idx_q] = True
+    return mask & one, lo, hi
+
+
+def limited_velocity_rows(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """The limited joints' entries of ``q`` and the matching entries of ``q'``.
+
+    ``q[iq]`` of the one-coordinate joints with a finite range (as ``_limited``'s mask),
+    ``q'[iv]`` theirs: a pull toward mid-range in ``q`` is ``dq[iv]`` in the tangent space.
+    """
+    mask = _limited(robot)[0]
+    iq, iv = [], []
+    for joint in robot.model.joints[1:]:
+        if joint.nq == 1 and mask[joint.idx_q]:
+            iq.append(joint.idx_q)
+            iv.append(joint.idx_v)
+    return np.array(iq, dtype=int), np.array(iv, dtype=int)
 
 
 def limit_margin(robot: RobotModel, q: np.ndarray) -> float:
@@ -90,6 +118,7 @@ def _descend(
     residual. ``limits`` is ``(mask, lo, hi, mid, span)`` of the limited joints.
     """
     mask, lo, hi, mid, span = limits
+    iq, iv = limited_velocity_rows(robot)
     it = 0
     while it < max_iterations:
         err, J = residual(q)
@@ -99,8 +128,9 @@ def _descend(
         lam = 1e-10 + 1e-2 * float(err @ err)
         Jp = J.T @ np.linalg.inv(J @ J.T + lam * np.eye(J.shape[0]))
         dq = -Jp @ err
-        if robot.nq == robot.nv and np.linalg.norm(err) > 1e-4:
-            pull = -0.1 * np.where(mask, (q - mid) / span**2, 0.0)
+        if iq.size and np.linalg.norm(err) > 1e-4:
+            pull = np.zeros(robot.nv)
+            pull[iv] = -0.1 * (q[iq] - mid[iq]) / span[iq] ** 2
             dq += (np.eye(robot.nv) - Jp @ J) @ pull
         step = np.linalg.norm(dq)
         if step > 0.3:
@@ -114,10 +144,10 @@ def _unreachable(
     robot: RobotModel,
     best: tuple[float, np.ndarray],
     what: str,
-    target: np.ndarray,
     min_margin: float,
     tolerance: float,
     seeds: int,
+    hint: str,
 ) -> UnreachableStartError:
     """Why no seed gave a start: a gripper's joints at a limit, or the target out of reach."""
     if best[0] < 1e3 * tolerance:  # reached, but too close to a joint limit
@@ -125,14 +155,39 @@ def _unreachable(
         if stuck:
             names = ", ".join(repr(n) for n in stuck)
             return UnreachableStartError(
-                f"{robot.frame!r} reaches the start {what} {target.round(4).tolist()}, but "
+                f"{robot.frame!r} reaches the start {what}, but "
                 f"joint(s) {names} stay within {min_margin:.0%} of a limit; if they are a "
-                f"gripper's, lock them: [robot] locked_joints = [{names}]"
+                f"gripper's, lock them: [robot] locked_joints = [{names}]; else give "
+                f"[robot] ik_seed or q0 near a start away from the limits{hint}"
             )
     return UnreachableStartError(
-        f"cannot put {robot.frame!r} at the start {what} {target.round(4).tolist()} "
+        f"cannot put {robot.frame!r} at the start {what}, "
         f"with {min_margin:.0%} margin to the joint limits: best residual {best[0]:.3g} "
-        f"after {seeds} seeds; move the surface or the path start, or give [robot] q0"
+        f"after {seeds} seeds; move the surface or the path start, or give [robot] q0{hint}"
+    )
+
+
+def _target(
+    robot: RobotModel,
+    target: np.ndarray,
+    rotation: np.ndarray | None,
+    tool_axis: str | None,
+    seed: np.ndarray,
+) -> tuple[str, str]:
+    """What the start asks, in words, and a hint: the axis the tool points along, if other."""
+    where = f"{target.round(4).tolist()}"
+    if rotation is None:
+        return f"position {where}", ""
+    if tool_axis is None:
+        return f"pose (position and orientation) {where}", ""
+    normal = (np.round(axis_of(rotation, tool_axis), 4) + 0.0).tolist()
+    what = f"pose: position {where} m, the tool's {tool_axis!r} axis along {normal}"
+    approach, _ = approach_axis(robot, seed)
+    if approach == tool_axis:
+        return what, ""
+    return what, (
+        f", or put the axis the tool points along (away from its wrist) on the normal: "
+        f"[robot] tool_axis = {approach!r}"
     )
 
 
@@ -147,6 +202,7 @@ def solve_start(
     seeds: int = 20,
     max_iterations: int = 300,
     rng_seed: int = 0,
+    tool_axis: str | None = None,
 ) -> IKResult:
     """A configuration whose tool point is at ``position`` (and tool rotation ``rotation``).
 
@@ -160,6 +216,8 @@ def solve_start(
         seeds: Number of seeds to try.
         max_iterations: Iterations per seed.
         rng_seed: Seed of the random seeds.
+        tool_axis: Which tool axis ``rotation`` puts along the surface normal (one of
+            [`TOOL_AXES`][hybridnn.model.tool_axis.TOOL_AXES]): named in the error.
 
     Raises:
         UnreachableStartError: if no seed converges with the required margin; the
@@ -214,5 +272,5 @@ def solve_start(
             log.info("start found from seed %d after %d iterations", attempt, it)
             return IKResult(q, e_p, e_r, margin, it)
     assert best is not None
-    what = "position" if R_target is None else "pose (position and tool axis)"
-    raise _unreachable(robot, best, what, target, min_margin, tolerance, seeds)
+    what, hint = _target(robot, target, R_target, tool_axis, first)
+    raise _unreachable(robot, best, what, min_margin, tolerance, seeds, hint)

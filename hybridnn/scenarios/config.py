@@ -13,10 +13,12 @@ from hybridnn._checks import positive
 from hybridnn.control.guard import MAX_BAD_SAMPLES, SampleGuard
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.references import ExponentialApproach, Line, Sinusoid
+from hybridnn.control.speed_profiles import DEFAULT_PROFILES, PROFILES
 from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.friction import Friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.terms import TASK_DIMS, Task
+from hybridnn.model.tool_axis import TOOL_AXES, TOOL_AXIS
 from hybridnn.scenarios.controller_keys import ControllerSection, NetworkSection
 from hybridnn.scenarios.keys import REQUIRED, constructor_kwargs, default_of, key, word_or_number
 from hybridnn.scenarios.motions import MOTION_KINDS, MOTIONS
@@ -116,6 +118,12 @@ class RobotSection:
     ik_seed: list[float] | None = key(
         None, "first guess for that inverse kinematics (default: the arm's reference posture)"
     )
+    tool_axis: str = key(
+        TOOL_AXIS,
+        "pose task: the tool frame's axis put along the surface normal (the direction the "
+        "tool pushes); the one the tool points along, away from its wrist (z1: x)",
+        choices=TOOL_AXES,
+    )
     gravity: list[float] | None = key(
         None, "gravity [m/s^2]; (0, 0, -9.81) or (0, -9.8, 0) for planar arms"
     )
@@ -155,13 +163,23 @@ class MotionSection:
     type: str = key("hold", "kind of desired path", choices=MOTIONS)
     start: list[float] | None = key(
         None,
-        "path start on the surface [m]; default: the reference "
-        "posture's tool point projected on the surface",
+        "path start on the surface [m]; default: the tool point at [robot] q0, else at "
+        "ik_seed, else at the reference posture, projected on the surface",
     )
     direction: list[float] | None = key(None, "line: direction (projected on the surface)")
     speed: float | None = key(None, "line: speed [m/s]")
+    length: float | None = key(
+        None, "line: its length along direction [m], where it stops at rest (default: endless)"
+    )
     end: list[float] | None = key(None, "line: end point (with time) [m]")
     time: float | None = key(None, "line: time to reach end [s]")
+    profile: str | None = key(
+        None,
+        "line: how its speed runs (docs: Paths); default: "
+        f"{DEFAULT_PROFILES['endless']} for an endless line, {DEFAULT_PROFILES['length']} "
+        f"with a length, {DEFAULT_PROFILES['time']} for end and time",
+        choices=PROFILES,
+    )
     center: list[float] | None = key(None, "circle: centre [m] (default: start - radius * axis)")
     radius: float | None = key(None, "circle: radius [m]")
     period: float | None = key(None, "circle: time of one turn [s]")
@@ -181,7 +199,9 @@ class MotionSection:
     )
     coord_rates: list[float] | None = key(None, "surface: the coordinates' rates [per s]")
     ramp: float = key(
-        default_of(Line, "ramp"), "line, circle, surface: time constant of the smooth start [s]"
+        default_of(Line, "ramp"),
+        "line, circle, surface: time constant of the smooth start [s] (a trapezoid's: the "
+        "duration of each ramp)",
     )
 
     def __post_init__(self) -> None:
@@ -193,6 +213,12 @@ class MotionSection:
             raise ConfigurationError(f"{article} {self.type} needs {options}")
         if self.type == "line" and all(given):
             raise ConfigurationError("a line needs direction and speed, or end and time")
+        if self.length is not None and self.end is not None:
+            raise ConfigurationError(
+                "a line to an end point has its length (end - start): give length with "
+                "direction and speed",
+                param="length",
+            )
         positive(self.rate, "rate")
         positive(self.ramp, "ramp", allow_zero=True)
 

@@ -83,9 +83,11 @@ def _hold(m: MotionSection, start: np.ndarray, surface: Surface) -> Profile:
 
 def _line(m: MotionSection, start: np.ndarray, surface: Surface) -> Profile:
     if m.direction is not None:
-        return Line(start, _tangent(m.direction, surface), _given(m.speed, "speed"), m.ramp)
+        direction = _tangent(m.direction, surface)
+        speed = _given(m.speed, "speed")
+        return Line(start, direction, speed, m.ramp, length=m.length, profile=m.profile)
     end = surface.project(_xyz(_given(m.end, "end")))
-    return Line.to_point(start, end, _given(m.time, "time"))
+    return Line.to_point(start, end, _given(m.time, "time"), profile=m.profile, ramp=m.ramp)
 
 
 def _circle(m: MotionSection, start: np.ndarray, surface: Surface) -> Profile:

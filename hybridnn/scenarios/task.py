@@ -1,10 +1,12 @@
 """What a scenario asks of its arm, without a plant: the arm, the surface, the start, the path.
 
 [`scenario_task`][] reads it from a scenario (the conventions of a run: the path starts
-at ``[motion] start`` or at the reference posture's tool point, both projected on the
-surface; a pose task's tool axis is the normals' mean; the start posture is found by
-inverse kinematics, ``[faults] start_offset`` back from the surface), so a user's own
-loop can start where a run would and follow the same path::
+at ``[motion] start``, else at the tool point of ``[robot] q0``, of ``ik_seed`` or of the
+reference posture, the first given, projected on the surface; a pose task puts the tool
+axis ``[robot] tool_axis`` along the normals' mean, its other axes as close as they can
+be to theirs at ``q0``, else at the reference posture; without ``q0`` the start posture
+is found by inverse kinematics from ``ik_seed``, ``[faults] start_offset`` back from the
+surface), so a user's own loop can start where a run would and follow the same path::
 
     task = scenario_task(load_scenario("examples/panda_table_circle.toml"))
     task.q0, task.motion(t).value, task.orientation
@@ -30,8 +32,8 @@ from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
 from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.ik import solve_start
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.model.surface import Surface
+from hybridnn.model.tool_axis import TOOL_AXIS, tool_rotation
 from hybridnn.scenarios.motions import motion_profile
 from hybridnn.scenarios.scenario import Scenario, blame
 from hybridnn.scenarios.surfaces import mean_normal, scenario_force, scenario_surface
@@ -52,6 +54,7 @@ class ScenarioTask:
         q0: The start configuration.
         path_start: Where the path starts on the surface [m] ``(3,)``.
         orientation: The desired tool rotation of a pose task ``(3, 3)``, else None.
+        tool_axis: The tool axis a pose task puts along the normal (``[robot] tool_axis``).
     """
 
     robot: RobotModel
@@ -61,6 +64,7 @@ class ScenarioTask:
     q0: np.ndarray
     path_start: np.ndarray
     orientation: np.ndarray | None
+    tool_axis: str = TOOL_AXIS
 
 
 def scenario_task(scenario: Scenario) -> ScenarioTask:
@@ -102,7 +106,7 @@ def scenario_task(scenario: Scenario) -> ScenarioTask:
             )
     with blame(scenario, "robot"):
         _check_start_on_surface(scenario, robot, surface, q0, force.maximum)
-    return ScenarioTask(robot, surface, force, motion, q0, start, Rd)
+    return ScenarioTask(robot, surface, force, motion, q0, start, Rd, scenario.robot.tool_axis)
 
 
 def _named_robot(scenario: Scenario) -> RobotModel:
@@ -172,7 +176,17 @@ def _path_start(scenario: Scenario, robot: RobotModel, surface: CurvedSurface) -
         return surface.chart(np.asarray(m.coords, dtype=float))[0]
     if m.start is not None:
         return surface.project(np.asarray(m.start + [0.0] * (3 - len(m.start)), float))
-    return surface.project(robot.kinematics(robot.reference_configuration)[0])
+    return surface.project(robot.kinematics(_start_posture(scenario, robot))[0])
+
+
+def _start_posture(scenario: Scenario, robot: RobotModel) -> np.ndarray:
+    """The posture the start is taken from: ``q0``, else ``ik_seed``, else the reference."""
+    r = scenario.robot
+    if r.q0 is not None:
+        return vector(r.q0, robot.nq, "q0")
+    if r.ik_seed is not None:
+        return vector(r.ik_seed, robot.nq, "ik_seed")
+    return robot.reference_configuration
 
 
 def _start(
@@ -180,24 +194,26 @@ def _start(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The start configuration, the path's start point and the desired tool rotation."""
     m = scenario.motion
-    ref_pos, ref_rot, _ = robot.kinematics(robot.reference_configuration)
     if isinstance(surface, CurvedSurface):
         start = surface.anchor  # the path's start (scenario_task anchored it there)
     elif m.start is not None:
         start = surface.project(np.asarray(m.start + [0.0] * (3 - len(m.start)), float))
     else:
-        start = surface.project(ref_pos)
+        start = surface.project(robot.kinematics(_start_posture(scenario, robot))[0])
     axis = mean_normal(surface)  # the tool's axis and approach: the normals' mean
-    Rd = tool_axis_rotation(axis, ref_rot[:, 0]) if robot.task == "pose" else None
-    if scenario.robot.q0 is not None:
-        q0 = vector(scenario.robot.q0, robot.nq, "q0")
-        if Rd is not None:
-            Rd = tool_axis_rotation(axis, robot.kinematics(q0)[1][:, 0])
-    else:
+    tool_axis = scenario.robot.tool_axis
+    given = scenario.robot.q0
+    q0 = None if given is None else vector(given, robot.nq, "q0")
+    # the tool's other axes: as close as they can be to theirs at q0, else the reference's
+    twist = robot.kinematics(robot.reference_configuration if q0 is None else q0)[1]
+    Rd = tool_rotation(axis, tool_axis, twist) if robot.task == "pose" else None
+    if q0 is None:
         seed: np.ndarray | list[float] | None = scenario.robot.ik_seed
         offset = scenario.faults.start_offset
         if offset > 0.0:  # off the surface: near the posture that touches it (one branch)
-            seed = solve_start(robot, start[:nx], Rd, seed_configuration=seed).q
+            seed = solve_start(
+                robot, start[:nx], Rd, seed_configuration=seed, tool_axis=tool_axis
+            ).q
         tool = start - offset * axis  # on the arm's side
-        q0 = solve_start(robot, tool[:nx], Rd, seed_configuration=seed).q
+        q0 = solve_start(robot, tool[:nx], Rd, seed_configuration=seed, tool_axis=tool_axis).q
     return q0, start, Rd

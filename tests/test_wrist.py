@@ -17,6 +17,7 @@ from hybridnn.model.surface import Planes, PlaneSurface
 from hybridnn.model.tool import identify_tool, tool_wrench
 from hybridnn.model.wrist import Tool, WristMount
 from hybridnn.scenarios.build import build_scenario, load_scenario, run_scenario
+from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.simulation.wrist_sensor import WristChannel, WristSignal
 
@@ -348,3 +349,17 @@ def test_the_arm_is_held_from_the_start_with_its_tool(plant, compensator) -> Non
     assert bare.network is not None
     w0, w0_bare = traj.diagnostics["weight_norm_W"][0], np.linalg.norm(bare.network.W)
     assert w0 == pytest.approx(w0_bare, rel=0.05, abs=1e-9)
+
+
+def test_the_compiled_loop_never_steps_past_a_wrist_sensor(lib) -> None:
+    """With the core built, `simulate` runs a wrist sensor's periods in Python.
+
+    The compiled loop feeds the law the plant's true force: it would make the raw reading
+    (the tool's weight and the offset taken for contact) press 10 N, "ok". In Python the
+    reading lifts the tool off, as every other run of it does.
+    """
+    off = [*SENSOR, "sensor.compensate=false", "sensor.zero=false"]
+    built = build_scenario(load_scenario(CIRCLE, off), 0.5)
+    traj = simulate(built.plant, built.controller, 0.5, built.q0, mode="sampled")
+    assert traj.meta["loop"] == "python"
+    assert traj.force[-1, 0] == 0.0 and traj.force_measured[-1, 0] < -5.0

@@ -51,6 +51,8 @@ def unsupported(plant: Plant, controller: Controller) -> str:
         return "a force filter or a moving desired rotation (Python's loop runs them)"
     if not isinstance(plant, PinocchioPlant) or plant.compiled() is None:
         return "the plant has no compiled step (a curved surface, a payload, nq != nv)"
+    if plant.wrist is not None:  # its readings, zeroing and compensation are Python's
+        return "a wrist sensor (Python's loop reads it)"
     if dataclasses.replace(plant.faults, surface_half_size=None, seed=0) != Faults():
         return "plant faults (a sensor's noise, bias, delay or wrench; steps; a payload)"
     if (plant.nq, plant.nv, plant.p) != (controller.nq, controller.nv, controller.p):

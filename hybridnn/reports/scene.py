@@ -1,9 +1,11 @@
-"""The meshcat scene of a run: the arm, the surface, the path, the trace, the force arrow.
+"""The meshcat scene of a run: the arm, the workpiece, the path, the trace, the force arrow.
 
 The arm's geometry comes from Pinocchio (its URDF geometry loading and its meshcat
 visualiser's loaders); this module adds what Pinocchio's visualiser lacks: the
-translucent surface slab, the desired path, the tool's trace, the force arrow, a camera
-that frames the whole run, and the frames of an animation.
+translucent workpiece at the extent its links were checked against (a table's box of its
+size and thickness, a sphere, a pipe of its length, a height map's grid; see
+[`hybridnn.model.workpiece`][hybridnn.model.workpiece]), the desired path, the tool's trace,
+the force arrow, a camera that frames the whole run, and the frames of an animation.
 """
 
 from __future__ import annotations
@@ -22,10 +24,12 @@ from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
 from hybridnn.exceptions import HybridNNError
+from hybridnn.model.heightmap import HeightMap
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.rotations import tool_axis_rotation
 from hybridnn.model.surface_io import curved_from_dict
-from hybridnn.reports.curved_scene import curved_geometry, curved_material
+from hybridnn.model.workpiece import run_workpiece
+from hybridnn.reports.curved_scene import curved_geometry, curved_material, solid_geometry
 from hybridnn.simulation.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -98,6 +102,8 @@ class RunScene:
         trace: Tool positions ``(N, 3)`` [m] (may be empty for a live run).
         configurations: Joint configurations the camera frames (the robot's reference
             configuration if omitted).
+        workpiece: The workpiece as in ``Trajectory.meta["workpiece"]`` (what a scenario
+            checked); if omitted, the one the surface has with the default keys.
     """
 
     def __init__(
@@ -107,6 +113,7 @@ class RunScene:
         path: np.ndarray,
         trace: np.ndarray,
         configurations: np.ndarray | None = None,
+        workpiece: dict[str, Any] | None = None,
     ) -> None:
         self.robot = robot
         self.configurations = (
@@ -135,6 +142,8 @@ class RunScene:
             np.c_[path, np.zeros((len(path), 3 - path.shape[1]))] if path.shape[1] < 3 else path
         )
         self.trace = np.asarray(trace, dtype=float).reshape(-1, 3)
+        #: The solids drawn: the extent the links are checked against.
+        self.workpiece = run_workpiece(surface, workpiece, self.path)
         # Pinocchio's meshcat visualiser loads the geometry (meshes, primitives, colours);
         # its objects carry their own intrinsic transforms (cylinders turned from z to y).
         self.pinocchio = MeshcatVisualizer(self.robot.model, None, self.visual)
@@ -159,6 +168,7 @@ class RunScene:
             traj.x_desired,
             traj.position,
             configurations,
+            meta.get("workpiece"),
         )
 
     # The planar arms live in the x-y plane with gravity along -y: turn that plane
@@ -195,25 +205,7 @@ class RunScene:
             warnings.simplefilter("ignore", UserWarning)
             self.pinocchio.loadViewerModel(rootNodeName=ROBOT)
         pos, path = self.trace, self.path
-        pts = np.r_[pos, path]
-        span = float(np.ptp(pts, axis=0).max()) if len(pts) else 0.2
-        size = max(0.4, 1.6 * span + 0.2)
-        thickness = 0.01
-        slab = mg.Box([size, size, thickness])
-        for i, (point, normal) in enumerate(self.planes if self.curved is None else ()):
-            node = f"{ROOT}/surface" if i == 0 else f"{ROOT}/surface_{i}"
-            vis[node].set_object(
-                slab, mg.MeshLambertMaterial(color=SURFACE_COLOR, opacity=0.45, transparent=True)
-            )
-            center = self._surface_center(pos, point, normal)
-            T = np.eye(4)
-            T[:3, :3] = tool_axis_rotation(normal)
-            T[:3, 3] = center + 0.5 * thickness * normal  # the slab lies behind the surface
-            vis[node].set_transform(T)
-        if self.curved is not None:
-            geometry, T = curved_geometry(self.curved, np.r_[pos, path], size)
-            vis[f"{ROOT}/surface"].set_object(geometry, curved_material(self.curved, SURFACE_COLOR))
-            vis[f"{ROOT}/surface"].set_transform(T)
+        self.draw_workpiece(vis)
         if len(path) > 1:
             vis[f"{ROOT}/path"].set_object(_line(path, PATH_COLOR, 3.0))
         self.draw_trace(vis, pos)
@@ -224,6 +216,29 @@ class RunScene:
             vis[f"{self._arrow_node(i)}/shaft"].set_object(shaft, material)
             vis[f"{self._arrow_node(i)}/head"].set_object(head, material)
         self.set_camera(vis)
+
+    def workpiece_pieces(self) -> list[tuple[str, Any, np.ndarray, bool]]:
+        """``(node, geometry, transform, coloured by height)`` of each piece drawn.
+
+        The workpiece's solids (``surface``, ``surface_1``, ...); a surface without a
+        solid, the surface itself, sized to frame the path and the trace.
+        """
+        pieces = [piece for s in self.workpiece.solids for piece in solid_geometry(s)]
+        if not pieces and self.curved is not None:
+            pts = np.r_[self.trace, self.path]
+            span = float(np.ptp(pts, axis=0).max()) if len(pts) else 0.2
+            geometry, T = curved_geometry(self.curved, pts, max(0.4, 1.6 * span + 0.2))
+            pieces = [(geometry, T, isinstance(self.curved, HeightMap))]
+        return [
+            (f"{ROOT}/surface" if i == 0 else f"{ROOT}/surface_{i}", g, T, by_height)
+            for i, (g, T, by_height) in enumerate(pieces)
+        ]
+
+    def draw_workpiece(self, vis: meshcat.Visualizer) -> None:
+        """The workpiece, translucent (a height map coloured by height)."""
+        for node, geometry, T, by_height in self.workpiece_pieces():
+            vis[node].set_object(geometry, curved_material(None, SURFACE_COLOR, by_height))
+            vis[node].set_transform(T)
 
     def draw_trace(self, vis: meshcat.Visualizer, positions: np.ndarray) -> None:
         """The tool's trace as a line."""

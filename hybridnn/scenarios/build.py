@@ -27,6 +27,7 @@ from hybridnn.control.surface_path import NormalOrientation
 from hybridnn.exceptions import ConfigurationError, ScenarioError
 from hybridnn.model.curved import CurvedSurface
 from hybridnn.model.robot import RobotModel
+from hybridnn.model.workpiece import Workpiece
 from hybridnn.scenarios.controller import (
     build_controller,
     check_scenario_stability,
@@ -44,6 +45,7 @@ from hybridnn.scenarios.schema import (
     schema_markdown,
 )
 from hybridnn.scenarios.task import ScenarioTask, scenario_robot, scenario_task
+from hybridnn.scenarios.workpiece import scenario_workpiece
 from hybridnn.simulation.faults import ControlLink
 from hybridnn.simulation.limits import derived_max_force
 from hybridnn.simulation.loop import SafetyLimits, control_steps, simulate
@@ -88,6 +90,7 @@ class BuiltScenario:
     limits: SafetyLimits
     hybrid: HybridController
     link: ControlLink | None = None
+    workpiece: Workpiece | None = None
 
 
 def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltScenario:
@@ -125,7 +128,7 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
         scenario, robot, surface, force, motion, q0, Rd, effort_limits, friction, armature
     )
     with blame(scenario, "surface", "motion", "robot", "controller"):
-        check_task(  # the surface as the controller knows it (the plane it is told)
+        checked = check_task(  # the surface as the controller knows it (the plane it is told)
             robot,
             hybrid.surface if isinstance(hybrid.surface, EstimatedNormal) else surface,
             force,
@@ -136,6 +139,10 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
             effort=_task_effort(effort_limits, hybrid.torque_limit),
             damping=hybrid.damping,
         )
+    workpiece, clearance = scenario_workpiece(  # the links against the solid, along the path
+        scenario, robot, surface, motion, checked, hybrid.period
+    )
+    limits = dataclasses.replace(limits, workpiece=clearance)
     kind = scenario.controller.type
     if kind == "hybridnn":
         check_scenario_stability(scenario, hybrid, robot, surface, q0)
@@ -170,7 +177,8 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
             plant.wrist = scenario.sensor.channel(  # the force along the local normal
                 robot, surface, hybrid.period, faults.bad_sample_rate, faults.seed
             )
-    return BuiltScenario(plant, ctrl, q0, scenario, limits, hybrid, scenario.faults.link())
+    link = scenario.faults.link()
+    return BuiltScenario(plant, ctrl, q0, scenario, limits, hybrid, link, workpiece)
 
 
 def _task_effort(effort: np.ndarray | None, torque_limit: np.ndarray | None) -> np.ndarray | None:
@@ -284,6 +292,9 @@ def run_scenario(
     }
     if b.hybrid.orientation is not None:
         meta["orientation"] = b.hybrid.orientation.tolist()
+    if b.workpiece is not None:  # the solid the links are checked against (the viewer's)
+        check = b.limits.workpiece
+        meta["workpiece"] = b.workpiece.to_dict() if check is None else check.describe()
     return simulate(
         b.plant,
         b.controller,

@@ -43,15 +43,19 @@ def _keys(s: SurfaceSection, needed: tuple[str, ...], allowed: tuple[str, ...] =
     for k in needed:
         if getattr(s, k) is None:
             raise ConfigurationError(f"a {s.type} needs {k}", param=k)
-    common = ("friction", "slip_speed")
+    common = ("friction", "slip_speed", "clearance")
     for k in s.given_keys():
         if k not in (*needed, *allowed, *common):
             raise ConfigurationError(f"{k} is not a key of a {s.type}", param=k)
 
 
+#: The keys of a plane's table (hybridnn.model.workpiece).
+_TABLE_KEYS = ("center", "size", "thickness")
+
+
 def plane(s: SurfaceSection) -> PlaneSurface:
     """``type = "plane"``: one compliant plane (Eq. 5)."""
-    _keys(s, ("point", "normal"))
+    _keys(s, ("point", "normal"), _TABLE_KEYS)
     assert s.point is not None and s.normal is not None  # _keys
     for k in ("point", "normal"):
         if _nested(getattr(s, k)):
@@ -65,7 +69,7 @@ def plane(s: SurfaceSection) -> PlaneSurface:
 
 def planes(s: SurfaceSection) -> Planes:
     """``type = "planes"``: one normal per plane; a point and a stiffness per plane or for all."""
-    _keys(s, ("point", "normal"))
+    _keys(s, ("point", "normal"), _TABLE_KEYS)
     assert s.point is not None and s.normal is not None  # _keys
     normals = s.normal if _nested(s.normal) else [s.normal]
     p = len(normals)
@@ -89,12 +93,14 @@ def sphere(s: SurfaceSection) -> Sphere:
     """``type = "sphere"``: a compliant sphere, the tool outside it or inside."""
     _keys(s, ("center", "radius"), ("side",))
     assert s.center is not None and s.radius is not None  # _keys
+    if _nested(s.center):
+        raise ConfigurationError("a sphere has one centre", param="center")
     return Sphere(s.center, s.radius, _one_stiffness(s), s.side)
 
 
 def cylinder(s: SurfaceSection) -> Cylinder:
     """``type = "cylinder"``: a compliant cylinder (``point`` on its axis)."""
-    _keys(s, ("point", "axis", "radius"), ("side",))
+    _keys(s, ("point", "axis", "radius"), ("side", "length"))
     assert s.point is not None and s.axis is not None and s.radius is not None  # _keys
     if _nested(s.point):
         raise ConfigurationError("a cylinder's point is one point of its axis", param="point")
@@ -103,7 +109,7 @@ def cylinder(s: SurfaceSection) -> Cylinder:
 
 def heightmap(s: SurfaceSection) -> HeightMap:
     """``type = "heightmap"``: ``z = h(x, y)`` from a file or a table, the tool above it."""
-    _keys(s, ("heights", "cell"), ("origin", "scale"))
+    _keys(s, ("heights", "cell"), ("origin", "scale", "thickness"))
     assert s.heights is not None and s.cell is not None  # _keys
     k = _one_stiffness(s)
     if isinstance(s.heights, str):

@@ -29,6 +29,7 @@ from hybridnn._checks import positive, vector
 from hybridnn._jit import COMPILED
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.exceptions import ConfigurationError, Interrupted
+from hybridnn.simulation.collisions import workpiece_breach
 from hybridnn.simulation.compiled_loop import compiled_simulation, unsupported
 from hybridnn.simulation.continuous import rk4_closed_loop
 from hybridnn.simulation.faults import ControlLink, LinkRun
@@ -144,7 +145,8 @@ def simulate(
     effort, max_force = _bounds(limits)
     at = [-1]  # the period being stepped (for an interruption)
     interrupted = 0
-    fast = mode == "sampled" and link is None and callback is None
+    # a link with no fault at all (every CLI run has one) is no link: the compiled loop takes it
+    fast = mode == "sampled" and run is None and callback is None
     fast = fast and not unsupported(plant, controller)
     try:
         if fast:  # the same loop in C++ (compiled_loop)
@@ -297,6 +299,7 @@ def _python_periods(
             callback(k, t, q, v, contact.force, out)
         bad = step_breach(q, v, out.fault, out.tau, log_.monitored, limits, effort)
         bad = bad or force_breach(contact.force, max_force, run, k)
+        bad = bad or workpiece_breach(limits.workpiece, q, k)
         if bad:
             return k + 1, f"t = {t:.4f} s: {bad}"
         if bar is not None and (k + 1) % tick == 0:

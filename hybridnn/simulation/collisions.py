@@ -1,0 +1,381 @@
+"""The arm's links against the workpiece: their clearance, before a run and during it.
+
+The arm's collision model is its URDF's collision geometry (Pinocchio's
+``GeometryModel``, ``pin.COLLISION``, reduced as the model is when joints are locked),
+each mesh replaced by its convex hull (coal's): the hull contains the mesh, so a clearance
+is never overstated, and coal's GJK/EPA on a hull is about 25 times faster than on the
+mesh (the panda's 16 moving links against a box: 12 us against 313 us). The workpiece is
+the solid behind the surface ([`hybridnn.model.workpiece`][hybridnn.model.workpiece]).
+A link's clearance is coal's signed distance to a solid (negative: how deep it is inside);
+coal has no distance to a height field, so against one a link is tested for contact
+(``computeCollisions``) and its depth read from the contact.
+
+The tool is what touches: the geometry of the tool frame's body that reaches into the
+contact sphere (``TOOL_RADIUS`` around the tool point; the panda's fingertips, a flange's
+own link) is not checked (its depth is the contact's, bounded by the force bound). Every
+other link keeps ``clearance`` [m] (default 0: none inside) from every solid:
+
+- before the run, [`LinkClearance.check_path`][] at the configurations the task check's
+  inverse kinematics finds along the desired path
+  ([`check_task`][hybridnn.control.feasibility.check_task], from the start): the first
+  sample where a link is inside refuses the task, naming the link, the time and the
+  clearance (the arm's base, which never moves, is checked there only);
+- during it, [`workpiece_breach`][] every ``CHECK_INTERVAL`` of simulated time (the
+  interface of [`step_breach`][hybridnn.simulation.limits.step_breach]: empty, or why the
+  run stops), so a run whose elbow goes into the table fails, named, when it happens.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from hybridnn._checks import positive
+from hybridnn.exceptions import ConfigurationError, RobotLoadError
+from hybridnn.model.robot import RobotModel
+from hybridnn.model.urdf import erd_robots
+from hybridnn.model.workpiece import Solid, Workpiece
+
+log = logging.getLogger(__name__)
+
+#: The tool's contact sphere [m]: geometry of the tool's body within it of the tool point
+#: is the tool, which touches.
+TOOL_RADIUS = 0.02
+#: A run checks its links every this much simulated time [s] (``round(CHECK_INTERVAL /
+#: period)`` control periods, at least one).
+CHECK_INTERVAL = 0.01
+
+
+class WorkpieceCollisionError(ConfigurationError):
+    """A link inside the workpiece on the desired path: the message names link and time."""
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The link nearest the workpiece.
+
+    Attributes:
+        distance: Its clearance [m] (negative: that deep inside); against a height field
+            not touched, a lower bound.
+        link: The link's name.
+        solid: The solid's name.
+    """
+
+    distance: float
+    link: str
+    solid: str
+
+
+def _link_name(geometry_name: str) -> str:
+    """A URDF geometry's link: Pinocchio names it ``<link>_<index>``."""
+    head, _, tail = geometry_name.rpartition("_")
+    return head if head and tail.isdigit() else geometry_name
+
+
+def _erd_urdf(name: str) -> str:
+    """An example-robot-data arm's URDF file, found as its loader finds it (not building it)."""
+    from example_robot_data.robots_loader import getModelPath
+
+    loader = erd_robots()[name]
+    if not loader.urdf_filename:  # an SDF arm: its loader knows
+        return str(loader().df_path)
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    return os.path.join(getModelPath(sub), sub)
+
+
+def collision_model(robot: RobotModel) -> pin.GeometryModel:
+    """The arm's URDF collision geometry, reduced like its model, meshes as convex hulls.
+
+    Raises:
+        RobotLoadError: for an arm without a URDF source, or collision meshes not found.
+    """
+    src = robot.source
+    if src is None:
+        raise RobotLoadError("the arm has no URDF source: give its collision geometry")
+    dirs = list(src.package_dirs)
+    full = robot.full_model
+    try:
+        if src.kind == "xml":
+            geom = pin.buildGeomFromUrdfString(full, src.value, pin.COLLISION, package_dirs=dirs)
+        else:
+            path = _erd_urdf(src.value) if src.kind == "example-robot-data" else src.value
+            geom = pin.buildGeomFromUrdf(full, path, pin.COLLISION, package_dirs=dirs)
+    except (ValueError, RuntimeError) as exc:
+        raise RobotLoadError(f"the arm's collision geometry does not load: {exc}") from exc
+    if robot.locked_joints:
+        ids = [full.getJointId(n) for n in robot.locked_joints]
+        geom = pin.buildReducedModel(full, [geom], ids, robot.locked_configuration)[1][0]
+    for go in geom.geometryObjects:
+        if isinstance(go.geometry, coal.BVHModelBase) and go.geometry.num_vertices >= 4:
+            try:
+                go.geometry.buildConvexRepresentation(False)
+            except RuntimeError:  # a flat mesh has no hull: keep the mesh
+                continue
+            go.geometry = go.geometry.convex
+    return geom
+
+
+def _touches_tool(go: pin.GeometryObject, tool: pin.SE3, radius: float) -> bool:
+    """Whether a geometry of the tool's body reaches into the contact sphere."""
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    ball = coal.Sphere(radius)
+    return bool(coal.distance(go.geometry, go.placement, ball, tool, req, res) <= 0.0)
+
+
+def _bounds(solid: Solid) -> Solid:
+    """A height field's bounding box: its grid's footprint, from its bottom to its top."""
+    assert solid.heights is not None
+    ext_x, ext_y, bottom = solid.dims
+    top = float(solid.heights.max())
+    T = solid.transform.copy()
+    T[2, 3] = 0.5 * (bottom + top)
+    return Solid(solid.name, "box", (ext_x, ext_y, top - bottom), T)
+
+
+def _geometry_model(
+    geometry: Sequence[pin.GeometryObject], solids: Sequence[Solid]
+) -> tuple[pin.GeometryModel, pin.GeometryData]:
+    """The links and the solids (on the world) in one model, every link paired with every solid."""
+    model = pin.GeometryModel()
+    for go in geometry:
+        model.addGeometryObject(go)
+    for s in solids:
+        M = pin.SE3(s.transform[:3, :3], s.transform[:3, 3])
+        model.addGeometryObject(pin.GeometryObject(s.name, 0, M, s.shape()))
+    for i in range(len(geometry)):
+        for j in range(len(solids)):
+            model.addCollisionPair(pin.CollisionPair(i, len(geometry) + j))
+    return model, model.createData()
+
+
+class _Pairs:
+    """Links against solids: coal's distances; a height field's contact where it may touch.
+
+    A height field has no distance in coal: its bounding box takes its place in the
+    distances, and a link closer than the margin to that box is tested for contact with
+    the height field itself (its depth read from the contact).
+    """
+
+    def __init__(
+        self, geometry: Sequence[pin.GeometryObject], solids: Sequence[Solid], margin: float
+    ) -> None:
+        heights = [s for s in solids if s.kind == "heightfield"]
+        boxes = [_bounds(s) if s.kind == "heightfield" else s for s in solids]
+        self.model, self.data = _geometry_model(geometry, boxes)
+        self.names = [(_link_name(go.name), s.name) for go in geometry for s in boxes]
+        self.margin = margin
+        #: The height fields' own model, and its pair behind each distance pair of a box.
+        self.fine, self.fine_data = _geometry_model(geometry, heights)
+        self.refine: dict[int, int] = {}
+        for i in range(len(geometry)):
+            for j, s in enumerate(solids):
+                if s.kind == "heightfield":
+                    self.refine[i * len(solids) + j] = i * len(heights) + heights.index(s)
+        for req in self.fine_data.collisionRequests:
+            req.enable_contact, req.security_margin = True, margin
+
+    def _refined(self, model: pin.Model, data: pin.Data, k: int, box: float) -> float:
+        """Pair ``k``'s clearance to its height field (a lower bound if not in contact)."""
+        if box >= self.margin:
+            return box
+        f = self.refine[k]
+        pin.updateGeometryPlacements(model, data, self.fine, self.fine_data)
+        res = self.fine_data.collisionResults[f]
+        res.clear()
+        pin.computeCollision(self.fine, self.fine_data, f)
+        if res.isCollision():
+            return -abs(float(res.getContact(0).penetration_depth))
+        return self.margin
+
+    def nearest(
+        self, model: pin.Model, data: pin.Data, q: np.ndarray, quick: bool = False
+    ) -> Clearance | None:
+        """The pair nearest (the deepest inside), or None without pairs.
+
+        ``quick``: None where every link keeps the margin (a run's test, one distance read).
+        """
+        if not self.names:
+            return None
+        k = pin.computeDistances(model, data, self.model, self.data, q)
+        least = float(self.data.distanceResults[k].min_distance)
+        if (quick and least >= self.margin) or not self.refine:
+            return None if quick and least >= self.margin else Clearance(least, *self.names[k])
+        d = np.array([r.min_distance for r in self.data.distanceResults])
+        for p in self.refine:
+            d[p] = self._refined(model, data, p, float(d[p]))
+        k = int(np.argmin(d))
+        return Clearance(float(d[k]), *self.names[k])
+
+
+@dataclass(frozen=True)
+class PathClearance:
+    """What [`LinkClearance.check_path`][] found (it raised if a link was inside).
+
+    Attributes:
+        t: The checked times [s].
+        distance: The least clearance of a checked link at each ``(len(t),)`` [m].
+        nearest: The least clearance over the path (its link and solid), None without
+            checked links.
+        at: Its time [s].
+    """
+
+    t: np.ndarray
+    distance: np.ndarray
+    nearest: Clearance | None
+    at: float
+
+
+class LinkClearance:
+    """An arm's links checked against a workpiece (see the module docstring).
+
+    Args:
+        robot: The arm (its URDF gives the collision geometry).
+        workpiece: The solids.
+        clearance: What every link but the tool keeps from every solid [m].
+        period: The control period [s]: a run checks every ``CHECK_INTERVAL / period``.
+        geometry: The arm's collision model (default: [`collision_model`][]).
+        tool_radius: The tool's contact sphere [m].
+
+    Raises:
+        ConfigurationError: for a negative clearance or a tool radius or period that is
+            not positive.
+        RobotLoadError: for an arm whose collision geometry does not load.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        workpiece: Workpiece,
+        *,
+        clearance: float = 0.0,
+        period: float = 1e-3,
+        geometry: pin.GeometryModel | None = None,
+        tool_radius: float = TOOL_RADIUS,
+    ) -> None:
+        """Split the geometry into the tool, the base and the moving links; pair them."""
+        self.robot, self.workpiece = robot, workpiece
+        self.clearance = positive(clearance, "clearance", allow_zero=True)
+        self.every = max(1, round(CHECK_INTERVAL / positive(period, "period")))
+        radius = positive(tool_radius, "tool_radius")
+        geom = collision_model(robot) if geometry is None else geometry
+        frame = robot.model.frames[robot.frame_id]
+        #: The links not checked (they touch), and the checked ones.
+        self.tool = sorted(
+            {
+                _link_name(go.name)
+                for go in geom.geometryObjects
+                if go.parentJoint == frame.parentJoint
+                and _touches_tool(go, frame.placement, radius)
+            }
+        )
+        base: list[pin.GeometryObject] = []
+        moving: list[pin.GeometryObject] = []
+        for go in geom.geometryObjects:
+            if _link_name(go.name) not in self.tool:
+                (base if go.parentJoint == 0 else moving).append(go)
+        self.links = sorted({_link_name(g.name) for g in (*base, *moving)})
+        self._moving = _Pairs(moving, workpiece.solids, self.clearance)
+        self._base = _Pairs(base, workpiece.solids, self.clearance)
+        self._model, self._data = robot.model, robot.model.createData()
+        #: What the last [`check_path`][hybridnn.simulation.collisions.LinkClearance.check_path]
+        #: found (None before one).
+        self.path: PathClearance | None = None
+        if not self.links and workpiece.solids:
+            log.info("the arm has no collision geometry: its links are not checked")
+
+    def nearest(self, q: np.ndarray, *, base: bool = True) -> Clearance | None:
+        """The checked link nearest the workpiece at ``q`` (None: none is checked)."""
+        found = [
+            c
+            for pairs in (self._moving, *((self._base,) if base else ()))
+            if (c := pairs.nearest(self._model, self._data, q)) is not None
+        ]
+        return min(found, key=lambda c: c.distance) if found else None
+
+    def _message(self, c: Clearance) -> str:
+        where = (
+            f"{100 * -c.distance:.3g} cm inside"
+            if c.distance < 0
+            else f"{100 * c.distance:.3g} cm from"
+        )
+        tool = ", ".join(map(repr, self.tool)) or "none"
+        return (
+            f"link {c.link!r} is {where} {c.solid} (clearance {100 * c.distance:.3g} cm; "
+            f"every link but the tool ({tool}) keeps at least {100 * self.clearance:g} cm)"
+        )
+
+    def check_path(self, times: np.ndarray, configurations: np.ndarray) -> PathClearance:
+        """Refuse the first configuration where a checked link is inside the workpiece.
+
+        Args:
+            times: The path's sample times ``(N,)`` [s].
+            configurations: The arm's configuration at each ``(N, nq)`` (a task check's).
+
+        Raises:
+            WorkpieceCollisionError: naming the link, the time and the clearance.
+        """
+        distance = np.full(len(times), np.inf)
+        nearest: Clearance | None = None
+        at = 0.0
+        for k, (t, q) in enumerate(zip(times, configurations, strict=True)):
+            c = self.nearest(np.asarray(q, dtype=float), base=k == 0)
+            if c is None:
+                continue
+            distance[k] = c.distance
+            if nearest is None or c.distance < nearest.distance:
+                nearest, at = c, float(t)
+            if c.distance < self.clearance:
+                raise WorkpieceCollisionError(
+                    f"at t = {t:.3f} s of the desired path, {self._message(c)}; place the "
+                    "workpiece where the arm works above it: move [surface] point or center, "
+                    "shrink its size, move the path ([motion] start) or give the start "
+                    "posture ([robot] ik_seed or q0)"
+                )
+        self.path = PathClearance(np.asarray(times, dtype=float), distance, nearest, at)
+        return self.path
+
+    def breach(self, q: np.ndarray, k: int) -> str:
+        """Why period ``k``'s end state ``q`` stops a run (empty: it does not).
+
+        Checked every [`every`][hybridnn.simulation.collisions.LinkClearance] periods
+        (the ``every``-th, ``2 every``-th, ...), the moving links only.
+        """
+        if (k + 1) % self.every:
+            return ""
+        c = self._moving.nearest(self._model, self._data, q, quick=True)
+        return "" if c is None or c.distance >= self.clearance else self._message(c)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-able: the workpiece, the checked and excused links, the clearance, the rate.
+
+        With the least clearance the path check found (``path_clearance``: distance [m],
+        link, solid, time [s]; None before a check or without checked links).
+        """
+        found = None if self.path is None else self.path.nearest
+        return {
+            **self.workpiece.to_dict(),
+            "links": self.links,
+            "tool": self.tool,
+            "clearance": self.clearance,
+            "every": self.every,
+            "path_clearance": None
+            if found is None or self.path is None
+            else {
+                "distance": found.distance,
+                "link": found.link,
+                "solid": found.solid,
+                "t": self.path.at,
+            },
+        }
+
+
+def workpiece_breach(check: LinkClearance | None, q: np.ndarray, k: int) -> str:
+    """[`LinkClearance.breach`][] where a run has a workpiece check (empty without one)."""
+    return "" if check is None else check.breach(q, k)

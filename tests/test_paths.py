@@ -25,8 +25,8 @@ from hybridnn.scenarios.build import build_scenario, load_scenario
 from hybridnn.scenarios.task import scenario_task
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-#: 10 us apart: a profile's peak and its end are found to that.
-TIMES = np.linspace(0.0, 4.0, 400_001)
+#: 1 ms apart (the ramps' ends, the minimum-jerk peak and the stops are among them).
+TIMES = np.linspace(0.0, 4.0, 4001)
 
 
 def _sampled(line: Line) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -51,9 +51,13 @@ def test_a_line_of_a_given_length_runs_at_its_speed_after_the_ramp() -> None:
     assert abs(s[-1] - 0.15) < 1e-12 and ds[-1] == 0.0 and dds[-1] == 0.0
     assert abs(dds.max() - 1.5 * 0.05 / 0.2) < 1e-9  # 1.5 v / ramp, at ramp / 2
     assert ds[0] == 0.0 and dds[0] == 0.0  # from rest, the acceleration continuous
-    # the rates are the position's derivatives (central differences, 10 us)
-    h = TIMES[1] - TIMES[0]
-    assert np.max(np.abs(np.gradient(s, h) - ds)) < 1e-9
+    # the rates are the position's derivatives (central differences over 10 us)
+    h = 1e-5
+    for t in (0.05, 0.1, 0.19, 1.0, 3.05, 3.15):
+        ref, plus, minus = line(t), line(t + h), line(t - h)
+        d = line.direction
+        assert abs((plus.value - minus.value) @ d / (2 * h) - ref.rate @ d) < 1e-9
+        assert abs((plus.rate - minus.rate) @ d / (2 * h) - ref.accel @ d) < 1e-8
 
 
 def test_every_profile_peaks_where_the_docs_say() -> None:
@@ -62,7 +66,7 @@ def test_every_profile_peaks_where_the_docs_say() -> None:
     assert isinstance(jerk.profile, MinimumJerk)
     _, ds, _ = _sampled(jerk)
     assert jerk.profile.peak_speed == pytest.approx(0.09375, abs=1e-15)
-    assert abs(ds.max() - 0.09375) < 1e-9 and abs(TIMES[np.argmax(ds)] - 1.5) < 1e-5
+    assert abs(ds.max() - 0.09375) < 1e-9 and abs(TIMES[np.argmax(ds)] - 1.5) < 1e-9
     endless = Line([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], 0.05)
     assert isinstance(endless.profile, ExponentialRamp)
     _, ds, dds = _sampled(endless)

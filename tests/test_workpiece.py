@@ -297,3 +297,20 @@ def test_every_shipped_arm_example_passes_the_check(example: str) -> None:
     check = built.limits.workpiece
     assert check is not None and check.links
     assert all(c is None or c.distance >= 0.0 for c in [check.nearest(built.q0)])
+
+
+def test_the_clearance_table_script_writes_its_rows() -> None:
+    """examples/workpiece_clearance.py prints one row per example it is given."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / "workpiece_clearance.py"), "panda_table_circle"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows = [line for line in proc.stdout.splitlines() if line.startswith("| panda")]
+    assert len(rows) == 1 and "the table (0.4 x 0.4 m, 0.05 m thick)" in rows[0]
+    assert "panda_leftfinger, panda_rightfinger" in rows[0] and " cm, panda_hand" in rows[0]

@@ -421,22 +421,12 @@ def test_torque_figure_names_the_urdf_joints_and_their_limits(tmp_path) -> None:
 
 
 def _table_scenario(arm: str, frame: str, point: list[float], **robot) -> dict:
-    """A pose task pressing 10 N down on a table at ``point`` (its normal -z), held.
-
-    The links' clearance from the table is not checked here (another check's: the
-    kinova's fingers reach 2.4 mm past its end-effector frame, the z1's jaw 2.2 cm past
-    gripperStator).
-    """
+    """A pose task pressing 10 N down on a table at ``point`` (its normal -z), held."""
     return {
         "duration": 0.15,
         "settle": 0.1,
         "robot": {"name": arm, "frame": frame, "task": "pose", **robot},
-        "surface": {
-            "point": point,
-            "normal": [0.0, 0.0, -1.0],
-            "stiffness": 1e4,
-            "clearance": "none",
-        },
+        "surface": {"point": point, "normal": [0.0, 0.0, -1.0], "stiffness": 1e4},
         "force": {"desired": 10.0},
         "motion": {"type": "hold", "start": point},
         "controller": {"compensator": "known"},
@@ -500,6 +490,8 @@ def test_a_kinova_pose_task_presses_a_table_from_above() -> None:
     data = _table_scenario(
         "kinova", "j2s6s200_end_effector", point, tool_axis="x", ik_seed=seed.tolist()
     )
+    # the links' clearance is another check's: the fingers reach 2.4 mm past this frame
+    data["surface"]["clearance"] = "none"
     scenario = parse_scenario(data)
     built = build_scenario(scenario)
     traj = run_scenario(scenario, built=built)
@@ -516,13 +508,7 @@ def test_a_kinova_pose_task_presses_a_table_from_above() -> None:
 
 def test_a_pose_tasks_tool_axis_is_chosen_the_z1_approaches_along_x() -> None:
     """The z1's frame points along x: with z it is refused naming z; tool_axis = "x" builds."""
-    data = _table_scenario(
-        "z1",
-        "gripperStator",
-        [0.1217, -0.0579, 0.2939],
-        locked_joints=["jointGripper"],
-        ik_seed=[-0.4783, 0.7528, -0.4656, -0.0391, 0.0455, -0.2104],
-    )
+    data = _table_scenario("z1", "gripperMover", [0.35, 0.0, 0.05], locked_joints=["jointGripper"])
     with pytest.raises(UnreachableStartError) as info:
         build_scenario(parse_scenario(data))
     assert "the tool's 'z' axis along [0.0, 0.0, -1.0], with 2% margin" in str(info.value)
@@ -531,9 +517,10 @@ def test_a_pose_tasks_tool_axis_is_chosen_the_z1_approaches_along_x() -> None:
         "[robot] tool_axis = 'x'"
     )
     data["robot"]["tool_axis"] = "x"
-    built = build_scenario(parse_scenario(data))
-    rotation = built.hybrid.robot.kinematics(built.q0)[1]
+    built = build_scenario(parse_scenario(data))  # every check on, the links' clearance too
+    position, rotation, _ = built.hybrid.robot.kinematics(built.q0)
     assert rotation[:, 0] @ [0.0, 0.0, -1.0] == pytest.approx(1.0, abs=1e-9)
+    np.testing.assert_allclose(position, [0.35, 0.0, 0.05], atol=1e-6)
 
 
 @pytest.mark.parametrize("name", ["z", "x", "y", "-z", "-x", "-y"])

@@ -89,6 +89,14 @@ class RunFileError(HybridNNError):
     """A file that is not what a reader of run files expected."""
 
 
+class PluginError(HybridNNError):
+    """A plugin that did not load: no such module or file, or its import raised.
+
+    A plugin is a module (``--plugin``, ``HYBRIDNN_PLUGINS``, an installed package's
+    ``hybridnn.plugins`` entry point) that registers controllers, plants or surfaces.
+    """
+
+
 class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived: stop, keep what was done, say so.
 

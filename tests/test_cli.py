@@ -152,6 +152,100 @@ def test_first_run_says_it_compiles_and_compile_does_it_ahead(tmp_path) -> None:
     assert again.returncode == 3 and "compiling the kernels" not in again.stderr
     ahead = subprocess.run(
         [sys.executable, "-m", "hybridnn.cli.main", "compile"],
-        env=env, cwd=root, capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
+        env=env,
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert ahead.returncode == 0 and "compiled the kernels in" in ahead.stdout
+
+
+#: A plugin whose controller raises: a bug in a user's code, not a refusal or a failed run.
+RAISING = """
+import hybridnn
+
+
+class Raising(hybridnn.Controller):
+    name = "raising"
+
+    def __init__(self, ctx):
+        super().__init__(ctx.robot.nq, ctx.robot.nv, ctx.surface.p, ctx.period)
+
+    def evaluate(self, m):
+        raise ZeroDivisionError("the law divided by zero")
+
+
+hybridnn.register_controller("raising", Raising)
+"""
+
+
+def test_help_lists_every_exit_code(capsys) -> None:
+    """``hybridnn --help`` ends with the exit codes, one a line, each of its own meaning."""
+    from hybridnn.cli.main import EXIT_CODES
+
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    listed = out.split("exit codes:\n")[1].splitlines()
+    assert [int(line.split()[0]) for line in listed] == [0, 1, 2, 3, 4, 5, 130]
+    assert len(set(EXIT_CODES.values())) == len(EXIT_CODES)
+    assert "unexpected error" in listed[5] and "plugin" in listed[4]
+
+
+def test_an_unexpected_exception_is_one_line_exit_5_and_a_log(tmp_path) -> None:
+    """A run that raises: one line naming the error and where, the traceback in error.log.
+
+    In the output folder when the command has made it (run), else in a temporary file
+    (compare makes its folder once every controller has run); -v prints the traceback too.
+    """
+    import os
+    import re
+    import subprocess
+    import sys
+    import tempfile
+
+    (tmp_path / "raising_plugin.py").write_text(RAISING)
+    path = os.pathsep.join(filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")]))
+    env = {**os.environ, "PYTHONPATH": path, "MPLBACKEND": "Agg"}
+    root = Path(__file__).resolve().parent.parent
+    scenario = str(root / "examples" / "paper_wall.toml")
+    plugin = ["--plugin", "raising_plugin", "--duration", "0.1"]
+
+    def cli(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "hybridnn.cli", *args],
+            env=env,
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+
+    out = tmp_path / "out"
+    run = cli(
+        "run", scenario, *plugin, "--set", "controller.type='raising'", "-q", "--out", str(out)
+    )
+    assert run.returncode == 5
+    assert "Traceback" not in run.stderr
+    last = run.stderr.strip().splitlines()[-1]
+    assert last.startswith(
+        "hybridnn: unexpected error in `run`: ZeroDivisionError: the law divided by zero (at "
+    )
+    assert f"raising_plugin.py:12, in evaluate); the traceback is in {out}/error.log" in last
+    assert last.endswith("(-v prints it)")
+    log = (out / "error.log").read_text()
+    assert "Traceback (most recent call last)" in log and "ZeroDivisionError" in log
+    assert "hybridnn/simulation/loop.py" in log  # the whole traceback, the library's frames too
+
+    cmp_ = cli(
+        "-v", "compare", scenario, *plugin, "--controllers", "raising", "--out", str(out / "c")
+    )
+    assert cmp_.returncode == 5
+    assert "Traceback (most recent call last)" in cmp_.stderr  # -v: printed too
+    found = re.search(r"the traceback is in (\S+)$", cmp_.stderr.strip().splitlines()[-1])
+    assert found is not None, cmp_.stderr
+    temp = Path(found.group(1))
+    assert temp.parent == Path(tempfile.gettempdir()) and temp.name.startswith("hybridnn-error-")
+    assert "ZeroDivisionError" in temp.read_text()
+    temp.unlink()
+    assert not (out / "c").exists()

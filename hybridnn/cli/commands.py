@@ -111,7 +111,9 @@ def run_command(args: argparse.Namespace) -> int:
             from hybridnn.studies.viewing import scene_for
 
             duration = args.duration or scenario.duration
-            callback = viewer.simulation_callback(scene_for(built.plant, built.hybrid, duration))
+            solid = None if built.workpiece is None else built.workpiece.to_dict()  # as checked
+            scene = scene_for(built.plant, built.hybrid, duration, workpiece=solid)
+            callback = viewer.simulation_callback(scene)
         traj = run_scenario(
             scenario,
             duration=args.duration,
@@ -202,10 +204,19 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 
 def compare_command(args: argparse.Namespace) -> int:
-    """``hybridnn compare``: the controllers side by side on one scenario."""
+    """``hybridnn compare``: the controllers side by side on one scenario.
+
+    Exits with the status of the first controller named (``hybridnn`` by default).
+    """
     from hybridnn.files import check_output_dir
     from hybridnn.scenarios.build import check_duration, load_scenario
-    from hybridnn.studies.compare import DEFAULT_CONTROLLERS, check_names, compare, compare_table
+    from hybridnn.studies.compare import (
+        DEFAULT_CONTROLLERS,
+        check_names,
+        compare,
+        compare_table,
+        exit_status,
+    )
 
     names = args.controllers.split(",") if args.controllers else list(DEFAULT_CONTROLLERS)
     try:
@@ -219,7 +230,16 @@ def compare_command(args: argparse.Namespace) -> int:
     rows = compare(scenario, names, args.out, duration=args.duration)
     print(compare_table(rows))
     print(f"wrote {args.out}/ (compare.md, compare.json, compare.png)")
-    return 1 if any(r["status"] == "failed" for r in rows) else 0
+    status = exit_status(rows)  # the controller under test's: a baseline failing is a result
+    under = rows[0]
+    if status == "failed":
+        print(f"hybridnn: {under['controller']} failed: {under['reason']}", file=sys.stderr)
+    elif status == "off-target":
+        print(
+            f"hybridnn: warning: {under['controller']} off target: {under['reason']}",
+            file=sys.stderr,
+        )
+    return {"failed": 1, "off-target": OFF_TARGET}.get(status, 0)
 
 
 def inspect_command(args: argparse.Namespace) -> int:

@@ -2,26 +2,33 @@
 
 Exit codes (`EXIT_CODES`): 0 ok (every run within its limits and on target); 1 a
 run failed (it left its limits: effort, joint range, force bound, speed; its files are
-written, its reason printed); 2 refused (bad input or a task the arm cannot do: one
-``hybridnn: error:`` line, nothing simulated); 3 off target (every run within its limits,
-one far from its target, with a warning line; ``reproduce`` exits 0 for the paper's own
-off-target case); 130 interrupted by SIGINT and 143 by SIGTERM (what was done is kept; a
-sweep says how to resume).
+written, its reason printed; for ``compare``, the controller under test, ``hybridnn``);
+2 refused (bad input or a task the arm cannot do: one ``hybridnn: error:`` line, nothing
+simulated); 3 off target (every run within its limits, one far from its target, with a
+warning line; ``reproduce`` exits 0 for the paper's own off-target case); 4 a plugin did not
+load (``--plugin``, ``HYBRIDNN_PLUGINS`` or an installed one: one line); 5 an unexpected
+error (a bug, here or in a plugin: one line naming it and the file that holds its
+traceback, ``error.log`` in the output folder or a temporary file; ``-v`` prints it too);
+130 interrupted by SIGINT and 143 by SIGTERM (what was done is kept; a sweep says how to
+resume).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import os
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn
 
 from hybridnn.cli import commands
-from hybridnn.exceptions import HybridNNError, Interrupted
+from hybridnn.cli.failure import report_unexpected
+from hybridnn.exceptions import HybridNNError, Interrupted, PluginError
+from hybridnn.scenarios.registry import PLUGIN_GROUP, PLUGINS_ENV, load_plugin, load_plugins
 from hybridnn.simulation.loop import MODES
 
 #: What ``hybridnn``'s exit codes mean (the package documentation and ``--help`` show it).
@@ -30,8 +37,12 @@ EXIT_CODES = {
     1: "failed: a run left its limits (effort, joint range, force bound, speed)",
     2: "refused: bad input, or a task the arm cannot do (nothing simulated)",
     3: "off target: within its limits, but far from its target",
+    4: "a plugin did not load (--plugin, HYBRIDNN_PLUGINS or an installed one)",
+    5: "unexpected error: one line names it and the file with its traceback (-v prints it)",
     130: "interrupted (SIGINT; 143 for SIGTERM): what was done is kept",
 }
+#: The exit code of a plugin that did not load, and of an unexpected error.
+PLUGIN_FAILED, UNEXPECTED = 4, 5
 
 
 class _Parser(argparse.ArgumentParser):
@@ -75,7 +86,16 @@ def _warn(message: Warning | str, category: type[Warning], *args: Any, **kwargs:
 
 
 def _add_scenario_options(p: argparse.ArgumentParser, what: str) -> None:
-    """``--set`` (repeatable key overrides) and ``--duration`` of the scenario commands."""
+    """``--set``, ``--duration`` and ``--plugin`` of the commands that build a scenario."""
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE (a module's name or a .py file) before the scenario is read, so "
+        "the controllers, plants and surfaces it registers are valid names (repeatable; "
+        f"installed packages' {PLUGIN_GROUP} entry points load by themselves)",
+    )
     p.add_argument(
         "--set",
         action="append",
@@ -101,7 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="hybridnn",
         description="Neural-network hybrid force/position control (Kumar et al., IJPEM 2011).",
-        epilog="exit codes: " + "; ".join(f"{c} {m}" for c, m in EXIT_CODES.items()),
+        epilog="exit codes:\n" + "\n".join(f"  {c:>3}  {m}" for c, m in EXIT_CODES.items()),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -191,7 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--controllers",
         default=None,
         help="comma-separated: hybridnn, hybridnn-continuous, raibert-craig, impedance "
-        "(the default), or a registered controller",
+        "(the default), or a registered controller; the first is the one under test, whose "
+        "status is the exit code",
     )
     cmp_.add_argument("--out", default="out/compare", help="output folder")
     _add_scenario_options(cmp_, "for every controller")
@@ -225,8 +247,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@contextlib.contextmanager
+def _plugins(args: argparse.Namespace) -> Iterator[None]:
+    """The command's ``--plugin`` modules and the installed plugins loaded, before it runs.
+
+    Its worker processes get the same (``HYBRIDNN_PLUGINS``, for the command's time).
+
+    Raises:
+        PluginError: for one that does not load.
+    """
+    given = [os.path.abspath(p) if p.endswith(".py") else p for p in getattr(args, "plugin", [])]
+    for plugin in given:
+        load_plugin(plugin, "--plugin")
+    before = os.environ.get(PLUGINS_ENV)
+    if given:
+        os.environ[PLUGINS_ENV] = os.pathsep.join([*filter(None, [before]), *given])
+    try:
+        load_plugins()
+        yield
+    finally:
+        if given and before is None:
+            os.environ.pop(PLUGINS_ENV, None)
+        elif given and before is not None:
+            os.environ[PLUGINS_ENV] = before
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command, in its plugins, signals and warnings; its exit code."""
+    with Interrupted.on_signals(), warnings.catch_warnings(), _plugins(args):
+        warnings.showwarning = _warn
+        code = int(args.func(args))
+        if code in (0, 1, commands.OFF_TARGET):  # it ran: the kernels are compiled now
+            from hybridnn.studies.compiling import mark_cached
+
+            mark_cached()
+        return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: parse, run, turn library errors into one clear line and exit code 2."""
+    """Entry point: parse, run, turn errors into one clear line and an exit code.
+
+    Library errors exit 2 (a plugin's 4), an unexpected exception 5 with its traceback in
+    a file ([`report_unexpected`][hybridnn.cli.failure.report_unexpected]).
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -237,23 +300,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        with Interrupted.on_signals(), warnings.catch_warnings():
-            warnings.showwarning = _warn
-            code = int(args.func(args))
-            if code in (0, 1, commands.OFF_TARGET):  # it ran: the kernels are compiled now
-                from hybridnn.studies.compiling import mark_cached
-
-                mark_cached()
-            return code
+        return _run(args)
     except Interrupted as exc:
         print(f"hybridnn: interrupted ({exc.signame}){exc.detail}", file=sys.stderr)
         return 128 + exc.signum
+    except PluginError as exc:
+        print(f"hybridnn: error: {exc}", file=sys.stderr)
+        return PLUGIN_FAILED
     except HybridNNError as exc:
         print(f"hybridnn: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hybridnn: interrupted (SIGINT)", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: one line, the traceback kept in a file
+        print(report_unexpected(exc, args, verbose=args.verbose), file=sys.stderr)
+        return UNEXPECTED
 
 
 if __name__ == "__main__":

@@ -11,7 +11,8 @@ compensated with the nominal model:
 
 ``f = -Kp (x - x0) - Kd (x' - x0')`` (orientation rows: log error), with ``Kp`` along
 the normal replaced by ``k``; ``tau = J^T f + G_nominal(q)``, plus joint damping in the
-null space of a redundant arm.
+null space of a redundant arm, inside the paper's controller's soft start, touch cap and
+torque limits ([`Envelope`][hybridnn.control.envelope.Envelope]).
 """
 
 from __future__ import annotations
@@ -21,7 +22,9 @@ from typing import Any
 import numpy as np
 
 from hybridnn._checks import positive
-from hybridnn.control.cartesian import CartesianBase, CartesianOutput
+from hybridnn.control.cartesian import CartesianBase, TaskState
+
+_NO_STATE = np.zeros(0)
 
 
 class ImpedanceController(CartesianBase):
@@ -41,23 +44,21 @@ class ImpedanceController(CartesianBase):
         self.k = positive(normal_stiffness, "normal_stiffness")
         self.Kp = self.P @ self.Kp @ self.P + self.k * self.S
 
-    def _command(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> CartesianOutput:
-        terms, xd, e, ed = self._state(t, q, v)
-        fd = self.force_ref(t)
+    def task_force(self, state: TaskState, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The spring-damper toward the set point behind each plane (its spring times ``s``)."""
+        fd, xd, s = state.fd, state.xd, state.s
         nx = self._nx
         # Each set point's depth along its normal: surface + Fd/kappa + Fd/k (springs in
-        # series); the offset from xd along the normals that puts every plane there.
+        # series); the offset from xd along the normals that puts every plane there. The
+        # soft start scales the spring (e is s (x - xd)) and the set point's rate.
         kappa = np.array([pl.stiffness for pl in self.surface.planes])
         depth = fd.value * (1.0 / kappa + 1.0 / self.k)
         depth_rate = fd.rate * (1.0 / kappa + 1.0 / self.k)
         N3 = self.N[:, :nx]
         planes = np.array([pl.normal[:nx] @ pl.point[:nx] for pl in self.surface.planes])
         NNt = N3 @ N3.T
-        e0 = e.copy()
-        e0[:nx] -= N3.T @ np.linalg.solve(NNt, planes + depth - N3 @ xd.value)
-        ed0 = ed.copy()
-        ed0[:nx] -= N3.T @ np.linalg.solve(NNt, depth_rate - N3 @ xd.rate)
-        f = -(self.Kp @ e0) - self.Kd @ ed0
-        G = self.nominal.terms(q, v).G
-        tau = terms.J.T @ f + G + self._null_damping(terms, v)
-        return self._output(terms, tau, fd.value, xd)
+        e0 = state.e.copy()
+        e0[:nx] -= s * (N3.T @ np.linalg.solve(NNt, planes + depth - N3 @ xd.value))
+        ed0 = state.ed.copy()
+        ed0[:nx] -= s * (N3.T @ np.linalg.solve(NNt, depth_rate - N3 @ xd.rate))
+        return -(self.Kp @ e0) - self.Kd @ ed0, _NO_STATE

@@ -9,7 +9,9 @@ the normal, PI control of the force error plus velocity damping; in the tangent 
 to torques with ``J^T``, plus gravity compensation from the nominal model:
 
 ``f = S [n (Fd + kf (Fd - F) + ki int(Fd - F) dt) - Kd x'] + P [-Kp e - Kd e']``,
-``tau = J^T f + G_nominal(q)`` (plus joint damping in the null space of a redundant arm).
+``tau = J^T f + G_nominal(q)`` (plus joint damping in the null space of a redundant arm),
+inside the paper's controller's soft start, touch cap and torque limits
+([`Envelope`][hybridnn.control.envelope.Envelope]).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from hybridnn._checks import positive, vector
-from hybridnn.control.cartesian import CartesianBase, CartesianOutput
+from hybridnn.control.cartesian import CartesianBase, TaskState
 
 
 class RaibertCraigController(CartesianBase):
@@ -43,10 +45,6 @@ class RaibertCraigController(CartesianBase):
         self.ki = positive(ki, "ki", allow_zero=True)
         self._integral = np.zeros(self.p)
 
-    def reset_state(self) -> None:
-        """Clear the force integrator."""
-        self._integral = np.zeros(self.p)
-
     def get_state(self) -> np.ndarray:
         """The force-error integral, one per force direction ``(p,)`` [N s]."""
         return self._integral.copy()
@@ -59,14 +57,31 @@ class RaibertCraigController(CartesianBase):
         """
         self._integral = vector(state, self.p, "force integral").copy()
 
+    def released(self, planes: np.ndarray, force: np.ndarray, force_desired: np.ndarray) -> None:
+        """After the touch cap's loading, the integral set so the push equals the force.
+
+        What the integral wound up to on the approach (a push toward a surface not yet
+        reached) would press past ``Fd`` once the cap lets go: it restarts from the value
+        at which the law's push along the normal is the force measured there (bumpless).
+        """
+        if self.ki > 0.0:
+            err = force_desired - force
+            start = (force - force_desired - self.kf * err) / self.ki
+            self._integral[planes] = start[planes]
+
     def monitor(self) -> dict[str, float]:
         """The largest magnitude of the force integral [N s]."""
         return {"force_integral": float(np.abs(self._integral).max())}
 
-    def _command(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> CartesianOutput:
-        terms, xd, e, ed = self._state(t, q, v)
-        fd = self.force_ref(t)
-        err = fd.value - F  # one per force direction
+    def reset_state(self) -> None:
+        """Clear the force integrator; a new start."""
+        super().reset_state()
+        self._integral = np.zeros(self.p)
+
+    def task_force(self, state: TaskState, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The selection-matrix law: PI on the force along the normals, PD along the surface."""
+        fd = state.desired_force()  # Fd, ramped in by the soft start
+        err = fd - force  # one per force direction
         # The integral also runs off contact (it then pushes the tool back to the surface);
         # its contribution is clamped to 5 |Fd| + 10 N, and it stops integrating outward at
         # the clamp (anti-windup), leaving room to cancel a gravity model error. As in a
@@ -76,12 +91,14 @@ class RaibertCraigController(CartesianBase):
         integral = self._integral + err * self.period
         rate = err.copy()
         if self.ki > 0.0:
-            cap = (5.0 * np.abs(fd.value) + 10.0) / self.ki
+            cap = (5.0 * np.abs(state.fd.value) + 10.0) / self.ki
             rate[(np.abs(integral) >= cap) & (integral * err > 0.0)] = 0.0
             integral = np.clip(integral, -cap, cap)
-        f_normal = fd.value + self.kf * err + self.ki * integral
-        xdot = terms.J @ v
-        f = self.N.T @ f_normal - self.S @ (self.Kd @ xdot) - self.P @ (self.Kp @ e + self.Kd @ ed)
-        G = self.nominal.terms(q, v).G
-        tau = terms.J.T @ f + G + self._null_damping(terms, v)
-        return self._output(terms, tau, fd.value, xd, state_rate=rate)
+        f_normal = fd + self.kf * err + self.ki * integral
+        e, ed = state.e, state.ed
+        f = (
+            self.N.T @ f_normal
+            - self.S @ (self.Kd @ state.xdot)
+            - self.P @ (self.Kp @ e + self.Kd @ ed)
+        )
+        return f, rate

@@ -7,8 +7,9 @@ is never overstated, and coal's GJK/EPA on a hull is about 25 times faster than 
 mesh (the panda's 16 moving links against a box: 12 us against 313 us). The workpiece is
 the solid behind the surface ([`hybridnn.model.workpiece`][hybridnn.model.workpiece]).
 A link's clearance is coal's signed distance to a solid (negative: how deep it is inside);
-coal has no distance to a height field, so against one a link is tested for contact
-(``computeCollisions``) and its depth read from the contact.
+coal has no distance to a height field, so a link is measured to the field's bounding box
+and, where it comes within the clearance of that box, tested for contact with the field
+itself (its depth read from the contact; a height map's clearance is then a lower bound).
 
 The tool is what touches: the geometry of the tool frame's body that reaches into the
 contact sphere (``TOOL_RADIUS`` around the tool point; the panda's fingertips, a flange's

@@ -190,6 +190,11 @@ def test_help_lists_every_exit_code(capsys) -> None:
     assert [int(line.split()[0]) for line in listed] == [0, 1, 2, 3, 4, 5, 130]
     assert len(set(EXIT_CODES.values())) == len(EXIT_CODES)
     assert "unexpected error" in listed[5] and "plugin" in listed[4]
+    docs = (Path(__file__).resolve().parent.parent / "docs" / "defaults.md").read_text()
+    table = docs.split("Every `hybridnn` command exits with one of these codes")[1]
+    rows = table.split("\n\n")[1].splitlines()[2:]  # the table's rows, after its header
+    documented = [c for row in rows for c in row.split("|")[1].replace(" ", "").split(",")]
+    assert [int(c) for c in documented] == [*EXIT_CODES, 143]  # 143: SIGTERM, beside 130
 
 
 def test_an_unexpected_exception_is_one_line_exit_5_and_a_log(tmp_path) -> None:

@@ -34,7 +34,8 @@ from hybridnn.simulation.loop import MODES
 #: What ``hybridnn``'s exit codes mean (the package documentation and ``--help`` show it).
 EXIT_CODES = {
     0: "ok: every run within its limits and on target",
-    1: "failed: a run left its limits (effort, joint range, force bound, speed)",
+    1: "failed: a run left its limits (effort, joint range, force bound, speed); for "
+    "compare, the controller under test's (the first named)",
     2: "refused: bad input, or a task the arm cannot do (nothing simulated)",
     3: "off target: within its limits, but far from its target",
     4: "a plugin did not load (--plugin, HYBRIDNN_PLUGINS or an installed one)",

@@ -324,7 +324,7 @@ def test_installed_and_environment_plugins_load_once(tmp_path: Path) -> None:
     code = textwrap.dedent(
         """
         from hybridnn.scenarios.registry import CONTROLLERS, load_plugins
-        print(sorted(set(CONTROLLERS) - {"hybridnn", "raibert-craig", "impedance"}))
+        print(sorted(set(CONTROLLERS) - set(CONTROLLERS.library)))
         print(load_plugins())
         """
     )

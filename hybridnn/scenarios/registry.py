@@ -232,6 +232,11 @@ class Registry(Generic[B]):
             self._entries[name] = entry
         return entry  # type: ignore[return-value]
 
+    @property
+    def library(self) -> tuple[str, ...]:
+        """The library's own names, in registration order (no plugin is loaded for them)."""
+        return tuple(self._builtins)
+
     def __contains__(self, name: object) -> bool:
         load_plugins()
         return name in self._entries

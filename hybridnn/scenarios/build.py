@@ -138,6 +138,7 @@ def build_scenario(scenario: Scenario, duration: float | None = None) -> BuiltSc
             orientation=Rd,
             effort=_task_effort(effort_limits, hybrid.torque_limit),
             damping=hybrid.damping,
+            tool_axis=task.tool_axis,
         )
     workpiece, clearance = scenario_workpiece(  # the links against the solid, along the path
         scenario, robot, surface, motion, checked, hybrid.period

@@ -264,7 +264,8 @@ def _plugins(args: argparse.Namespace) -> Iterator[None]:
     if given:
         os.environ[PLUGINS_ENV] = os.pathsep.join([*filter(None, [before]), *given])
     try:
-        load_plugins()
+        if hasattr(args, "plugin"):  # a command that builds a scenario: its plugins up front
+            load_plugins()
         yield
     finally:
         if given and before is None:

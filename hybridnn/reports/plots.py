@@ -18,11 +18,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hybridnn.files import atomic_open  # noqa: E402
+from hybridnn.model.joints import Joint, JointTable  # noqa: E402
+from hybridnn.model.robot import RobotModel  # noqa: E402
+from hybridnn.simulation.limits import run_joints  # noqa: E402
 from hybridnn.simulation.metrics import (  # noqa: E402
     force_error,
+    limit_breach,
     position_error,
     rms_window_start,
 )
+from hybridnn.simulation.path_errors import SurfaceView, path_errors, surface_view  # noqa: E402
 from hybridnn.simulation.trajectory import Trajectory  # noqa: E402
 
 #: Statuses of runs that stayed within their limits.
@@ -31,12 +36,18 @@ _FLOOR = 1e-14  # errors below this are drawn at this level on log axes
 
 
 def failures(runs: Mapping[str, Trajectory]) -> str:
-    """``"FAILED: name: reason; ..."`` for the runs that failed, else empty."""
-    bad = [
-        f"{name}: {traj.meta.get('reason', '')}" if name else str(traj.meta.get("reason", ""))
-        for name, traj in runs.items()
-        if traj.meta.get("status") == "failed"
-    ]
+    """``"FAILED: name: reason; ..."`` for the runs that failed, else empty.
+
+    A run fails if it stopped, or if its record is beyond its limits (effort, joint range,
+    force bound: [`limit_breach`][hybridnn.simulation.metrics.limit_breach]), as its
+    metrics say.
+    """
+    bad = []
+    for name, traj in runs.items():
+        failed = traj.meta.get("status") == "failed"
+        reason = str(traj.meta.get("reason", "")) if failed else limit_breach(traj)
+        if failed or reason:
+            bad.append(f"{name}: {reason}" if name else reason)
     return "FAILED: " + "; ".join(bad) if bad else ""
 
 
@@ -50,7 +61,9 @@ def save_figure(
     path = Path(path)
     banner = failures(runs or {})
     if banner:
-        fig.suptitle(textwrap.shorten(banner, 110), color="C3", fontsize=10)
+        head = fig.get_suptitle()
+        banner = textwrap.shorten(banner, 110)
+        fig.suptitle(f"{head}\n{banner}" if head else banner, color="C3", fontsize=10)
     fig.tight_layout()
     with atomic_open(path) as fh:
         fig.savefig(fh, dpi=110, format="png")
@@ -71,21 +84,13 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     one ``|F - Fd|`` on a log scale.
     """
     fig, (a, d, b) = plt.subplots(
-        3, 1, figsize=(7, 8), sharex=True, gridspec_kw={"height_ratios": [3, 2, 2]}
+        3, 1, figsize=(8.5, 8), sharex=True, gridspec_kw={"height_ratios": [3, 2, 2]}
     )
     p = traj.force.shape[1]
+    sensed = _sensor_differs(traj)
     for ax in (a, d):
-        for i in range(p):  # one pair of curves per force direction (plane)
-            tag = f"$_{i + 1}$" if p > 1 else ""
-            ax.plot(traj.t, traj.force[:, i], label=f"F{tag} (measured)", lw=1.6, color=f"C{2 * i}")
-            ax.plot(
-                traj.t,
-                traj.force_desired[:, i],
-                "--",
-                label=f"$F_d${tag} (desired)",
-                lw=1.4,
-                color=f"C{2 * i + 1}",
-            )
+        for i in range(p):  # the true, the measured and the desired force per direction
+            _force_curves(ax, traj, i, p, sensed)
         ax.grid(True, alpha=0.4)
     a.set_ylabel("force [N]")
     bound = traj.meta.get("max_force")
@@ -106,7 +111,7 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
         )
         top = max(1.15 * peak, 1.05 * float(np.max(bound)) if bound is not None else 0.0)
         a.set_ylim(min(0.0, float(traj.force.min())) - 0.5, top + 0.5)  # the bound in view
-    a.legend(loc="lower right", fontsize=8)
+    _legend_beside(a)
     start = rms_window_start(traj)
     late = traj.t >= start
     values = np.r_[traj.force[late].ravel(), traj.force_desired[late].ravel()]
@@ -117,29 +122,147 @@ def plot_force(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     d.ticklabel_format(axis="y", useOffset=False)
     d.axvspan(float(traj.t[0]) if len(traj) else 0.0, start, color="0.9", zorder=0)
     _log_error(b, traj.t, force_error(traj), "$|F - F_d|$", color="C3")
-    b.set_ylabel("force error [N]")
+    b.set_ylabel("$|F - F_d|$, true force [N]")
     b.set_xlabel("time [s]")
-    b.legend(loc="upper right", fontsize=8)
     a.set_title(f"Force tracking, {title}" if title else "Force tracking")
     return save_figure(fig, path, {"": traj})
 
 
-def plot_position(traj: Trajectory, path: str | Path, title: str = "") -> Path:
-    """Task coordinates against their desired values, and the error along the surface."""
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-    names = ["$x_1$", "$x_2$", "$x_3$"]
-    for i in range(traj.x.shape[1]):
-        a.plot(traj.t, traj.x[:, i], color=f"C{i}", lw=1.6, label=f"{names[i]}")
-        a.plot(traj.t, traj.x_desired[:, i], "--", color=f"C{i}", lw=1.2, label=f"{names[i]}d")
-    a.set_ylabel("tool position [m]")
-    a.legend(loc="best", ncol=2)
-    a.grid(True, alpha=0.4)
-    _log_error(b, traj.t, position_error(traj), "$|K^-(x - x_d)|$", color="C3")
-    b.set_ylabel("error along surface [m]")
-    b.set_xlabel("time [s]")
-    b.legend(loc="best")
-    a.set_title(f"End-effector trajectory, {title}" if title else "End-effector trajectory")
-    return save_figure(fig, path, {"": traj})
+def _sensor_differs(traj: Trajectory) -> bool:
+    """Whether the controller's measured force is not the plant's true one (a sensor model)."""
+    measured = traj.force_measured
+    if measured.shape != traj.force.shape:
+        return True
+    scale = max(float(np.abs(traj.force).max()) if traj.force.size else 0.0, 1e-9)
+    return not np.allclose(measured, traj.force, rtol=0.0, atol=1e-9 * scale)
+
+
+def _force_curves(ax: plt.Axes, traj: Trajectory, i: int, p: int, sensed: bool) -> None:
+    """Direction ``i``: the plant's contact force, the sensor's reading (if other), ``Fd``."""
+    tag = f"$_{i + 1}$" if p > 1 else ""
+    what = "true contact force (plant)" if sensed else "contact force (plant = sensor)"
+    ax.plot(traj.t, traj.force[:, i], label=f"F{tag}: {what}", lw=1.6, color=f"C{3 * i}")
+    if sensed and traj.force_measured.shape[1] > i:
+        ax.plot(
+            traj.t,
+            traj.force_measured[:, i],
+            "-.",
+            lw=1.3,
+            color=f"C{3 * i + 2}",
+            zorder=3,  # over the desired force it is regulated to
+            label=f"F{tag}: measured (sensor, as the controller got it)",
+        )
+    ax.plot(
+        traj.t,
+        traj.force_desired[:, i],
+        "--",
+        label=f"$F_d${tag}: desired",
+        lw=1.4,
+        color=f"C{3 * i + 1}",
+    )
+
+
+def _legend_beside(ax: plt.Axes, **kw: Any) -> None:
+    """The legend to the right of the axes, never over a curve."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False, **kw)
+
+
+def position_figure(
+    traj: Trajectory, title: str = "", robot: RobotModel | None = None
+) -> plt.Figure:
+    """The path on the surface over the desired one, and the error split as a user reads it.
+
+    Left: the tool's path (solid) over the desired one (dashed) in the surface's own
+    coordinates ([`surface_view`][hybridnn.simulation.path_errors.surface_view]: a table
+    from above, a cylinder or a sphere unrolled), from the desired start. Right, on log
+    scales: the error along the desired path, across it and along the normal
+    ([`path_errors`][hybridnn.simulation.path_errors.path_errors]), and the tool axis' angle
+    to the normal where the run's arm is known (``robot``, else rebuilt from the run's
+    record). The figure of [`plot_position`][].
+    """
+    view, err = surface_view(traj), path_errors(traj, robot=robot)
+    fig = plt.figure(figsize=(11, 6.2))
+    grid = fig.add_gridspec(2 if err.orientation is not None else 1, 2, width_ratios=[1.0, 1.25])
+    m = fig.add_subplot(grid[:, 0])
+    _surface_map(m, view)
+    a = fig.add_subplot(grid[0, 1])
+    names = ("along the path", "across the path") if err.moving else view.names
+    curves = [(names[0], err.along, "C0"), (names[1], err.across, "C2")][: err.free]
+    label = "along the normal" if err.depth is not None else "along the normals"
+    label += ", beyond the depth $F_d/k$" + ("" if err.free else " (no direction free of force)")
+    curves.append((label, err.normal, "C3"))
+    for name, e, color in curves:
+        _log_error(a, traj.t, np.abs(e), name, color=color, lw=1.3)
+    a.set_ylabel("|tool - desired| [m]")
+    _log_bottom(a)
+    _window(a, traj)
+    a.legend(loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=2, fontsize=7.5, frameon=False)
+    if err.orientation is not None:
+        b = fig.add_subplot(grid[1, 1], sharex=a)
+        _log_error(b, traj.t, np.degrees(err.orientation), "", color="C4", lw=1.3)
+        b.set_ylabel("tool axis to the normal [deg]")
+        _log_bottom(b)
+        _window(b, traj)
+        b.set_xlabel("time [s]")
+    else:
+        a.set_xlabel("time [s]")
+    head = f"End-effector path, {title}" if title else "End-effector path"
+    fig.suptitle(head, fontsize=11)
+    return fig
+
+
+def _log_bottom(ax: plt.Axes) -> None:
+    """A log axis' bottom at its curves' small values, not at a sample that is exactly zero."""
+    values = np.concatenate([np.asarray(line.get_ydata(), dtype=float) for line in ax.lines])
+    shown = values[values > 2.0 * _FLOOR]
+    if shown.size:
+        ax.set_ylim(bottom=0.3 * float(np.percentile(shown, 1)))
+
+
+def _window(ax: plt.Axes, traj: Trajectory) -> None:
+    """Shade the time before the RMS window (the settling the metrics leave out)."""
+    if len(traj):
+        label = "before the RMS window"
+        ax.axvspan(float(traj.t[0]), rms_window_start(traj), color="0.92", zorder=0, label=label)
+
+
+def _surface_map(ax: plt.Axes, view: SurfaceView) -> None:
+    """The desired path (dashed, wide) with the tool's over it, in millimetres."""
+    d, x = 1e3 * view.desired, 1e3 * view.actual
+    ax.plot(d[:, 0], d[:, 1], "--", color="C1", lw=2.6, label="desired")
+    ax.plot(x[:, 0], x[:, 1], color="C0", lw=1.2, label="tool")
+    if len(x):
+        ax.plot(*d[0], "o", color="k", ms=5, label="start")
+        ax.plot(*x[-1], "x", color="C0", ms=7, mew=1.8, label="tool at the end")
+    ax.set_aspect("equal", adjustable="datalim")
+    span = np.ptp(np.r_[d, x], axis=0) if len(x) else np.zeros(2)
+    if float(span.max()) < 1.0:  # a hold: a millimetre around the point
+        c = d[0] if len(d) else np.zeros(2)
+        ax.set_xlim(c[0] - 1.0, c[0] + 1.0)
+        ax.set_ylim(c[1] - 1.0, c[1] + 1.0)
+    ax.set_xlabel(f"{view.names[0]} [mm]")
+    ax.set_ylabel(f"{view.names[1]} [mm]")
+    ax.grid(True, alpha=0.4)
+    ax.set_title(f"on the {_VIEW_TITLES.get(view.kind, view.kind)}", fontsize=9)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8, frameon=False)
+
+
+#: What the path map is drawn on, by the view's kind.
+_VIEW_TITLES = {
+    "table": "table, from above",
+    "plane": "plane, seen from the free side",
+    "line": "arm's plane",
+    "sphere": "sphere, unrolled about the path",
+    "cylinder": "cylinder, unrolled",
+    "heightmap": "height map, from above",
+}
+
+
+def plot_position(
+    traj: Trajectory, path: str | Path, title: str = "", robot: RobotModel | None = None
+) -> Path:
+    """The path on the surface and its errors ([`position_figure`][])."""
+    return save_figure(position_figure(traj, title, robot), path, {"": traj})
 
 
 def joint_labels(traj: Trajectory, n: int) -> list[str]:
@@ -167,10 +290,103 @@ def _per_joint(
     return save_figure(fig, path, {"": traj})
 
 
+#: A joint's limit closer to its curve than this share of the panel's span, or than
+#: ``_NEAR`` [rad or m], is drawn in the panel (a farther one is written in its title).
+_LIMIT_VIEW, _NEAR = 1.0, 0.3
+
+
+def _view(values: np.ndarray, lower: float, upper: float) -> tuple[float, float, list[float]]:
+    """A panel's y range around ``values`` and the limits it shows (NaN: none)."""
+    lo, hi = (float(values.min()), float(values.max())) if values.size else (0.0, 1.0)
+    reach = max(_LIMIT_VIEW * (hi - lo), _NEAR)
+    shown = [b for b in (lower, upper) if np.isfinite(b) and lo - reach <= b <= hi + reach]
+    lo, hi = min([lo, *shown]), max([hi, *shown])
+    pad = max(0.08 * (hi - lo), 1e-3)
+    return lo - pad, hi + pad, shown
+
+
+def _range_text(joint: Joint, values: np.ndarray) -> str:
+    """A panel's title after the name: its range and how close the run came to an end."""
+    if joint.kind == "continuous":
+        return "continuous, unwrapped"
+    if joint.lower is None and joint.upper is None:
+        return f"{joint.kind}, no range"
+    kind = "prismatic " if joint.kind == "prismatic" else ""
+    text = f"{kind}{_bound(joint.lower)} .. {_bound(joint.upper)} {joint.unit}"
+    lo = -np.inf if joint.lower is None else joint.lower
+    hi = np.inf if joint.upper is None else joint.upper
+    if not values.size:
+        return text
+    margin = float(min(values.min() - lo, hi - values.max()))
+    return f"{text}, {abs(margin):.2g} {'beyond' if margin < 0.0 else 'to spare'}"
+
+
+def _bound(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
+def _joint_panel(ax: plt.Axes, t: np.ndarray, values: np.ndarray, joint: Joint) -> None:
+    """One joint: its coordinate over time, its limits in view, any excursion beyond them."""
+    ax.plot(t, values, lw=1.4, color="C0", label=joint.name)
+    lower = np.nan if joint.lower is None else joint.lower
+    upper = np.nan if joint.upper is None else joint.upper
+    lo, hi, shown = _view(values, lower, upper)
+    for b in shown:
+        ax.axhline(b, color="C3", ls="--", lw=1.1, label="_limit")
+    if np.isfinite(lower) and lo < lower:
+        ax.axhspan(lo, lower, color="C3", alpha=0.12, lw=0)  # beyond the range
+    if np.isfinite(upper) and hi > upper:
+        ax.axhspan(upper, hi, color="C3", alpha=0.12, lw=0)
+    ax.set_ylim(lo, hi)
+    ax.set_title(f"{joint.name}: {_range_text(joint, values)}", fontsize=8.5, loc="left")
+    ax.set_ylabel(f"[{joint.unit}]", fontsize=8)
+    ax.tick_params(labelsize=8)
+    ax.ticklabel_format(axis="y", useOffset=False)
+    ax.grid(True, alpha=0.4)
+
+
+def _run_table(traj: Trajectory) -> JointTable:
+    """The run's joints (those it stored; else one per entry of ``q``, named as recorded)."""
+    table = run_joints(traj.meta, traj.q.shape[1])
+    if table is not None:
+        return table
+    n = traj.q.shape[1]
+    return JointTable.from_ranges(joint_labels(traj, n), [None] * n, [None] * n)
+
+
+def joints_figure(traj: Trajectory, title: str = "") -> plt.Figure:
+    """One panel per joint: its own coordinate over time, its name, kind and range.
+
+    A continuous joint's angle (from its cosine and sine in ``q``) is unwrapped; a limit
+    near the curve is drawn (dashed red, the region beyond it shaded), a far one written in
+    the panel's title. The figure of [`plot_joints`][].
+    """
+    table = _run_table(traj)
+    positions = table.unwrapped(traj.q)
+    n = len(table)
+    cols = 1 if n <= 3 else 2
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(10.5, 1.0 + 1.75 * rows), sharex=True, squeeze=False
+    )
+    for j, joint in enumerate(table):
+        _joint_panel(axes.flat[j], traj.t, positions[:, j], joint)
+    for ax in axes.flat[n:]:
+        ax.remove()
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    if n % cols:
+        axes[-2, -1].xaxis.set_tick_params(labelbottom=True)
+        axes[-2, -1].set_xlabel("time [s]")
+    head = f"Joint positions, {title}" if title else "Joint positions"
+    fig.suptitle(head, fontsize=11)
+    return fig
+
+
 def plot_joints(traj: Trajectory, path: str | Path, title: str = "") -> Path:
-    """Joint trajectories."""
-    head = f"Joint trajectories, {title}" if title else "Joint trajectories"
-    return _per_joint(traj, traj.q, "joint position [rad]", head, path)
+    """Each joint's position in its own coordinate, with its limits ([`joints_figure`][])."""
+    fig = joints_figure(traj, title)
+    return save_figure(fig, path, {"": traj})
 
 
 def plot_joint_velocities(traj: Trajectory, path: str | Path, title: str = "") -> Path:
@@ -240,12 +456,17 @@ def plot_weights(runs: Mapping[str, Trajectory], path: str | Path) -> Path:
     return save_figure(fig, path, runs)
 
 
-def standard_figures(traj: Trajectory, out_dir: str | Path, title: str = "") -> Sequence[Path]:
-    """Force, position along the surface, joints and torques of one run."""
+def standard_figures(
+    traj: Trajectory, out_dir: str | Path, title: str = "", robot: RobotModel | None = None
+) -> Sequence[Path]:
+    """Force, the path on the surface, joints and torques of one run.
+
+    ``robot``: the run's arm, for the tool's orientation (else rebuilt from the run's record).
+    """
     out = Path(out_dir)
     return [
         plot_force(traj, out / "force.png", title),
-        plot_position(traj, out / "position.png", title),
+        plot_position(traj, out / "position.png", title, robot),
         plot_joints(traj, out / "joints.png", title),
         plot_torques(traj, out / "torques.png", title),
     ]

@@ -207,5 +207,6 @@ class Recorder:
         if figures:  # matplotlib only when figures are asked for, not at `import hybridnn`
             from hybridnn.reports.plots import standard_figures
 
-            standard_figures(traj, folder, str(self.meta.get("case", "")))
+            robot = self.controller.robot if isinstance(self.controller, HybridController) else None
+            standard_figures(traj, folder, str(self.meta.get("case", "")), robot)
         return metrics

@@ -15,6 +15,7 @@ from hybridnn.control.anchors.franka_force import FrankaForceController
 from hybridnn.control.anchors.fzi_compliance import CartesianComplianceController
 from hybridnn.control.anchors.fzi_force import CartesianForceController
 from hybridnn.control.anchors.osc import OperationalSpaceController
+from hybridnn.control.envelope import Envelope
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.impedance import ImpedanceController
 from hybridnn.control.interface import Controller
@@ -30,7 +31,11 @@ def hybrid(ctx: ControllerContext) -> HybridController:
 def _cartesian(
     cls: type[RaibertCraigController] | type[ImpedanceController], ctx: ControllerContext
 ) -> Controller:
-    """A Cartesian baseline on the context's task, its gravity from the nominal model."""
+    """A Cartesian baseline on the context's task, its gravity from the nominal model.
+
+    It runs in the scenario's own start and safety envelope (the paper controller's soft
+    start, touch cap and limits), so a run of it compares laws, not starts.
+    """
     return cls(
         ctx.robot.copy(),
         ctx.surface,
@@ -40,6 +45,7 @@ def _cartesian(
         ctx.q0,
         period=ctx.period,
         orientation=ctx.orientation,
+        envelope=Envelope.of(ctx.hybrid),
     )
 
 

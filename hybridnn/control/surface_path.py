@@ -117,7 +117,8 @@ class NormalOrientation:
 
     def _normal(self, t: float) -> np.ndarray:
         point = getattr(self.path, "point", None)  # a path on the surface: its point alone
-        x = point(t) if point is not None else np.asarray(self.path(t).value, dtype=float)
+        # (a Hold's ``point`` is the held point itself, not a function of time)
+        x = point(t) if callable(point) else np.asarray(self.path(t).value, dtype=float)
         return np.asarray(self.surface.normal_at(x))
 
     def rotation(self, t: float) -> np.ndarray:

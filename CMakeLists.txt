@@ -35,7 +35,12 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-find_package(Python 3.10 REQUIRED COMPONENTS Interpreter)
+find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+  OUTPUT_VARIABLE nanobind_ROOT
+  OUTPUT_STRIP_TRAILING_WHITESPACE)
+find_package(nanobind CONFIG REQUIRED)
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
   OUTPUT_VARIABLE HYBRIDNN_CMEEL_PREFIX
@@ -50,15 +55,18 @@ find_package(Eigen3 REQUIRED CONFIG)
 find_package(pinocchio REQUIRED CONFIG)
 message(STATUS "hybridnn: the core against Pinocchio ${pinocchio_VERSION} (${pinocchio_DIR})")
 
-add_library(hybridnn_core MODULE hybridnn/core/plant_step.cpp hybridnn/core/controller_step.cpp)
+# hybridnn.core.native: the binding (Eigen and nanobind only) and the two sources on Pinocchio,
+# each its own translation unit.
+nanobind_add_module(native NB_STATIC NOMINSIZE hybridnn/core/bindings.cpp hybridnn/core/plant_step.cpp
+                    hybridnn/core/controller_step.cpp)
 # Pinocchio's headers and its default library; PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION takes
 # the algorithms the library instantiates instead of compiling them here.
-target_link_libraries(hybridnn_core PRIVATE pinocchio::pinocchio_headers
+target_link_libraries(native PRIVATE pinocchio::pinocchio_headers
                       $<TARGET_FILE:pinocchio::pinocchio_default>)
-target_compile_definitions(hybridnn_core PRIVATE PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION
+target_compile_definitions(native PRIVATE PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION
                            HYBRIDNN_PINOCCHIO_VERSION="${pinocchio_VERSION}")
-target_compile_options(hybridnn_core PRIVATE -O2)
-set_target_properties(hybridnn_core PROPERTIES PREFIX "" SUFFIX ".so"
-                      # the pin wheel's libraries beside this package (site-packages/cmeel.prefix)
-                      INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib")
-install(TARGETS hybridnn_core LIBRARY DESTINATION hybridnn/core)
+target_compile_options(native PRIVATE -O2)
+# The pin wheel's libraries beside this package (site-packages/cmeel.prefix/lib); an editable
+# install finds them loaded already (hybridnn.core imports pinocchio first).
+set_target_properties(native PROPERTIES INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib")
+install(TARGETS native LIBRARY DESTINATION hybridnn/core)

@@ -17,7 +17,10 @@ with it ("after"):
 - the paper reproduction (``reproduce``, in-process) wall time.
 
 Needs the core (built at install: ``pip install .``).
-Run: ``python benchmarks/core.py`` (writes ``benchmarks/core.json``, prints the tables).
+Run: ``python benchmarks/core.py`` (writes ``benchmarks/core.json``, prints the tables);
+``python benchmarks/core.py --update OUT.json`` measures the update rows alone (the update
+from Python, with and without the core, beside its floors), so that two builds of the core
+can be compared in turns on a loaded machine.
 """
 
 from __future__ import annotations
@@ -105,7 +108,9 @@ def per_arm(name: str, robot, surface, q) -> dict[str, float]:  # type: ignore[n
         row[f"step_{key}_us"] = step["median_us"]
         ctrl = bench.controller(robot, surface, q, "nominal-nn")
         assert (ctrl.core is not None) == on
-        row[f"update_{key}_us"] = bench.timeit(lambda c=ctrl: c.update(0.1, q, v, F))["median_us"]
+        row[f"update_{key}_us"] = bench.timeit(
+            lambda c=ctrl, q=q, v=v, F=F: c.update(0.1, q, v, F)
+        )["median_us"]
         for mode in ("sampled", "continuous"):
             row[f"rtf_{mode}_{key}"] = bench.rtf(robot, surface, q, mode, 2.0)
     row.update(compiled_update(robot, surface, q, v))
@@ -147,9 +152,69 @@ def reproduction() -> dict[str, float]:
     return out
 
 
+def cpu_timeit(fn, repeat: int = 9, min_time: float = 0.05) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """``bench.timeit`` on the thread's CPU clock: a call's cost without the time it waits.
+
+    On a machine shared with other work the wall clock counts the time the thread waits for a
+    core; its own CPU time does not.
+    """
+    n = 1
+    while True:
+        t0 = time.thread_time()
+        for _ in range(n):
+            fn()
+        if time.thread_time() - t0 > min_time / 5:
+            break
+        n *= 2
+    samples = []
+    for _ in range(repeat):
+        t0 = time.thread_time()
+        for _ in range(n):
+            fn()
+        samples.append((time.thread_time() - t0) / n * 1e6)
+    return {"median_us": float(np.median(samples))}
+
+
+def update_rows(rounds: int = 3) -> dict[str, dict[str, float]]:
+    """Each arm's update from Python (core and not) and its floors, the best of ``rounds``.
+
+    Timed on the thread's CPU clock ([`cpu_timeit`][]); the best of the rounds' medians: on a
+    shared machine the load adds, it does not take away.
+    """
+    out: dict[str, dict[str, float]] = {}
+    for name, (robot, surface, q) in bench.arms().items():
+        v = np.random.default_rng(0).uniform(-0.5, 0.5, robot.nv)
+        F = np.array([5.0])
+        best: dict[str, float] = {}
+        for _ in range(rounds):
+            row = {
+                "update_floor_us": cpu_timeit(bench.floor_call(robot, q, v, "nominal-nn"))[
+                    "median_us"
+                ]
+            }
+            for on in (False, True):
+                _with_core(on)
+                ctrl = bench.controller(robot, surface, q, "nominal-nn")
+                key = "core" if on else "python"
+                row[f"update_{key}_us"] = cpu_timeit(
+                    lambda c=ctrl, q=q, v=v, F=F: c.update(0.1, q, v, F)
+                )["median_us"]
+            row.update(compiled_update(robot, surface, q, v))
+            best = {k: min(x, best.get(k, x)) for k, x in row.items()}
+        out[name] = best
+        print(name, {k: round(x, 2) for k, x in best.items()}, flush=True)
+    _with_core(True)
+    return out
+
+
 def main() -> None:
+    import sys
+
     if core.load() is None:
         raise SystemExit("the core is not built: pip install . builds it")
+    if len(sys.argv) == 3 and sys.argv[1] == "--update":
+        Path(sys.argv[2]).write_text(json.dumps(update_rows(), indent=1) + "\n")
+        return
     rows: dict[str, object] = {}
     for name, (robot, surface, q) in bench.arms().items():
         rows[name] = row = per_arm(name, robot, surface, q)

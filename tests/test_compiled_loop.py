@@ -47,9 +47,14 @@ def _both(name: str, duration: float, limits: SafetyLimits | None = None):  # ty
 
 @pytest.mark.parametrize(
     "name",
-    ["paper_wall_defaults", "three_link_corner", "panda_corner", "ur5_tilted_plane",
-     "xarm7_vertical_wall"],
-)  # fmt: skip
+    [
+        "paper_wall_defaults",
+        "three_link_corner",
+        "panda_corner",
+        "ur5_tilted_plane",
+        "xarm7_vertical_wall",
+    ],
+)
 def test_simulate_in_the_core_gives_the_python_loop_numbers(lib, name: str) -> None:
     """Every array and diagnostic of the trajectory, the status: as the Python loop's."""
     fast, slow = _both(name, 1.0)
@@ -93,7 +98,7 @@ def _bench_arm(name: str, compensator: str = "nominal-nn"):  # type: ignore[no-u
             "panda_hand_tcp",
             "pose",
             locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
-        )  # fmt: skip
+        )
         if name == "panda"
         else RobotModel.from_example_robot_data("ur5", "tool0", "pose")
     )
@@ -105,9 +110,15 @@ def _bench_arm(name: str, compensator: str = "nominal-nn"):  # type: ignore[no-u
     x, R, _ = robot.kinematics(q)
     surface = PlaneSurface(x + [0, 0, 0.001], [0, 0, -1.0], 1e4)
     ctrl = HybridController(
-        robot.copy(), surface, constant(10.0), Hold(x), compensator=compensator,  # type: ignore[arg-type]
-        orientation=R, rest_posture=q, posture_gain=1.0 if name == "panda" else 0.0,
-    )  # fmt: skip
+        robot.copy(),
+        surface,
+        constant(10.0),
+        Hold(x),
+        compensator=compensator,  # type: ignore[arg-type]
+        orientation=R,
+        rest_posture=q,
+        posture_gain=1.0 if name == "panda" else 0.0,
+    )
     return PinocchioPlant(robot, surface), ctrl, q
 
 

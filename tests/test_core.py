@@ -18,9 +18,16 @@ CASES = [
     ("panda_table_circle", ["surface.friction=0.3", "joints.damping=0.5", "joints.friction=0.2"]),
     ("ur5_tilted_plane", ["joints.armature=0.05"]),
     ("three_link_corner", ["surface.friction=0.2"]),
-    ("paper_wall_defaults", ["faults.surface_half_size=0.05", "faults.step_time=0.05",
-                             "faults.step_duration=1.0", "faults.step_distance=0.0005"]),
-]  # fmt: skip
+    (
+        "paper_wall_defaults",
+        [
+            "faults.surface_half_size=0.05",
+            "faults.step_time=0.05",
+            "faults.step_duration=1.0",
+            "faults.step_distance=0.0005",
+        ],
+    ),
+]
 
 
 def _plant_and_state(name: str, sets: list[str]):  # type: ignore[no-untyped-def]
@@ -80,7 +87,7 @@ def test_without_the_core_the_python_path_runs_and_says_so(capsys, monkeypatch) 
     assert plant.compiled() is None
     assert "compiled core" not in capsys.readouterr().err  # chosen: nothing to say
     monkeypatch.setenv("HYBRIDNN_CORE", "1")
-    monkeypatch.setattr(core, "library_path", lambda: None)  # an install without the core
+    monkeypatch.setattr(core, "_extension", lambda: None)  # an install without the core
     monkeypatch.setattr(core, "_lib", None)
     monkeypatch.setattr(core, "_tried", False)
     monkeypatch.setattr(core, "_told", False)
@@ -95,7 +102,7 @@ def test_without_the_core_the_python_path_runs_and_says_so(capsys, monkeypatch) 
 
 def test_a_core_built_against_another_pinocchio_is_refused(lib, capsys, monkeypatch) -> None:
     """A Pinocchio at run time other than the core's: refused in one line, Python's path."""
-    built = lib.hybridnn_pinocchio_version().decode()
+    built = lib.PINOCCHIO_VERSION
     monkeypatch.setattr(core, "pinocchio_version", lambda: "0.0.1")
     monkeypatch.setattr(core, "_lib", None)
     monkeypatch.setattr(core, "_tried", False)
@@ -119,6 +126,22 @@ def test_importing_the_library_says_nothing_of_the_core() -> None:
         env = {**__import__("os").environ, "HYBRIDNN_CORE": on}
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
         assert done.returncode == 0 and "core" not in done.stderr, done.stderr
+
+
+def test_a_rebuild_that_fails_keeps_the_last_build(lib, capsys, monkeypatch) -> None:
+    """An editable install's rebuild on import that fails: one line, the last build loads."""
+    import importlib.util
+
+    def failing(name: str, *args: object) -> None:
+        raise RuntimeError("cmake --build failed")
+
+    monkeypatch.setattr(importlib.util, "find_spec", failing)
+    monkeypatch.setattr(core, "_lib", None)
+    monkeypatch.setattr(core, "_tried", False)
+    monkeypatch.setattr(core, "_told", False)
+    assert core.load() is lib  # the module already imported: the last build
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "could not be rebuilt (RuntimeError)" in err
 
 
 def test_the_compile_command_no_longer_builds_a_core(capsys) -> None:

@@ -101,18 +101,27 @@ def test_the_compiled_evaluation_is_the_python_one(lib, name: str, compensator: 
 def _three_planes() -> tuple[HybridController, np.ndarray]:
     """The panda in a position task pressed into a corner of three planes (p = 3)."""
     robot = RobotModel.from_example_robot_data(
-        "panda", "panda_hand_tcp", "position",
+        "panda",
+        "panda_hand_tcp",
+        "position",
         locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
-    )  # fmt: skip
+    )
     q = robot.reference_configuration
     x = robot.kinematics(q)[0]
     normals = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
     surface = Planes([PlaneSurface(x - 1e-3 * np.array(n), n, 1e4) for n in normals])
     ctrl = HybridController(
-        robot, surface, ForceProfiles([constant(5.0)] * 3), Hold(x), compensator="nominal-nn",
-        rest_posture=q, posture_gain=2.0, joint_friction=Friction(joint_damping=(0.1,) * 7,
-        joint_coulomb=(0.2,) * 7), torque_limit=50.0, check_path=False,
-    )  # fmt: skip
+        robot,
+        surface,
+        ForceProfiles([constant(5.0)] * 3),
+        Hold(x),
+        compensator="nominal-nn",
+        rest_posture=q,
+        posture_gain=2.0,
+        joint_friction=Friction(joint_damping=(0.1,) * 7, joint_coulomb=(0.2,) * 7),
+        torque_limit=50.0,
+        check_path=False,
+    )
     return ctrl, q
 
 
@@ -137,9 +146,15 @@ def test_a_moving_desired_rotation(lib) -> None:
         return pin.exp3(w * t) @ R0, w, np.zeros(3)
 
     ctrl = HybridController(
-        base.robot, base.surface, base.force_ref, base.motion_ref, orientation=turning,
-        rest_posture=base.rest_posture, posture_gain=1.0, check_path=False,
-    )  # fmt: skip
+        base.robot,
+        base.surface,
+        base.force_ref,
+        base.motion_ref,
+        orientation=turning,
+        rest_posture=base.rest_posture,
+        posture_gain=1.0,
+        check_path=False,
+    )
     assert ctrl.core is not None and ctrl.orientation_ref is not None
     _same_outputs(ctrl, _states(ctrl, built.q0, np.random.default_rng(9)))
 
@@ -183,20 +198,27 @@ def test_a_closed_form_model_keeps_the_python_path(lib) -> None:
     built = build_scenario(load_scenario(EXAMPLES / "paper_wall_defaults.toml", []), 0.1)
     base = built.controller
     ctrl = HybridController(
-        base.robot, base.surface, base.force_ref, base.motion_ref, compensator="nominal",
-        nominal=TwoLinkClosedForm(), check_path=False,
-    )  # fmt: skip
+        base.robot,
+        base.surface,
+        base.force_ref,
+        base.motion_ref,
+        compensator="nominal",
+        nominal=TwoLinkClosedForm(),
+        check_path=False,
+    )
     assert ctrl.core is None
 
 
-def test_a_setting_changed_afterwards_takes_a_new_core(lib) -> None:
-    """``Kd`` and the posture put in after construction: the core follows (Python's numbers)."""
-    built = build_scenario(load_scenario(EXAMPLES / "panda_table_circle.toml", []), 0.5)
+def test_a_setting_changed_afterwards_configures_the_core(lib) -> None:
+    """``Kd`` and the posture put in after construction: the core is made from the new settings."""
+    built = build_scenario(load_scenario(EXAMPLES / "ur5_tilted_plane.toml", []), 0.5)
     ctrl = built.controller
     m = _states(ctrl, built.q0, np.random.default_rng(2))[1]
     before, first = ctrl.evaluate(m).tau.copy(), ctrl.core
-    ctrl.Kd = 2.0 * ctrl.Kd
-    ctrl.posture_gain = 3.0
+    ctrl.Kd = 2.0 * ctrl.Kd  # a property: configure(Kd=...)
+    ctrl.configure(posture_gain=3.0)
     after = ctrl.evaluate(m).tau
-    assert ctrl.core is not first and not np.allclose(after, before)  # a new core
+    assert ctrl.core is first and not np.allclose(after, before)  # the same core, configured
+    assert first is not None and first.native.settings.posture_gain == 3.0
+    np.testing.assert_array_equal(first.native.settings.Kd, ctrl.settings.Kd)
     _same_outputs(ctrl, [m])  # with Python's numbers for the new Kd and posture

@@ -7,21 +7,25 @@ it computes: a surface of planes as the controller knows it (not a curved one, w
 [`RobotModel`][hybridnn.model.robot.RobotModel] (or none). Otherwise, or with
 ``HYBRIDNN_CORE=0``, the Python path (the same arithmetic, tested equal to 1e-12) runs.
 
-The core takes the controller's settings when it is made, and each evaluation brings it up
-to date ([`current_core`][hybridnn.control.compiled.current_core]): the reference gains a
-subclass moves each step are handed over again, a network put in since is bound, and a
-setting put in since (``Kd``, ``lam``, the limits, the posture, the joint friction, the
-damping: a new object or value on the controller) makes a new core. An array changed in
-place (``ctrl.Kd[0, 0] = 5``) is not seen: put a new one in.
+The core is made from the controller's
+[`ControllerSettings`][hybridnn.control.settings.ControllerSettings], the same object its
+Python path is made from: [`native_settings`][] hands over every field by name into the
+core's typed struct. A setting changed afterwards is a new settings object
+([`HybridController.configure`][hybridnn.control.hybrid.HybridController.configure]), and the
+core is configured from it again ([`current_core`][]); the gains a subclass moves each step
+(``K``, ``K+``, ``K-``, the force directions) and a network put in since are handed over too.
 """
 
 from __future__ import annotations
 
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from hybridnn.control.hybrid_output import HybridOutput
 from hybridnn.control.normal_estimate import EstimatedNormal
+from hybridnn.control.settings import ControllerSettings
 from hybridnn.control.shaping import FREE_GAP
 from hybridnn.core import load, say_missing
 from hybridnn.core.controller import CoreController
@@ -29,12 +33,42 @@ from hybridnn.model.robot import RobotModel
 
 if TYPE_CHECKING:
     from hybridnn.control.hybrid import HybridController
+    from hybridnn.control.network import Network
 
-_NONE = np.zeros(0)
+
+def native_settings(lib: ModuleType, s: ControllerSettings) -> Any:
+    """The core's ``ControllerSettings`` of ``s``: every field, by its name."""
+    out = lib.ControllerSettings()
+    out.K, out.K_plus, out.K_minus = s.K, s.K_plus, s.K_minus
+    out.K_plus_rate, out.K_minus_rate = _matrix(s.K_plus_rate), _matrix(s.K_minus_rate)
+    out.normals, out.lam = s.normals, s.lam
+    out.threshold, out.max_damping = s.threshold, s.max_damping
+    out.offsets, out.touch_speed, out.braking = s.offsets, s.touch_speed, s.braking
+    out.release, out.ki, out.band, out.bound = s.release, s.ki, s.band, s.bound
+    out.Kd, out.torque_limit, out.torque_rate_limit = s.Kd, s.torque_limit, s.torque_rate_limit
+    out.period, out.orientation = s.period, _matrix(s.orientation)
+    out.posture_gain, out.rest = s.posture_gain, s.rest
+    out.joint_damping, out.joint_coulomb = s.joint_damping, s.joint_coulomb
+    out.joint_slip, out.wrench_feedforward = s.joint_slip, s.wrench_feedforward
+    return out
+
+
+def _matrix(a: np.ndarray) -> np.ndarray:
+    """A matrix field: an empty one as ``(0, 0)``."""
+    return a if a.size else np.zeros((0, 0))
+
+
+def network_settings(lib: ModuleType, network: Network) -> Any:
+    """The core's ``NetworkSettings`` of ``network``'s kernel settings and norm bound."""
+    k, out = network.kernel_settings, lib.NetworkSettings()
+    out.scale_aug, out.gamma = k.scale_aug, _matrix(k.gamma)
+    out.fw, out.Fw, out.gv, out.Gv = k.fw, _matrix(k.Fw), k.gv, _matrix(k.Gv)
+    out.law, out.kappa, out.max_norm = int(k.law), k.kappa, network.max_norm or 0.0
+    return out
 
 
 def compiled_controller(ctrl: HybridController) -> CoreController | None:
-    """The core's evaluation of ``ctrl`` (its settings handed over), or None: Python's."""
+    """The core's evaluation of ``ctrl`` (made from its settings), or None: Python's."""
     lib = load()
     if lib is None:
         say_missing()  # once per process (not with HYBRIDNN_CORE=0)
@@ -44,111 +78,113 @@ def compiled_controller(ctrl: HybridController) -> CoreController | None:
     model = {"known": ctrl.robot, "nn": None}.get(ctrl.compensator, ctrl.nominal)
     if model is not None and not isinstance(model, RobotModel):
         return None  # a closed-form model: Python's
-    robot, gains, lim = ctrl.robot, ctrl.gains, ctrl.limits
-    friction = ctrl.joint_friction
-    settings: dict[str, Any] = {
-        "K": gains.K,
-        "K_plus": gains.K_plus,
-        "K_minus": gains.K_minus,
-        "lam": gains.lam,
-        "threshold": gains.threshold,
-        "max_damping": gains.max_damping,
-        "offsets": gains.offsets,
-        "touch_speed": gains.touch_speed,
-        "braking": gains.braking,
-        "ki": gains.ki,
-        "normals": ctrl.force_directions,
-        "Kd": ctrl.Kd,
-        "torque_limit": _NONE if lim.torque_limit is None else lim.torque_limit,
-        "max_change": _NONE
-        if lim.torque_rate_limit is None
-        else lim.torque_rate_limit * ctrl.period,
-        "orientation": ctrl.orientation is not None,
-        "moving": ctrl.orientation is not None and ctrl.orientation_ref is not None,
-        "posture": ctrl.posture_gain > 0.0,
-        "integral": ctrl.integral.value.size > 0,
-        # A step's records and the posture, for the core's own loops (run_compiled, continuous).
-        "period": ctrl.period,
-        "posture_gain": ctrl.posture_gain,
-        "rest": ctrl.rest_posture,
-        "free_gap": FREE_GAP,
-        "release": ctrl.touch.release,
-        "band": ctrl.integral.band,
-        "bound": ctrl.integral.bound,
-        "Rd": _NONE if ctrl.orientation is None else ctrl.orientation,
-    }
-    if friction is not None:
-        for name in ("joint_damping", "joint_coulomb"):
-            value = getattr(friction, name)
-            settings[name] = _NONE if value is None else value
-        settings["joint_slip"] = friction.joint_slip_speed
-    nx = 2 if robot.task == "planar" else 3
+    robot = ctrl.robot
     core = CoreController(
         lib,
         robot.model,
         None if model is None else model.model,
         robot.frame_id,
         robot.m,
-        nx,
-        ctrl.surface.p,
-        settings,
+        2 if robot.task == "planar" else 3,
+        native_settings(lib, ctrl.settings),
+        FREE_GAP,
     )
-    core.bind(ctrl.network)
-    core.gains, core.key = ctrl.gains, settings_key(ctrl)
+    core.source = ctrl.settings
+    bind_network(core, ctrl.network)
+    core.gains = ctrl.gains
     return core
 
 
-def settings_key(ctrl: HybridController) -> tuple[Any, ...]:
-    """What the core copied of the controller beyond its gains and network, by identity."""
-    lim = ctrl.limits
-    return (
-        id(ctrl.Kd),
-        ctrl.lam,
-        ctrl.damping,
-        ctrl.posture_gain,
-        id(ctrl.rest_posture),
-        id(lim.torque_limit),
-        id(lim.torque_rate_limit),
-        ctrl.joint_friction,
-        ctrl.period,
-        id(ctrl.orientation),
-        ctrl.orientation_ref is None,
-        id(ctrl.force_directions),
-    )
+def bind_network(core: CoreController, network: Network | None) -> None:
+    """The core reads ``network``'s weights (None: no network)."""
+    if network is None:
+        core.bind(None, None, 0, 0, None)
+        return
+    k = network.kernel_settings  # W, V: views of one flat buffer
+    theta = k.W.base if k.W.base is not None else k.W
+    gains = network_settings(core.lib, network)
+    core.bind(network, theta, network.n_inputs, network.hidden, gains)
 
 
 def current_core(ctrl: HybridController, core: CoreController) -> CoreController:
-    """``core`` brought up to ``ctrl``'s settings: the gains and network again, or a new core."""
-    if core.key != settings_key(ctrl):
-        fresh = compiled_controller(ctrl)
-        if fresh is not None:
-            ctrl.core = core = fresh
+    """``core`` brought up to ``ctrl``: its settings, its network, the gains it moved."""
+    if core.source is not ctrl.settings:  # a new settings object: configured from it
+        core.configure(native_settings(core.lib, ctrl.settings))
+        core.source, core.gains = ctrl.settings, None
     if core.network is not ctrl.network:
-        core.bind(ctrl.network)
-    if core.gains is not ctrl.gains:
-        sync_gains(core, ctrl)
+        bind_network(core, ctrl.network)
+    if core.gains is not ctrl.gains:  # a subclass moves K (a stiffness estimate)
+        g = ctrl.gains
+        core.native.move_gains(g.K, g.K_plus, g.K_minus, ctrl.force_directions)
+        core.gains = g
     return core
 
 
-def sync_gains(core: CoreController, ctrl: HybridController) -> None:
-    """Hand over the gains that moved since (``K``, ``K+``, ``K-``, the normals)."""
-    g = ctrl.gains
-    for name, value in (("K", g.K), ("K_plus", g.K_plus), ("K_minus", g.K_minus)):
-        core.set(name, value)
-    core.set("normals", ctrl.force_directions)
-    core.gains = g
+def fill_inputs(
+    core: CoreController,
+    ctrl: HybridController,
+    m: Any,
+    references: tuple[Any, Any, tuple[float, float]],
+    rotation: tuple[np.ndarray, np.ndarray, np.ndarray],
+    posture: tuple[np.ndarray, np.ndarray],
+    last: np.ndarray,
+) -> Any:
+    """The core's ``Inputs`` of one evaluation (the measurement ``m``, references, state)."""
+    fd, xd, (s, s_dot) = references
+    inp = core.inputs
+    inp.s, inp.s_dot, inp.q, inp.v, inp.force = s, s_dot, m.q, m.v, m.force
+    inp.wrench = _EMPTY if m.wrench is None else m.wrench
+    inp.fd, inp.fd_rate, inp.fd_accel = fd
+    inp.xd, inp.xd_rate, inp.xd_accel = xd
+    inp.Rd, inp.omega_d, inp.alpha_d = rotation
+    inp.qd_dot, inp.qd_ddot = posture
+    inp.armed, inp.integral, inp.last = ctrl.touch.armed, ctrl.integral.value, last
+    return inp
 
 
-def reference_row(ctrl: HybridController, t: float) -> np.ndarray:
-    """The references at ``t`` as the core's loops take them: ``t, s, s', Fd..., xd...``."""
-    fd, xd, ramp = ctrl.references(t)
-    return np.concatenate([[t, *ramp], *fd, *xd])
+_EMPTY = np.zeros(0)
 
 
-def reference_values(rows: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(t, Fd, xd)`` of `reference_row`'s rows ``(N, 3 + 3 p + 3 nx)``, copied."""
-    nx = (rows.shape[1] - 3) // 3 - p
-    return rows[:, 0].copy(), rows[:, 3 : 3 + p].copy(), rows[:, 3 + 3 * p : 3 + 3 * p + nx].copy()
+def hybrid_output(e: Any, force_desired: np.ndarray, x_desired: np.ndarray) -> HybridOutput:
+    """The [`HybridOutput`][] of the core's ``Evaluation`` ``e`` (its arrays are this call's)."""
+    return HybridOutput(
+        tau=e.tau,
+        state_rate=e.state_rate,
+        r=e.r,
+        qr_dot=e.qr_dot,
+        qr_ddot=e.qr_ddot,
+        h_hat=e.h_hat,
+        force_desired=force_desired,
+        x=e.x,
+        x_desired=x_desired,
+        condition=e.condition,
+        damping=e.damping,
+        nullspace_error=e.nullspace_error,
+        saturated=e.saturated,
+    )
+
+
+def references(core: CoreController, ctrl: HybridController, times: np.ndarray) -> Any:
+    """The core's ``References`` at ``times``: the soft start, ``Fd`` and ``xd`` with rates."""
+    rows = [ctrl.references(float(t)) for t in times]
+    out = core.lib.References()
+    out.t = np.asarray(times, dtype=float)
+    out.s = np.array([ramp[0] for _, _, ramp in rows])
+    out.s_dot = np.array([ramp[1] for _, _, ramp in rows])
+    for name, i, j in _REFERENCE_PARTS:
+        setattr(out, name, np.array([row[i][j] for row in rows]).reshape(len(rows), -1))
+    return out
+
+
+#: The references' parts: their name, and where ``references(t)`` gives them.
+_REFERENCE_PARTS = (
+    ("fd", 0, 0),
+    ("fd_rate", 0, 1),
+    ("fd_accel", 0, 2),
+    ("xd", 1, 0),
+    ("xd_rate", 1, 1),
+    ("xd_accel", 1, 2),
+)
 
 
 def own_step(ctrl: HybridController) -> bool:
@@ -157,3 +193,34 @@ def own_step(ctrl: HybridController) -> bool:
 
     kind = type(ctrl)
     return kind.step is not HybridController.step or kind.evaluate is not HybridController.evaluate
+
+
+def continuous_step(
+    ctrl: HybridController,
+    core: CoreController,
+    plant: Any,
+    q: np.ndarray,
+    v: np.ndarray,
+    step: tuple[float, float],
+    offsets: np.ndarray,
+    measured_wrench: bool,
+) -> tuple[HybridOutput, np.ndarray, np.ndarray]:
+    """One continuous-time RK4 step of ``plant`` (its core) and ``ctrl`` in C++.
+
+    ``step``: ``(t, h)``; ``offsets``: the surface's at ``t``, ``t + h/2``, ``t + h``. Returns
+    the first stage's record and ``(q, q')`` at the end (the weights are stepped in place).
+    """
+    t, h = step
+    refs = references(core, ctrl, np.array([t, t + 0.5 * h, t + h]))
+    first, q_end, v_end = core.native.continuous_step(
+        plant.native,
+        q,
+        v,
+        h,
+        refs,
+        offsets,
+        ctrl.touch.armed,
+        ctrl.integral.value,
+        measured_wrench,
+    )
+    return hybrid_output(first, np.array(refs.fd[0]), np.array(refs.xd[0])), q_end, v_end

@@ -27,7 +27,12 @@ from hybridnn.control.compensators import (
     Compensator,
     nominal_model,
 )
-from hybridnn.control.compiled import compiled_controller, current_core
+from hybridnn.control.compiled import (
+    compiled_controller,
+    current_core,
+    fill_inputs,
+    hybrid_output,
+)
 from hybridnn.control.decomposition import Damping, force_projectors
 from hybridnn.control.feasibility import check_path_on_surface
 from hybridnn.control.hybrid_output import HybridOutput, step_output
@@ -38,6 +43,7 @@ from hybridnn.control.network import NO_NETWORK, Network
 from hybridnn.control.network_state import NetworkState
 from hybridnn.control.normal_estimate import EstimatedNormal
 from hybridnn.control.references import Profile, Reference, profile_maxima
+from hybridnn.control.settings import ControllerSettings
 from hybridnn.control.shaping import (
     BRAKING,
     TOUCH_SPEED,
@@ -46,6 +52,7 @@ from hybridnn.control.shaping import (
     ForceIntegral,
     TouchCap,
     held_torques,
+    integrate_force_error,
     network_start,
     soft_ramp,
     soft_start_time,
@@ -55,7 +62,7 @@ from hybridnn.control.surface_path import desired_orientation
 from hybridnn.control.tuning import arm_defaults, checked_network
 from hybridnn.core.controller import CoreController
 from hybridnn.model.curved import CurvedSurface
-from hybridnn.model.friction import Friction
+from hybridnn.model.friction import Friction, joint_friction
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import Surface
 from hybridnn.model.terms import DynamicsModel
@@ -193,8 +200,8 @@ class HybridController(NetworkState, Controller):
         self.compensator: Compensator = compensator
         self.name = compensator
         self.nominal = nominal
-        self.posture_gain = positive(posture_gain, "posture_gain", allow_zero=True)
-        self.rest_posture = (
+        posture_gain = positive(posture_gain, "posture_gain", allow_zero=True)
+        rest = (
             robot.reference_configuration.copy()
             if rest_posture is None
             else vector(rest_posture, robot.nq, "rest_posture")
@@ -202,27 +209,26 @@ class HybridController(NetworkState, Controller):
         maxima = profile_maxima(force_ref)
         self.defaults = arm_defaults(
             robot,
-            self.rest_posture,
+            rest,
             period,
             p=surface.p,
             force_max=float(maxima.max()),
             nominal=nominal if compensator == "nominal-nn" else None,
             kd=None if kd is None else gain_matrix(kd, robot.nv, "kd"),
         )
-        self.lam = self.defaults.lam if lam is None else positive(lam, "lambda")
-        self.Kd = self.defaults.kd
-        self.damping = damping or Damping()
+        lam = self.defaults.lam if lam is None else positive(lam, "lambda")
+        damping = damping or Damping()
         p = surface.p
         self.K = surface.K(robot.task)
         self.K_plus, self.K_minus = force_projectors(self.K)
         self.force_directions = surface.task_normals(robot.task)  # (p, m)
-        self.orientation, self.orientation_ref = desired_orientation(orientation, robot.task)
+        rotation, self.orientation_ref = desired_orientation(orientation, robot.task)
         self.uses_network = compensator in USES_NETWORK
-        held = held_torques(held_torque, robot, self.rest_posture)
+        held = held_torques(held_torque, robot, rest)
         self.network: Network | None = None
         if self.uses_network:
             model = nominal if compensator == "nominal-nn" else None  # its share: its gravity
-            start = network_start(held, robot, self.rest_posture, model)
+            start = network_start(held, robot, rest, model)
             n_in = 2 * robot.nv + robot.nq + p
             net = network or self.defaults.network(n_in, robot.nv)
             self.network = checked_network(net, n_in, robot.nv, start)
@@ -235,42 +241,194 @@ class HybridController(NetworkState, Controller):
             urdf_word(torque_rate_limit, "torque_rate_limit", self.defaults.torque_rate_limit),
         )
         lim.start_from(held)  # the first command steps from the torque that held
-        self.torque_limit, self.torque_rate_limit = lim.torque_limit, lim.torque_rate_limit
         self.force_filter = None if force_filter is None else ForceFilter(force_filter, self.period)
         # The filter and the rate limit run once per period: no continuous-time version.
         estimated = isinstance(surface, EstimatedNormal)  # its estimate moves once a period
         self.sampled_only = force_filter is not None or explicit_rate or estimated
-        self.wrench_feedforward = bool(wrench_feedforward)
         self.joint_friction = joint_friction
         self.soft_start = soft_start_time(soft_start, self.defaults.soft_start)
         self._t0: float | None = None
         self._rated = False
-        self.touch = TouchCap(surface, self.force_directions, self.lam, touch_speed, braking)
+        self.touch = TouchCap(surface, self.force_directions, lam, touch_speed, braking)
         curved = isinstance(surface, CurvedSurface)  # K, K+, K- and their rates at the tool
         self.moving = MovingNormal(surface, robot.task, self.touch) if curved else None
-        self.touch_speed = self.touch.speed
-        self.integral = ForceIntegral(force_integral, self.lam, self.period, maxima)
-        self.gains = self.reference_gains()
+        self.integral = ForceIntegral(force_integral, lam, self.period, maxima)
+        #: The resolved settings both paths are made from ([`configure`][] makes new ones).
+        self.settings = self._resolved(
+            lam, rest, posture_gain, damping, rotation, joint_friction, wrench_feedforward
+        )
         #: The compiled core's evaluation of this controller (None: the Python path;
         #: [`hybridnn.control.compiled`][]). Set it to None for the Python path.
+        self.core: CoreController | None = None
+        self._apply(self.settings)
         self.core = compiled_controller(self)
+
+    # --------------------------------------------------------------- settings
+    def _resolved(
+        self,
+        lam: float,
+        rest: np.ndarray,
+        posture_gain: float,
+        damping: Damping,
+        rotation: np.ndarray | None,
+        friction: Friction | None,
+        wrench_feedforward: bool,
+    ) -> ControllerSettings:
+        """The settings of the parts made so far (the surface's, the touch cap's, the limits')."""
+        none, t, integral, lim = _NO_STATE, self.touch, self.integral, self.limits
+        friction = friction or Friction()
+        on = integral.ki is not None
+        return ControllerSettings(
+            K=self.K,
+            K_plus=self.K_plus,
+            K_minus=self.K_minus,
+            normals=self.force_directions,
+            lam=lam,
+            Kd=self.defaults.kd,
+            period=self.period,
+            rest=rest,
+            threshold=damping.threshold,
+            max_damping=damping.max_damping,
+            offsets=t.offsets,
+            touch_speed=t.speed or 0.0,
+            braking=t.braking,
+            release=t.release,
+            ki=integral.ki or 0.0,
+            band=integral.band if on else none,
+            bound=integral.bound if on else none,
+            torque_limit=none if lim.torque_limit is None else lim.torque_limit,
+            torque_rate_limit=none if lim.torque_rate_limit is None else lim.torque_rate_limit,
+            orientation=_NO_MATRIX if rotation is None else rotation,
+            posture_gain=posture_gain,
+            joint_damping=np.asarray(friction.joint_damping or (), dtype=float),
+            joint_coulomb=np.asarray(friction.joint_coulomb or (), dtype=float),
+            joint_slip=friction.joint_slip_speed,
+            wrench_feedforward=wrench_feedforward,
+        )
+
+    def configure(self, **changes: Any) -> None:
+        """Change settings by name ([`ControllerSettings`][]' fields): both paths made again.
+
+        The new settings are checked as a whole; the Python path's gains, limits, touch cap
+        and force integral and the compiled core are made from them (the core on its next
+        call). Derived values are not derived again: ``configure(lam=...)`` changes
+        ``lambda`` alone, not the gains once derived from it.
+
+        Raises:
+            ConfigurationError: for a name that is no setting (they are listed), or a value
+                the settings refuse.
+        """
+        self._apply(self.settings.replace(**changes))
+
+    def _apply(self, s: ControllerSettings) -> None:
+        """The Python path's parts made from the settings ``s`` (writable copies)."""
+        self.settings = s
+        self.period = s.period
+        copy = np.array
+        self.K, self.K_plus, self.K_minus = copy(s.K), copy(s.K_plus), copy(s.K_minus)
+        self.force_directions = copy(s.normals)
+        t = self.touch
+        t.offsets, t.speed, t.braking = copy(s.offsets), s.touch_speed or None, s.braking
+        t.release, t.normals = copy(s.release), self.force_directions
+        i, size = self.integral, s.p if s.ki > 0.0 else 0
+        i.ki, i.period = s.ki or None, s.period
+        if i.value.size != size:
+            i.value, i.engaged = np.zeros(size), np.zeros(size, dtype=bool)
+        old = self.limits
+        self.limits = CommandLimits(
+            s.nv,
+            s.period,
+            copy(s.torque_limit) if s.torque_limit.size else None,
+            copy(s.torque_rate_limit) if s.torque_rate_limit.size else None,
+        )
+        self.limits.held, self.limits.last = old.held, old.last
+        self._Kd, self._rest = copy(s.Kd), copy(s.rest)
+        self._joint = (copy(s.joint_damping), copy(s.joint_coulomb), s.joint_slip)
+        self.gains = self.reference_gains()
+
+    @property
+    def lam(self) -> float:
+        """``lambda`` of Eq. (25) [1/s] (set it: [`configure`][])."""
+        return self.settings.lam
+
+    @lam.setter
+    def lam(self, value: float) -> None:
+        self.configure(lam=value)
+
+    @property
+    def Kd(self) -> np.ndarray:  # noqa: N802 - the paper's name
+        """``Kd`` of Eq. (28) ``(nv, nv)`` (set it: [`configure`][])."""
+        return self._Kd
+
+    @Kd.setter
+    def Kd(self, value: npt.ArrayLike) -> None:  # noqa: N802
+        self.configure(Kd=gain_matrix(value, self.nv, "kd"))
+
+    @property
+    def posture_gain(self) -> float:
+        """``k`` of the null-space posture velocity [1/s] (set it: [`configure`][])."""
+        return self.settings.posture_gain
+
+    @posture_gain.setter
+    def posture_gain(self, value: float) -> None:
+        self.configure(posture_gain=value)
+
+    @property
+    def rest_posture(self) -> np.ndarray:
+        """``q_rest`` (set it: [`configure`][] with ``rest``)."""
+        return self._rest
+
+    @rest_posture.setter
+    def rest_posture(self, value: npt.ArrayLike) -> None:
+        self.configure(rest=vector(value, self.nq, "rest_posture"))
+
+    @property
+    def damping(self) -> Damping:
+        """The damping of ``J+`` near singularities (the settings' threshold, largest ``mu``)."""
+        return Damping(self.settings.threshold, self.settings.max_damping)
+
+    @property
+    def orientation(self) -> np.ndarray | None:
+        """A pose task's desired rotation at the start (None: a position task)."""
+        o = self.settings.orientation
+        return o if o.size else None
+
+    @property
+    def torque_limit(self) -> np.ndarray | None:
+        """The torque limit per joint [N m] (None: none)."""
+        return self.limits.torque_limit
+
+    @property
+    def torque_rate_limit(self) -> np.ndarray | None:
+        """The torque-rate limit per joint [N m/s] (None: none)."""
+        return self.limits.torque_rate_limit
+
+    @property
+    def touch_speed(self) -> float | None:
+        """The touch cap's speed [m/s] (None: no cap)."""
+        return self.touch.speed
+
+    @property
+    def wrench_feedforward(self) -> bool:
+        """Whether a measured wrench gives ``tau_e`` (``J^T w``)."""
+        return self.settings.wrench_feedforward
 
     def reference_gains(self) -> ReferenceGains:
         """The settings the reference kernel takes (made again where ``K`` changes)."""
-        t, d = self.touch, self.damping
+        s = self.settings
         return ReferenceGains(
             self.K,
             self.K_plus,
             self.K_minus,
-            float(self.lam),
-            d.threshold,
-            d.max_damping,
-            t.offsets,
-            t.speed or 0.0,
-            t.braking,
-            self.integral.ki or 0.0,
-            _NO_MATRIX,
-            _NO_MATRIX,
+            s.lam,
+            s.threshold,
+            s.max_damping,
+            self.touch.offsets,
+            s.touch_speed,
+            s.braking,
+            s.ki,
+            s.K_plus_rate if s.K_plus_rate.size else _NO_MATRIX,
+            s.K_minus_rate if s.K_minus_rate.size else _NO_MATRIX,
         )
 
     # ------------------------------------------------------------------ steps
@@ -304,8 +462,12 @@ class HybridController(NetworkState, Controller):
         if out.state_rate.size:
             self.advance(out.state_rate, self.period)
         self.limits.record(out.tau)
-        F = measurement.force
-        self.integral.record(F, out.force_desired, out.saturated)
+        F, s, value = measurement.force, self.settings, self.integral.value
+        if value.size:  # ForceIntegral.record, with the settings' band and bound
+            engaged = self.integral.engaged
+            integrate_force_error(
+                value, engaged, F, out.force_desired, s.band, s.bound, s.period, out.saturated
+            )
         self.touch.record(F, out.force_desired, out.x)
         out.fault = self.guard.fault
         return out
@@ -353,40 +515,30 @@ class HybridController(NetworkState, Controller):
         self,
         core: CoreController,
         m: Measurement,
-        fd: Reference,
-        xd: Reference,
+        refs: tuple[Reference, Reference, tuple[float, float]],
         posture: tuple[np.ndarray, np.ndarray],
-        ramp: tuple[float, float],
-        wrench: np.ndarray,
     ) -> HybridOutput:
         """The evaluation by the compiled core (brought up to the controller's settings)."""
         core = current_core(self, core)
         _, Rd, w_d, a_d = self._rotations(m.t, _NO_MATRIX)
-        armed = self.touch.armed if self.gains.offsets.size else _NO_STATE
-        last = self.limits.last if self._rated and self.limits.last.size else None
-        out = core.evaluate(
-            ramp,
-            last,
-            wrench if wrench.size else None,
-            (m.q, m.v, m.force),
-            (*fd, *xd),
-            (Rd, w_d, a_d, *posture, armed, self.integral.value),
-        )
-        return step_output(out.buffer, self.robot.nv, fd.value, xd.value, out.x, *out[2:])
+        last = self.limits.last if self._rated and self.limits.last.size else _NO_STATE
+        inputs = fill_inputs(core, self, m, refs, (Rd, w_d, a_d), posture, last)
+        return hybrid_output(core.evaluate(inputs), refs[0].value, refs[1].value)
 
     def evaluate(self, measurement: Measurement) -> HybridOutput:
         """The torques of Eq. (28) and the weight rates of Eq. (38); nothing changes."""
         t, q, v, F = measurement.t, measurement.q, measurement.v, measurement.force
-        fd, xd, (s, s_dot) = self.references(t)
+        refs = self.references(t)
+        fd, xd, (s, s_dot) = refs
+        settings = self.settings
         qd_dot = qd_ddot = _NO_STATE  # no null-space objective: the J- terms vanish
-        if self.posture_gain > 0.0:
-            g = self.posture_gain
-            qd_dot, qd_ddot = -g * self.robot.difference(self.rest_posture, q), -g * v
-        w = measurement.wrench
-        wrench = w if w is not None and self.wrench_feedforward else _NO_STATE
+        if settings.posture_gain > 0.0:
+            g = settings.posture_gain
+            qd_dot, qd_ddot = -g * self.robot.difference(self._rest, q), -g * v
         if self.core is not None:  # the same arithmetic in one compiled call
-            ramp = (s, s_dot)
-            return self._compiled(self.core, measurement, fd, xd, (qd_dot, qd_ddot), ramp, wrench)
+            return self._compiled(self.core, measurement, refs, (qd_dot, qd_ddot))
+        w = measurement.wrench
+        wrench = w if w is not None and settings.wrench_feedforward else _NO_STATE
         robot = self.robot
         J, Jdot, position, rotation = robot.task_kinematics(q, v)
         x = position[:2] if robot.task == "planar" else position
@@ -411,11 +563,11 @@ class HybridController(NetworkState, Controller):
             Rd,
             w_d,
             a_d,
-            *self.gains,
+            *self.gains,  # type: ignore[arg-type]
             qd_dot,
             qd_ddot,
             s,
-            s_dot,  # type: ignore[arg-type]
+            s_dot,
             self.touch.armed,
             self.integral.value,
             buf,
@@ -423,21 +575,22 @@ class HybridController(NetworkState, Controller):
         qr_dot, qr_ddot = buf[:nv], buf[nv : 2 * nv]
         # h_hat = M qr'' + C qr' + G (Eq. 27) of the model, plus the network's (Eq. 23).
         h_model = self._model_h(q, v, qr_dot, qr_ddot)
-        if self.joint_friction is not None:  # the model's joint friction, at qr'
-            h_model = h_model + self.joint_friction.joint_torque(qr_dot)
+        damping, coulomb, slip = self._joint
+        if damping.size or coulomb.size:  # the model's joint friction, at qr'
+            h_model = h_model + joint_friction(qr_dot, damping, coulomb, slip)
         # Eq. (2), (28), (38): tau = J^T Fbar + h_hat - Kd r within the limits, W' and V'.
         bounds = self.limits.bounds if self._rated else self.limits.unrated
         saturated = hybrid_command(
             J,
             h_model,
-            self.Kd,
+            self._Kd,
             F,
             self.force_directions,
             wrench,
             q,
             v,
             *bounds,
-            *(NO_NETWORK if net is None else net.kernel_settings),
-            buf,  # type: ignore[arg-type]
+            *(NO_NETWORK if net is None else net.kernel_settings),  # type: ignore[arg-type]
+            buf,
         )
         return step_output(buf, nv, fd.value, xd.value, x, condition, mu, nullspace, saturated)

@@ -5,30 +5,28 @@
 pose, the planes' springs and drag, joint friction, ABA) and ``controller_step.cpp`` (the
 hybrid controller's evaluation, [`hybridnn.core.controller`][], its arithmetic in
 ``hybrid_math.hpp``; the continuous-time RK4 step of plant and controller; the sampled
-closed loop of [`hybridnn.simulation.compiled_loop`][]), bound through ``ctypes``, which
-releases the GIL around a foreign call. It is built when the package is installed
-(scikit-build-core runs ``CMakeLists.txt`` against the ``pin`` wheel's own CMake config and
-``cmeel-eigen``) and records the Pinocchio it was compiled against: a different Pinocchio at
-run time refuses it, in one line. Without it, or with ``HYBRIDNN_CORE=0``, the NumPy
-reference path runs, the same arithmetic; the first plant or controller that could have
-used it says so once (never on import).
+closed loop of [`hybridnn.simulation.compiled_loop`][]), bound with nanobind as the module
+``hybridnn.core.native`` (``bindings.cpp``): its settings, inputs, outputs and state are
+classes with named fields (``settings.hpp``), and each call releases the GIL while it
+computes. It is built when the package is installed (scikit-build-core runs
+``CMakeLists.txt`` against the ``pin`` wheel's own CMake config and ``cmeel-eigen``) and
+records the Pinocchio it was compiled against: a different Pinocchio at run time refuses
+it, in one line. Without it, or with ``HYBRIDNN_CORE=0``, the NumPy reference path runs,
+the same arithmetic; the first plant or controller that could have used it says so once
+(never on import).
 """
 
 from __future__ import annotations
 
-import ctypes
 import os
 import sys
-from pathlib import Path
-from typing import Any
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
 
 from hybridnn.exceptions import ConfigurationError
 
-#: The core's file in the package (an editable install keeps it in its build tree).
-LIBRARY = "hybridnn_core.so"
 #: What is printed once when a plant or controller runs the reference path for want of it.
 MISSING = (
     "the compiled core is not built: the step runs in Python (`pip install .` builds it at "
@@ -36,27 +34,40 @@ MISSING = (
 )
 
 
-def library_path() -> Path | None:
-    """The installed core: the first of the package's folders that holds it, or None."""
-    for folder in __path__:
-        path = Path(folder) / LIBRARY
-        if path.is_file():
-            return path
-    return None
-
-
 def pinocchio_version() -> str:
     """The Pinocchio this process runs (the core must have been compiled against it)."""
     return str(pin.__version__)
 
 
-_lib: Any = None
+def _extension() -> ModuleType | None:
+    """The extension module, or None where it is not installed.
+
+    An editable install rebuilds it on this import when a source changed; a rebuild that
+    fails (an editable install made with build isolation has lost its build requirements)
+    leaves the last build, imported on the second try, and says so.
+
+    Raises:
+        ImportError: for an extension that is installed but does not load.
+    """
+    from importlib.util import find_spec
+
+    try:
+        if find_spec("hybridnn.core.native") is None:
+            return None
+    except Exception as exc:  # noqa: BLE001 - the editable rebuild's failure, whatever it is
+        _say(f"the compiled core could not be rebuilt ({type(exc).__name__}): its last build runs")
+    from hybridnn.core import native  # type: ignore[attr-defined]
+
+    return native  # type: ignore[no-any-return]
+
+
+_lib: ModuleType | None = None
 _tried = False
 _told = False
 
 
-def load() -> Any:
-    """The built core (a ``ctypes`` library), or None (not built, refused, ``HYBRIDNN_CORE=0``).
+def load() -> ModuleType | None:
+    """The built core (the ``native`` module), or None (not built, refused, ``HYBRIDNN_CORE=0``).
 
     A core compiled against another Pinocchio than the one running is refused (its ABI
     differs): one line says so, once, and the reference path runs.
@@ -66,65 +77,22 @@ def load() -> Any:
         return None
     if _lib is None and not _tried:
         _tried = True
-        path = library_path()
-        if path is None:
+        try:
+            lib = _extension()
+        except ImportError as exc:
+            _say(f"the compiled core does not load ({exc}): the step runs in Python")
             return None
-        lib = ctypes.CDLL(str(path))
-        lib.hybridnn_pinocchio_version.restype = ctypes.c_char_p
-        built = lib.hybridnn_pinocchio_version().decode()
+        if lib is None:
+            return None
+        built = str(lib.PINOCCHIO_VERSION)
         if built != pinocchio_version():
             _say(
                 f"the compiled core was built against Pinocchio {built}, this is "
                 f"{pinocchio_version()}: the step runs in Python (reinstall hybridnn to rebuild it)"
             )
             return None
-        _bind(lib)
         _lib = lib
     return _lib
-
-
-def _bind(lib: Any) -> None:
-    """The C functions' argument and result types."""
-    d, p, i, vp = (
-        ctypes.c_double,
-        ctypes.POINTER(ctypes.c_double),
-        ctypes.c_int,
-        ctypes.c_void_p,
-    )
-    lib.hybridnn_plant_new.restype = vp
-    lib.hybridnn_plant_new.argtypes = [
-        ctypes.c_char_p,
-        ctypes.c_long,
-        i,
-        i,
-        p,
-        p,
-        p,
-        p,
-        d,
-        d,
-        p,
-        p,
-        d,
-    ]
-    lib.hybridnn_plant_free.argtypes = [vp]
-    lib.hybridnn_plant_step.argtypes = [vp, p, p, p, d, p, p, p]
-    lib.hybridnn_plant_run.argtypes = [vp, p, p, p, d, p, ctypes.c_long, p, p, p]
-    long, cp = ctypes.c_long, ctypes.c_char_p
-    lib.hybridnn_controller_new.restype = vp
-    lib.hybridnn_controller_new.argtypes = [cp, long, cp, long, i, i, i, i]
-    lib.hybridnn_controller_free.argtypes = [vp]
-    lib.hybridnn_controller_set.argtypes = [vp, cp, vp, long, long]
-    lib.hybridnn_controller_network.argtypes = [vp, vp, long, long]
-    for name in ("controller_input_size", "controller_output_size", "loop_log_size"):
-        getattr(lib, f"hybridnn_{name}").restype = long
-        getattr(lib, f"hybridnn_{name}").argtypes = [vp]
-    lib.hybridnn_controller_evaluate.argtypes = [vp, vp, vp]
-    lib.hybridnn_plant_contact.argtypes = [vp, p, p, d, p]
-    lib.hybridnn_controller_time.argtypes = [vp, vp, vp, long, i, vp]
-    lib.hybridnn_continuous_step.argtypes = [vp, vp, vp, vp, vp, vp, vp, vp, d]
-    lib.hybridnn_loop_run.restype = long
-    lib.hybridnn_loop_run.argtypes = [vp, vp, vp, vp, long, long, vp, vp, vp, vp]
 
 
 def _say(line: str) -> None:
@@ -141,8 +109,9 @@ def say_missing() -> None:
         _say(MISSING)
 
 
-def _ptr(a: np.ndarray | None) -> Any:
-    return None if a is None else a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+def _vector(a: np.ndarray) -> np.ndarray:
+    """A float vector (an empty one for none)."""
+    return np.ascontiguousarray(a, dtype=float).reshape(-1)
 
 
 class CorePlant:
@@ -158,12 +127,12 @@ class CorePlant:
         damping: Joint damping ``(nv,)`` or empty; ``coulomb`` likewise, ``joint_slip``.
 
     Raises:
-        ConfigurationError: if the core cannot load the model.
+        ConfigurationError: if the core cannot load the model or refuses a setting.
     """
 
     def __init__(
         self,
-        lib: Any,
+        lib: ModuleType,
         model: pin.Model,
         frame: int,
         planes: tuple[np.ndarray, ...],
@@ -174,59 +143,23 @@ class CorePlant:
         joint_slip: float,
     ) -> None:
         """Hand the model and the contact's settings to the core."""
-        self._lib = lib
-        data = model.saveToString().encode()
-        self._keep = [np.ascontiguousarray(a, dtype=float) for a in planes]
-        self._friction = [
-            np.ascontiguousarray(a, dtype=float) if a.size else None for a in (damping, coulomb)
-        ]
-        points, normals, stiffness, mu = self._keep
-        self._handle = lib.hybridnn_plant_new(
-            data,
-            len(data),
-            int(frame),
-            int(normals.shape[0]),
-            _ptr(points),
-            _ptr(normals),
-            _ptr(stiffness),
-            _ptr(mu),
-            float(half),
-            float(slip),
-            _ptr(self._friction[0]),
-            _ptr(self._friction[1]),
-            float(joint_slip),
-        )
-        if not self._handle:
-            raise ConfigurationError("the compiled core could not load the arm's model")
+        points, normals, stiffness, mu = (np.asarray(a, dtype=float) for a in planes)
+        settings = lib.PlantSettings()
+        settings.points, settings.normals = points.reshape(-1, 3), normals.reshape(-1, 3)
+        settings.stiffness, settings.mu = _vector(stiffness), _vector(mu)
+        settings.half, settings.slip, settings.joint_slip = half, slip, joint_slip
+        settings.joint_damping, settings.joint_coulomb = _vector(damping), _vector(coulomb)
+        try:
+            self.native = lib.PlantCore(model.saveToString(), int(frame), settings)
+        except (ValueError, RuntimeError) as exc:
+            raise ConfigurationError(f"the compiled core could not load the plant: {exc}") from exc
         self.nv = model.nv
-        n = model.nv
-        self._buffers = [
-            np.zeros(n),
-            np.zeros(n),
-            np.zeros(n),
-            np.zeros(3),
-            np.zeros(n),
-            np.zeros(n),
-        ]
-        pointers = [_ptr(b) for b in self._buffers]
-        self._before, self._after = pointers[:3], pointers[3:]  # q v tau | offsets q v
 
     def step(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, offsets: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(q, v)`` after one RK4 step of ``dt`` (offsets at ``t``, ``t + dt/2``, ``t + dt``)."""
-        buffers = self._buffers  # q, v, tau, offsets in; q, v out (their pointers made once)
-        buffers[0][:], buffers[1][:], buffers[2][:], buffers[3][:] = q, v, tau, offsets
-        self._lib.hybridnn_plant_step(self._handle, *self._before, float(dt), *self._after)
-        return buffers[4].copy(), buffers[5].copy()
-
-    @property
-    def handle(self) -> Any:
-        """The core's plant, for the core's closed loop.
-
-        ([`CoreController.run`][hybridnn.core.controller.CoreController.run]).
-        """
-        return self._handle
+        return self.native.step(q, v, tau, dt, offsets)  # type: ignore[no-any-return]
 
     def run(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, steps: int
@@ -235,25 +168,4 @@ class CorePlant:
 
         The surface is not displaced (offsets zero); the torque is held.
         """
-        times, q_out, v_out = np.empty(int(steps)), np.empty(self.nv), np.empty(self.nv)
-        qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
-        zero = np.zeros(3)
-        self._lib.hybridnn_plant_run(
-            self._handle,
-            _ptr(qa),
-            _ptr(va),
-            _ptr(ta),
-            float(dt),
-            _ptr(zero),
-            int(steps),
-            _ptr(times),
-            _ptr(q_out),
-            _ptr(v_out),
-        )
-        return q_out, v_out, times
-
-    def __del__(self) -> None:
-        """Free the core's plant."""
-        if getattr(self, "_handle", None):
-            self._lib.hybridnn_plant_free(self._handle)
-            self._handle = None
+        return self.native.run(q, v, tau, dt, int(steps))  # type: ignore[no-any-return]

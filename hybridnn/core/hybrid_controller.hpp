@@ -6,9 +6,8 @@
 // cap, the force integral, the orientation error, the damped J+ and its rate, qr', qr'', r), the
 // model's h = M qr'' + C qr' + G by two RNEA passes (RobotModel.h, polarization) and its joint
 // friction, and the command kernel (kernels.hybrid_command: the network and Eq. 38, J^T F,
-// the limits). Settings are handed over once by name (hybridnn_controller_set); each call
-// reads one input buffer and writes one output buffer, whose layouts the Python side
-// (hybridnn.core.controller.CoreController) writes down once.
+// the limits). The settings are one named struct (ControllerSettings, settings.hpp), the
+// inputs and outputs too (Inputs, Evaluation); bindings.cpp binds them field by field.
 #pragma once
 
 #include <pinocchio/algorithm/frames.hpp>
@@ -19,18 +18,15 @@
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
 
-#include <chrono>
-#include <cstring>
 #include <memory>
+#include <stdexcept>
 #include <string>
 
+#include "core.hpp"
 #include "hybrid_math.hpp"
 
-namespace {
+namespace hybridnn {
 
-using hybridnn::Mat;
-using hybridnn::RowMat;
-using hybridnn::Vec;
 using CMap = Eigen::Map<const Vec>;
 
 // The model whose h the controller adds: its RNEA with and without gravity.
@@ -54,6 +50,21 @@ struct DynamicsModel {
   }
 };
 
+// A matrix of (rows, cols), or empty where allowed: else std::invalid_argument naming it.
+inline void check_shape(const Mat& a, Eigen::Index rows, Eigen::Index cols, const char* name,
+                        bool empty) {
+  if ((empty && a.size() == 0) || (a.rows() == rows && a.cols() == cols)) return;
+  throw std::invalid_argument(std::string("the core's setting ") + name + ": expected (" +
+                              std::to_string(rows) + ", " + std::to_string(cols) + "), got (" +
+                              std::to_string(a.rows()) + ", " + std::to_string(a.cols()) + ")");
+}
+
+inline void check_size(const Vec& a, Eigen::Index size, const char* name, bool empty) {
+  if ((empty && a.size() == 0) || a.size() == size) return;
+  throw std::invalid_argument(std::string("the core's setting ") + name + ": expected " +
+                              std::to_string(size) + " entries, got " + std::to_string(a.size()));
+}
+
 struct Controller {
   pinocchio::Model model;
   pinocchio::Data data;
@@ -61,118 +72,108 @@ struct Controller {
   pinocchio::FrameIndex frame = 0;
   Eigen::Index m = 3, nx = 3, p = 1;
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6, Jdot6;
-  hybridnn::Projection projection;
-  // The settings (hybridnn_controller_set's names).
-  double lam = 1.0, threshold = 0.0, max_damping = 0.0, touch_speed = 0.0, braking = 1.0;
-  double ki = 0.0, joint_slip = 1.0;
-  // The closed loop's (hybridnn_loop_run): the records after each step, the posture, Rd.
-  double period = 1e-3, posture_gain = 0.0, free_gap = 0.0, max_norm = 0.0;
-  double max_torque = 1e300, max_velocity = 1e300, max_weight_norm = 1e300;  // safety limits
-  Vec rest, release, band, bound, effort, max_force;
-  Mat Rd;
-  bool measured_wrench = false;
-  Mat K, K_plus, K_minus, K_plus_rate, K_minus_rate, normals, Kd;
-  Vec offsets, torque_limit, max_change, joint_damping, joint_coulomb;
-  bool orientation = false, moving = false, posture = false, integral = false;
-  hybridnn::NetworkGains net;
+  Projection projection;
+  ControllerSettings s;
+  Vec max_change;  // torque_rate_limit * period (the rate limit per period)
+  double free_gap = 0.0;
+  NetworkSettings net;
   double* theta = nullptr;  // the network's weights (W then V, row-major), the caller's
   Eigen::Index n_in = 0, hidden = 0;
+  Inputs last_inputs;  // the last evaluation's, for timing
 
-  Controller(const std::string& serialized, int frame_id, int rows, int position_rows, int planes)
-      : m(rows), nx(position_rows), p(planes) {
+  Controller(const std::string& serialized, int frame_id, int rows, int position_rows)
+      : m(rows), nx(position_rows) {
     model.loadFromString(serialized);
     data = pinocchio::Data(model);
+    if (frame_id < 0 || static_cast<std::size_t>(frame_id) >= model.frames.size())
+      throw std::invalid_argument("the tool frame is not in the controller's model");
+    if (rows < 1 || rows > 6 || position_rows < 1 || position_rows > std::min(rows, 3))
+      throw std::invalid_argument("the task's rows: 1 <= nx <= min(m, 3), m <= 6");
     frame = static_cast<pinocchio::FrameIndex>(frame_id);
     J6.setZero(6, model.nv);
     Jdot6.setZero(6, model.nv);
   }
 
+  bool pose() const { return m == nx + 3; }  // the task's last three rows: the orientation
+
+  // The settings, checked against the model's and the task's sizes.
+  void configure(const ControllerSettings& settings) {
+    const Eigen::Index n = model.nv, q = model.nq, planes = settings.K.rows();
+    if (planes < 1 || planes > m) throw std::invalid_argument("K: (p, m) with 1 <= p <= m");
+    check_shape(settings.K, planes, m, "K", false);
+    check_shape(settings.K_plus, m, planes, "K_plus", false);
+    check_shape(settings.K_minus, m, m, "K_minus", false);
+    check_shape(settings.K_plus_rate, m, planes, "K_plus_rate", true);
+    check_shape(settings.K_minus_rate, m, m, "K_minus_rate", true);
+    check_shape(settings.normals, planes, m, "normals", false);
+    check_shape(settings.Kd, n, n, "Kd", false);
+    check_shape(settings.orientation, 3, 3, "orientation", true);
+    check_size(settings.offsets, planes, "offsets", true);
+    check_size(settings.release, planes, "release", true);
+    check_size(settings.band, planes, "band", settings.ki == 0.0);
+    check_size(settings.bound, planes, "bound", settings.ki == 0.0);
+    check_size(settings.torque_limit, n, "torque_limit", true);
+    check_size(settings.torque_rate_limit, n, "torque_rate_limit", true);
+    check_size(settings.rest, q, "rest", false);
+    check_size(settings.joint_damping, n, "joint_damping", true);
+    check_size(settings.joint_coulomb, n, "joint_coulomb", true);
+    if (settings.offsets.size() > 0 && settings.release.size() != planes)
+      throw std::invalid_argument("the core's setting release: one per plane with a touch cap");
+    if (settings.K_plus_rate.size() > 0 && settings.K_minus_rate.size() == 0)
+      throw std::invalid_argument("the core's setting K_minus_rate: it goes with K_plus_rate");
+    s = settings;
+    p = planes;
+    max_change = s.torque_rate_limit.size() > 0 ? Vec(s.torque_rate_limit * s.period) : Vec();
+  }
+
   Eigen::Index weights() const { return theta ? (hidden + 1) * model.nv + (n_in + 1) * hidden : 0; }
 
-  Eigen::Index input_size() const {
-    const Eigen::Index nq = model.nq, nv = model.nv;
-    return 4 + nq + nv + p + 6 + 3 * p + 3 * nx + (orientation ? 9 : 0) + (moving ? 6 : 0) +
-           (posture ? 2 * nv : 0) + offsets.size() + (integral ? p : 0) + nv;
-  }
-
-  Eigen::Index output_size() const { return 5 * model.nv + weights() + nx + 4; }
-
-  bool set(const std::string& name, const double* x, long rows, long cols) {
-    const auto matrix = [&]() { return Mat(Eigen::Map<const RowMat>(x, rows, cols)); };
-    const auto vector = [&]() { return Vec(CMap(x, rows * cols)); };
-    const std::pair<const char*, double*> scalars[] = {
-        {"lam", &lam},         {"threshold", &threshold}, {"max_damping", &max_damping},
-        {"touch_speed", &touch_speed}, {"braking", &braking}, {"ki", &ki},
-        {"joint_slip", &joint_slip},   {"fw", &net.fw},      {"gv", &net.gv},
-        {"kappa", &net.kappa},         {"period", &period},   {"posture_gain", &posture_gain},
-        {"free_gap", &free_gap},       {"max_norm", &max_norm},
-        {"max_torque", &max_torque},   {"max_velocity", &max_velocity},
-        {"max_weight_norm", &max_weight_norm}};
-    for (const auto& [key, target] : scalars)
-      if (name == key) return *target = x[0], true;
-    const std::pair<const char*, Mat*> matrices[] = {
-        {"K", &K},   {"K_plus", &K_plus}, {"K_minus", &K_minus}, {"K_plus_rate", &K_plus_rate},
-        {"K_minus_rate", &K_minus_rate}, {"normals", &normals}, {"Kd", &Kd},
-        {"gamma", &net.gamma}, {"Fw", &net.Fw}, {"Gv", &net.Gv}, {"Rd", &Rd}};
-    for (const auto& [key, target] : matrices)
-      if (name == key) return *target = matrix(), true;
-    const std::pair<const char*, Vec*> vectors[] = {
-        {"offsets", &offsets},         {"torque_limit", &torque_limit},
-        {"max_change", &max_change},   {"joint_damping", &joint_damping},
-        {"joint_coulomb", &joint_coulomb}, {"scale_aug", &net.scale_aug},
-        {"rest", &rest}, {"release", &release}, {"band", &band}, {"bound", &bound},
-        {"effort", &effort}, {"max_force", &max_force}};
-    for (const auto& [key, target] : vectors)
-      if (name == key) return *target = vector(), true;
-    const std::pair<const char*, bool*> flags[] = {
-        {"orientation", &orientation}, {"moving", &moving}, {"posture", &posture},
-        {"integral", &integral}, {"measured_wrench", &measured_wrench}};
-    for (const auto& [key, target] : flags)
-      if (name == key) return *target = x[0] != 0.0, true;
-    if (name == "law") return net.law = static_cast<int>(x[0]), true;
-    return false;
-  }
-
-  void evaluate(const double* in, double* out);
-  void fill(double* in, const Vec& q, const Vec& v, const double* contact, const double* r,
-            const double* state, bool rated);
+  void evaluate(const Inputs& in, Evaluation& out);
+  void check(const Inputs& in) const;
+  void fill(Inputs& in, const Vec& q, const Vec& v, const Contact& contact, const References& r,
+            Eigen::Index row, const LoopState& state, bool rated, bool measured_wrench);
   void project();
-  void continuous(void* plant, Vec& q, Vec& v, double h, const double* refs,
-                  const double* offsets, const double* state, double* out1);
-  long run(void* plant, Vec& q, Vec& v, long steps, long substeps, const double* refs,
-           double* state, double* log, double* times);
-  bool breaks(const Vec& q, const Vec& v, const double* tau, const double* norms,
-              const double* force) const;
-  Eigen::Index log_size() const { return model.nq + 3 * model.nv + nx + 3 + p + 1 + 6; }
+  void continuous(Plant& plant, Vec& q, Vec& v, double h, const References& refs,
+                  const double* offsets, const LoopState& state, bool measured_wrench,
+                  Evaluation& out1);
+  long run(Plant& plant, Vec& q, Vec& v, long substeps, const References& refs,
+           LoopState& state, const LoopLimits& limits, LoopLog& log);
+  bool breaks(const Vec& q, const Vec& v, const Vec& tau, const double* norms,
+              const Vec& force, const LoopLimits& limits) const;
 };
 
-// The input, in order: s, s', rated, has_wrench; q, q', F, the wrench (6), Fd and its two
-// rates (p each), xd and its two rates (nx each); Rd (row-major) with an orientation;
-// omega_d, alpha_d if it moves; qd', qd'' with a posture; armed with an approach cap; the
-// force integral; the last command. The output: qr', qr'', r, tau, h_hat, the weight
-// rates; x; cond J, the damping, |J- (q' - qd')|, whether the command was cut.
-void Controller::evaluate(const double* in, double* out) {
-  const Eigen::Index nq = model.nq, n = model.nv;
-  const double s = in[0], s_dot = in[1];
-  const bool rated = in[2] != 0.0, has_wrench = in[3] != 0.0;
-  const double* c = in + 4;
-  const auto take = [&c](Eigen::Index size) {
-    const double* at = c;
-    c += size;
-    return at;
+// Each input's size against the model, the task and the settings (std::invalid_argument).
+inline void Controller::check(const Inputs& in) const {
+  const Eigen::Index n = model.nv;
+  const auto need = [](const Vec& a, Eigen::Index size, const char* name) {
+    if (a.size() != size)
+      throw std::invalid_argument(std::string("the core's input ") + name + ": expected " +
+                                  std::to_string(size) + " entries, got " +
+                                  std::to_string(a.size()));
   };
-  const CMap q(take(nq), nq), v(take(n), n), force(take(p), p);
-  const double* wrench = take(6);
-  const CMap fd_value(take(p), p), fd_rate(take(p), p), fd_accel(take(p), p);
-  const CMap xd_value(take(nx), nx), xd_rate(take(nx), nx), xd_accel(take(nx), nx);
-  const double* Rd_in = orientation ? take(9) : nullptr;
-  const double* omega_in = moving ? take(3) : nullptr;
-  const double* alpha_in = moving ? take(3) : nullptr;
-  const double* qd_dot_in = posture ? take(n) : nullptr;
-  const double* qd_ddot_in = posture ? take(n) : nullptr;
-  const double* armed = take(offsets.size());
-  const double* integral_in = integral ? take(p) : nullptr;
-  const double* last = rated ? c : nullptr;
+  need(in.q, model.nq, "q"), need(in.v, n, "v"), need(in.force, p, "force");
+  need(in.fd, p, "fd"), need(in.fd_rate, p, "fd_rate"), need(in.fd_accel, p, "fd_accel");
+  need(in.xd, nx, "xd"), need(in.xd_rate, nx, "xd_rate"), need(in.xd_accel, nx, "xd_accel");
+  if (in.wrench.size() != 0) need(in.wrench, 6, "wrench");
+  if (pose() && (in.Rd.rows() != 3 || in.Rd.cols() != 3))
+    throw std::invalid_argument("the core's input Rd: a pose task's (3, 3)");
+  if (in.omega_d.size() != 0 || in.alpha_d.size() != 0)
+    need(in.omega_d, 3, "omega_d"), need(in.alpha_d, 3, "alpha_d");
+  if (s.posture_gain > 0.0) need(in.qd_dot, n, "qd_dot"), need(in.qd_ddot, n, "qd_ddot");
+  if (s.offsets.size() > 0) need(in.armed, p, "armed");
+  if (s.ki > 0.0) need(in.integral, p, "integral");
+  if (in.last.size() != 0) need(in.last, n, "last");
+}
+
+// One evaluation (HybridController.evaluate): the references and qr', qr'', the model's and the
+// network's h_hat, the command within its limits, the weight rates of Eq. (38).
+inline void Controller::evaluate(const Inputs& in, Evaluation& out) {
+  const Eigen::Index nq = model.nq, n = model.nv;
+  const Vec& q = in.q;
+  const Vec& v = in.v;
+  const Vec& force = in.force;
+  const bool integral = s.ki > 0.0, posture = s.posture_gain > 0.0;
+  const bool moving = in.omega_d.size() > 0;
 
   // The kinematic pass (RobotModel.task_kinematics).
   pinocchio::computeJointJacobiansTimeVariation(model, data, q, v);
@@ -188,124 +189,126 @@ void Controller::evaluate(const double* in, double* out) {
 
   // The reference (kernels.hybrid_reference).
   const Vec xdot = J * v;
-  Vec F_dot = K * xdot;
+  Vec F_dot = s.K * xdot;
   for (Eigen::Index i = 0; i < p; ++i)
     if (!(force[i] > 0.0)) F_dot[i] = 0.0;
-  Vec vf = fd_rate - lam * (force - fd_value);
-  Vec vf_dot = fd_accel - lam * (F_dot - fd_rate);
+  Vec vf = in.fd_rate - s.lam * (force - in.fd);
+  Vec vf_dot = in.fd_accel - s.lam * (F_dot - in.fd_rate);
   if (integral) {
-    const CMap I(integral_in, p);
-    vf = vf - ki * (force - fd_value) - lam * ki * I;
-    vf_dot = vf_dot - ki * (F_dot - fd_rate);
+    vf = vf - s.ki * (force - in.fd) - s.lam * s.ki * in.integral;
+    vf_dot = vf_dot - s.ki * (F_dot - in.fd_rate);
   }
-  hybridnn::touch_cap(vf, vf_dot, K, x, xdot, force, offsets, touch_speed, braking, armed);
+  touch_cap(vf, vf_dot, s.K, x, xdot, force, s.offsets, s.touch_speed, s.braking,
+            in.armed.data());
   Vec vx = Vec::Zero(m), vx_dot = Vec::Zero(m);
-  vx.head(nx) = xd_rate - lam * (x - xd_value);
-  vx_dot.head(nx) = xd_accel - lam * (xdot.head(nx) - xd_rate);
-  if (orientation) {
-    const Eigen::Matrix3d Rd = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(Rd_in);
+  vx.head(nx) = in.xd_rate - s.lam * (x - in.xd);
+  vx_dot.head(nx) = in.xd_accel - s.lam * (xdot.head(nx) - in.xd_rate);
+  if (pose()) {
+    const Eigen::Matrix3d Rd = in.Rd;
     const Eigen::Matrix3d E = R * Rd.transpose();
-    const Eigen::Vector3d e_R = hybridnn::log3(E);
-    const Eigen::Matrix3d D = hybridnn::jlog3_of(e_R) * E.transpose();
+    const Eigen::Vector3d e_R = log3(E);
+    const Eigen::Matrix3d D = jlog3_of(e_R) * E.transpose();
     const Eigen::Vector3d omega = xdot.tail<3>();
-    vx.tail<3>() = -lam * e_R;
-    vx_dot.tail<3>() = -lam * (D * omega);
+    vx.tail<3>() = -s.lam * e_R;
+    vx_dot.tail<3>() = -s.lam * (D * omega);
     if (moving) {
-      const Eigen::Vector3d w_d = E * Eigen::Map<const Eigen::Vector3d>(omega_in);
+      const Eigen::Vector3d w_d = E * Eigen::Vector3d(in.omega_d);
       vx.tail<3>() += w_d;
-      vx_dot.tail<3>() +=
-          omega.cross(w_d) + E * Eigen::Map<const Eigen::Vector3d>(alpha_in) + lam * (D * w_d);
+      vx_dot.tail<3>() += omega.cross(w_d) + E * Eigen::Vector3d(in.alpha_d) + s.lam * (D * w_d);
     }
   }
-  projection.compute(J, Jdot, threshold, max_damping);
+  projection.compute(J, Jdot, s.threshold, s.max_damping);
   const auto& P = projection;
-  const Vec u = K_plus * vf + K_minus * vx;
-  Vec du = K_plus * vf_dot + K_minus * vx_dot;
-  if (K_plus_rate.size() > 0) du = du + K_plus_rate * vf + K_minus_rate * vx;
+  const Vec u = s.K_plus * vf + s.K_minus * vx;
+  Vec du = s.K_plus * vf_dot + s.K_minus * vx_dot;
+  if (s.K_plus_rate.size() > 0) du = du + s.K_plus_rate * vf + s.K_minus_rate * vx;
   Vec qr_dot = P.Jp * u;
   Vec qr_ddot = P.Jp_dot * u + P.Jp * du;
   if (posture) {
-    const CMap qd_dot(qd_dot_in, n), qd_ddot(qd_ddot_in, n);
-    qr_dot = qr_dot + P.Jm * qd_dot;
-    qr_ddot = qr_ddot + P.Jm_dot * qd_dot + P.Jm * qd_ddot;
+    qr_dot = qr_dot + P.Jm * in.qd_dot;
+    qr_ddot = qr_ddot + P.Jm_dot * in.qd_dot + P.Jm * in.qd_ddot;
   }
-  if (s < 1.0) {
-    qr_ddot = s * qr_ddot + s_dot * qr_dot;
-    qr_dot = s * qr_dot;
+  if (in.s < 1.0) {
+    qr_ddot = in.s * qr_ddot + in.s_dot * qr_dot;
+    qr_dot = in.s * qr_dot;
   }
   double drift = 0.0;
-  if (n > m) drift = posture ? (P.Jm * (v - CMap(qd_dot_in, n))).norm() : (P.Jm * v).norm();
+  if (n > m) drift = posture ? (P.Jm * (v - in.qd_dot)).norm() : (P.Jm * v).norm();
   const Vec r = v - qr_dot;
 
   // h_hat: the model's (RobotModel.h) and its joint friction at qr', plus the network's.
   Vec h_hat = dynamics ? dynamics->h(q, v, qr_dot, qr_ddot) : Vec::Zero(n);
-  if (joint_damping.size() > 0) h_hat += joint_damping.cwiseProduct(qr_dot);
-  if (joint_coulomb.size() > 0)
-    h_hat += joint_coulomb.cwiseProduct((qr_dot / joint_slip).array().tanh().matrix());
-  double* rate = out + 5 * n;
+  if (s.joint_damping.size() > 0) h_hat += s.joint_damping.cwiseProduct(qr_dot);
+  if (s.joint_coulomb.size() > 0)
+    h_hat += s.joint_coulomb.cwiseProduct((qr_dot / s.joint_slip).array().tanh().matrix());
+  out.state_rate.resize(weights());
   if (theta != nullptr) {
     const Eigen::Map<const RowMat> W(theta, hidden + 1, n), V(theta + (hidden + 1) * n, n_in + 1,
                                                                hidden);
     Vec y_aug(1 + n + p + nq + n), y, sigma_aug;
     y_aug << 1.0, r, force, q, v;
-    h_hat += hybridnn::forward_pass(W, V, y_aug, net, y, sigma_aug);
-    hybridnn::tuning_rates(W, V, y, sigma_aug, r, net, rate);
+    h_hat += forward_pass(W, V, y_aug, net, y, sigma_aug);
+    tuning_rates(W, V, y, sigma_aug, r, net, out.state_rate.data());
   }
   // The command (kernels.hybrid_command): Eq. (2), (28) within the limits.
-  const Vec tau_e = has_wrench ? Vec(J.transpose() * CMap(wrench, m))
-                               : Vec(J.transpose() * (normals.transpose() * force));
-  Vec tau = tau_e + h_hat - Kd * r;
-  const bool cut = hybridnn::limit_command(tau, last, max_change, torque_limit);
-  if (cut) std::fill(rate, rate + weights(), 0.0);
-  Eigen::Map<Vec>(out, n) = qr_dot;
-  Eigen::Map<Vec>(out + n, n) = qr_ddot;
-  Eigen::Map<Vec>(out + 2 * n, n) = r;
-  Eigen::Map<Vec>(out + 3 * n, n) = tau;
-  Eigen::Map<Vec>(out + 4 * n, n) = h_hat;
-  double* tail = out + 5 * n + weights();
-  Eigen::Map<Vec>(tail, nx) = x;
-  tail[nx] = P.condition;
-  tail[nx + 1] = P.mu;
-  tail[nx + 2] = drift;
-  tail[nx + 3] = cut ? 1.0 : 0.0;
+  const bool wrench = s.wrench_feedforward && in.wrench.size() > 0;
+  const Vec tau_e = wrench ? Vec(J.transpose() * in.wrench.head(m))
+                           : Vec(J.transpose() * (s.normals.transpose() * force));
+  Vec tau = tau_e + h_hat - s.Kd * r;
+  const bool rated = in.last.size() > 0;
+  const bool cut = limit_command(tau, rated ? in.last.data() : nullptr, max_change,
+                                 s.torque_limit);
+  if (cut) out.state_rate.setZero();
+  out.qr_dot = qr_dot;
+  out.qr_ddot = qr_ddot;
+  out.r = r;
+  out.tau = tau;
+  out.h_hat = h_hat;
+  out.x = x;
+  out.condition = P.condition;
+  out.damping = P.mu;
+  out.nullspace_error = drift;
+  out.saturated = cut;
 }
 
-// The evaluation's input at (q, v): the plant's contact (p forces, then the wrench), one row of
-// references (t, s, s', Fd and its rates, xd and its rates), the state (armed, the integral,
-// engaged, has_last, the last command; the last command only if rated).
-void Controller::fill(double* in, const Vec& q, const Vec& v, const double* contact,
-                      const double* r, const double* state, bool rated) {
-  const Eigen::Index nq = model.nq, n = model.nv;
-  double* c = in;
-  c[0] = r[1], c[1] = r[2], c[2] = rated ? state[3 * p] : 0.0, c[3] = measured_wrench ? 1.0 : 0.0;
-  c += 4;
-  const auto put = [&c](const double* x, Eigen::Index size) { c = std::copy(x, x + size, c); };
-  put(q.data(), nq), put(v.data(), n), put(contact, p), put(contact + p, 6);
-  put(r + 3, 3 * p + 3 * nx);
-  if (orientation) {
-    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Rd;
-    put(R.data(), 9);
+// The evaluation's inputs at (q, v): the plant's contact, one row of references, the state
+// (the last command only where rated), the measured wrench where the sensor gives it.
+inline void Controller::fill(Inputs& in, const Vec& q, const Vec& v, const Contact& contact,
+                             const References& r, Eigen::Index row, const LoopState& state,
+                             bool rated, bool measured_wrench) {
+  const Eigen::Index n = model.nv;
+  in.s = r.s[row], in.s_dot = r.s_dot[row];
+  in.q = q, in.v = v, in.force = contact.force;
+  if (measured_wrench)
+    in.wrench = contact.wrench;
+  else
+    in.wrench.resize(0);
+  in.fd = r.fd.row(row).transpose(), in.fd_rate = r.fd_rate.row(row).transpose();
+  in.fd_accel = r.fd_accel.row(row).transpose(), in.xd = r.xd.row(row).transpose();
+  in.xd_rate = r.xd_rate.row(row).transpose(), in.xd_accel = r.xd_accel.row(row).transpose();
+  in.Rd = s.orientation;
+  in.omega_d.resize(0), in.alpha_d.resize(0);
+  if (s.posture_gain > 0.0) {
+    in.qd_dot.resize(n);
+    pinocchio::difference(model, s.rest, q, in.qd_dot);
+    in.qd_dot *= -s.posture_gain;
+    in.qd_ddot = -s.posture_gain * v;
   }
-  if (posture) {
-    Vec qd_dot(n);
-    pinocchio::difference(model, rest, q, qd_dot);
-    qd_dot *= -posture_gain;
-    const Vec qd_ddot = -posture_gain * v;
-    put(qd_dot.data(), n), put(qd_ddot.data(), n);
-  }
-  put(state, offsets.size());
-  if (integral) put(state + p, p);
-  if (rated) put(state + 3 * p + 1, n);
+  in.armed = state.armed, in.integral = state.integral;
+  if (rated && state.has_last)
+    in.last = state.last;
+  else
+    in.last.resize(0);
 }
 
 // Each weight matrix scaled back onto its norm bound, if any (Network.project).
-void Controller::project() {
+inline void Controller::project() {
   const Eigen::Index nW = (hidden + 1) * model.nv, nw = weights();
   for (auto [at, size] : {std::pair{theta, nW}, std::pair{theta + nW, nw - nW}}) {
     Eigen::Map<Vec> M(at, size);
     const double norm = M.norm();
-    if (max_norm > 0.0 && norm > max_norm) M *= max_norm / norm;
+    if (net.max_norm > 0.0 && norm > net.max_norm) M *= net.max_norm / norm;
   }
 }
 
-}  // namespace
+}  // namespace hybridnn

@@ -17,11 +17,9 @@
 #include <cmath>
 #include <limits>
 
-namespace hybridnn {
+#include "settings.hpp"
 
-using Vec = Eigen::VectorXd;
-using Mat = Eigen::MatrixXd;
-using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+namespace hybridnn {
 // A task-space matrix (m <= 6 rows and columns): on the stack, no allocation.
 using TaskMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
 
@@ -124,15 +122,8 @@ inline Eigen::Matrix3d jlog3_of(const Eigen::Vector3d& w) {
   return Eigen::Matrix3d::Identity() + 0.5 * S + alpha * (S * S);
 }
 
-// The network's settings (NetworkKernel): empty matrices stand for none.
-struct NetworkGains {
-  Vec scale_aug;  // the input scale with the bias entry, or empty
-  Mat gamma;      // the output gain, or empty
-  double fw = 0.0, gv = 0.0;
-  Mat Fw, Gv;  // matrix rates, or empty (the scalars fw, gv)
-  int law = 0;  // 0 the paper's Eq. (38), 1 sigma-, 2 e-modification
-  double kappa = 0.0;
-};
+// The network's settings (NetworkKernel, settings.hpp): empty matrices stand for none.
+using NetworkGains = NetworkSettings;
 
 // Gamma W^T sigma(V^T y) at y_aug (Eq. 20-23); y (scaled) and sigma_aug kept for the rates.
 inline Vec forward_pass(const Eigen::Ref<const RowMat>& W, const Eigen::Ref<const RowMat>& V,

@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hybridnn._checks import vector
-from hybridnn.control.compiled import current_core, own_step, reference_row, reference_values
+from hybridnn.control.compiled import current_core, own_step, references
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Controller
 from hybridnn.exceptions import ConfigurationError
@@ -87,27 +87,19 @@ class CompiledLoop:
         self.core, self.compiled = core, plant.compiled()
         controller.reset()
         controller.started(0.0)
-        nv, p, inf = plant.nv, plant.p, math.inf
-        values: dict[str, Any] = {
-            "max_torque": limits.max_torque,
-            "max_velocity": limits.max_velocity,
-            "max_weight_norm": limits.max_weight_norm,
-            "effort": np.full(nv, inf) if effort is None else effort,
-            "max_force": np.full(p, inf) if max_force is None else max_force,
-        }
-        for name, value in values.items():
-            core.set(name, value)
-        core.flag("measured_wrench", False)
+        nv, p, lib = plant.nv, plant.p, core.lib
+        self.limits = bounds = lib.LoopLimits()  # the run's safety limits, by name
+        bounds.max_torque, bounds.max_velocity = limits.max_torque, limits.max_velocity
+        bounds.max_weight_norm = limits.max_weight_norm
+        bounds.effort = np.zeros(0) if effort is None else effort
+        bounds.max_force = np.zeros(0) if max_force is None else max_force
         c, last = controller, controller.limits.last
-        self.state = np.concatenate(
-            [
-                c.touch.armed,
-                c.integral.value if c.integral.value.size else np.zeros(p),
-                c.integral.engaged if c.integral.value.size else np.zeros(p),
-                [float(last.size > 0)],
-                last if last.size else np.zeros(nv),
-            ]
-        )
+        self.state = state = lib.LoopState()  # the controller's between periods
+        state.armed = c.touch.armed
+        integral = c.integral.value.size > 0
+        state.integral = c.integral.value if integral else np.zeros(p)
+        state.engaged = c.integral.engaged.astype(float) if integral else np.zeros(p)
+        state.has_last, state.last = last.size > 0, last if last.size else np.zeros(nv)
 
     def steps(
         self, q: np.ndarray, v: np.ndarray, start: int, count: int
@@ -119,19 +111,22 @@ class CompiledLoop:
             fewer periods where one broke the safety limits (it is the last logged).
         """
         c = self.ctrl
-        refs = np.array([reference_row(c, (start + k) * c.period) for k in range(count)])
-        made, cols, times = self.core.run(self.compiled, q, v, self.substeps, refs, self.state)
-        cols["t"], cols["force_desired"], cols["x_desired"] = reference_values(refs[:made], c.p)
+        refs = references(self.core, c, (start + np.arange(count)) * c.period)
+        made, cols, times = self.core.run(
+            self.compiled, q, v, self.substeps, refs, self.state, self.limits
+        )
+        cols["t"], cols["force_desired"] = np.array(refs.t[:made]), np.array(refs.fd[:made])
+        cols["x_desired"] = np.array(refs.xd[:made])
         return made, cols, times
 
     def finish(self) -> None:
         """The controller left as the loop leaves it (its latch, integral, last command)."""
-        c, p, state = self.ctrl, self.ctrl.p, self.state
-        c.touch.armed[:] = state[:p]
+        c, state = self.ctrl, self.state
+        c.touch.armed[:] = state.armed
         if c.integral.value.size:
-            c.integral.value[:] = state[p : 2 * p]
-            c.integral.engaged[:] = state[2 * p : 3 * p] != 0.0
-        c.limits.record(state[3 * p + 1 :].copy())
+            c.integral.value[:] = state.integral
+            c.integral.engaged[:] = np.asarray(state.engaged) != 0.0
+        c.limits.record(np.array(state.last))
 
 
 def compiled_simulation(

@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybridnn.control.compiled import current_core, own_step, reference_row, reference_values
+from hybridnn.control.compiled import continuous_step, current_core, own_step
 from hybridnn.control.hybrid import HybridController
-from hybridnn.control.hybrid_output import step_output
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.simulation.kernels import axpy, rk4_increment
 from hybridnn.simulation.plant import Contact, PinocchioPlant, Plant
@@ -39,19 +38,8 @@ def compiled_rk4(
         return None
     core = current_core(ctrl, core)  # settings, gains or a network put in since
     assert isinstance(plant, PinocchioPlant)
-    core.flag("measured_wrench", wrench is not None and ctrl.wrench_feedforward)
-    times = (t, t + 0.5 * h, t + h)
-    p, value = ctrl.surface.p, ctrl.integral.value
-    refs, state = core.step_buffers(p)
-    for i, ts in enumerate(times):
-        refs[i] = reference_row(ctrl, ts)
-    state[:p] = ctrl.touch.armed
-    state[p : 2 * p] = value if value.size else 0.0
-    offsets = np.array([plant.faults.surface_offset(ts) for ts in times])
-    out, q_end, v_end = core.continuous_step(compiled, q, v, h, offsets)
-    _, fd, xd = reference_values(refs[:1], p)  # copies: the buffer is the next step's
-    step = step_output(out.buffer, ctrl.nv, fd[0], xd[0], out.x, *out[2:])
-    return step, q_end, v_end
+    offsets = np.array([plant.faults.surface_offset(ts) for ts in (t, t + 0.5 * h, t + h)])
+    return continuous_step(ctrl, core, compiled, q, v, (t, h), offsets, wrench is not None)
 
 
 def rk4_closed_loop(

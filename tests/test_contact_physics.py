@@ -136,9 +136,8 @@ def test_stiffness_estimate_recovers_a_wrong_stiffness() -> None:
     """Stiffness_scale 2 with the varying force: the estimate finds K and the error of known K."""
     path = EXAMPLES / "paper_wall_defaults.toml"
     sets = ["controller.compensator='known'", "force.amplitude=-10", "duration=4", "settle=2"]
-    wrong = compute_metrics(
-        run_scenario(load_scenario(path, [*sets, "controller.stiffness_scale=2"]))
-    )
+    off = ["controller.stiffness_scale=2", "controller.stiffness_estimate=false"]
+    wrong = compute_metrics(run_scenario(load_scenario(path, [*sets, *off])))
     est = run_scenario(
         load_scenario(
             path, [*sets, "controller.stiffness_scale=2", "controller.stiffness_estimate=true"]

@@ -346,20 +346,21 @@ def test_touch_latch(force, x, expected) -> None:
 
 
 def test_integrate_force_error() -> None:
-    """The force integral engages near Fd, stops while limited, stays bounded."""
+    """The force integral follows K J r / (lambda k_i), stops while limited, stays bounded."""
     from hybridnn.control.shaping import integrate_force_error
 
-    value, engaged = np.array([0.0, 0.0, 0.1995]), np.array([False, True, True])
-    args = [value, engaged, np.array([9.9, 8.0, 12.0]), np.array([10.0, 10.0, 10.0])]
-    rest = [np.array([0.2, 0.2, 0.2]), np.array([0.2, 0.2, 0.2]), 1e-3]
-    _both(integrate_force_error, *[a.copy() for a in args], *rest, False)
-    integrate_force_error(*args, *rest, False)
-    np.testing.assert_allclose(value, [-1e-4, -2e-3, 0.2])  # engaged, engaged, bounded
-    np.testing.assert_array_equal(engaged, [True, True, True])
-    integrate_force_error(*args, *rest, True)  # limited: no step
-    np.testing.assert_allclose(value, [-1e-4, -2e-3, 0.2])
-    integrate_force_error(value, engaged, np.array([0.0, 8.0, 12.0]), args[3], *rest, False)
-    assert not engaged[0]  # a lost contact disengages it
+    value = np.array([0.0, 0.1, 0.1995, 0.0])
+    tracking = np.array([-100.0, 0.0, 2000.0, 500.0])  # K J r [N/s]
+    rest = [np.full(4, 0.2), 1e-3, 25.0, 100.0]  # bound [N s], T [s], k_i, lambda [1/s]
+    _both(integrate_force_error, value.copy(), tracking, *rest, False)
+    integrate_force_error(value, tracking, *rest, False)
+    # -T 100 / 100; 0.1 decaying at k_i; pushed past the bound; from 0 toward 500 / 2500
+    np.testing.assert_allclose(value, [-1e-3, 0.1 - 2.5e-3, 0.2, 5e-3], rtol=1e-12)
+    integrate_force_error(value, tracking, *rest, True)  # limited: no step
+    np.testing.assert_allclose(value, [-1e-3, 0.0975, 0.2, 5e-3], rtol=1e-12)
+    fixed = np.array([0.2])  # at K J r / (lambda k_i): it stays
+    integrate_force_error(fixed, np.array([500.0]), np.full(1, 1.0), 1e-3, 25.0, 100.0, False)
+    np.testing.assert_allclose(fixed, [0.2], rtol=1e-12)
 
 
 def test_kernel_parameters_are_the_named_groups_fields() -> None:

@@ -177,10 +177,11 @@ class HybridController(NetworkState, Controller):
                 approach brakes and ``qr''`` does not step at contact (a torque step no
                 rate limit follows). None: the paper's law.
             braking: The deceleration of that approach [m/s^2].
-            force_integral: ``k_i`` [1/s] of an integral action on the force error (the
-                reference ``Fd - k_i int (F - Fd) dt``, [`ForceIntegral`][]), so a wrong
-                model leaves no steady force error; ``"derived"``: ``lambda / 4``; None:
-                none (the paper's law).
+            force_integral: ``k_i`` [1/s] of an integral action on the force loop
+                ([`ForceIntegral`][]: ``k_i I`` follows ``K J r / lambda``, what the arm did
+                not follow of it, and is taken off ``v_f``), so a wrong model or a drag
+                leaves no steady force error, in contact or not; ``"derived"``:
+                ``lambda / 4``; None: none (the paper's law).
             check_path: Refuse a path that moves off the surface (False: not checked).
 
         Raises:
@@ -463,11 +464,10 @@ class HybridController(NetworkState, Controller):
             self.advance(out.state_rate, self.period)
         self.limits.record(out.tau)
         F, s, value = measurement.force, self.settings, self.integral.value
-        if value.size:  # ForceIntegral.record, with the settings' band and bound
-            engaged = self.integral.engaged
-            integrate_force_error(
-                value, engaged, F, out.force_desired, s.band, s.bound, s.period, out.saturated
-            )
+        if value.size:  # ForceIntegral.record, with the settings' rates and bound
+            J = self.robot.kinematics(measurement.q)[2]
+            tracking = self.gains.K @ (J @ out.r)  # K J r: the force rate not followed
+            integrate_force_error(value, tracking, s.bound, s.period, s.ki, s.lam, out.saturated)
         self.touch.record(F, out.force_desired, out.x)
         out.fault = self.guard.fault
         return out

@@ -189,10 +189,12 @@ def hybrid_reference(
         armed: Per plane, 1 while the loading after a touch from free space is capped, 0
             otherwise (the controller arms it in free space and releases it when the
             force first nears ``Fd``; a start at rest on the surface is not capped).
-        integral: ``I = int (F - Fd) dt`` per direction [N s], or empty (no integral
-            action, the paper): the force reference becomes ``Fd - k_i I``, so the force
-            loop's error obeys ``(s + lambda)(s + k_i) e = 0`` and a steady force error
-            from a wrong model vanishes.
+        integral: The force integral ``I`` per direction [N s]
+            ([`ForceIntegral`][hybridnn.control.shaping.ForceIntegral]: ``k_i I`` follows
+            ``K J r / lambda``, the part of ``v_f / lambda`` the arm did not follow), or empty
+            (no integral action, the paper): ``v_f`` less ``lambda k_i I``, after the touch
+            cap, so the arm moves as the capped ``v_f`` asks and a steady force error from
+            a wrong model or a drag vanishes, in contact or not.
         out: The step's buffer; ``qr'``, ``qr''``, ``r`` fill its first ``3 n`` entries
             (returning arrays would cost more than the arithmetic).
     """
@@ -205,10 +207,9 @@ def hybrid_reference(
             F_dot[i] = 0.0
     vf = fd_rate - lam * (force - fd_value)
     vf_dot = fd_accel - lam * (F_dot - fd_rate)
-    if integral.size > 0:  # the reference Fd - k_i I, its rate Fd' - k_i (F - Fd)
-        vf = vf - ki * (force - fd_value) - lam * ki * integral
-        vf_dot = vf_dot - ki * (F_dot - fd_rate)
     _touch_cap(vf, vf_dot, K, x, xdot, force, offsets, touch_speed, braking, armed)
+    if integral.size > 0:  # after the cap: the part of v_f the arm did not follow, added back
+        vf = vf - lam * ki * integral  # (I steps once a period: no rate between steps)
     vx = np.zeros(m)
     vx_dot = np.zeros(m)
     vx[:nx] = xd_rate - lam * (x - xd_value)

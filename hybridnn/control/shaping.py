@@ -23,10 +23,11 @@ from hybridnn.model.terms import DynamicsModel
 #: The default touch speed [m/s] and braking [m/s^2] of the approach ([`TouchCap`][]),
 #: and the gap beyond which the tool is in free space, arming the touch's cap [m].
 TOUCH_SPEED, BRAKING, FREE_GAP = 0.01, 1.0, 1e-4
-#: The default rate of the force integral action, as a share of lambda (its poles are then
-#: -lambda and -lambda / 4: no overshoot).
+#: The default rate of the force integral action, as a share of lambda: ``k_i I`` follows
+#: what the arm did not follow of the force loop at ``k_i`` = lambda / 4.
 FORCE_INTEGRAL_SHARE = 0.25
-#: ... which starts integrating once the force is first within this share of Fd.
+#: The band around Fd handed to the compiled core with the integral (its former engage
+#: band; the Python rule needs none), as a share of Fd.
 ENGAGE_BAND = 0.02
 
 
@@ -202,20 +203,22 @@ def touch_latch(
 @kernel
 def integrate_force_error(
     value: np.ndarray,
-    engaged: np.ndarray,
-    force: np.ndarray,
-    force_desired: np.ndarray,
-    band: np.ndarray,
+    tracking: np.ndarray,
     bound: np.ndarray,
     period: float,
+    ki: float,
+    lam: float,
     limited: bool,
 ) -> None:
-    """[`ForceIntegral`][]'s step, in place: engaged near ``Fd``, bounded."""
+    """[`ForceIntegral`][]'s step, in place: ``I += T (K J r / lambda - k_i I)``, bounded.
+
+    ``tracking`` is ``K J r`` per direction [N/s]; nothing moves while ``limited``.
+    """
+    if limited:
+        return
     for i in range(value.size):
-        error = force[i] - force_desired[i]
-        engaged[i] = force[i] > 0.0 and (engaged[i] or abs(error) <= band[i])
-        if engaged[i] and not limited:
-            value[i] = min(max(value[i] + period * error, -bound[i]), bound[i])
+        rate = tracking[i] / lam - ki * value[i]
+        value[i] = min(max(value[i] + period * rate, -bound[i]), bound[i])
 
 
 class TouchCap:
@@ -266,13 +269,23 @@ class TouchCap:
 
 
 class ForceIntegral:
-    """``I = int (F - Fd) dt`` per force direction, stepped once a control period.
+    """The force integral ``I`` per force direction [N s], stepped once a control period.
 
-    The reference kernel turns it into a force reference ``Fd - k_i I``. Against windup it
-    integrates only in contact once the force has first come within ``ENGAGE_BAND`` of
-    ``Fd`` (not the loading after a start or a touch), while the command is not limited,
-    and ``k_i |I|`` stays within half the largest desired force.
-    A continuous-time run has no period to step it: it stays zero.
+    The reference kernel takes ``lambda k_i I`` off the force loop's ``v_f`` after the touch
+    cap. ``I`` follows, at the rate ``k_i``, the part of ``v_f / lambda`` the arm did not
+    follow, ``K J r / lambda`` (``r = q' - qr'``): ``I' = K J r / lambda - k_i I``.
+
+    - An arm that follows its reference (``r = 0``) leaves ``I`` at zero: the loading after
+      a start or a touch is the paper's law, at the touch cap's speed, with no windup.
+    - A steady ``r`` from a wrong model, a drag or joint friction (``Kd r`` is the torque the
+      model lacks) makes ``I`` settle at ``K J r / (lambda k_i)``, where the force loop's
+      ``v_f`` asks again what the arm does: the force error goes to zero from above or below,
+      and an approach that a model too heavy holds off the surface reaches it at the touch
+      cap's speed. After a step of such a torque the force error rises and decays at
+      ``k_i``, without crossing zero.
+
+    It does not step while the command is limited, and ``k_i |I|`` stays within half the
+    largest desired force. A continuous-time run has no period to step it: it stays zero.
 
     Args:
         ki: ``k_i`` [1/s]; ``"derived"``: ``FORCE_INTEGRAL_SHARE * lam``; None: no
@@ -295,15 +308,17 @@ class ForceIntegral:
                 f"force_integral: {ki!r} is not a rate", param="force_integral"
             )
         self.ki = None if ki is None else positive(ki, "force_integral")
+        self.lam = lam
         self.period = period
         self.value = np.zeros(0 if ki is None else force_max.size)
+        #: The compiled core's loop state beside ``I`` (its former engage latch).
         self.engaged = np.zeros(self.value.size, dtype=bool)
         self._bound = 0.5 * force_max / (self.ki or 1.0)
         self._band = ENGAGE_BAND * force_max
 
     @property
     def band(self) -> np.ndarray:
-        """The band around ``Fd`` that engages the integral, per direction [N]."""
+        """The band handed to the compiled core with the integral, per direction [N]."""
         return self._band
 
     @property
@@ -311,22 +326,20 @@ class ForceIntegral:
         """The bound on ``|I|`` per direction [N s]."""
         return self._bound
 
-    def record(self, force: np.ndarray, force_desired: np.ndarray, limited: bool) -> None:
-        """After a period: integrate ``F - Fd`` where engaged, unless the command was limited."""
+    def record(self, tracking: np.ndarray, limited: bool) -> None:
+        """After a period: ``I`` toward ``K J r / (lambda k_i)``, unless the command was limited.
+
+        Args:
+            tracking: ``K J r`` per direction [N/s], at this period's measurement.
+            limited: Whether the command was cut by a limit.
+        """
         if self.value.size:
             integrate_force_error(
-                self.value,
-                self.engaged,
-                force,
-                force_desired,
-                self._band,
-                self._bound,
-                self.period,
-                limited,
+                self.value, tracking, self._bound, self.period, self.ki or 0.0, self.lam, limited
             )
 
     def reset(self) -> None:
-        """Back to zero, disengaged."""
+        """Back to zero."""
         self.value[:] = 0.0
         self.engaged[:] = False
 

@@ -2,15 +2,22 @@
 
 The paper assumes the stiffness ``K`` known; the controller uses it in ``K+`` (Eq. 9) and
 in the force rate ``F' = K J q'``. With a wrong ``K`` the force loop's gain is off by the
-ratio. [`StiffnessEstimator`][] estimates ``K`` from the measured force and the
-penetration rate: over each control period ``dF = K dx_n`` (``x_n`` the tool's depth
-along the normal, from the kinematics), so an exponentially weighted least-squares fit
-``K = sum(dF dx_n) / sum(dx_n^2)`` with forgetting time ``tau`` follows it. It needs no
-surface position, and keeps its estimate while the tool does not move along the normal
-(``sum(dx_n^2)`` below ``min_excitation``).
+ratio: a controller that believes the surface 3-10 times softer than it is presses 1.5 Fd
+from rest on a soft one. [`StiffnessEstimator`][] estimates ``K`` from the measured force
+and the tool's depth ``d`` below the plane the controller is told (from the kinematics):
+in contact ``F = K d`` (Eq. 5), so an exponentially weighted least-squares fit through the
+origin, ``K = sum(F d) / sum(d^2)`` with forgetting time ``tau``, follows it. It fits
+levels, not differences: a force sensor's noise in ``F`` averages out, where a fit of
+``dF = K dd`` over each period is biased by it (the loop moves the tool in answer to the
+noise of the sample before; with 1 N of noise that fit ran to its bounds). It needs the
+plane's position (the touch cap uses it too; a plane told a distance ``e`` off biases the
+estimate by ``e / d``), and keeps its estimate out of contact and until ``sum(d^2)``
+reaches ``min_excitation``.
 
 [`StiffnessAdaptiveController`][] is the hybrid controller with that estimate fed into
 its ``K`` before every step (sampled mode only: the estimate is a discrete-time state).
+It is a scenario's default in sampled mode against one plane (``[controller]
+stiffness_estimate = "auto"``).
 """
 
 from __future__ import annotations
@@ -28,13 +35,14 @@ from hybridnn.exceptions import ConfigurationError
 
 
 class StiffnessEstimator:
-    """Exponentially weighted least squares of ``dF = K dx_n``, one sample per period.
+    """Exponentially weighted least squares of ``F = K d``, one sample per period.
 
     Args:
         k0: The prior estimate [N/m] (the stiffness the controller was given).
         period: Control period [s].
         tau: Forgetting time [s].
-        min_excitation: Smallest ``sum(dx_n^2)`` [m^2] that updates the estimate.
+        min_excitation: Smallest ``sum(d^2)`` [m^2] that updates the estimate (1e-8: one
+            sample 0.1 mm deep).
         bounds: The estimate is kept within ``k0 * bounds``.
     """
 
@@ -43,7 +51,7 @@ class StiffnessEstimator:
         k0: float,
         period: float,
         tau: float = 0.5,
-        min_excitation: float = 1e-10,
+        min_excitation: float = 1e-8,
         bounds: tuple[float, float] = (0.1, 10.0),
     ) -> None:
         self.k0 = positive(k0, "stiffness")
@@ -55,18 +63,18 @@ class StiffnessEstimator:
     def reset(self) -> None:
         """Back to the prior."""
         self.k = self.k0
-        self._sxx = self._sxf = 0.0
-        self._last: tuple[float, float] | None = None
+        self._sdd = self._sdf = 0.0
 
     def update(self, force: float, depth: float) -> float:
-        """The estimate after a sample of the force [N] and the depth along the normal [m]."""
-        if force > 0.0 and self._last is not None and self._last[0] > 0.0:
-            dF, dx = force - self._last[0], depth - self._last[1]
-            self._sxx = self.forget * self._sxx + dx * dx
-            self._sxf = self.forget * self._sxf + dx * dF
-            if self._sxx > self.min_excitation:
-                self.k = min(max(self._sxf / self._sxx, self.bounds[0]), self.bounds[1])
-        self._last = (force, depth)
+        """The estimate after a sample of the force [N] and the depth below the plane [m].
+
+        Only a sample in contact (both positive) is fitted.
+        """
+        if force > 0.0 and depth > 0.0:
+            self._sdd = self.forget * self._sdd + depth * depth
+            self._sdf = self.forget * self._sdf + depth * force
+            if self._sdd > self.min_excitation:
+                self.k = min(max(self._sdf / self._sdd, self.bounds[0]), self.bounds[1])
         return self.k
 
 

@@ -109,8 +109,9 @@ def build_controller(
         if sim.mode != "sampled":
             rate_limit = None  # the default envelope: a continuous run has no period to limit
     network = _network(scenario, model, surface, d) if c.compensator in USES_NETWORK else None
-    cls = StiffnessAdaptiveController if c.stiffness_estimate else HybridController
-    extra: dict[str, Any] = {"stiffness_tau": c.stiffness_tau} if c.stiffness_estimate else {}
+    estimate = estimates_stiffness(c, sim.mode, surface)
+    cls = StiffnessAdaptiveController if estimate else HybridController
+    extra: dict[str, Any] = {"stiffness_tau": c.stiffness_tau} if estimate else {}
     with blame(scenario, "controller", "nullspace", "simulation"):
         return cls(
             model,
@@ -139,6 +140,18 @@ def build_controller(
             joint_friction=friction if in_model and friction.has_joint_friction else None,
             **extra,
         )
+
+
+def estimates_stiffness(c: ControllerSection, mode: str, surface: Surface) -> bool:
+    """Whether the controller estimates the surface stiffness (``stiffness_estimate``).
+
+    As given, or for ``"auto"`` (the default): in sampled mode against one plane, as the
+    told surface is (not a curved surface, several planes or an estimated normal).
+    """
+    if not isinstance(c.stiffness_estimate, str):
+        return bool(c.stiffness_estimate)
+    curved = isinstance(surface, CurvedSurface) or c.normal_estimate is not None
+    return mode == "sampled" and surface.p == 1 and not curved
 
 
 def _nominal(

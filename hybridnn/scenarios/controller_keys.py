@@ -105,10 +105,12 @@ class ControllerSection:
     force_filter: float | None = key(
         None, 'low-pass cutoff on the measured force [Hz] ("sampled" mode)'
     )
-    stiffness_estimate: bool = key(
-        False,
+    stiffness_estimate: bool | str = key(
+        "auto",
         "estimate the surface stiffness online from the force and the penetration rate "
-        '(beyond the paper, whose Assumption 2 takes it known; "sampled" mode)',
+        '(beyond the paper, whose Assumption 2 takes it known; "sampled" mode): true, '
+        'false or "auto" (on in "sampled" mode against one plane; off on a curved surface, '
+        "several planes, an estimated normal, in continuous time)",
     )
     stiffness_tau: float = key(
         default_of(StiffnessAdaptiveController, "stiffness_tau"),
@@ -145,6 +147,8 @@ class ControllerSection:
         word_or_number(self.touch_speed, "touch_speed", ("none",))
         word_or_number(self.force_integral, "force_integral", ("derived", "none"))
         word_or_number(self.held_torque, "held_torque", ("gravity", "none"))
+        if isinstance(self.stiffness_estimate, str) and self.stiffness_estimate != "auto":
+            raise ConfigurationError('true, false or "auto"', param="stiffness_estimate")
 
 
 @dataclass(kw_only=True)

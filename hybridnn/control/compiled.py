@@ -67,25 +67,13 @@ def network_settings(lib: ModuleType, network: Network) -> Any:
     return out
 
 
-def core_takes(lib: Any, ctrl: HybridController) -> bool:
-    """Whether the core computes ``ctrl``'s surface and force integral.
-
-    Not a curved surface (``K`` moves with the tool) or an estimated normal; and, with a
-    force integral, only a core whose integral is the controller's (``I`` following
-    ``K J r / lambda``, ``TRACKING_INTEGRAL``), not the former one engaged near ``Fd``.
-    """
-    if ctrl.moving is not None or isinstance(ctrl.surface, EstimatedNormal):
-        return False
-    return not ctrl.integral.ki or bool(getattr(lib, "TRACKING_INTEGRAL", False))
-
-
 def compiled_controller(ctrl: HybridController) -> CoreController | None:
     """The core's evaluation of ``ctrl`` (made from its settings), or None: Python's."""
     lib = load()
     if lib is None:
         say_missing()  # once per process (not with HYBRIDNN_CORE=0)
         return None
-    if not core_takes(lib, ctrl):
+    if ctrl.moving is not None or isinstance(ctrl.surface, EstimatedNormal):
         return None
     model = {"known": ctrl.robot, "nn": None}.get(ctrl.compensator, ctrl.nominal)
     if model is not None and not isinstance(model, RobotModel):
@@ -145,13 +133,25 @@ def fill_inputs(
     fd, xd, (s, s_dot) = references
     inp = core.inputs
     inp.s, inp.s_dot, inp.q, inp.v, inp.force = s, s_dot, m.q, m.v, m.force
-    inp.wrench = _EMPTY if m.wrench is None else m.wrench
     inp.fd, inp.fd_rate, inp.fd_accel = fd
     inp.xd, inp.xd_rate, inp.xd_accel = xd
-    inp.Rd, inp.omega_d, inp.alpha_d = rotation
     inp.qd_dot, inp.qd_ddot = posture
-    inp.armed, inp.integral, inp.last = ctrl.touch.armed, ctrl.integral.value, last
+    inp.armed, inp.integral = ctrl.touch.armed, ctrl.integral.value
+    Rd, omega_d, alpha_d = rotation
+    _put(core, "Rd", Rd)  # a constant rotation is handed over once (a matrix costs most)
+    _put(core, "omega_d", omega_d)
+    _put(core, "alpha_d", alpha_d)
+    _put(core, "wrench", _EMPTY if m.wrench is None else m.wrench)
+    _put(core, "last", last)
     return inp
+
+
+def _put(core: CoreController, name: str, value: np.ndarray) -> None:
+    """One input, unless it is the same array as last time and cannot change (empty, frozen)."""
+    if core.constants.get(name) is value:
+        return
+    setattr(core.inputs, name, value)
+    core.constants[name] = value if value.size == 0 or not value.flags.writeable else None
 
 
 _EMPTY = np.zeros(0)

@@ -78,6 +78,8 @@ class CoreController:
             ) from exc
         self.nq, self.nv, self.nx = model.nq, model.nv, position_rows
         self.inputs = lib.Inputs()
+        #: The inputs handed over that stay put (a constant rotation, empty arrays), by name.
+        self.constants: dict[str, np.ndarray | None] = {}
         #: The network whose weights it reads (None: none), and what it was made from
         #: (``hybridnn.control.compiled`` keeps them current).
         self.network: Any = None

@@ -67,13 +67,25 @@ def network_settings(lib: ModuleType, network: Network) -> Any:
     return out
 
 
+def core_takes(lib: Any, ctrl: HybridController) -> bool:
+    """Whether the core computes ``ctrl``'s surface and force integral.
+
+    Not a curved surface (``K`` moves with the tool) or an estimated normal; and, with a
+    force integral, only a core whose integral is the controller's (``I`` following
+    ``K J r / lambda``, ``TRACKING_INTEGRAL``), not the former one engaged near ``Fd``.
+    """
+    if ctrl.moving is not None or isinstance(ctrl.surface, EstimatedNormal):
+        return False
+    return not ctrl.integral.ki or bool(getattr(lib, "TRACKING_INTEGRAL", False))
+
+
 def compiled_controller(ctrl: HybridController) -> CoreController | None:
     """The core's evaluation of ``ctrl`` (made from its settings), or None: Python's."""
     lib = load()
     if lib is None:
         say_missing()  # once per process (not with HYBRIDNN_CORE=0)
         return None
-    if ctrl.moving is not None or isinstance(ctrl.surface, EstimatedNormal):
+    if not core_takes(lib, ctrl):
         return None
     model = {"known": ctrl.robot, "nn": None}.get(ctrl.compensator, ctrl.nominal)
     if model is not None and not isinstance(model, RobotModel):

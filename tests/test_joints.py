@@ -118,8 +118,10 @@ def _fold_scenario() -> dict:
             "task": "position",
             "q0": q0.tolist(),
         },
-        # The links' check is off: the kinova's finger tips reach 2.4 mm past its
-        # end-effector frame, into any surface the frame touches (they are its tool).
+        # The links' check is off: along the task check's path the hand (link 6, 4 cm
+        # behind the tool point) dips 0.4 mm into the wall at t = 1.18 s, where the
+        # shoulder reaches its end; this run is to fail on the joint (the fingers, past
+        # the frame, are the tool and need no such work-around).
         "surface": {
             "point": tool.tolist(),
             "normal": wall.tolist(),

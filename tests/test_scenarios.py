@@ -490,10 +490,8 @@ def test_a_kinova_pose_task_presses_a_table_from_above() -> None:
     data = _table_scenario(
         "kinova", "j2s6s200_end_effector", point, tool_axis="x", ik_seed=seed.tolist()
     )
-    # the links' clearance is another check's: the fingers reach 2.4 mm past this frame
-    data["surface"]["clearance"] = "none"
     scenario = parse_scenario(data)
-    built = build_scenario(scenario)
+    built = build_scenario(scenario)  # every check on: the fingers, 2.4 mm past, are the tool
     traj = run_scenario(scenario, built=built)
     assert traj.meta["status"] == "ok"
     robot = built.hybrid.robot

@@ -212,6 +212,75 @@ def test_a_panda_through_its_table_is_found() -> None:
     assert clear is not None and clear.distance > 0.1
 
 
+@pytest.mark.parametrize(
+    ("arm", "frame", "locked", "tool", "hand"),
+    [
+        (
+            "kinova",
+            "j2s6s200_end_effector",
+            [],
+            ["j2s6s200_link_finger_1", "j2s6s200_link_finger_2"]
+            + ["j2s6s200_link_finger_tip_1", "j2s6s200_link_finger_tip_2"],
+            "j2s6s200_link_6",
+        ),
+        ("panda", "panda_hand_tcp", [], ["panda_leftfinger", "panda_rightfinger"], "panda_hand"),
+        ("z1", "gripperMover", ["jointGripper"], ["gripperMover", "gripperStator"], "link06"),
+        ("z1", "gripperStator", [], ["gripperMover", "gripperStator", "link06"], "link04"),
+    ],
+)
+def test_the_tool_is_what_lies_beyond_the_wrist_at_its_tip(arm, frame, locked, tool, hand) -> None:
+    """The links below the wrist at the tool's tip are the tool, fingers locked or moving.
+
+    The kinova's fingers sit on links of their own 6 cm beside its frame; the panda's
+    fingers and the z1's jaw (with its frame on the stator) move on joints of their own
+    (not locked here); the hand behind the tip (4 cm behind the kinova's frame, 3.7 cm
+    behind the panda's) is checked.
+    """
+    robot = RobotModel.from_example_robot_data(arm, frame, locked_joints=locked)
+    check = LinkClearance(robot, workpiece_of(PlaneSurface([0.5, 0, 0], [0, 0, -1], 1e4)))
+    assert check.tool == tool
+    assert not set(tool) & set(check.links) and hand in check.links
+
+
+def test_a_kinova_pressing_a_table_keeps_its_hand_out_of_it() -> None:
+    """Its hand down on a table: the fingers (2.4 mm past the frame) are excused; the hand's
+    clearance is its mesh's lowest vertex over the table (3.96 cm), so a table top 5 cm above
+    the tool point has the hand 1.04 cm in, refused.
+    """
+    from hybridnn.model.ik import solve_start
+    from hybridnn.model.tool_axis import tool_rotation
+    from hybridnn.simulation.collisions import _erd_urdf
+
+    kinova = RobotModel.from_example_robot_data("kinova", "j2s6s200_end_effector", "pose")
+    point = np.array([0.4, 0.0, 0.2])
+    down = tool_rotation([0, 0, -1], "x", kinova.kinematics(kinova.reference_configuration)[1])
+    q = solve_start(kinova, point, down).q
+    # the hand's own mesh (not its hull): its lowest vertex above the table's top
+    dirs = list(kinova.source.package_dirs)
+    mesh = pin.buildGeomFromUrdf(
+        kinova.model, _erd_urdf("kinova"), pin.COLLISION, package_dirs=dirs
+    )
+    placed = mesh.createData()
+    pin.updateGeometryPlacements(kinova.model, kinova.model.createData(), mesh, placed, q)
+    hand = mesh.getGeometryId("j2s6s200_link_6_0")
+    M = placed.oMg[hand]
+    lowest = float((M.rotation @ mesh.geometryObjects[hand].geometry.vertices().T)[2].min())
+    lowest += M.translation[2] - point[2]
+    assert lowest == pytest.approx(0.0396, abs=1e-4)
+    check = LinkClearance(kinova, workpiece_of(PlaneSurface(point, [0, 0, -1], 1e4)))
+    c = check.nearest(q)
+    assert c is not None and c.link == "j2s6s200_link_6"
+    assert c.distance == pytest.approx(lowest, abs=1e-5)  # the hull is the mesh's own
+    found = check.check_path(np.array([0.0]), q[None])  # every check on: not refused
+    assert found.nearest is not None and found.nearest.distance == pytest.approx(lowest, abs=1e-5)
+    up = LinkClearance(kinova, workpiece_of(PlaneSurface(point + [0, 0, 0.05], [0, 0, -1], 1e4)))
+    c = up.nearest(q)
+    assert c is not None and c.link == "j2s6s200_link_6"
+    assert c.distance == pytest.approx(lowest - 0.05, abs=1e-5)
+    with pytest.raises(WorkpieceCollisionError, match=r"link 'j2s6s200_link_6' is 1.04 cm inside"):
+        up.check_path(np.array([0.0]), q[None])
+
+
 def test_a_path_that_drives_a_link_into_the_table_is_refused(boxes: Path) -> None:
     """Reaching out along the table, the upper arm meets its near edge at t = 2.2 s: refused."""
     with pytest.raises(ScenarioError, match=r"t = 2\.\d+ s of the desired path, link 'upper_arm'"):

@@ -11,10 +11,18 @@ coal has no distance to a height field, so a link is measured to the field's bou
 and, where it comes within the clearance of that box, tested for contact with the field
 itself (its depth read from the contact; a height map's clearance is then a lower bound).
 
-The tool is what touches: the geometry of the tool frame's body that reaches into the
-contact sphere (``TOOL_RADIUS`` around the tool point; the panda's fingertips, a flange's
-own link) is not checked (its depth is the contact's, bounded by the force bound). Every
-other link keeps ``clearance`` [m] (default 0: none inside) from every solid:
+The tool is what touches: everything beyond the wrist, the links carried by the tool
+frame's parent joint (its body and the bodies of the joints below it: fingers, locked or
+moving), where they reach into the contact region, are not checked (their depth is the
+contact's, bounded by the force bound). The contact region is what lies no more than
+``TOOL_RADIUS`` behind the tool point along the direction the tool points (from the joint
+behind it, [`joint_behind_tool`][hybridnn.model.tool_axis.joint_behind_tool], to the tool
+point, at the reference posture), or beyond: the tool's tip (the panda's fingers; the
+kinova's, 2.4 mm past its end-effector frame and 6 cm to its sides; a flange's own link;
+the z1's gripper), not the hand behind it (the panda's, 3.7 cm behind its tool point; the
+kinova's, 4 cm behind). Without a joint behind the tool, the region is the sphere of
+``TOOL_RADIUS`` around the tool point. Every other link keeps ``clearance`` [m] (default
+0: none inside) from every solid:
 
 - before the run, [`LinkClearance.check_path`][] at the configurations the task check's
   inverse kinematics finds along the desired path
@@ -41,13 +49,15 @@ import pinocchio as pin
 from hybridnn._checks import positive
 from hybridnn.exceptions import ConfigurationError, RobotLoadError
 from hybridnn.model.robot import RobotModel
+from hybridnn.model.tool_axis import joint_behind_tool
 from hybridnn.model.urdf import erd_robots
 from hybridnn.model.workpiece import Solid, Workpiece
 
 log = logging.getLogger(__name__)
 
-#: The tool's contact sphere [m]: geometry of the tool's body within it of the tool point
-#: is the tool, which touches.
+#: The tool's contact region [m]: a link beyond the wrist that reaches to within this of
+#: the tool point's level (along the direction the tool points), or beyond it, is the
+#: tool, which touches.
 TOOL_RADIUS = 0.02
 #: A run checks its links every this much simulated time [s] (``round(CHECK_INTERVAL /
 #: period)`` control periods, at least one).
@@ -115,19 +125,67 @@ def collision_model(robot: RobotModel) -> pin.GeometryModel:
         geom = pin.buildReducedModel(full, [geom], ids, robot.locked_configuration)[1][0]
     for go in geom.geometryObjects:
         if isinstance(go.geometry, coal.BVHModelBase) and go.geometry.num_vertices >= 4:
-            try:
-                go.geometry.buildConvexRepresentation(False)
-            except RuntimeError:  # a flat mesh has no hull: keep the mesh
-                continue
-            go.geometry = go.geometry.convex
+            go.geometry = _hull(go.geometry)
     return geom
 
 
-def _touches_tool(go: pin.GeometryObject, tool: pin.SE3, radius: float) -> bool:
-    """Whether a geometry of the tool's body reaches into the contact sphere."""
+def _hull(mesh: coal.BVHModelBase) -> coal.CollisionGeometry:
+    """A mesh's convex hull, its vertices only (a flat mesh, which has none, is kept).
+
+    Not the mesh's ``buildConvexRepresentation``: that keeps every vertex of the mesh in
+    its hull, and coal's support search on it can stop at one inside (the kinova's hand,
+    22165 vertices, measured 5.40 cm from a table its lowest vertex is 3.96 cm above).
+    """
+    points = coal.StdVec_Vec3s()
+    points.extend(list(np.asarray(mesh.vertices(), dtype=float)))
+    try:
+        return coal.Convex.convexHull(points, False, None)
+    except (RuntimeError, ValueError):
+        return mesh
+
+
+def _contact_region(tool: np.ndarray, behind: np.ndarray | None, radius: float) -> Any:
+    """The contact region in the world: a half-space, or a sphere, and its placement.
+
+    The half-space of the points no more than ``radius`` behind the ``tool`` point along
+    the direction from the joint behind the tool to it (``behind``: that joint's offset
+    from the tool [m]); without one (None), the sphere of ``radius`` around the tool point.
+    """
+    if behind is None:
+        return coal.Sphere(radius), pin.SE3(np.eye(3), tool)
+    a = -behind / np.linalg.norm(behind)  # where the tool points
+    # coal's half-space is n . x <= d: here a . x >= a . tool - radius
+    return coal.Halfspace(-a, float(-a @ tool + radius)), pin.SE3.Identity()
+
+
+def tool_links(robot: RobotModel, geometry: pin.GeometryModel, radius: float) -> list[str]:
+    """The links that are the tool (see the module docstring), at the reference posture.
+
+    The links carried by the tool frame's parent joint (its body and the bodies of the
+    joints below it) that reach into the contact region.
+
+    Args:
+        robot: The arm.
+        geometry: Its collision model ([`collision_model`][]).
+        radius: The contact region's depth behind the tool point [m].
+    """
+    model = robot.model
+    q = robot.reference_configuration
+    joint, behind, _ = joint_behind_tool(robot, q)
+    carried = set(model.subtrees[model.frames[robot.frame_id].parentJoint])
+    data, gdata = model.createData(), geometry.createData()
+    pin.updateGeometryPlacements(model, data, geometry, gdata, q)
+    tool = robot.kinematics(q)[0]
+    region, where = _contact_region(tool, behind if joint > 0 else None, radius)
     req, res = coal.DistanceRequest(), coal.DistanceResult()
-    ball = coal.Sphere(radius)
-    return bool(coal.distance(go.geometry, go.placement, ball, tool, req, res) <= 0.0)
+    return sorted(
+        {
+            _link_name(go.name)
+            for go, placed in zip(geometry.geometryObjects, gdata.oMg, strict=True)
+            if go.parentJoint in carried
+            and coal.distance(go.geometry, placed, region, where, req, res) <= 0.0
+        }
+    )
 
 
 def _bounds(solid: Solid) -> Solid:
@@ -242,7 +300,7 @@ class LinkClearance:
         clearance: What every link but the tool keeps from every solid [m].
         period: The control period [s]: a run checks every ``CHECK_INTERVAL / period``.
         geometry: The arm's collision model (default: [`collision_model`][]).
-        tool_radius: The tool's contact sphere [m].
+        tool_radius: The contact region's depth behind the tool point [m].
 
     Raises:
         ConfigurationError: for a negative clearance or a tool radius or period that is
@@ -266,16 +324,8 @@ class LinkClearance:
         self.every = max(1, round(CHECK_INTERVAL / positive(period, "period")))
         radius = positive(tool_radius, "tool_radius")
         geom = collision_model(robot) if geometry is None else geometry
-        frame = robot.model.frames[robot.frame_id]
         #: The links not checked (they touch), and the checked ones.
-        self.tool = sorted(
-            {
-                _link_name(go.name)
-                for go in geom.geometryObjects
-                if go.parentJoint == frame.parentJoint
-                and _touches_tool(go, frame.placement, radius)
-            }
-        )
+        self.tool = tool_links(robot, geom, radius)
         base: list[pin.GeometryObject] = []
         moving: list[pin.GeometryObject] = []
         for go in geom.geometryObjects:

@@ -15,8 +15,7 @@
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/multibody.hpp>
-#include <pinocchio/serialization.hpp>
+#include "pinocchio_headers.hpp"
 
 #include <memory>
 #include <stdexcept>
@@ -194,12 +193,11 @@ inline void Controller::evaluate(const Inputs& in, Evaluation& out) {
     if (!(force[i] > 0.0)) F_dot[i] = 0.0;
   Vec vf = in.fd_rate - s.lam * (force - in.fd);
   Vec vf_dot = in.fd_accel - s.lam * (F_dot - in.fd_rate);
-  if (integral) {
-    vf = vf - s.ki * (force - in.fd) - s.lam * s.ki * in.integral;
-    vf_dot = vf_dot - s.ki * (F_dot - in.fd_rate);
-  }
   touch_cap(vf, vf_dot, s.K, x, xdot, force, s.offsets, s.touch_speed, s.braking,
             in.armed.data());
+  // After the cap: lambda k_i I, the part of v_f the arm did not follow (ForceIntegral); I
+  // steps once a period, so v_f' has no share of it.
+  if (integral) vf = vf - s.lam * s.ki * in.integral;
   Vec vx = Vec::Zero(m), vx_dot = Vec::Zero(m);
   vx.head(nx) = in.xd_rate - s.lam * (x - in.xd);
   vx_dot.head(nx) = in.xd_accel - s.lam * (xdot.head(nx) - in.xd_rate);

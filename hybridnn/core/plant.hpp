@@ -8,8 +8,7 @@
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
-#include <pinocchio/multibody.hpp>
-#include <pinocchio/serialization.hpp>
+#include "pinocchio_headers.hpp"
 
 #include <cmath>
 #include <stdexcept>

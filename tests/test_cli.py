@@ -125,6 +125,18 @@ def test_inspect_prints_the_arm_and_a_scenario_that_builds(tmp_path, capsys, arm
     path.write_text(toml.group(1))
     built = build_scenario(load_scenario(path))  # the task is checked along its path
     assert built.q0.shape == (built.plant.nq,)
+    if arm != "two_link_planar":  # placed as a cell is: the tool along the normal, links clear
+        import numpy as np
+
+        from hybridnn.model.tool_axis import axis_of
+
+        scenario = load_scenario(path)
+        robot = built.hybrid.robot
+        normal = np.asarray(scenario.surface.normal, dtype=float)
+        assert axis_of(robot.kinematics(built.q0)[1], scenario.robot.tool_axis) @ normal > 1 - 1e-6
+        check = built.limits.workpiece
+        assert check is not None and check.path is not None and check.path.nearest is not None
+        assert check.path.nearest.distance >= 0.0
 
 
 def test_inspect_refuses_an_unknown_arm_and_frame(capsys) -> None:

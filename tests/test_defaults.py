@@ -13,7 +13,16 @@ from hybridnn.control.tuning import derive_defaults
 from hybridnn.scenarios.build import build_scenario, load_scenario, parse_scenario, run_scenario
 from hybridnn.scenarios.paper import build_case
 from hybridnn.simulation.metrics import compute_metrics
-from hybridnn.studies.acceptance import Arm, planar_arms, run_cell
+from hybridnn.studies.acceptance import (
+    CELL_CLEARANCE,
+    Arm,
+    cell_scenario,
+    place_cell,
+    planar_arms,
+    plane_normal,
+    run_cell,
+    work_posture,
+)
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 UR5 = {
@@ -145,6 +154,60 @@ def test_acceptance_grid_subset(arm: Arm, compensator: str) -> None:
     assert row["force_error_rms"] <= 0.01 * row["force_desired"]
 
 
+@pytest.mark.parametrize(
+    ("name", "frame", "locked", "plane"),
+    [
+        ("panda", "panda_hand_tcp", ["panda_finger_joint1", "panda_finger_joint2"], "tilted"),
+        ("ur5", "tool0", [], "table"),
+        ("kinova", "j2s6s200_end_effector", [], "table"),
+        ("z1", "gripperStator", ["jointGripper"], "table"),
+    ],
+)
+def test_a_cell_is_placed_with_its_tool_along_the_normal_clear_of_its_table(
+    name: str, frame: str, locked: list[str], plane: str
+) -> None:
+    """The tool turned onto the normal, every link 1 cm clear of the table; a plane through
+    the comfortable posture's tool point, the tool as it was, is 45-90 deg off the normal
+    (and the ur5's, kinova's and z1's wrists inside their tables).
+    """
+    from hybridnn.model.robot import RobotModel
+    from hybridnn.model.surface import PlaneSurface
+    from hybridnn.model.tool_axis import approach_axis, axis_of
+    from hybridnn.model.workpiece import workpiece_of
+    from hybridnn.simulation.collisions import LinkClearance
+
+    robot = RobotModel.from_example_robot_data(name, frame, "position", locked_joints=locked)
+    placed = place_cell(robot, plane)
+    position, rotation, _ = robot.kinematics(placed.q)
+    np.testing.assert_allclose(position, placed.tool, atol=1e-6)
+    assert axis_of(rotation, placed.tool_axis) @ placed.normal == pytest.approx(1.0, abs=1e-9)
+    assert approach_axis(robot, placed.q)[1] < np.radians(5)  # the axis it points along
+    table = workpiece_of(
+        PlaneSurface(placed.tool, placed.normal, 1e4), size=placed.size, center=placed.tool
+    )
+    c = LinkClearance(robot, table).nearest(placed.q)
+    assert c is not None and c.distance >= CELL_CLEARANCE
+    q = work_posture(robot)  # the table through its tool point, the tool not turned
+    tool, rotation, _ = robot.kinematics(q)
+    normal = plane_normal(plane, tool, np.array([0.0, 0.0, -1.0]))
+    assert axis_of(rotation, placed.tool_axis) @ normal < np.cos(np.radians(44))
+    before = LinkClearance(robot, workpiece_of(PlaneSurface(tool, normal, 1e4), center=tool))
+    old = before.nearest(q)
+    assert old is not None and (plane == "tilted" or old.distance < -0.03)
+
+
+def test_a_cell_scenario_builds_with_its_links_checked() -> None:
+    """The kinova's table cell: a pose task on a table under its tool, checked along the path."""
+    arm = Arm("kinova", (), "j2s6s200_end_effector")
+    data = cell_scenario(arm, "table", "known", duration=2.0)
+    assert data["robot"]["task"] == "pose" and data["robot"]["tool_axis"] == "x"
+    assert data["surface"]["center"] == data["surface"]["point"]
+    built = build_scenario(parse_scenario(data, "kinova"))
+    check = built.limits.workpiece
+    assert check is not None and check.path is not None and check.path.nearest is not None
+    assert check.path.nearest.distance >= 0.0 and "j2s6s200_link_6" in check.links
+
+
 def test_rate_limit_without_soft_start_is_refused() -> None:
     """The paper's start under the default rate limit would wind up: refused, naming both."""
     path = EXAMPLES / "paper_wall_defaults.toml"
@@ -188,3 +251,43 @@ def test_first_command_is_rate_limited_from_the_held_torque(held) -> None:
         ctrl.reset()  # and again after a reset
         tau = ctrl.step(ctrl.measurement(0.0, q0, np.zeros(2), np.array([0.0]))).tau
         assert np.abs(tau - gravity).max() <= rate * 1e-3 + 1e-9
+
+
+PANDA = EXAMPLES / "panda_table_circle.toml"
+#: The panda's hand (0.73 kg) and fingers (0.03 kg) twice in the model: 0.76 kg more than
+#: the arm carries, as a URDF's hand on an arm that has none.
+HEAVY_HAND = ["controller.compensator='nominal'", "controller.link_scales={panda_hand=2.0411}"]
+
+
+@pytest.mark.parametrize("scale", [0.1, 0.3])
+def test_a_soft_surface_told_softer_holds_with_the_defaults(scale: float) -> None:
+    """1e3 N/m told 0.1 and 0.3 x: ok within 1.2 Fd (the stiffness estimate, the default).
+
+    Without the estimate the controller, whose force loop then runs 1 / scale times faster
+    than it believes, presses beyond the bound 1.5 Fd from rest.
+    """
+    sets = ["surface.stiffness=1e3", f"controller.stiffness_scale={scale}", "settle=0.5"]
+    m = compute_metrics(run_scenario(load_scenario(PANDA, sets), duration=1.0))
+    assert m["status"] == "ok" and m["force_peak_ratio"] <= 1.2
+    assert m["settle_time"] is not None and m["force_error_rms"] < 1e-3
+    if scale == 0.1:
+        off = [*sets, "controller.stiffness_estimate=false"]
+        told = compute_metrics(run_scenario(load_scenario(PANDA, off), duration=1.0))
+        assert told["status"] == "failed" and told["force_peak_ratio"] > 1.5
+
+
+def test_a_model_heavier_than_the_arm_touches_and_holds() -> None:
+    """A known model 0.76 kg too heavy, from rest on the table: within 1 % of Fd, and held.
+
+    Its gravity lifts the tool off the table; the force integral takes back what the arm
+    does not follow of the force loop, in free space too (the former integral, engaged
+    only within 2 % of Fd, left it hovering 0.11 mm above the table at 0 N).
+    """
+    traj = run_scenario(load_scenario(PANDA, [*HEAVY_HAND, "settle=0.5"]), duration=1.0)
+    m = compute_metrics(traj)
+    late = traj.t > 0.5
+    assert m["status"] == "ok" and m["settle_time"] is not None and m["settle_time"] < 0.5
+    assert np.abs(traj.force[late, 0] - 10.0).max() <= 0.1  # within 1 % of Fd after 0.5 s
+    none = [*HEAVY_HAND, "settle=0.5", "controller.force_integral='none'"]
+    paper = run_scenario(load_scenario(PANDA, none), duration=1.0)
+    assert compute_metrics(paper)["status"] == "off-target" and paper.force[-1, 0] == 0.0

@@ -1,14 +1,18 @@
 """The acceptance grid: every fixed-base arm of example-robot-data, with the defaults.
 
 Each arm with 6 or 7 joints once its gripper is locked presses on planes of several normals
-(a table, a wall, a tilted plane through its reference tool point) while its tool follows a
-3 cm circle, at a force its effort limits allow, with only the robot, frame, surface, force
-and motion given: the library derives every gain. Each cell runs with the known model and
-with a nominal model whose masses are all 30 % low plus the network, as a 1 kHz digital
-controller. A cell passes when the run ends ``ok`` with force RMS <= 1 % of Fd, position
-RMS <= 1 mm, every torque within the URDF's effort limit and every joint within its URDF
-range (each in its own coordinate: a continuous joint has none). The shipped planar arms are
-in the grid too, on lines of their plane (a wall, a floor, a tilted line), sliding 2 cm/s.
+(a table, a wall, a tilted plane through its tool point at a comfortable posture) while its
+tool follows a 3 cm circle, at a force its effort limits allow, with only the robot, frame,
+surface, force and motion given: the library derives every gain. A cell is placed as a
+real one would be ([`place_cell`][]): the arm's posture turned so that its tool points
+along the plane's normal, and the table (its size and centre) one that no link of the arm
+is inside ([`LinkClearance`][hybridnn.simulation.collisions.LinkClearance]). Each cell
+runs with the known model and with a nominal model whose masses are all 30 % low plus the
+network, as a 1 kHz digital controller. A cell passes when the run ends ``ok`` with force
+RMS <= 1 % of Fd, position RMS <= 1 mm, every torque within the URDF's effort limit and
+every joint within its URDF range (each in its own coordinate: a continuous joint has
+none). The shipped planar arms are in the grid too, on lines of their plane (a wall, a
+floor, a tilted line), sliding 2 cm/s.
 """
 
 from __future__ import annotations
@@ -18,13 +22,20 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from hybridnn.control.feasibility import InfeasibleTaskError
 from hybridnn.control.tuning import default_rate
+from hybridnn.exceptions import ConfigurationError
 from hybridnn.model.arms import robots_dir
+from hybridnn.model.ik import UnreachableStartError, solve_start
 from hybridnn.model.robot import RobotModel
+from hybridnn.model.surface import PlaneSurface
+from hybridnn.model.tool_axis import approach_axis, axis_of, tool_rotation
+from hybridnn.model.workpiece import TABLE_SIZE, workpiece_of
 from hybridnn.scenarios.build import parse_scenario, run_scenario
 from hybridnn.scenarios.keys import default_of
+from hybridnn.simulation.collisions import Clearance, LinkClearance, collision_model
 from hybridnn.simulation.limits import RANGE_TOLERANCE
 from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.metrics import compute_metrics
@@ -87,6 +98,15 @@ MAX_CONDITION = 30.0
 MIN_LIMIT_MARGIN = 0.15
 MAX_GRAVITY_SHARE = 0.6
 WORK_SAMPLES = 400
+#: A cell's table, its top face centred at the tool point: the sides [m] tried, the
+#: library's table first, then smaller ones where a link of the arm is inside the larger
+#: (the smallest still holds the circle, 6 cm across from its start, with room).
+CELL_TABLES = (TABLE_SIZE, (0.3, 0.3), (0.15, 0.15))
+#: What every checked link keeps from a cell's table at its start [m] (the circle and the
+#: press move the links a little).
+CELL_CLEARANCE = 0.01
+#: How many comfortable postures, best first, a cell tries to turn its tool from.
+CELL_POSTURES = 12
 
 
 #: The shipped planar arms of the grid.
@@ -145,15 +165,20 @@ def fixed_base_arms(joints: tuple[int, ...] = ARM_JOINTS) -> list[Arm]:
     return arms
 
 
-def work_posture(robot: RobotModel) -> np.ndarray:
-    """The reference posture, or a better one near it (deterministic).
+def work_postures(robot: RobotModel, count: int = 1) -> list[np.ndarray]:
+    """The reference posture, or better ones near it, best first (deterministic).
 
     Postures within 0.5 rad of the reference in each joint's own coordinate (inside the
     joint ranges; a continuous joint's angle turned, its cosine and sine kept on the unit
-    circle) are sampled; the kept one has its gravity within ``MAX_GRAVITY_SHARE`` of each
-    effort limit (or, if none has, the least gravity share), then is at least
-    ``MIN_LIMIT_MARGIN`` of each range from the joint limits (or as far as any), then has
-    the smallest condition number of the translational Jacobian.
+    circle) are sampled; they are ranked by their gravity within ``MAX_GRAVITY_SHARE`` of
+    each effort limit (or the least gravity share), then being at least
+    ``MIN_LIMIT_MARGIN`` of each range from the joint limits (or as far as any), then the
+    smallest condition number of the translational Jacobian. The reference comes first
+    when it meets every mark (then alone for ``count = 1``).
+
+    Args:
+        robot: The arm.
+        count: How many postures at most.
     """
     joints = robot.joints
     q_ref = joints.into_range(robot.reference_configuration)
@@ -166,12 +191,111 @@ def work_posture(robot: RobotModel) -> np.ndarray:
         margin = min(joints.margin(joints.positions(q)), MIN_LIMIT_MARGIN)
         return (max(share, MAX_GRAVITY_SHARE), -margin, cond)
 
-    if score(q_ref) <= (MAX_GRAVITY_SHARE, -MIN_LIMIT_MARGIN, MAX_CONDITION):
-        return q_ref
+    first = [q_ref] if score(q_ref) <= (MAX_GRAVITY_SHARE, -MIN_LIMIT_MARGIN, MAX_CONDITION) else []
+    if len(first) >= count:
+        return first
     rng = np.random.default_rng(0)
     around = joints.positions(q_ref) + rng.uniform(-0.5, 0.5, (WORK_SAMPLES, robot.nv))
     samples = [joints.configuration(p, q_ref) for p in joints.clip(around)]
-    return min(samples, key=score)
+    return (first + sorted(samples, key=score))[:count]
+
+
+def work_posture(robot: RobotModel) -> np.ndarray:
+    """The reference posture, or a better one near it: the best of [`work_postures`][]."""
+    return work_postures(robot)[0]
+
+
+@dataclass(frozen=True)
+class CellPlacement:
+    """Where a cell puts its arm and its table ([`place_cell`][]).
+
+    Attributes:
+        q: The posture: the tool point on the plane, the tool pointing along its normal.
+        tool: The tool point there [m]: the plane's point and the table's centre.
+        normal: The plane's normal, the direction the tool pushes.
+        size: The table's sides [m].
+        clearance: The link nearest the table at ``q`` (None: no link is checked).
+        tool_axis: The tool axis along the normal (``[robot] tool_axis``).
+    """
+
+    q: np.ndarray
+    tool: np.ndarray
+    normal: np.ndarray
+    size: tuple[float, float]
+    clearance: Clearance | None
+    tool_axis: str
+
+
+def place_cell(
+    robot: RobotModel,
+    plane: str | None = None,
+    *,
+    normal: npt.ArrayLike | None = None,
+    postures: int = CELL_POSTURES,
+) -> CellPlacement:
+    """Place a cell as a real one is: the tool along the normal, no link inside the table.
+
+    From each of the arm's best comfortable postures ([`work_postures`][]) in turn: the
+    plane through its tool point (its normal the ``plane``'s, [`plane_normal`][], the
+    ``normal`` given, or with neither the direction the tool points there), the posture
+    turned by inverse kinematics so that the tool points along the normal (the tool axis
+    nearest the direction from the joint behind the tool to the tool point,
+    [`approach_axis`][hybridnn.model.tool_axis.approach_axis]; its other axes nearest the
+    reference posture's, as a scenario takes them), then the largest of [`CELL_TABLES`][]
+    centred at the tool point whose every checked link keeps [`CELL_CLEARANCE`][]
+    ([`LinkClearance`][hybridnn.simulation.collisions.LinkClearance]). The first that fits
+    is kept.
+
+    Args:
+        robot: The arm (not a planar one).
+        plane: One of [`PLANES`][], or None.
+        normal: The direction the tool pushes (instead of ``plane``), or None.
+        postures: How many comfortable postures to try.
+
+    Raises:
+        ConfigurationError: if no posture tried turns its tool onto the normal with every
+            link clear of a table (naming the nearest link found).
+        RobotLoadError: for an arm whose collision geometry does not load.
+    """
+    geometry = collision_model(robot)
+    axis, _ = approach_axis(robot, robot.reference_configuration)
+    # the tool's other axes as a scenario takes them: nearest the reference posture's
+    twist = robot.kinematics(robot.reference_configuration)[1]
+    down = np.array([0.0, 0.0, -1.0])
+    nearest: Clearance | None = None
+    for q_work in work_postures(robot, postures):
+        tool = robot.kinematics(q_work)[0]
+        if normal is not None:
+            n = np.asarray(normal, dtype=float)
+        elif plane is not None:
+            n = plane_normal(plane, tool, down)
+        else:  # across the tool's axis: where it points at this posture
+            n = axis_of(robot.kinematics(q_work)[1], axis)
+        n = n / np.linalg.norm(n)
+        try:
+            q = solve_start(robot, tool, tool_rotation(n, axis, twist), seed_configuration=q_work).q
+        except UnreachableStartError:
+            continue
+        for size in CELL_TABLES:
+            table = workpiece_of(PlaneSurface(tool, n, STIFFNESS), size=size, center=tool)
+            c = LinkClearance(robot, table, geometry=geometry).nearest(q)
+            if c is None or c.distance >= CELL_CLEARANCE:
+                return CellPlacement(q, tool, n, (float(size[0]), float(size[1])), c, axis)
+            if nearest is None or c.distance > nearest.distance:
+                nearest = c
+    found = (
+        "no posture turns the tool onto it"
+        if nearest is None
+        else f"the best leaves link {nearest.link!r} {100 * nearest.distance:.3g} cm from "
+        f"{nearest.solid}"
+    )
+    raise ConfigurationError(
+        f"{robot.frame!r} cannot press a {plane or 'plane'} from any of its {postures} most "
+        f"comfortable postures with its tool along the normal and every link "
+        f"{100 * CELL_CLEARANCE:g} cm clear of a table of sides {[s[0] for s in CELL_TABLES]} m: "
+        f"{found}",
+        param="normal",
+    )
 
 
 def plane_normal(plane: str, tool: np.ndarray, down: np.ndarray) -> np.ndarray:
@@ -198,11 +322,15 @@ def cell_scenario(
     duration: float = 4.0,
     start: str = "rest",
     force: float | None = None,
+    placed: CellPlacement | None = None,
 ) -> dict[str, Any]:
     """The scenario of one cell, as the dict a TOML file would give.
 
-    An approach cell runs longer by the approach's time (the gap at ``lambda Fd / k``,
-    the default approach speed), and its errors are taken from a second after contact.
+    A fixed-base arm's cell is placed by [`place_cell`][] (or as ``placed`` says, a
+    placement of this arm and plane): a pose task, its tool axis along the normal, on a
+    table that no link is inside. An approach cell runs longer by the approach's time (the
+    gap at ``lambda Fd / k``, the default approach speed), and its errors are taken from a
+    second after contact.
     """
     if arm.planar:  # stretched at its reference: the plane at 70 % of the reach
         robot = RobotModel.from_urdf(robots_dir() / f"{arm.name}.urdf", "tool", "planar")
@@ -210,6 +338,7 @@ def cell_scenario(
         tool = 0.7 * robot.kinematics(q)[0]
         normal = plane_normal(plane, tool, np.array([0.0, -1.0, 0.0]))
         spec: dict[str, Any] = {"urdf": arm.name, "frame": arm.frame, "task": "planar"}
+        table: dict[str, Any] = {}  # the planar arms have no collision geometry
         tangent = np.array([-normal[1], normal[0], 0.0])
         motion: dict[str, Any] = {
             "type": "line",
@@ -221,13 +350,14 @@ def cell_scenario(
         robot = RobotModel.from_example_robot_data(
             arm.name, arm.frame, "position", locked_joints=list(arm.locked_joints)
         )
-        q = work_posture(robot)
-        tool = robot.kinematics(q)[0]
-        normal = plane_normal(plane, tool, np.array([0.0, 0.0, -1.0]))
+        placed = place_cell(robot, plane) if placed is None else placed
+        q, tool, normal = placed.q, placed.tool, placed.normal
+        table = {"size": list(placed.size), "center": tool.tolist()}
         spec = {
             "name": arm.name,
             "frame": arm.frame,
-            "task": "position",
+            "task": "pose",
+            "tool_axis": placed.tool_axis,
             "locked_joints": list(arm.locked_joints),
             "ik_seed": q.tolist(),
         }
@@ -253,6 +383,7 @@ def cell_scenario(
             "point": tool[:n].tolist(),
             "normal": normal[:n].tolist(),
             "stiffness": STIFFNESS,
+            **table,
         },
         "force": {"desired": force},
         "motion": motion,

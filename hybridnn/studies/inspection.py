@@ -1,9 +1,10 @@
 """``hybridnn inspect ARM``: what a scenario needs to know of an arm, before the first run.
 
 The joints with their limits, the frames a tool can be, where the reference posture puts
-the tool, and a surface across the tool's axis that the arm reaches comfortably (a posture away from
-singularities, joint limits and heavy gravity: [`work_posture`][]),
-as a scenario to start from.
+the tool, and a surface the arm presses comfortably, placed as a real cell is
+([`place_cell`][hybridnn.studies.acceptance.place_cell]: a posture away from
+singularities, joint limits and heavy gravity, the tool pointing along the surface's
+normal, on a table that no link of the arm is inside), as a scenario to start from.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from hybridnn.exceptions import ConfigurationError, RobotLoadError
 from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
 from hybridnn.model.joints import Joint, JointTable
 from hybridnn.model.robot import RobotModel
@@ -21,7 +23,9 @@ from hybridnn.studies.acceptance import (
     GRIPPER_WORDS,
     TOOL_FRAMES,
     Arm,
+    CellPlacement,
     cell_scenario,
+    place_cell,
     work_posture,
 )
 
@@ -47,11 +51,15 @@ class ArmReport:
         tool_position: The tool point at the reference posture [m].
         tool_axes: The tool frame's x, y, z axes in the world at the reference posture.
         condition: The condition number of the translational Jacobian there.
-        work: A comfortable posture (the reference or one near it), a configuration inside
-            the joint ranges.
-        work_position: The tool point at ``work`` [m]: where a surface can be.
-        work_axis: The tool's z axis at ``work``: the surface's normal there, so the arm
+        work: A comfortable posture (near the reference), a configuration inside the joint
+            ranges, the tool pointing along the surface's normal.
+        work_position: The tool point at ``work`` [m]: where the surface is.
+        work_axis: The surface's normal at ``work``: a table's (an arm of the acceptance
+            grid's) or the direction the tool points there (another URDF's), so the arm
             touches it in that posture, no turn of the wrist needed.
+        placed: How the surface was placed (None: a planar arm's, or one not placed).
+        unplaced: Why a surface of a spatial arm was not placed (its collision geometry does
+            not load, or no posture keeps every link off a table): empty if it was.
     """
 
     arm: str
@@ -68,6 +76,8 @@ class ArmReport:
     work: np.ndarray
     work_position: np.ndarray
     work_axis: np.ndarray
+    placed: CellPlacement | None = None
+    unplaced: str = ""
 
 
 def _load(arm: str, frame: str | None) -> tuple[RobotModel, str, tuple[str, ...]]:
@@ -120,7 +130,13 @@ def inspect_arm(arm: str, frame: str | None = None) -> ArmReport:
     zero = np.zeros(robot.nv)
     J = robot.task_kinematics(q, zero)[0]
     rows = 2 if robot.task == "planar" else 3
-    work = q if robot.task == "planar" else work_posture(robot)
+    placed, unplaced = (None, "") if robot.task == "planar" else _placed(robot, key)
+    if placed is not None:
+        work, work_position, work_axis = placed.q, placed.tool, placed.normal
+    else:
+        work = q if robot.task == "planar" else work_posture(robot)
+        work_position, R, _ = robot.kinematics(work)
+        work_axis = R[:, 2]  # a pose task's default tool axis
     return ArmReport(
         arm=arm,
         key=key,
@@ -134,9 +150,23 @@ def inspect_arm(arm: str, frame: str | None = None) -> ArmReport:
         tool_axes=rotation.T.copy(),
         condition=float(np.linalg.cond(J[:rows])),
         work=work,
-        work_position=robot.kinematics(work)[0],
-        work_axis=robot.kinematics(work)[1][:, 2].copy(),
+        work_position=work_position,
+        work_axis=np.asarray(work_axis, dtype=float).copy(),
+        placed=placed,
+        unplaced=unplaced,
     )
+
+
+def _placed(robot: RobotModel, key: str) -> tuple[CellPlacement | None, str]:
+    """The surface of the report's scenario, placed; or None and why it is not.
+
+    An example-robot-data arm: the acceptance grid's table cell. Another URDF: a plane
+    across the tool's axis, where the tool points at its comfortable posture.
+    """
+    try:
+        return place_cell(robot, "table" if key == "name" else None), ""
+    except (RobotLoadError, ConfigurationError) as exc:
+        return None, str(exc)
 
 
 def _vec(v: np.ndarray) -> str:
@@ -213,7 +243,22 @@ def report_text(r: ArmReport) -> str:
     ]
     lines += [f"  the reference posture's {what}" for what in _outside(r, r.reference)]
     if not r.task == "planar" and not np.allclose(r.work, r.reference):
-        lines.append(f"a more comfortable posture near it (joint positions): {_posture(r, r.work)}")
+        lines.append(
+            "a comfortable posture, the tool along the surface's normal "
+            f"{_vec(r.work_axis)} (joint positions): {_posture(r, r.work)}"
+        )
+    if r.unplaced:
+        lines.append(f"its surface is placed at that posture, not checked: {r.unplaced}")
+    if r.placed is not None:
+        c = r.placed.clearance
+        lines.append(
+            f"its table, {r.placed.size[0]:g} x {r.placed.size[1]:g} m under the tool point: "
+            + (
+                "no link checked"
+                if c is None
+                else f"the nearest link {c.link!r} {100 * c.distance:.3g} cm from it"
+            )
+        )
     toml = _toml(_start_scenario(r))
     if r.joints.nq != r.joints.nv:  # the seed is a configuration, not the joints' positions
         toml = toml.replace(
@@ -231,20 +276,23 @@ def _start_scenario(r: ArmReport) -> dict[str, Any]:
 
     The acceptance grid's table cell (a nominal model 30 % light plus the network) where
     the arm is one of its (example-robot-data's, the shipped planar ones), else a surface
-    across the tool's axis at the comfortable posture.
+    across the tool's axis at the comfortable posture, on the table placed there.
     """
     if r.key == "name" or r.arm in SHIPPED_ARMS:
         arm = Arm(r.arm, r.locked, r.frame, planar=r.arm in SHIPPED_ARMS)
-        return {
-            **cell_scenario(arm, "table", "nominal 0.7 + nn", duration=2.0),
-            "name": f"{r.arm}_start",
-        }
+        cell = cell_scenario(arm, "table", "nominal 0.7 + nn", duration=2.0, placed=r.placed)
+        return {**cell, "name": f"{r.arm}_start"}
+    table = (
+        {} if r.placed is None else {"size": list(r.placed.size), "center": r.placed.tool.tolist()}
+    )
+    axis = r.placed.tool_axis if r.placed is not None else None
     return {
         "duration": 2.0,
         "robot": {
             "urdf": r.arm,
             "frame": r.frame,
             "task": "pose",
+            **({"tool_axis": axis} if axis is not None else {}),
             "locked_joints": list(r.locked),
             "ik_seed": r.work.tolist(),
         },
@@ -252,6 +300,7 @@ def _start_scenario(r: ArmReport) -> dict[str, Any]:
             "point": r.work_position.tolist(),
             "normal": r.work_axis.tolist(),
             "stiffness": 1e4,
+            **table,
         },
         "force": {"desired": 5.0},
     }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +29,34 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 UR5 = {
     "duration": 0.5,
     "robot": {"name": "ur5", "frame": "tool0", "task": "position"},
-    "surface": {"point": [0.4, 0.1, 0.3], "normal": [0.0, 0.0, -1.0], "stiffness": 1e4},
+    # a 40 cm table: the ur5's upper arm is 2.5 cm inside a 60 cm one
+    "surface": {
+        "point": [0.4, 0.1, 0.3],
+        "normal": [0.0, 0.0, -1.0],
+        "stiffness": 1e4,
+        "size": [0.4, 0.4],
+    },
     "force": {"desired": 10.0},
 }
 
 
+@functools.cache
+def _ur5_down() -> list[float]:
+    """A ur5 posture with its tool at the table's point pointing down, as a cell has it
+    (from its reference posture the tool points sideways, its forearm 8.7 cm in the table).
+    """
+    from hybridnn.model.ik import solve_start
+    from hybridnn.model.robot import RobotModel
+    from hybridnn.model.tool_axis import tool_rotation
+
+    ur5 = RobotModel.from_example_robot_data("ur5", "tool0", "position")
+    down = tool_rotation([0, 0, -1], "z", ur5.kinematics(ur5.reference_configuration)[1])
+    return solve_start(ur5, UR5["surface"]["point"], down).q.tolist()
+
+
 def _ur5(**controller: object) -> dict:
     data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in UR5.items()}
+    data["robot"]["ik_seed"] = _ur5_down()
     data["controller"] = dict(controller)
     return data
 
@@ -104,7 +126,7 @@ def test_torque_rate_limit_is_honoured_and_needs_sampled_mode() -> None:
         ),
         (
             {},
-            {"surface": {"point": [0.4, 0.1, 0.3], "normal": [0, 0, -1], "stiffness": 1e8}},
+            {"surface": {**UR5["surface"], "stiffness": 1e8}},
             r"\[surface\] stiffness = 100000000.0: the contact mode .* not damped",
         ),
     ],

@@ -28,6 +28,9 @@ from hybridnn.simulation.plant import PinocchioPlant
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 ARRAYS = ("t", "q", "v", "x", "x_desired", "position", "force", "force_desired", "tau")
+#: The hybrid controller itself: a stiffness estimate (the default against one plane) steps
+#: its own way, which the compiled loop leaves to Python's.
+FIXED_STIFFNESS = ["controller.stiffness_estimate=false"]
 
 
 def _python_loop(*args: object) -> None:
@@ -35,7 +38,7 @@ def _python_loop(*args: object) -> None:
 
 
 def _both(name: str, duration: float, limits: SafetyLimits | None = None):  # type: ignore[no-untyped-def]
-    built = build_scenario(load_scenario(EXAMPLES / f"{name}.toml", []), duration)
+    built = build_scenario(load_scenario(EXAMPLES / f"{name}.toml", FIXED_STIFFNESS), duration)
     assert unsupported(built.plant, built.controller) == ""
     runs = [
         simulate(built.plant, built.controller, duration, built.q0, limits=limits, callback=cb)
@@ -83,7 +86,7 @@ def test_a_run_stopped_by_a_limit_stops_where_the_python_loop_does(lib) -> None:
 
 def test_what_the_core_does_not_compute_keeps_the_python_loop(lib) -> None:
     """Sensor noise, a force filter: ``simulate`` says so in ``meta["loop"]``, named."""
-    built = build_scenario(load_scenario(EXAMPLES / "three_link_wall.toml", []), 0.1)
+    built = build_scenario(load_scenario(EXAMPLES / "three_link_wall.toml", FIXED_STIFFNESS), 0.1)
     noisy = PinocchioPlant(built.plant.robot, built.plant.surface, faults=Faults(force_noise=0.05))
     assert "plant faults" in unsupported(noisy, built.controller)
     run = simulate(noisy, built.controller, 0.1, built.q0)

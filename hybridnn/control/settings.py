@@ -69,7 +69,8 @@ class ControllerSettings:
         braking: The touch cap's deceleration [m/s^2].
         release: The force error where the loading's cap lets go ``(p,)`` [N].
         ki: ``k_i`` of the force integral [1/s] (0: none).
-        band: The force integral's engage band ``(p,)`` [N], or empty (no integral).
+        band: The force integral's former engage band ``(p,)`` [N] (the law that follows
+            ``K J r / lambda`` uses none), or empty (no integral).
         bound: Its bound on ``|I|`` ``(p,)`` [N s], or empty.
         Kd: ``Kd`` of Eq. (28) ``(nv, nv)`` [N m s/rad].
         torque_limit: ``|tau| <= torque_limit`` ``(nv,)`` [N m], or empty: none.

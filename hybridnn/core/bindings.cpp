@@ -26,6 +26,8 @@ using Weights = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 NB_MODULE(native, m) {
   m.doc() = "hybridnn's compiled core: the hybrid controller and the built-in plant in C++.";
   m.attr("PINOCCHIO_VERSION") = HYBRIDNN_PINOCCHIO_VERSION;
+  // The force integral follows K J r / lambda (hybridnn.control.shaping.ForceIntegral).
+  m.attr("TRACKING_INTEGRAL") = true;
   nb::register_exception_translator([](const std::exception_ptr& p, void*) {
     try {
       std::rethrow_exception(p);

@@ -112,13 +112,15 @@ inline long Controller::run(Plant& plant, Vec& q, Vec& v, long substeps, const R
     const bool cut = out.saturated;
     state.last = out.tau;  // CommandLimits.record
     state.has_last = true;
-    for (Eigen::Index i = 0; s.ki > 0.0 && i < p; ++i) {  // ForceIntegral.record
-      const double F = contact.force[i], error = F - refs.fd(k, i);
-      const bool engaged = F > 0.0 && (state.engaged[i] != 0.0 || std::abs(error) <= s.band[i]);
-      state.engaged[i] = engaged ? 1.0 : 0.0;
-      if (engaged && !cut)
+    if (s.ki > 0.0 && !cut) {  // ForceIntegral.record: I += T (K J r / lambda - k_i I), bounded
+      J6.setZero();  // J at the sample, as RobotModel.kinematics gives it
+      pinocchio::computeFrameJacobian(model, data, q, frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
+      const Vec tracking = s.K * (J6.topRows(m) * out.r);  // K J r: the force rate not followed
+      for (Eigen::Index i = 0; i < p; ++i) {
+        const double rate = tracking[i] / s.lam - s.ki * state.integral[i];
         state.integral[i] =
-            std::min(std::max(state.integral[i] + s.period * error, -s.bound[i]), s.bound[i]);
+            std::min(std::max(state.integral[i] + s.period * rate, -s.bound[i]), s.bound[i]);
+      }
     }
     for (Eigen::Index i = 0; i < s.offsets.size(); ++i) {  // TouchCap.record (touch_latch)
       if (contact.force[i] > 0.0) {

@@ -32,6 +32,7 @@ from hybridnn.control.compiled import current_core, own_step, references
 from hybridnn.control.hybrid import HybridController
 from hybridnn.control.interface import Controller
 from hybridnn.exceptions import ConfigurationError
+from hybridnn.simulation.collisions import workpiece_breach
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.limits import SafetyLimits, force_breach, step_breach
 from hybridnn.simulation.plant import PinocchioPlant, Plant
@@ -148,9 +149,10 @@ def compiled_simulation(
     diag_names = ("r", "condition", "damping", "nullspace_error")
     monitored = () if controller.get_state().size == 0 else ("weight_norm_W", "weight_norm_V")
     done, reason = 0, ""
+    every = steps if limits.workpiece is None else limits.workpiece.every  # chunks end there
     try:
         while done < steps and not reason:
-            count = min(CHUNK, steps - done)
+            count = min(CHUNK, steps - done, every)
             made, cols, _ = loop.steps(q, v, done, count)
             rows = {k: cols[k] for k in ("t", "q", "v", "x", "x_desired", "position", "force")}
             rows.update(force_desired=cols["force_desired"], force_measured=cols["force"])
@@ -168,6 +170,8 @@ def compiled_simulation(
                 reason = step_breach(q, v, "", tau, log_.monitored, limits, effort)
                 reason = reason or force_breach(force, max_force, None, k)
                 reason = f"t = {cols['t'][-1]:.4f} s: {reason or 'a limit of the compiled loop'}"
+            elif bad := workpiece_breach(limits.workpiece, q, done + made - 1):
+                reason = f"t = {cols['t'][-1]:.4f} s: {bad}"  # checked between chunks
             done += made
             if bar is not None:
                 bar.update(made)

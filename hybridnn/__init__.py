@@ -5,12 +5,19 @@ Hybrid Force/Position Control for Robot Manipulators", IJPEM 12(3), 2011, on
 Pinocchio models of any URDF.
 """
 
+from hybridnn.control.anchors.admittance import AdmittanceController
+from hybridnn.control.anchors.franka_force import FrankaForceController
+from hybridnn.control.anchors.fzi_compliance import CartesianComplianceController
+from hybridnn.control.anchors.fzi_force import CartesianForceController
+from hybridnn.control.anchors.osc import OperationalSpaceController
+from hybridnn.control.envelope import Envelope
 from hybridnn.control.feasibility import InfeasibleTaskError, TaskCheck, check_task
 from hybridnn.control.hybrid import HybridController, HybridOutput
 from hybridnn.control.impedance import ImpedanceController
 from hybridnn.control.interface import Controller, ControlOutput, Measurement
 from hybridnn.control.network import Network
 from hybridnn.control.raibert_craig import RaibertCraigController
+from hybridnn.control.settings import ControllerSettings
 from hybridnn.control.timing import StepTimer, steady_loop
 from hybridnn.control.wrist import WristCompensation
 from hybridnn.exceptions import (
@@ -18,6 +25,7 @@ from hybridnn.exceptions import (
     HybridNNError,
     InvalidFrameError,
     InvalidJointError,
+    PluginError,
     RobotLoadError,
     ScenarioError,
     ShapeError,
@@ -33,6 +41,7 @@ from hybridnn.model.arms import (
 from hybridnn.model.closed_form import TwoLinkClosedForm
 from hybridnn.model.friction import Friction
 from hybridnn.model.ik import UnreachableStartError
+from hybridnn.model.joints import JointTable
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.surface import PlaneSurface
 from hybridnn.model.terms import RobotTerms
@@ -47,6 +56,7 @@ from hybridnn.scenarios.registry import (
 )
 from hybridnn.scenarios.scenario import Scenario
 from hybridnn.scenarios.task import ScenarioTask, scenario_task
+from hybridnn.simulation.collisions import LinkClearance, WorkpieceCollisionError
 from hybridnn.simulation.compiled_loop import CompiledRun, run_compiled
 from hybridnn.simulation.faults import Faults
 from hybridnn.simulation.loop import SafetyLimits, simulate
@@ -57,13 +67,19 @@ from hybridnn.studies.recorder import Recorder
 __version__ = "0.5.0"
 
 __all__ = [
+    "AdmittanceController",
+    "CartesianComplianceController",
+    "CartesianForceController",
     "CompiledRun",
     "ConfigurationError",
     "Contact",
     "ControlOutput",
     "Controller",
     "ControllerContext",
+    "ControllerSettings",
+    "Envelope",
     "Faults",
+    "FrankaForceController",
     "Friction",
     "HybridController",
     "HybridNNError",
@@ -72,12 +88,16 @@ __all__ = [
     "InfeasibleTaskError",
     "InvalidFrameError",
     "InvalidJointError",
+    "JointTable",
+    "LinkClearance",
     "Measurement",
     "Network",
+    "OperationalSpaceController",
     "PinocchioPlant",
     "PlaneSurface",
     "Plant",
     "PlantContext",
+    "PluginError",
     "RaibertCraigController",
     "Recorder",
     "RobotLoadError",
@@ -95,6 +115,7 @@ __all__ = [
     "TwoLinkClosedForm",
     "UnknownRobotError",
     "UnreachableStartError",
+    "WorkpieceCollisionError",
     "WristCompensation",
     "WristMount",
     "check_task",

@@ -17,6 +17,7 @@ nav:
   - Several force directions: force-directions.md
   - Curved and unknown surfaces: curved-surfaces.md
   - Scenario keys: scenario-keys.md
+  - Every feature with every other: combinations.md
   - Faults, robust learning and sweeps: faults-and-sweeps.md
   - Side by side with the classic controllers: comparison.md
   - The anchors, ported: anchors.md

@@ -8,6 +8,7 @@ trajectory whose true force peaks at 1.3 Fd while its sensor reads Fd is caught 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
@@ -36,7 +37,7 @@ from hybridnn.studies.combinations import (
 #: words of its refusal.
 SLICE = {
     Cell("panda", "plane", "force", "pinocchio", "hold"): "ok",
-    Cell("ur5", "planes", "wrench", "mujoco", "path"): "ok",
+    Cell("panda", "planes", "wrench", "mujoco", "path"): "ok",
     Cell("kinova", "sphere", "wrist", "pinocchio", "hold"): "ok",
     Cell("panda", "cylinder", "wrist", "mujoco", "hold"): "ok",
     Cell("ur5", "heightmap", "force", "pinocchio", "path"): "ok",
@@ -44,8 +45,14 @@ SLICE = {
     Cell("kinova", "planes", "force", "pinocchio", "path"): "ok",
     # MuJoCo's height field does not give the surface's stiffness (its start check)
     Cell("panda", "heightmap", "wrench", "mujoco", "hold"): "does not give its stiffness",
-    # the kinova's open fingertips reach 2.4 mm past its tool frame: into a flat table
-    Cell("kinova", "plane", "wrist", "mujoco", "path"): "link 'j2s6s200_link_finger_tip",
+}
+#: Cells that say ok and miss a mark (the library's workpiece check excuses the tool's own
+#: links wherever they are): strict, so that the fix turns them into failures to remove.
+MISSES = {
+    Cell("ur5", "planes", "wrench", "mujoco", "path"): "the ur5's flange disc, 45 deg into "
+    "the corner, 2.2 cm deeper in the fence than its tool point",
+    Cell("kinova", "plane", "wrist", "mujoco", "path"): "the kinova's open fingertips, 10 cm "
+    "beside its frame, 2.4 mm deeper in the table than it",
 }
 #: The slice's simulated time [s] (the RMS from the default settle, 1 s).
 DURATION = 1.5
@@ -58,7 +65,7 @@ def test_the_slice_covers_every_value_of_every_axis() -> None:
         assert {getattr(c, name) for c in SLICE} == set(values), name
     every = cells()
     assert len(every) == len(set(every)) == 5 * 3 * 2 * 3 * 2
-    assert set(SLICE) <= set(every)
+    assert set(SLICE) | set(MISSES) <= set(every)
 
 
 def test_a_cell_is_built_only_from_the_allowed_sections() -> None:
@@ -71,11 +78,21 @@ def test_a_cell_is_built_only_from_the_allowed_sections() -> None:
         assert set(data.get("faults", {})) <= {"wrench_sensor"}
 
 
-@pytest.mark.parametrize("cell", list(SLICE), ids=lambda c: c.label.replace(" ", "-"))
+def _known_miss(cell: Cell, why: str) -> Any:
+    return pytest.param(
+        cell, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=f"a miss: {why}")
+    )
+
+
+@pytest.mark.parametrize(
+    "cell",
+    [*SLICE, *(_known_miss(c, why) for c, why in MISSES.items())],
+    ids=lambda c: c.label.replace(" ", "-"),
+)
 def test_a_cell_is_ok_within_every_mark_or_refused_by_name(cell: Cell) -> None:
     """Ok with force RMS <= 1 % Fd, peak <= 1.2 Fd, joints, efforts and links within; or refused."""
     row = run_cell(cell, DURATION)
-    expected = SLICE[cell]
+    expected = SLICE.get(cell, "ok")
     if expected != "ok":
         assert row["status"] == "refused" and row["stage"] == "build", row
         assert expected in row["reason"]
@@ -87,6 +104,7 @@ def test_a_cell_is_ok_within_every_mark_or_refused_by_name(cell: Cell) -> None:
     assert row["effort"] is not None and row["effort"] <= 1.0
     assert row["joint_excess"] is not None and row["joint_excess"] <= 0.0
     assert row["clearance"] is not None and row["clearance"] >= 0.0
+    assert row["tool_depth"] == 0.0
     assert row["simulated"] == pytest.approx(DURATION, abs=2e-3)
     assert row["loop"] in ("python", "compiled")
     line = table_markdown([row]).splitlines()[-1]
@@ -161,3 +179,24 @@ def test_a_pose_task_holds_still_on_a_curved_surface() -> None:
     R, omega, alpha = held(0.7)
     np.testing.assert_allclose(R, R0, atol=1e-12)
     assert np.abs(omega).max() < 1e-9 and np.abs(alpha).max() < 1e-6
+
+
+def test_a_tool_link_deeper_than_the_tool_point_beside_its_tip_is_through_the_workpiece() -> None:
+    """The kinova's fingertips on a table: 2.44 mm deeper than its frame, 10.4 cm across.
+
+    The panda's rubber pads, 9.5 mm past its tool frame but within 2 cm across its axis,
+    are its tip: no excess.
+    """
+    from hybridnn.studies.combinations import ToolContact
+
+    for arm, excess, across in (("kinova", 2.44e-3, 0.104), ("panda", 0.0, 0.0)):
+        cell = Cell(arm, "plane", "force", "pinocchio", "hold")
+        scenario = parse_scenario(cell_scenario(cell, 0.1), cell.label)
+        built = build_scenario(scenario)
+        check = built.limits.workpiece
+        assert check is not None and built.workpiece is not None
+        tool = ToolContact(built.plant.robot, built.workpiece, check.tool, scenario.robot.tool_axis)
+        depth, link, away = tool.outside(built.q0)
+        assert depth == pytest.approx(excess, abs=2e-5), arm
+        assert away == pytest.approx(across, abs=2e-3), arm
+        assert link == ("j2s6s200_link_finger_tip_2" if excess else ""), arm

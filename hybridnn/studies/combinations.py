@@ -19,9 +19,12 @@ the plant moved it ([`cell_marks`][]):
 - the peak force of the whole run within ``PEAK`` (1.2) ``Fd``;
 - every joint within its URDF range (each in its own coordinate: a continuous joint has
   none), every torque within its URDF effort;
-- no link but the tool inside the workpiece, at every control step
-  ([`LinkClearance`][hybridnn.simulation.collisions.LinkClearance] against the solid the
-  scenario built);
+- no link through the workpiece, at every control step: every link but the tool keeps
+  out of the solid the scenario built
+  ([`LinkClearance`][hybridnn.simulation.collisions.LinkClearance]), and the tool's own
+  links are no deeper in it than the tool point (1 mm of slack) but at the tool's tip,
+  within 2 cm across its axis ([`ToolContact`][]): where the arm really touches is where
+  the contact is modelled;
 
 or is refused by name before it simulates (a library error saying why). A run that says
 ``ok`` and misses a mark is a bug: its row's status is ``miss`` ([`verdict`][]).
@@ -34,12 +37,16 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import coal
 import numpy as np
+import pinocchio as pin
 
 from hybridnn.exceptions import HybridNNError
 from hybridnn.model.robot import RobotModel
+from hybridnn.model.tool_axis import axis_of
+from hybridnn.model.workpiece import Solid, Workpiece
 from hybridnn.scenarios.build import build_scenario, parse_scenario, run_scenario
-from hybridnn.simulation.collisions import LinkClearance
+from hybridnn.simulation.collisions import TOOL_RADIUS, LinkClearance, collision_model
 from hybridnn.simulation.limits import RANGE_TOLERANCE
 from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.simulation.plant import ArmPlant
@@ -66,6 +73,8 @@ DURATION = 2.0
 #: The desired force [N] (on each of two planes) and the surfaces' stiffness [N/m].
 FORCE = 10.0
 STIFFNESS = 1e4
+#: How much deeper than the tool point a tool link may be beside the tool's tip [m].
+TOOL_SLACK = 1e-3
 #: The wrist sensor's tool: its mass [kg] and principal moments [kg m^2].
 TOOL_MASS = 0.5
 TOOL_INERTIA = (0.001, 0.001, 0.0005)
@@ -318,6 +327,140 @@ def cell_scenario(cell: Cell, duration: float = DURATION) -> dict[str, Any]:
 # ---------------------------------------------------------------------- the marks
 
 
+def _points(geometry: coal.CollisionGeometry) -> np.ndarray:
+    """A link geometry's points ``(k, 3)`` in its own frame.
+
+    A hull's vertices, a box's corners, else its bounding box's corners (which contain it).
+    """
+    if isinstance(geometry, coal.ConvexBase):
+        return np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
+    if isinstance(geometry, coal.Box):
+        lo, hi = -np.asarray(geometry.halfSide), np.asarray(geometry.halfSide)
+    else:
+        geometry.computeLocalAABB()
+        lo, hi = np.asarray(geometry.aabb_local.min_), np.asarray(geometry.aabb_local.max_)
+    return np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+
+
+def solid_depth(solid: Solid, points: np.ndarray) -> np.ndarray:
+    """How deep each point ``(k, 3)`` is inside a solid, below the face the tool presses [m].
+
+    A box's (a table's) depth below its top face, within its sides and thickness; a ball's
+    and a pipe's below their surface (a pipe within its length); a height field's below
+    its heights (bilinear between the grid's points), over its grid and above its bottom.
+    Negative or ``-inf``: outside.
+    """
+    R, c = solid.transform[:3, :3], solid.transform[:3, 3]
+    local = (np.asarray(points, dtype=float) - c) @ R
+    x, y, z = local.T
+    if solid.kind == "box":
+        sx, sy, th = solid.dims
+        inside = (np.abs(x) <= sx / 2) & (np.abs(y) <= sy / 2) & (np.abs(z) <= th / 2)
+        return np.where(inside, z + th / 2, -np.inf)  # z along the normal, into the box
+    if solid.kind == "sphere":
+        return solid.dims[0] - np.linalg.norm(local, axis=1)
+    if solid.kind == "cylinder":
+        radius, length = solid.dims
+        return np.where(np.abs(z) <= length / 2, radius - np.hypot(x, y), -np.inf)
+    assert solid.heights is not None  # a height field (SOLID_KINDS)
+    ext_x, ext_y, bottom = solid.dims
+    h = solid.heights
+    u = (x + ext_x / 2) / ext_x * (h.shape[0] - 1)
+    v = (y + ext_y / 2) / ext_y * (h.shape[1] - 1)
+    over = (u >= 0) & (u <= h.shape[0] - 1) & (v >= 0) & (v <= h.shape[1] - 1) & (z >= bottom)
+    i = np.clip(np.floor(u).astype(int), 0, h.shape[0] - 2)
+    j = np.clip(np.floor(v).astype(int), 0, h.shape[1] - 2)
+    a, b = np.clip(u - i, 0, 1), np.clip(v - j, 0, 1)
+    top = (
+        h[i, j] * (1 - a) * (1 - b)
+        + h[i + 1, j] * a * (1 - b)
+        + h[i, j + 1] * (1 - a) * b
+        + h[i + 1, j + 1] * a * b
+    )
+    return np.where(over, top - z, -np.inf)
+
+
+class ToolContact:
+    """The tool's own links against the workpiece: where they are deeper than the tool point.
+
+    The library's check excuses the tool's links, which touch
+    ([`tool_links`][hybridnn.simulation.collisions.tool_links]). The contact is modelled
+    at the tool point: a tool link may be as deep in the workpiece as the tool point
+    (plus ``slack``) anywhere, and deeper only within ``radius`` of it across the tool's
+    axis (its tip: the panda's rubber pads reach 9.5 mm past ``panda_hand_tcp``, 1.8 cm
+    across). A point of a tool link deeper than that elsewhere is where the arm would
+    really touch: a link through the workpiece (the kinova's open fingertips, 10 cm beside
+    its frame and 2.4 mm past it, inside a table its frame presses).
+
+    Args:
+        robot: The arm.
+        workpiece: The solids.
+        tool: The tool's links (a [`LinkClearance`][hybridnn.simulation.collisions.LinkClearance]'s
+            ``tool``).
+        tool_axis: The tool axis the task puts on the normal (``[robot] tool_axis``).
+        radius: The tool's tip across its axis [m].
+        slack: How much deeper than the tool point a tool link may be elsewhere [m].
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        workpiece: Workpiece,
+        tool: list[str],
+        tool_axis: str = "z",
+        radius: float = TOOL_RADIUS,
+        slack: float = TOOL_SLACK,
+    ) -> None:
+        """Keep the tool's points and the solids."""
+        self.robot, self.workpiece, self.axis = robot, workpiece, tool_axis
+        self.radius, self.slack = radius, slack
+        self.model, self.data = robot.model, robot.model.createData()
+        self.geometry = collision_model(robot)
+        self.geometry_data = self.geometry.createData()
+        self.links = [
+            (i, _link(go.name), _points(go.geometry))
+            for i, go in enumerate(self.geometry.geometryObjects)
+            if _link(go.name) in tool
+        ]
+
+    def _depth(self, points: np.ndarray) -> np.ndarray:
+        return np.max([solid_depth(s, points) for s in self.workpiece.solids], axis=0)
+
+    def outside(self, q: np.ndarray) -> tuple[float, str, float]:
+        """How much deeper than the tool point a tool link is, beside its tip.
+
+        Returns:
+            ``(excess [m], link, its distance across the tool axis [m])``; excess 0: none
+            beyond ``slack``.
+        """
+        if not self.links or not self.workpiece.solids:
+            return 0.0, "", 0.0
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data, q)
+        tool, rotation, _ = self.robot.kinematics(q)
+        axis = axis_of(rotation, self.axis)
+        own = max(float(self._depth(tool[None])[0]), 0.0)
+        worst = (0.0, "", 0.0)
+        for i, link, points in self.links:
+            placed = self.geometry_data.oMg[i]
+            world = points @ placed.rotation.T + placed.translation
+            rel = world - tool
+            across = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+            beside = across > self.radius
+            if not beside.any():
+                continue
+            excess = self._depth(world[beside]) - own
+            k = int(np.argmax(excess))
+            if excess[k] > self.slack and excess[k] > worst[0]:
+                worst = (float(excess[k]), link, float(across[beside][k]))
+        return worst
+
+
+def _link(geometry_name: str) -> str:
+    """A URDF geometry's link (Pinocchio names a link's geometries ``<link>_<index>``)."""
+    head, _, tail = geometry_name.rpartition("_")
+    return head if head and tail.isdigit() else geometry_name
+
+
 @dataclass(frozen=True)
 class Marks:
     """What a run did against the marks (see the module docstring).
@@ -331,10 +474,15 @@ class Marks:
             within; None: no joint has a range).
         joint: That joint.
         effort: The peak ``abs(tau) / effort`` over the joints (None: no effort limits).
-        clearance: The least clearance of a checked link to the workpiece over every
-            control step [m] (None: nothing checked).
+        clearance: The least clearance of a checked link (every link but the tool) to the
+            workpiece over every control step [m] (None: nothing checked).
         link: That link.
         clearance_time: When [s].
+        tool_depth: The most a tool link went deeper into the workpiece than the tool
+            point, beside the tool's tip ([`ToolContact`][]) [m] (0: never more than
+            ``TOOL_SLACK``).
+        tool_link: That link, ``tool_away`` its distance across the tool axis [m],
+            ``tool_time`` when [s].
         measured_gap: The largest ``abs(force_measured - force)`` after ``window_start``
             [N] (what the sensor told the law, against the plant).
     """
@@ -348,6 +496,10 @@ class Marks:
     link: str
     clearance_time: float
     measured_gap: float
+    tool_depth: float = 0.0
+    tool_link: str = ""
+    tool_away: float = 0.0
+    tool_time: float = 0.0
 
     def missed(self) -> list[str]:
         """The marks missed, each named with its number (empty: every mark met)."""
@@ -365,6 +517,12 @@ class Marks:
                 f"link {self.link!r} {100 * -self.clearance:.3g} cm inside the workpiece "
                 f"at t = {self.clearance_time:.3f} s"
             )
+        if self.tool_depth > 0.0:
+            out.append(
+                f"tool link {self.tool_link!r} {1e3 * self.tool_depth:.3g} mm deeper in the "
+                f"workpiece than the tool point, {100 * self.tool_away:.3g} cm across its "
+                f"axis (beside its {100 * TOOL_RADIUS:g} cm tip) at t = {self.tool_time:.3f} s"
+            )
         return out
 
 
@@ -379,11 +537,47 @@ def _force_marks(traj: Trajectory, window_start: float) -> tuple[float, float, f
     return float(rms.max()), float(peak.max()), float(np.nanmax(gap)) if gap.size else 0.0
 
 
+def _joint_marks(traj: Trajectory, robot: RobotModel) -> tuple[float | None, str, float | None]:
+    """The furthest a joint went beyond its range (and which), and the peak effort share."""
+    joints = robot.joints
+    worst_joint, joint_excess = "", None
+    if joints.bounded.any() and len(traj):
+        per_joint = np.full(robot.nv, -np.inf)  # a continuous joint has no range
+        b = joints.bounded
+        per_joint[b] = joints.excess(joints.unwrapped(traj.q))[:, b].max(axis=0)
+        j = int(np.argmax(per_joint))
+        worst_joint, joint_excess = joints.names[j], float(per_joint[j])
+    effort_limits = robot.effort_bounds()
+    effort = None
+    if effort_limits is not None and len(traj):
+        effort = float(np.max(np.abs(traj.tau) / effort_limits))
+    return joint_excess, worst_joint, effort
+
+
+def _link_marks(
+    traj: Trajectory, clearance: LinkClearance | None, tool: ToolContact | None
+) -> dict[str, Any]:
+    """The least clearance of the checked links, and the tool's links' deepest stray entry."""
+    out: dict[str, Any] = {"clearance": None, "link": "", "clearance_time": 0.0}
+    for k in range(len(traj) if clearance is not None else 0):
+        assert clearance is not None
+        c = clearance.nearest(traj.q[k], base=k == 0)
+        if c is not None and (out["clearance"] is None or c.distance < out["clearance"]):
+            out.update(clearance=c.distance, link=c.link, clearance_time=float(traj.t[k]))
+    for k in range(len(traj) if tool is not None else 0):
+        assert tool is not None
+        depth, link, away = tool.outside(traj.q[k])
+        if depth > out.get("tool_depth", 0.0):
+            out.update(tool_depth=depth, tool_link=link, tool_away=away, tool_time=float(traj.t[k]))
+    return out
+
+
 def cell_marks(
     traj: Trajectory,
     robot: RobotModel,
     clearance: LinkClearance | None,
     window_start: float,
+    tool: ToolContact | None = None,
 ) -> Marks:
     """The marks of a run, from its record and the arm (never from its status).
 
@@ -392,26 +586,12 @@ def cell_marks(
         robot: The arm the plant moved (its joint ranges, effort limits).
         clearance: The links' check against the workpiece (None: not checked).
         window_start: When the force RMS starts [s].
+        tool: The tool's links against the workpiece (None: not checked).
     """
     rms, peak, gap = _force_marks(traj, window_start)
-    joints = robot.joints
-    excess = joints.excess(joints.unwrapped(traj.q)) if len(traj) else np.empty((0, robot.nv))
-    worst_joint, joint_excess = "", None
-    if joints.bounded.any() and len(traj):
-        per_joint = np.nanmax(excess, axis=0)
-        j = int(np.nanargmax(per_joint))
-        worst_joint, joint_excess = joints.names[j], float(per_joint[j])
-    effort_limits = robot.effort_bounds()
-    effort = None
-    if effort_limits is not None and len(traj):
-        effort = float(np.max(np.abs(traj.tau) / effort_limits))
-    least, link, at = None, "", 0.0
-    if clearance is not None:
-        for k in range(len(traj)):
-            c = clearance.nearest(traj.q[k], base=k == 0)
-            if c is not None and (least is None or c.distance < least):
-                least, link, at = c.distance, c.link, float(traj.t[k])
-    return Marks(rms, peak, joint_excess, worst_joint, effort, least, link, at, gap)
+    joint_excess, joint, effort = _joint_marks(traj, robot)
+    links = _link_marks(traj, clearance, tool)
+    return Marks(rms, peak, joint_excess, joint, effort, measured_gap=gap, **links)
 
 
 def verdict(status: str, marks: Marks) -> str:
@@ -456,11 +636,12 @@ def run_cell(cell: Cell, duration: float = DURATION) -> dict[str, Any]:
         return _refused(row, exc, "run")
     plant = built.plant
     robot = plant.robot if isinstance(plant, ArmPlant) else built.hybrid.robot
-    check = None
+    check, tool = None, None
     if built.workpiece is not None and built.workpiece.solids:
         check = LinkClearance(robot, built.workpiece, period=built.hybrid.period)
+        tool = ToolContact(robot, built.workpiece, check.tool, scenario.robot.tool_axis)
     m = compute_metrics(traj)
-    marks = cell_marks(traj, robot, check, float(m["window_start"]))
+    marks = cell_marks(traj, robot, check, float(m["window_start"]), tool)
     row.update(
         status=verdict(m["status"], marks),
         run_status=m["status"],
@@ -498,6 +679,8 @@ def row_markdown(r: dict[str, Any]) -> str:
     clearance = "-"
     if r["clearance"] is not None:
         clearance = f"{100 * r['clearance']:.2f} cm ({r['link']})"
+    if r.get("tool_depth"):
+        clearance += f"; tool: {r['tool_link']} {1e3 * r['tool_depth']:.2g} mm deeper"
     return (
         f"{head}{status} | {r['force_rms']:.2e} | {r['peak']:.3f} | {clearance} | "
         f"{_num(r['effort'], '.2f')} | {r['loop']} |"

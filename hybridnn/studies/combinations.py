@@ -45,7 +45,12 @@ from hybridnn.exceptions import HybridNNError
 from hybridnn.model.robot import RobotModel
 from hybridnn.model.tool_axis import axis_of
 from hybridnn.model.workpiece import Solid, Workpiece
-from hybridnn.scenarios.build import build_scenario, parse_scenario, run_scenario
+from hybridnn.scenarios.build import (
+    build_scenario,
+    parse_scenario,
+    run_scenario,
+    settle_window,
+)
 from hybridnn.simulation.collisions import TOOL_RADIUS, LinkClearance, collision_model
 from hybridnn.simulation.limits import RANGE_TOLERANCE
 from hybridnn.simulation.metrics import compute_metrics
@@ -621,7 +626,8 @@ def run_cell(cell: Cell, duration: float = DURATION) -> dict[str, Any]:
     Returns:
         The cell's axes, ``status`` (``ok``, ``miss``, ``failed``, ``off-target``,
         ``refused`` or ``error``), ``reason``, the [`Marks`][] and ``missed`` (the marks
-        missed), ``loop`` (``compiled`` or ``python``), ``wall_time`` [s].
+        missed), ``stopped`` (the run stopped before its RMS window: the table shows no
+        RMS), ``loop`` (``compiled`` or ``python``), ``wall_time`` [s].
     """
     row: dict[str, Any] = asdict(cell)
     wall = time.perf_counter()
@@ -641,7 +647,9 @@ def run_cell(cell: Cell, duration: float = DURATION) -> dict[str, Any]:
         check = LinkClearance(robot, built.workpiece, period=built.hybrid.period)
         tool = ToolContact(robot, built.workpiece, check.tool, scenario.robot.tool_axis)
     m = compute_metrics(traj)
-    marks = cell_marks(traj, robot, check, float(m["window_start"]), tool)
+    window = float(m["window_start"])
+    marks = cell_marks(traj, robot, check, window, tool)
+    row["stopped"] = window < settle_window(scenario, duration)  # before its window: no RMS
     row.update(
         status=verdict(m["status"], marks),
         run_status=m["status"],
@@ -681,8 +689,9 @@ def row_markdown(r: dict[str, Any]) -> str:
         clearance = f"{100 * r['clearance']:.2f} cm ({r['link']})"
     if r.get("tool_depth"):
         clearance += f"; tool: {r['tool_link']} {1e3 * r['tool_depth']:.2g} mm deeper"
+    rms = "-" if r.get("stopped") else f"{r['force_rms']:.2e}"  # a window never reached
     return (
-        f"{head}{status} | {r['force_rms']:.2e} | {r['peak']:.3f} | {clearance} | "
+        f"{head}{status} | {rms} | {r['peak']:.3f} | {clearance} | "
         f"{_num(r['effort'], '.2f')} | {r['loop']} |"
     )
 

@@ -2,7 +2,7 @@
 
 Each builder takes a [`ControllerContext`][]. The two textbook baselines and the anchor
 laws ported from the force controllers people use
-([`hybridnn.control.anchors`][hybridnn.control.anchors]: ``admittance``, ``fzi-force``,
+(`hybridnn.control.anchors`: ``admittance``, ``fzi-force``,
 ``fzi-compliance``, ``franka-force``, ``osc``) compensate gravity with the nominal model
 the scenario gives the paper's controller, so a comparison differs in the control law only.
 """

@@ -39,8 +39,10 @@ class Scenario:
 
     Attributes:
         top: The top-level keys ([`TopSection`][]).
-        simulation, robot, surface, force, motion, controller, network, faults, sensor,
-        nullspace, joints, mujoco: The sections ([`SECTIONS`][]).
+        simulation: The ``[simulation]`` section; ``robot``, ``surface``, ``force``,
+            ``motion``, ``controller``, ``network``, ``faults``, ``sensor``, ``nullspace``,
+            ``joints`` and ``mujoco`` are the other sections, each of its own class
+            ([`SECTIONS`][]).
         path: The file it came from (None for a dict).
         base_dir: Folder that relative paths in the scenario start from.
         source: How errors name where the scenario came from (the file's path).

@@ -65,10 +65,10 @@ class SurfaceSection:
     heights: str | list[list[float]] | None = key(
         None,
         "heightmap: z = h(x, y) on a grid: a .npy file, an image (grey level times scale) "
-        "or a table [m]; heights[i][j] at origin + cell (i, j)",
+        "or a table [m]; `heights[i][j]` at origin + cell (i, j)",
     )
     cell: float | None = key(None, "heightmap: the grid's spacing [m]")
-    origin: list[float] = key([0.0, 0.0], "heightmap: where heights[0][0] is, (x, y) [m]")
+    origin: list[float] = key([0.0, 0.0], "heightmap: where `heights[0][0]` is, (x, y) [m]")
     scale: float = key(1.0, "heightmap: metres per grey level of an image (1 = white)")
     size: list[float] | list[list[float]] = key(
         list(default_of(workpiece_of, "size")),

@@ -49,7 +49,7 @@ def tool_rotation(normal: npt.ArrayLike, name: str, reference: npt.ArrayLike) ->
 
     With ``(i, j, k)`` the cyclic order that starts at the named axis ``i``: column ``i``
     is ``sign * normal``, column ``j`` the reference's column ``j`` made perpendicular to
-    it (:func:`tool_axis_rotation`'s x axis), column ``k`` their cross product. For
+    it (the x axis ``tool_axis_rotation`` gives), column ``k`` their cross product. For
     ``"z"`` this is ``tool_axis_rotation(normal, reference[:, 0])``.
 
     Args:

@@ -21,6 +21,7 @@ nav:
   - Faults, robust learning and sweeps: faults-and-sweeps.md
   - Side by side with the classic controllers: comparison.md
   - The anchors, ported: anchors.md
+  - The board, every controller on every cell: board.md
   - The viewer: viewer.md
   - Benchmarks: benchmarks.md
   - Design: design.md

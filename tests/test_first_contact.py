@@ -137,3 +137,15 @@ def test_the_force_integral_removes_a_wrong_models_steady_error() -> None:
     on = compute_metrics(run_scenario(load_scenario(wall, light), duration=3.0))
     assert off["force_error_rms"] > 2.0 and on["force_error_rms"] < 1e-2 * off["force_error_rms"]
     assert on["force_peak_ratio"] < 1.2
+
+
+def test_an_approach_with_a_model_too_heavy_touches_within_the_bound() -> None:
+    """From 5 cm, a model 0.76 kg heavier than the arm: it reaches the table, within 1.5 Fd.
+
+    Its gravity holds the tool up against the approach the touch cap allows; the force
+    integral makes up the speed the arm does not follow, in free space as in contact.
+    """
+    heavy = ["controller.compensator='nominal'", "controller.link_scales={panda_hand=2.0411}"]
+    m = _panda([*heavy, "faults.start_offset=0.05", "settle=1.5"], 2.0)
+    assert m["status"] == "ok" and m["force_peak_ratio"] <= 1.5
+    assert m["settle_time"] is not None and m["settle_time"] < 1.5

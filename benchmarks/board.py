@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import functools
 import json
 import math
 import sys
@@ -222,11 +223,8 @@ def _cartesian_kwargs(gains: Mapping[str, Any]) -> dict[str, Any]:
     return kw
 
 
-_CURRENT: list[tuple[str, dict[str, Any]]] = []
-
-
-def _build_tuned(ctx: Any) -> Any:
-    """``board-tuned``: the controller being run, with its frozen gains, on ``ctx``."""
+def _build_tuned(name: str, gains: Mapping[str, Any], ctx: Any) -> Any:
+    """``board-tuned``: controller ``name`` with its frozen ``gains`` on ``ctx``."""
     from hybridnn.control.anchors.admittance import AdmittanceController
     from hybridnn.control.anchors.franka_force import FrankaForceController
     from hybridnn.control.anchors.fzi_compliance import CartesianComplianceController
@@ -235,7 +233,6 @@ def _build_tuned(ctx: Any) -> Any:
     from hybridnn.control.impedance import ImpedanceController
     from hybridnn.control.raibert_craig import RaibertCraigController
 
-    name, gains = _CURRENT[-1]
     classes: dict[str, Any] = {
         "raibert-craig": RaibertCraigController,
         "impedance": ImpedanceController,
@@ -262,15 +259,26 @@ def _build_tuned(ctx: Any) -> Any:
 
 
 def register() -> None:
-    """The anchors' names and ``board-tuned`` in this process's registry (once)."""
+    """The anchors' names in this process's registry (once)."""
     from hybridnn.scenarios import baselines
     from hybridnn.scenarios.registry import CONTROLLERS as REGISTRY
 
     for name in ANCHORS:
         if name not in REGISTRY:
             REGISTRY.register(name, getattr(baselines, name.replace("-", "_")))
-    if TUNED not in REGISTRY:
-        REGISTRY.register(TUNED, _build_tuned)
+
+
+def use_gains(controller: str, gains: Mapping[str, Any]) -> None:
+    """``board-tuned`` builds ``controller`` with ``gains``, in this process, until the next call.
+
+    The builder carries them (no state of this module: a Dask or Ray worker unpickles a
+    copy of it per task).
+    """
+    from hybridnn.scenarios.registry import CONTROLLERS as REGISTRY
+
+    register()
+    builder = functools.partial(_build_tuned, controller, dict(gains))
+    REGISTRY.register(TUNED, builder, replace=True)
 
 
 # ----------------------------------------------------------------------------------- runs
@@ -286,11 +294,8 @@ def run_once(controller: str, data: Mapping[str, Any], gains: Mapping[str, Any])
     if controller == "hybridnn":
         scenario = parse_scenario(merged(data, hybrid_overrides(gains)), str(data["name"]))
         return run_controller(scenario, "hybridnn")
-    _CURRENT.append((controller, dict(gains)))
-    try:
-        return run_controller(parse_scenario(data, str(data["name"])), TUNED)
-    finally:
-        _CURRENT.pop()
+    use_gains(controller, gains)
+    return run_controller(parse_scenario(data, str(data["name"])), TUNED)
 
 
 def cell_row(traj: Any) -> dict[str, Any]:

@@ -116,13 +116,9 @@ def test_the_gains_file_is_read_and_used() -> None:
     assert set(gains) == set(board.CONTROLLERS)
     work = board.jobs(["raibert-craig", "osc"], ["base"], gains, [3.0])
     assert [j["gains"] for j in work] == [gains["raibert-craig"]] * 2 + [gains["osc"]] * 2
-    board.register()
+    board.use_gains("raibert-craig", {**gains["raibert-craig"], "kf": 2.5})
     data = board.merged(board.cell_scenario("base"), {"controller": {"type": board.TUNED}})
-    board._CURRENT.append(("raibert-craig", {**gains["raibert-craig"], "kf": 2.5}))
-    try:
-        built = build_scenario(parse_scenario(data, "board"), 0.1)
-    finally:
-        board._CURRENT.pop()
+    built = build_scenario(parse_scenario(data, "board"), 0.1)
     assert built.controller.kf == 2.5
     assert built.controller.ki == gains["raibert-craig"]["ki"]
     scenario = board.merged(board.cell_scenario("base"), board.hybrid_overrides(gains["hybridnn"]))

@@ -154,7 +154,9 @@ def test_compensation_keeps_the_panda_within_its_force_and_off_it_fails() -> Non
     assert on["status"] == "ok" and on["force_error_rms"] < 0.05 and on["force_peak"] < 10.3
     off_sets = [*SENSOR, "sensor.compensate=false", "sensor.zero=false"]
     off = compute_metrics(run_scenario(load_scenario(CIRCLE, off_sets), duration=1.5))
-    assert off["status"] == "off-target" and off["force_error_rms"] > 5.0  # lifted off
+    # the reading is the true force less the tool's 9.8 N and the 2 N offset: the force
+    # integral brings the reading to Fd by pressing 21.8 N, and the force bound stops it
+    assert off["status"] == "failed" and "beyond its bound 15 N" in off["reason"]
 
 
 def test_bad_samples_of_the_wrist_sensor_never_reach_the_torque() -> None:

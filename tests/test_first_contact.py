@@ -92,14 +92,14 @@ def test_the_cli_refuses_with_exit_2_and_one_line(tmp_path, capsys) -> None:
 
 
 def test_exit_codes_tell_ok_off_target_and_failed_apart(tmp_path) -> None:
-    """0 ok, 3 off target (a 30 % light model with the paper's law), 1 failed (the bound)."""
+    """0 ok, 3 off target (a 30 % light model with the paper's law), 1 failed (a bound under the run's 20.2 N peak)."""
     wall = str(EXAMPLES / "paper_wall.toml")
     base = ["run", wall, "-q", "--duration", "1.5", "--set", "settle=1.0"]
     assert main([*base, "--out", str(tmp_path / "a")]) == 0
     light = ["--set", "controller.compensator='nominal'", "--set", "controller.mass_scale=0.7"]
     paper = ["--set", "controller.force_integral='none'"]
     assert main([*base, *light, *paper, "--out", str(tmp_path / "b")]) == 3
-    bound = ["--set", "simulation.max_force=20.5"]
+    bound = ["--set", "simulation.max_force=20.1"]
     assert main([*base, *light, *bound, "--out", str(tmp_path / "c")]) == 1
 
 

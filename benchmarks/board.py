@@ -232,6 +232,7 @@ def _build_tuned(name: str, gains: Mapping[str, Any], ctx: Any) -> Any:
     from hybridnn.control.anchors.osc import OperationalSpaceController
     from hybridnn.control.impedance import ImpedanceController
     from hybridnn.control.raibert_craig import RaibertCraigController
+    from hybridnn.scenarios.baselines import task_controller
 
     classes: dict[str, Any] = {
         "raibert-craig": RaibertCraigController,
@@ -244,18 +245,7 @@ def _build_tuned(name: str, gains: Mapping[str, Any], ctx: Any) -> Any:
     }
     cartesian = name in ("raibert-craig", "impedance")
     kw = _cartesian_kwargs(gains) if cartesian else dict(gains)
-    ctrl = classes[name](
-        ctx.robot.copy(),
-        ctx.surface,
-        ctx.force,
-        ctx.motion,
-        ctx.nominal,
-        ctx.q0,
-        period=ctx.period,
-        orientation=ctx.orientation,
-        **kw,
-    )
-    return ctrl
+    return task_controller(classes[name], ctx, **kw)
 
 
 def register() -> None:

@@ -9,6 +9,9 @@ the scenario gives the paper's controller, so a comparison differs in the contro
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from hybridnn.control.anchors.admittance import AdmittanceController
 from hybridnn.control.anchors.base import AnchorController
 from hybridnn.control.anchors.franka_force import FrankaForceController
@@ -28,13 +31,13 @@ def hybrid(ctx: ControllerContext) -> HybridController:
     return ctx.hybrid
 
 
-def _cartesian(
-    cls: type[RaibertCraigController] | type[ImpedanceController], ctx: ControllerContext
+def task_controller(
+    cls: Callable[..., Controller], ctx: ControllerContext, **settings: Any
 ) -> Controller:
-    """A Cartesian baseline on the context's task, its gravity from the nominal model.
+    """A controller on the context's task, with the law's own ``settings``.
 
-    It runs in the scenario's own start and safety envelope (the paper controller's soft
-    start, touch cap and limits), so a run of it compares laws, not starts.
+    The arm (a copy), surface, force, path, nominal model, start, period and tool rotation
+    are the context's, so every registered law is built on the same task.
     """
     return cls(
         ctx.robot.copy(),
@@ -45,8 +48,19 @@ def _cartesian(
         ctx.q0,
         period=ctx.period,
         orientation=ctx.orientation,
-        envelope=Envelope.of(ctx.hybrid),
+        **settings,
     )
+
+
+def _cartesian(
+    cls: type[RaibertCraigController] | type[ImpedanceController], ctx: ControllerContext
+) -> Controller:
+    """A Cartesian baseline on the context's task, its gravity from the nominal model.
+
+    It runs in the scenario's own start and safety envelope (the paper controller's soft
+    start, touch cap and limits), so a run of it compares laws, not starts.
+    """
+    return task_controller(cls, ctx, envelope=Envelope.of(ctx.hybrid))
 
 
 def raibert_craig(ctx: ControllerContext) -> Controller:
@@ -61,16 +75,7 @@ def impedance(ctx: ControllerContext) -> Controller:
 
 def _anchor(cls: type[AnchorController], ctx: ControllerContext) -> Controller:
     """An anchor law on the context's task, its gravity (and inertia) from the nominal model."""
-    return cls(
-        ctx.robot.copy(),
-        ctx.surface,
-        ctx.force,
-        ctx.motion,
-        ctx.nominal,
-        ctx.q0,
-        period=ctx.period,
-        orientation=ctx.orientation,
-    )
+    return task_controller(cls, ctx)
 
 
 def admittance(ctx: ControllerContext) -> Controller:

@@ -50,8 +50,6 @@ CONTROLLERS = (
     "franka-force",
     "osc",
 )
-#: The anchor laws, registered here where the library's registry does not list them yet.
-ANCHORS = ("admittance", "fzi-force", "fzi-compliance", "franka-force", "osc")
 #: The registered name under which a controller is built with its frozen gains.
 TUNED = "board-tuned"
 #: The desired force [N] and the run's lengths [s]: the RMS is taken over the last second.
@@ -248,16 +246,6 @@ def _build_tuned(name: str, gains: Mapping[str, Any], ctx: Any) -> Any:
     return task_controller(classes[name], ctx, **kw)
 
 
-def register() -> None:
-    """The anchors' names in this process's registry (once)."""
-    from hybridnn.scenarios import baselines
-    from hybridnn.scenarios.registry import CONTROLLERS as REGISTRY
-
-    for name in ANCHORS:
-        if name not in REGISTRY:
-            REGISTRY.register(name, getattr(baselines, name.replace("-", "_")))
-
-
 def use_gains(controller: str, gains: Mapping[str, Any]) -> None:
     """``board-tuned`` builds ``controller`` with ``gains``, in this process, until the next call.
 
@@ -266,7 +254,6 @@ def use_gains(controller: str, gains: Mapping[str, Any]) -> None:
     """
     from hybridnn.scenarios.registry import CONTROLLERS as REGISTRY
 
-    register()
     builder = functools.partial(_build_tuned, controller, dict(gains))
     REGISTRY.register(TUNED, builder, replace=True)
 
@@ -280,7 +267,6 @@ def run_once(controller: str, data: Mapping[str, Any], gains: Mapping[str, Any])
     from hybridnn.studies.compare import run_controller
 
     logging.getLogger("hybridnn").setLevel(logging.ERROR)
-    register()
     if controller == "hybridnn":
         scenario = parse_scenario(merged(data, hybrid_overrides(gains)), str(data["name"]))
         return run_controller(scenario, "hybridnn")

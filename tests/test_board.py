@@ -41,6 +41,19 @@ def test_the_cell_list_is_the_docs() -> None:
     assert "board.md" in nav
 
 
+@pytest.fixture(autouse=True)
+def tuned():  # type: ignore[no-untyped-def]
+    """The board's tuned builder, if a test registered it, removed after it.
+
+    The docs' key table lists the registered controllers: nothing of a test may stay behind.
+    """
+    from hybridnn.scenarios.registry import CONTROLLERS
+
+    yield
+    if board.TUNED in CONTROLLERS:
+        CONTROLLERS.unregister(board.TUNED)
+
+
 def test_one_tiny_cell_per_controller_gives_finite_columns() -> None:
     """Each controller on 0.3 s of the base cell (no force bound): every column a number."""
     cell = board.merged(

@@ -232,15 +232,30 @@ def test_inertia_scaled_output_keeps_sampled_learning_stable() -> None:
 
     effort = RobotModel.from_spec(held.meta["robot"]).effort_limits  # 87 and 12 N m
     assert effort.min() == 12.0
-    # it presses past the force bound (1.5 Fd) and is stopped there, named
+    # it flails, saturated: the forearm reaches the table first and the run is stopped
+    # there, named
+    reason = held.meta["reason"]
+    assert held.meta["status"] == "failed" and "'panda_link5' is" in reason, reason
+    assert "inside the table" in reason
+    assert np.all(np.abs(held.tau) <= effort * (1 + 1e-9))
+
+    def diverging(extra: list[str]):  # type: ignore[no-untyped-def]
+        scenario = load_scenario(example, [*sets, "surface.clearance='none'", *extra])
+        built = build_scenario(scenario)
+        built.controller.network = Network(n.n_inputs, n.n_outputs, Fw=1000.0, Gv=1.0)
+        return run_scenario(scenario, built=built)
+
+    # the links unchecked, it presses past the force bound (1.5 Fd) and is stopped there
+    held = diverging([])
     assert held.meta["status"] == "failed" and "beyond its bound 15 N" in held.meta["reason"]
     assert np.all(np.abs(held.tau) <= effort * (1 + 1e-9))
-    unbounded = load_scenario(example, [*sets, "simulation.max_force='none'"])
-    built = build_scenario(unbounded)
-    built.controller.network = Network(n.n_inputs, n.n_outputs, Fw=1000.0, Gv=1.0)
-    held = run_scenario(unbounded, built=built)
+    # neither checked, the loop runs it through, held within the efforts, saturated; its
+    # metrics fail it all the same: a joint left its range
+    held = diverging(["simulation.max_force='none'"])
     assert held.meta["status"] != "failed"
     assert np.all(np.abs(held.tau) <= effort * (1 + 1e-9)) and held.saturated.any()
+    metrics = compute_metrics(held)
+    assert metrics["status"] == "failed" and "beyond its limit" in metrics["reason"]
 
 
 def test_missed_cycles_keep_the_last_torque_and_twenty_in_a_row_stop_the_run() -> None:

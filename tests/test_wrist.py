@@ -356,12 +356,14 @@ def test_the_arm_is_held_from_the_start_with_its_tool(plant, compensator) -> Non
 def test_the_compiled_loop_never_steps_past_a_wrist_sensor(lib) -> None:
     """With the core built, `simulate` runs a wrist sensor's periods in Python.
 
-    The compiled loop feeds the law the plant's true force: it would make the raw reading
-    (the tool's weight and the offset taken for contact) press 10 N, "ok". In Python the
-    reading lifts the tool off, as every other run of it does.
+    The compiled loop feeds the law the plant's true force: it would bring the true force
+    to Fd, 10 N. In Python the law gets the raw reading (the true force less the 1 kg
+    tool's 9.81 N and the 2 N offset taken for contact), brings that reading to Fd and so
+    presses Fd + 11.8 N.
     """
     off = [*SENSOR, "sensor.compensate=false", "sensor.zero=false"]
     built = build_scenario(load_scenario(CIRCLE, off), 0.5)
     traj = simulate(built.plant, built.controller, 0.5, built.q0, mode="sampled")
     assert traj.meta["loop"] == "python"
-    assert traj.force[-1, 0] == 0.0 and traj.force_measured[-1, 0] < -5.0
+    assert traj.force_measured[-1, 0] == pytest.approx(10.0, abs=0.5)  # the reading at Fd
+    assert traj.force[-1, 0] == pytest.approx(10.0 + 9.81 + 2.0, abs=0.5)  # what it presses

@@ -8,7 +8,6 @@ trajectory whose true force peaks at 1.3 Fd while its sensor reads Fd is caught 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
 
 import numpy as np
 import pytest
@@ -45,14 +44,10 @@ SLICE = {
     Cell("kinova", "planes", "force", "pinocchio", "path"): "ok",
     # MuJoCo's height field does not give the surface's stiffness (its start check)
     Cell("panda", "heightmap", "wrench", "mujoco", "hold"): "does not give its stiffness",
-}
-#: Cells that say ok and miss a mark (the library's workpiece check excuses the tool's own
-#: links wherever they are): strict, so that the fix turns them into failures to remove.
-MISSES = {
-    Cell("ur5", "planes", "wrench", "mujoco", "path"): "the ur5's flange disc, 45 deg into "
-    "the corner, 2.2 cm deeper in the fence than its tool point",
-    Cell("kinova", "plane", "wrist", "mujoco", "path"): "the kinova's open fingertips, 10 cm "
-    "beside its frame, 2.4 mm deeper in the table than it",
+    # the tool touches beside its modelled contact: the ur5's flange 45 deg into the
+    # corner, in the fence; the kinova's open fingertips, 10 cm beside its frame
+    Cell("ur5", "planes", "wrench", "mujoco", "path"): "'wrist_3_link' is 22.1 mm deeper",
+    Cell("kinova", "plane", "wrist", "mujoco", "path"): "2.44 mm deeper in the table",
 }
 #: The slice's simulated time [s] (the RMS from the default settle, 1 s).
 DURATION = 1.5
@@ -65,7 +60,7 @@ def test_the_slice_covers_every_value_of_every_axis() -> None:
         assert {getattr(c, name) for c in SLICE} == set(values), name
     every = cells()
     assert len(every) == len(set(every)) == 5 * 3 * 2 * 3 * 2
-    assert set(SLICE) | set(MISSES) <= set(every)
+    assert set(SLICE) <= set(every)
 
 
 def test_a_cell_is_built_only_from_the_allowed_sections() -> None:
@@ -78,15 +73,9 @@ def test_a_cell_is_built_only_from_the_allowed_sections() -> None:
         assert set(data.get("faults", {})) <= {"wrench_sensor"}
 
 
-def _known_miss(cell: Cell, why: str) -> Any:
-    return pytest.param(
-        cell, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=f"a miss: {why}")
-    )
-
-
 @pytest.mark.parametrize(
     "cell",
-    [*SLICE, *(_known_miss(c, why) for c, why in MISSES.items())],
+    list(SLICE),
     ids=lambda c: c.label.replace(" ", "-"),
 )
 def test_a_cell_is_ok_within_every_mark_or_refused_by_name(cell: Cell) -> None:
@@ -184,19 +173,38 @@ def test_a_pose_task_holds_still_on_a_curved_surface() -> None:
 def test_a_tool_link_deeper_than_the_tool_point_beside_its_tip_is_through_the_workpiece() -> None:
     """The kinova's fingertips on a table: 2.44 mm deeper than its frame, 10.4 cm across.
 
-    The panda's rubber pads, 9.5 mm past its tool frame but within 2 cm across its axis,
-    are its tip: no excess.
+    The library's check refuses the task before it runs, naming the fingertip. The panda's
+    rubber pads, 9.5 mm past its tool frame but within 2 cm across its axis, are its tip:
+    no excess, and it builds.
     """
-    from hybridnn.studies.combinations import ToolContact
+    from hybridnn.exceptions import ScenarioError
 
-    for arm, excess, across in (("kinova", 2.44e-3, 0.104), ("panda", 0.0, 0.0)):
-        cell = Cell(arm, "plane", "force", "pinocchio", "hold")
-        scenario = parse_scenario(cell_scenario(cell, 0.1), cell.label)
-        built = build_scenario(scenario)
-        check = built.limits.workpiece
-        assert check is not None and built.workpiece is not None
-        tool = ToolContact(built.plant.robot, built.workpiece, check.tool, scenario.robot.tool_axis)
-        depth, link, away = tool.outside(built.q0)
-        assert depth == pytest.approx(excess, abs=2e-5), arm
-        assert away == pytest.approx(across, abs=2e-3), arm
-        assert link == ("j2s6s200_link_finger_tip_2" if excess else ""), arm
+    cell = Cell("kinova", "plane", "force", "pinocchio", "hold")
+    scenario = parse_scenario(cell_scenario(cell, 0.1), cell.label)
+    with pytest.raises(ScenarioError, match=r"'j2s6s200_link_finger_tip_\d' is 2\.4\d mm deeper"):
+        build_scenario(scenario)
+    panda = Cell("panda", "plane", "force", "pinocchio", "hold")
+    built = build_scenario(parse_scenario(cell_scenario(panda, 0.1), panda.label))
+    check = built.limits.workpiece
+    assert check is not None and check.tool == ["panda_leftfinger", "panda_rightfinger"]
+    assert check.contact.deepest(built.q0) is None
+    # the check itself, on the kinova: its fingertip beside the tip, how deep, how far across
+    deep = _kinova_fingertips()
+    assert deep.excess == pytest.approx(2.44e-3, abs=2e-5)
+    assert deep.across == pytest.approx(0.104, abs=2e-3)
+
+
+def _kinova_fingertips():  # type: ignore[no-untyped-def]
+    """The kinova's tool check at its start on the table cell (built with the check off)."""
+    cell = Cell("kinova", "plane", "force", "pinocchio", "hold")
+    data = cell_scenario(cell, 0.1)
+    data["surface"] = {**data["surface"], "clearance": "none"}
+    built = build_scenario(parse_scenario(data, cell.label))
+    assert built.workpiece is not None
+    from hybridnn.simulation.collisions import LinkClearance
+
+    robot = built.hybrid.robot
+    check = LinkClearance(robot, built.workpiece)
+    deep = check.contact.deepest(built.q0)
+    assert deep is not None and deep.link.startswith("j2s6s200_link_finger_tip_")
+    return deep

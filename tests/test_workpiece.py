@@ -56,8 +56,10 @@ ARM = """<?xml version="1.0"?>
 </robot>
 """
 
-#: The arm pressing 10 N down on a 60 x 40 cm table 8 cm above its shoulder, sliding away
-#: from its base: its upper arm comes down to the table's near edge as it reaches out.
+#: The arm pressing 10 N down on a 70 x 40 cm table 8 cm above its shoulder with a 5 cm
+#: probe (the bare forearm's lower edge, 42 deg below level, would be 8 mm deeper in the
+#: table than its tool point), sliding away from its base: its upper arm comes down to
+#: the table's near edge as it reaches out.
 TABLE = """
 name = "boxes_table"
 duration = 2.6
@@ -65,12 +67,13 @@ duration = 2.6
 urdf = "boxes.urdf"
 frame = "tool"
 task = "position"
+tool_offset = [0.05, 0.0, 0.0]
 ik_seed = [0.0, -0.9, 1.8]
 [surface]
 point = [0.5, 0.0, 0.38]
 normal = [0.0, 0.0, -1.0]
-center = [0.45, 0.0, 0.38]
-size = [0.6, 0.4]
+center = [0.46, 0.0, 0.38]
+size = [0.7, 0.4]
 stiffness = 1e4
 [force]
 desired = 10.0
@@ -243,9 +246,10 @@ def test_the_tool_is_what_lies_beyond_the_wrist_at_its_tip(arm, frame, locked, t
 
 
 def test_a_kinova_pressing_a_table_keeps_its_hand_out_of_it() -> None:
-    """Its hand down on a table: the fingers (2.4 mm past the frame) are excused; the hand's
-    clearance is its mesh's lowest vertex over the table (3.96 cm), so a table top 5 cm above
-    the tool point has the hand 1.04 cm in, refused.
+    """Its hand down on a table: the hand's clearance is its mesh's lowest vertex over the
+    table (3.96 cm), so a table top 5 cm above the tool point has the hand 1.04 cm in,
+    refused. The open fingers keep no clearance (they are the tool) but their tips, 2.4 mm
+    past the frame and 10 cm beside it, are deeper than the tool point: refused too.
     """
     from hybridnn.model.ik import solve_start
     from hybridnn.model.tool_axis import tool_rotation
@@ -271,8 +275,11 @@ def test_a_kinova_pressing_a_table_keeps_its_hand_out_of_it() -> None:
     c = check.nearest(q)
     assert c is not None and c.link == "j2s6s200_link_6"
     assert c.distance == pytest.approx(lowest, abs=1e-5)  # the hull is the mesh's own
-    found = check.check_path(np.array([0.0]), q[None])  # every check on: not refused
-    assert found.nearest is not None and found.nearest.distance == pytest.approx(lowest, abs=1e-5)
+    fingertip = r"tool link 'j2s6s200_link_finger_tip_\d' is 2.4\d mm deeper in the table"
+    with pytest.raises(WorkpieceCollisionError, match=fingertip):
+        check.check_path(np.array([0.0]), q[None])
+    deep = check.contact.deepest(q)
+    assert deep is not None and deep.across == pytest.approx(0.104, abs=2e-3)
     up = LinkClearance(kinova, workpiece_of(PlaneSurface(point + [0, 0, 0.05], [0, 0, -1], 1e4)))
     c = up.nearest(q)
     assert c is not None and c.link == "j2s6s200_link_6"
@@ -282,7 +289,7 @@ def test_a_kinova_pressing_a_table_keeps_its_hand_out_of_it() -> None:
 
 
 def test_a_path_that_drives_a_link_into_the_table_is_refused(boxes: Path) -> None:
-    """Reaching out along the table, the upper arm meets its near edge at t = 2.2 s: refused."""
+    """Reaching out along the table, the upper arm meets its near edge at t = 2.1 s: refused."""
     with pytest.raises(ScenarioError, match=r"t = 2\.\d+ s of the desired path, link 'upper_arm'"):
         build_scenario(load_scenario(boxes / "table.toml"))
     built = build_scenario(load_scenario(boxes / "table.toml", ["duration=1.0"]))  # stops short
@@ -306,7 +313,7 @@ def test_a_run_into_the_table_fails_named_when_it_happens(boxes: Path) -> None:
     assert all(check.nearest(q).distance >= 0.0 for q in earlier)
     assert 2.0 < traj.t[-1] < 2.5
     assert reason.startswith(f"t = {traj.t[-1]:.4f} s: ")
-    assert traj.meta["workpiece"]["solids"][0]["dims"] == [0.6, 0.4, THICKNESS]
+    assert traj.meta["workpiece"]["solids"][0]["dims"] == [0.7, 0.4, THICKNESS]
 
 
 def test_scenario_keys_of_the_solid(boxes: Path) -> None:
@@ -330,9 +337,9 @@ def test_the_viewer_draws_the_table_that_is_checked(boxes: Path) -> None:
     ((node, box, T, _),) = scene.workpiece_pieces()
     assert node == "hybridnn/surface" and isinstance(box, mg.Box)
     (checked,) = built.workpiece.solids
-    assert box.lengths == [0.6, 0.4, THICKNESS] and list(checked.dims) == box.lengths
+    assert box.lengths == [0.7, 0.4, THICKNESS] and list(checked.dims) == box.lengths
     np.testing.assert_allclose(T, checked.transform, atol=1e-12)
-    np.testing.assert_allclose(T[:3, 3], [0.45, 0.0, 0.38 - THICKNESS / 2], atol=1e-12)
+    np.testing.assert_allclose(T[:3, 3], [0.46, 0.0, 0.38 - THICKNESS / 2], atol=1e-12)
     # A run saved without its workpiece is drawn with the default one (0.6 x 0.6 m).
     del traj.meta["workpiece"]
     assert RunScene.from_trajectory(traj).workpiece_pieces()[0][1].lengths == [0.6, 0.6, THICKNESS]

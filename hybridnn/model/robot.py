@@ -34,6 +34,21 @@ from hybridnn.model.urdf import (
 )
 
 
+def with_tool_point(model: pin.Model, frame: str, offset: np.ndarray) -> tuple[pin.Model, str]:
+    """A copy of ``model`` with the frame ``<frame>_tool_point`` at ``offset`` in ``frame``'s axes.
+
+    Raises:
+        InvalidFrameError: for an unknown ``frame`` (lists the frames).
+    """
+    fid = resolve_frame(model, frame)
+    base = model.frames[fid]
+    name = f"{frame}_tool_point"
+    model = model.copy()
+    placement = base.placement * pin.SE3(np.eye(3), np.asarray(offset, dtype=float))
+    model.addFrame(pin.Frame(name, base.parentJoint, fid, placement, pin.FrameType.OP_FRAME))
+    return model, name
+
+
 class RobotModel:
     """An arm for the hybrid force/position controller.
 
@@ -59,6 +74,7 @@ class RobotModel:
         locked_joints: Sequence[str] = (),
         locked_configuration: npt.ArrayLike | None = None,
         source: RobotSource | None = None,
+        tool_offset: npt.ArrayLike | None = None,
     ) -> None:
         """Wrap a Pinocchio model.
 
@@ -71,6 +87,10 @@ class RobotModel:
             locked_configuration: Full-model configuration the locked joints keep;
                 the neutral configuration if omitted.
             source: Where the model came from (kept for viewers and saved runs).
+            tool_offset: The tool point in ``frame``'s axes [m]: a tool the URDF does not
+                have (a probe, a pad) whose tip is the task's point. A frame
+                ``<frame>_tool_point`` is added there, on the same joint; None or zero: the
+                frame itself.
 
         Raises:
             ConfigurationError: for an unknown task.
@@ -81,6 +101,11 @@ class RobotModel:
             raise ConfigurationError(f"unknown task {task!r}; valid tasks: {', '.join(TASK_DIMS)}")
         self.source = source
         self.locked_joints = tuple(locked_joints)
+        offset = np.zeros(3) if tool_offset is None else vector(tool_offset, 3, "tool_offset")
+        self.tool_offset = offset
+        point = frame
+        if np.any(offset):
+            model, point = with_tool_point(model, frame, offset)
         self.full_model = model
         model, self.locked_configuration = lock_joints(
             model, self.locked_joints, locked_configuration
@@ -89,7 +114,7 @@ class RobotModel:
             raise RobotLoadError("the model has no movable joints (nv = 0): nothing to control")
         if gravity is not None:
             model.gravity = pin.Motion(np.r_[vector(gravity, 3, "gravity"), 0.0, 0.0, 0.0])
-        frame_id = resolve_frame(model, frame)
+        frame_id = resolve_frame(model, point)
         check_inertias(model)
         if TASK_DIMS[task] > model.nv:
             raise ConfigurationError(
@@ -197,6 +222,7 @@ class RobotModel:
             "gravity": self.gravity.tolist(),
             "locked_joints": list(self.locked_joints),
             "locked_configuration": self.locked_configuration.tolist(),
+            "tool_offset": self.tool_offset.tolist(),
         }
 
     @classmethod
@@ -214,6 +240,7 @@ class RobotModel:
             gravity=spec["gravity"],
             locked_joints=spec.get("locked_joints", ()),
             locked_configuration=spec.get("locked_configuration"),
+            tool_offset=spec.get("tool_offset"),
         )
 
     def urdf_text(self) -> str:
@@ -233,6 +260,7 @@ class RobotModel:
             gravity=self.gravity,
             locked_joints=self.locked_joints,
             locked_configuration=self.locked_configuration,
+            tool_offset=self.tool_offset,
         )
 
     def copy(

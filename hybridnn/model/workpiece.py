@@ -104,6 +104,43 @@ class Solid:
             return max(abs(local[2]) - self.dims[1] / 2, 0.0)
         return 0.0
 
+    def depth(self, points: npt.ArrayLike) -> np.ndarray:
+        """How deep each point ``(k, 3)`` is inside the solid, below the face the tool presses [m].
+
+        A box's (a table's) depth below its top face, within its sides and thickness; a ball's
+        and a pipe's below their surface (a pipe within its length); a height field's below
+        its heights (bilinear between the grid's points), over its grid and above its bottom.
+        Negative or ``-inf``: outside.
+        """
+        R, c = self.transform[:3, :3], self.transform[:3, 3]
+        local = (np.asarray(points, dtype=float).reshape(-1, 3) - c) @ R
+        x, y, z = local.T
+        if self.kind == "box":
+            sx, sy, th = self.dims
+            inside = (np.abs(x) <= sx / 2) & (np.abs(y) <= sy / 2) & (np.abs(z) <= th / 2)
+            return np.where(inside, z + th / 2, -np.inf)  # z along the normal, into the box
+        if self.kind == "sphere":
+            return self.dims[0] - np.linalg.norm(local, axis=1)
+        if self.kind == "cylinder":
+            radius, length = self.dims
+            return np.where(np.abs(z) <= length / 2, radius - np.hypot(x, y), -np.inf)
+        assert self.heights is not None  # a height field (SOLID_KINDS)
+        ext_x, ext_y, bottom = self.dims
+        h = self.heights
+        u = (x + ext_x / 2) / ext_x * (h.shape[0] - 1)
+        v = (y + ext_y / 2) / ext_y * (h.shape[1] - 1)
+        over = (u >= 0) & (u <= h.shape[0] - 1) & (v >= 0) & (v <= h.shape[1] - 1) & (z >= bottom)
+        i = np.clip(np.floor(u).astype(int), 0, h.shape[0] - 2)
+        j = np.clip(np.floor(v).astype(int), 0, h.shape[1] - 2)
+        a, b = np.clip(u - i, 0, 1), np.clip(v - j, 0, 1)
+        top = (
+            h[i, j] * (1 - a) * (1 - b)
+            + h[i + 1, j] * a * (1 - b)
+            + h[i, j + 1] * (1 - a) * b
+            + h[i + 1, j + 1] * a * b
+        )
+        return np.where(over, top - z, -np.inf)
+
     def describe(self) -> str:
         """The solid and its size, for a message."""
         if self.kind == "box":

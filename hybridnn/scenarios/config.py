@@ -124,6 +124,11 @@ class RobotSection:
         "tool pushes); the one the tool points along, away from its wrist (z1: x)",
         choices=TOOL_AXES,
     )
+    tool_offset: list[float] | None = key(
+        None,
+        "the tool point in the frame's axes [m]: a tool the URDF lacks (a probe, a pad), its "
+        "tip the task's point (e.g. [0, 0, 0.1]: 10 cm along the frame's z)",
+    )
     gravity: list[float] | None = key(
         None, "gravity [m/s^2]; (0, 0, -9.81) or (0, -9.8, 0) for planar arms"
     )
@@ -131,6 +136,10 @@ class RobotSection:
     def __post_init__(self) -> None:
         if (self.name is None) == (self.urdf is None):
             raise ConfigurationError("needs exactly one of name or urdf")
+        if self.tool_offset is not None and len(self.tool_offset) != 3:
+            raise ConfigurationError(
+                f"three numbers (x, y, z), got {len(self.tool_offset)}", param="tool_offset"
+            )
         if self.gravity is not None and len(self.gravity) != 3:
             raise ConfigurationError(
                 f"three numbers (x, y, z), got {len(self.gravity)}", param="gravity"

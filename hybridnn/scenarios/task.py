@@ -129,6 +129,8 @@ def scenario_robot(scenario: Scenario) -> RobotModel:
     """The arm a scenario names."""
     r = scenario.robot
     kw: dict[str, Any] = {"locked_joints": r.locked_joints}
+    if r.tool_offset is not None:
+        kw["tool_offset"] = r.tool_offset
     if r.gravity is not None:
         kw["gravity"] = r.gravity
     if r.name is not None:

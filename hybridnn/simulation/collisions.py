@@ -13,8 +13,10 @@ itself (its depth read from the contact; a height map's clearance is then a lowe
 
 The tool is what touches: everything beyond the wrist, the links carried by the tool
 frame's parent joint (its body and the bodies of the joints below it: fingers, locked or
-moving), where they reach into the contact region, are not checked (their depth is the
-contact's, bounded by the force bound). The contact region is what lies no more than
+moving), where they reach into the contact region, keep no clearance; they are held to the
+contact's depth instead ([`ToolContact`][]: no deeper than the tool point, but at its tip),
+so a tool that would touch beside the modelled contact (open fingertips, a flange in a
+corner) is refused or stopped as a link inside is. The contact region is what lies no more than
 ``TOOL_RADIUS`` behind the tool point along the direction the tool points (from the joint
 behind it, [`joint_behind_tool`][hybridnn.model.tool_axis.joint_behind_tool], to the tool
 point, at the reference posture), or beyond: the tool's tip (the panda's fingers; the
@@ -59,6 +61,8 @@ log = logging.getLogger(__name__)
 #: the tool point's level (along the direction the tool points), or beyond it, is the
 #: tool, which touches.
 TOOL_RADIUS = 0.02
+#: How much deeper than the tool point a tool link may be beside the tool's tip [m].
+TOOL_SLACK = 1e-3
 #: A run checks its links every this much simulated time [s] (``round(CHECK_INTERVAL /
 #: period)`` control periods, at least one).
 CHECK_INTERVAL = 0.01
@@ -273,6 +277,129 @@ class _Pairs:
         return Clearance(float(d[k]), *self.names[k])
 
 
+def _points(geometry: coal.CollisionGeometry) -> np.ndarray:
+    """A link geometry's points ``(k, 3)`` in its own frame.
+
+    A hull's vertices, a box's corners, else its bounding box's corners (which contain it).
+    """
+    if isinstance(geometry, coal.ConvexBase):
+        return np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
+    if isinstance(geometry, coal.Box):
+        lo, hi = -np.asarray(geometry.halfSide), np.asarray(geometry.halfSide)
+    else:
+        geometry.computeLocalAABB()
+        lo, hi = np.asarray(geometry.aabb_local.min_), np.asarray(geometry.aabb_local.max_)
+    return np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+
+
+@dataclass(frozen=True)
+class ToolDepth:
+    """A tool link deeper in the workpiece than the tool point, beside the tool's tip.
+
+    Attributes:
+        excess: How much deeper than the tool point [m].
+        link: The link's name.
+        solid: The solid's name.
+        across: Its point's distance across the tool axis [m].
+    """
+
+    excess: float
+    link: str
+    solid: str
+    across: float
+
+
+class ToolContact:
+    """The tool's own links against the workpiece: where they are deeper than the tool point.
+
+    The contact is modelled at the tool point, so the tool's links, excused from the
+    clearance ([`tool_links`][]), may be as deep in the workpiece as the tool point (plus
+    ``slack``) anywhere, and deeper only within ``radius`` of it across the tool's axis (its
+    tip: the panda's rubber pads reach 9.5 mm past ``panda_hand_tcp``, 1.8 cm across). A
+    point of a tool link deeper than that elsewhere is where the arm would really touch,
+    where no contact is modelled: a link through the workpiece (the kinova's open
+    fingertips, 10 cm beside its frame and 2.4 mm past it, inside a table its frame
+    presses; the ur5's flange disc, 45 deg into a corner, in the fence).
+
+    Args:
+        robot: The arm.
+        workpiece: The solids.
+        geometry: The arm's collision model ([`collision_model`][]).
+        tool: The tool's links.
+        radius: The tool's tip across its axis [m].
+        slack: How much deeper than the tool point a tool link may be elsewhere [m].
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        workpiece: Workpiece,
+        geometry: pin.GeometryModel,
+        tool: Sequence[str],
+        radius: float = TOOL_RADIUS,
+        slack: float = TOOL_SLACK,
+    ) -> None:
+        """Keep the tool links' points and the solids."""
+        self.robot, self.solids = robot, list(workpiece.solids)
+        #: The direction the tool points, in the tool frame's axes: from the joint behind
+        #: the tool to the tool point at the reference posture (the contact region's).
+        joint, behind, rotation = joint_behind_tool(robot, robot.reference_configuration)
+        self.axis = None if joint == 0 else rotation.T @ (-behind / np.linalg.norm(behind))
+        self.radius = positive(radius, "tool_radius")
+        self.slack = positive(slack, "tool_slack", allow_zero=True)
+        self.model, self.data = robot.model, robot.model.createData()
+        self.links = [
+            (go.parentJoint, go.placement, _link_name(go.name), _points(go.geometry))
+            for go in geometry.geometryObjects
+            if _link_name(go.name) in tool
+        ]
+
+    def _depth(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The deepest solid of each point: its depth and its index."""
+        depths = np.array([s.depth(points) for s in self.solids])
+        which = np.argmax(depths, axis=0)
+        return depths[which, np.arange(len(points))], which
+
+    def deepest(self, q: np.ndarray) -> ToolDepth | None:
+        """The tool link deepest beyond the tool point's depth plus ``slack``, beside its tip.
+
+        None: no tool link is.
+        """
+        if not self.links or not self.solids:
+            return None
+        pin.forwardKinematics(self.model, self.data, q)
+        tool, rotation, _ = self.robot.kinematics(q)
+        axis = None if self.axis is None else rotation @ self.axis
+        own = max(float(self._depth(tool[None])[0][0]), 0.0)
+        worst: ToolDepth | None = None
+        for joint, placement, link, points in self.links:
+            placed = self.data.oMi[joint] * placement
+            world = points @ placed.rotation.T + placed.translation
+            rel = world - tool
+            if axis is not None:
+                rel = rel - np.outer(rel @ axis, axis)
+            across = np.linalg.norm(rel, axis=1)  # without an axis, from the tool point
+            beside = across > self.radius
+            if not beside.any():
+                continue
+            depth, which = self._depth(world[beside])
+            excess = depth - own
+            k = int(np.argmax(excess))
+            if excess[k] > self.slack and (worst is None or excess[k] > worst.excess):
+                solid = self.solids[int(which[k])].name
+                worst = ToolDepth(float(excess[k]), link, solid, float(across[beside][k]))
+        return worst
+
+    def message(self, d: ToolDepth) -> str:
+        """What a refusal or a stopped run says of ``d``."""
+        return (
+            f"tool link {d.link!r} is {1e3 * d.excess:.3g} mm deeper in {d.solid} than the "
+            f"tool point, {100 * d.across:.3g} cm across the tool axis (the tool's tip is "
+            f"{100 * self.radius:g} cm across, {1e3 * self.slack:g} mm of slack beside it): "
+            "the arm touches there, where no contact is modelled"
+        )
+
+
 @dataclass(frozen=True)
 class PathClearance:
     """What [`LinkClearance.check_path`][] found (it raised if a link was inside).
@@ -300,7 +427,8 @@ class LinkClearance:
         clearance: What every link but the tool keeps from every solid [m].
         period: The control period [s]: a run checks every ``CHECK_INTERVAL / period``.
         geometry: The arm's collision model (default: [`collision_model`][]).
-        tool_radius: The contact region's depth behind the tool point [m].
+        tool_radius: The contact region's depth behind the tool point [m], and the tool's
+            tip across its axis ([`ToolContact`][]).
 
     Raises:
         ConfigurationError: for a negative clearance or a tool radius or period that is
@@ -335,6 +463,8 @@ class LinkClearance:
         self._moving = _Pairs(moving, workpiece.solids, self.clearance)
         self._base = _Pairs(base, workpiece.solids, self.clearance)
         self._model, self._data = robot.model, robot.model.createData()
+        #: The tool's links held to the tool point's depth beside its tip.
+        self.contact = ToolContact(robot, workpiece, geom, self.tool, radius)
         #: What the last [`check_path`][hybridnn.simulation.collisions.LinkClearance.check_path]
         #: found (None before one).
         self.path: PathClearance | None = None
@@ -389,6 +519,13 @@ class LinkClearance:
                     "shrink its size, move the path ([motion] start) or give the start "
                     "posture ([robot] ik_seed or q0)"
                 )
+            deep = self.contact.deepest(np.asarray(q, dtype=float))
+            if deep is not None:
+                raise WorkpieceCollisionError(
+                    f"at t = {t:.3f} s of the desired path, {self.contact.message(deep)}; "
+                    "put the tool frame where the arm touches ([robot] frame), turn the tool "
+                    "([robot] tool_axis) or change the surface"
+                )
         self.path = PathClearance(np.asarray(times, dtype=float), distance, nearest, at)
         return self.path
 
@@ -396,12 +533,16 @@ class LinkClearance:
         """Why period ``k``'s end state ``q`` stops a run (empty: it does not).
 
         Checked every [`every`][hybridnn.simulation.collisions.LinkClearance] periods
-        (the ``every``-th, ``2 every``-th, ...), the moving links only.
+        (the ``every``-th, ``2 every``-th, ...): the moving links' clearance, then the
+        tool's depth ([`ToolContact`][]).
         """
         if (k + 1) % self.every:
             return ""
         c = self._moving.nearest(self._model, self._data, q, quick=True)
-        return "" if c is None or c.distance >= self.clearance else self._message(c)
+        if c is not None and c.distance < self.clearance:
+            return self._message(c)
+        deep = self.contact.deepest(q)
+        return "" if deep is None else self.contact.message(deep)
 
     def describe(self) -> dict[str, Any]:
         """JSON-able: the workpiece, the checked and excused links, the clearance, the rate.

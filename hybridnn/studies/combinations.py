@@ -23,8 +23,10 @@ the plant moved it ([`cell_marks`][]):
   out of the solid the scenario built
   ([`LinkClearance`][hybridnn.simulation.collisions.LinkClearance]), and the tool's own
   links are no deeper in it than the tool point (1 mm of slack) but at the tool's tip,
-  within 2 cm across its axis ([`ToolContact`][]): where the arm really touches is where
-  the contact is modelled;
+  within 2 cm across its axis
+  ([`ToolContact`][hybridnn.simulation.collisions.ToolContact]): where the arm really
+  touches is where the contact is modelled (the library refuses or stops what breaks
+  either; the marks check every control step, the run every 10 ms);
 
 or is refused by name before it simulates (a library error saying why). A run that says
 ``ok`` and misses a mark is a bug: its row's status is ``miss`` ([`verdict`][]).
@@ -37,21 +39,17 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import coal
 import numpy as np
-import pinocchio as pin
 
 from hybridnn.exceptions import HybridNNError
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.tool_axis import axis_of
-from hybridnn.model.workpiece import Solid, Workpiece
 from hybridnn.scenarios.build import (
     build_scenario,
     parse_scenario,
     run_scenario,
     settle_window,
 )
-from hybridnn.simulation.collisions import TOOL_RADIUS, LinkClearance, collision_model
+from hybridnn.simulation.collisions import TOOL_RADIUS, LinkClearance, ToolContact
 from hybridnn.simulation.limits import RANGE_TOLERANCE
 from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.simulation.plant import ArmPlant
@@ -78,8 +76,6 @@ DURATION = 2.0
 #: The desired force [N] (on each of two planes) and the surfaces' stiffness [N/m].
 FORCE = 10.0
 STIFFNESS = 1e4
-#: How much deeper than the tool point a tool link may be beside the tool's tip [m].
-TOOL_SLACK = 1e-3
 #: The wrist sensor's tool: its mass [kg] and principal moments [kg m^2].
 TOOL_MASS = 0.5
 TOOL_INERTIA = (0.001, 0.001, 0.0005)
@@ -332,140 +328,6 @@ def cell_scenario(cell: Cell, duration: float = DURATION) -> dict[str, Any]:
 # ---------------------------------------------------------------------- the marks
 
 
-def _points(geometry: coal.CollisionGeometry) -> np.ndarray:
-    """A link geometry's points ``(k, 3)`` in its own frame.
-
-    A hull's vertices, a box's corners, else its bounding box's corners (which contain it).
-    """
-    if isinstance(geometry, coal.ConvexBase):
-        return np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
-    if isinstance(geometry, coal.Box):
-        lo, hi = -np.asarray(geometry.halfSide), np.asarray(geometry.halfSide)
-    else:
-        geometry.computeLocalAABB()
-        lo, hi = np.asarray(geometry.aabb_local.min_), np.asarray(geometry.aabb_local.max_)
-    return np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
-
-
-def solid_depth(solid: Solid, points: np.ndarray) -> np.ndarray:
-    """How deep each point ``(k, 3)`` is inside a solid, below the face the tool presses [m].
-
-    A box's (a table's) depth below its top face, within its sides and thickness; a ball's
-    and a pipe's below their surface (a pipe within its length); a height field's below
-    its heights (bilinear between the grid's points), over its grid and above its bottom.
-    Negative or ``-inf``: outside.
-    """
-    R, c = solid.transform[:3, :3], solid.transform[:3, 3]
-    local = (np.asarray(points, dtype=float) - c) @ R
-    x, y, z = local.T
-    if solid.kind == "box":
-        sx, sy, th = solid.dims
-        inside = (np.abs(x) <= sx / 2) & (np.abs(y) <= sy / 2) & (np.abs(z) <= th / 2)
-        return np.where(inside, z + th / 2, -np.inf)  # z along the normal, into the box
-    if solid.kind == "sphere":
-        return solid.dims[0] - np.linalg.norm(local, axis=1)
-    if solid.kind == "cylinder":
-        radius, length = solid.dims
-        return np.where(np.abs(z) <= length / 2, radius - np.hypot(x, y), -np.inf)
-    assert solid.heights is not None  # a height field (SOLID_KINDS)
-    ext_x, ext_y, bottom = solid.dims
-    h = solid.heights
-    u = (x + ext_x / 2) / ext_x * (h.shape[0] - 1)
-    v = (y + ext_y / 2) / ext_y * (h.shape[1] - 1)
-    over = (u >= 0) & (u <= h.shape[0] - 1) & (v >= 0) & (v <= h.shape[1] - 1) & (z >= bottom)
-    i = np.clip(np.floor(u).astype(int), 0, h.shape[0] - 2)
-    j = np.clip(np.floor(v).astype(int), 0, h.shape[1] - 2)
-    a, b = np.clip(u - i, 0, 1), np.clip(v - j, 0, 1)
-    top = (
-        h[i, j] * (1 - a) * (1 - b)
-        + h[i + 1, j] * a * (1 - b)
-        + h[i, j + 1] * (1 - a) * b
-        + h[i + 1, j + 1] * a * b
-    )
-    return np.where(over, top - z, -np.inf)
-
-
-class ToolContact:
-    """The tool's own links against the workpiece: where they are deeper than the tool point.
-
-    The library's check excuses the tool's links, which touch
-    ([`tool_links`][hybridnn.simulation.collisions.tool_links]). The contact is modelled
-    at the tool point: a tool link may be as deep in the workpiece as the tool point
-    (plus ``slack``) anywhere, and deeper only within ``radius`` of it across the tool's
-    axis (its tip: the panda's rubber pads reach 9.5 mm past ``panda_hand_tcp``, 1.8 cm
-    across). A point of a tool link deeper than that elsewhere is where the arm would
-    really touch: a link through the workpiece (the kinova's open fingertips, 10 cm beside
-    its frame and 2.4 mm past it, inside a table its frame presses).
-
-    Args:
-        robot: The arm.
-        workpiece: The solids.
-        tool: The tool's links (a [`LinkClearance`][hybridnn.simulation.collisions.LinkClearance]'s
-            ``tool``).
-        tool_axis: The tool axis the task puts on the normal (``[robot] tool_axis``).
-        radius: The tool's tip across its axis [m].
-        slack: How much deeper than the tool point a tool link may be elsewhere [m].
-    """
-
-    def __init__(
-        self,
-        robot: RobotModel,
-        workpiece: Workpiece,
-        tool: list[str],
-        tool_axis: str = "z",
-        radius: float = TOOL_RADIUS,
-        slack: float = TOOL_SLACK,
-    ) -> None:
-        """Keep the tool's points and the solids."""
-        self.robot, self.workpiece, self.axis = robot, workpiece, tool_axis
-        self.radius, self.slack = radius, slack
-        self.model, self.data = robot.model, robot.model.createData()
-        self.geometry = collision_model(robot)
-        self.geometry_data = self.geometry.createData()
-        self.links = [
-            (i, _link(go.name), _points(go.geometry))
-            for i, go in enumerate(self.geometry.geometryObjects)
-            if _link(go.name) in tool
-        ]
-
-    def _depth(self, points: np.ndarray) -> np.ndarray:
-        return np.max([solid_depth(s, points) for s in self.workpiece.solids], axis=0)
-
-    def outside(self, q: np.ndarray) -> tuple[float, str, float]:
-        """How much deeper than the tool point a tool link is, beside its tip.
-
-        Returns:
-            ``(excess [m], link, its distance across the tool axis [m])``; excess 0: none
-            beyond ``slack``.
-        """
-        if not self.links or not self.workpiece.solids:
-            return 0.0, "", 0.0
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data, q)
-        tool, rotation, _ = self.robot.kinematics(q)
-        axis = axis_of(rotation, self.axis)
-        own = max(float(self._depth(tool[None])[0]), 0.0)
-        worst = (0.0, "", 0.0)
-        for i, link, points in self.links:
-            placed = self.geometry_data.oMg[i]
-            world = points @ placed.rotation.T + placed.translation
-            rel = world - tool
-            across = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
-            beside = across > self.radius
-            if not beside.any():
-                continue
-            excess = self._depth(world[beside]) - own
-            k = int(np.argmax(excess))
-            if excess[k] > self.slack and excess[k] > worst[0]:
-                worst = (float(excess[k]), link, float(across[beside][k]))
-        return worst
-
-
-def _link(geometry_name: str) -> str:
-    """A URDF geometry's link (Pinocchio names a link's geometries ``<link>_<index>``)."""
-    head, _, tail = geometry_name.rpartition("_")
-    return head if head and tail.isdigit() else geometry_name
-
-
 @dataclass(frozen=True)
 class Marks:
     """What a run did against the marks (see the module docstring).
@@ -484,8 +346,9 @@ class Marks:
         link: That link.
         clearance_time: When [s].
         tool_depth: The most a tool link went deeper into the workpiece than the tool
-            point, beside the tool's tip ([`ToolContact`][]) [m] (0: never more than
-            ``TOOL_SLACK``).
+            point, beside the tool's tip
+            ([`ToolContact`][hybridnn.simulation.collisions.ToolContact]) [m] (0: never
+            more than [`TOOL_SLACK`][hybridnn.simulation.collisions.TOOL_SLACK]).
         tool_link: That link, ``tool_away`` its distance across the tool axis [m],
             ``tool_time`` when [s].
         measured_gap: The largest ``abs(force_measured - force)`` after ``window_start``
@@ -571,9 +434,14 @@ def _link_marks(
             out.update(clearance=c.distance, link=c.link, clearance_time=float(traj.t[k]))
     for k in range(len(traj) if tool is not None else 0):
         assert tool is not None
-        depth, link, away = tool.outside(traj.q[k])
-        if depth > out.get("tool_depth", 0.0):
-            out.update(tool_depth=depth, tool_link=link, tool_away=away, tool_time=float(traj.t[k]))
+        d = tool.deepest(traj.q[k])
+        if d is not None and d.excess > out.get("tool_depth", 0.0):
+            out.update(
+                tool_depth=d.excess,
+                tool_link=d.link,
+                tool_away=d.across,
+                tool_time=float(traj.t[k]),
+            )
     return out
 
 
@@ -645,7 +513,7 @@ def run_cell(cell: Cell, duration: float = DURATION) -> dict[str, Any]:
     check, tool = None, None
     if built.workpiece is not None and built.workpiece.solids:
         check = LinkClearance(robot, built.workpiece, period=built.hybrid.period)
-        tool = ToolContact(robot, built.workpiece, check.tool, scenario.robot.tool_axis)
+        tool = check.contact
     m = compute_metrics(traj)
     window = float(m["window_start"])
     marks = cell_marks(traj, robot, check, window, tool)

@@ -222,3 +222,39 @@ def test_aba_agrees_with_crba_and_nle(name: str) -> None:
             rtol=1e-8,
             atol=1e-8 * max(1.0, np.abs(expected).max()),
         )
+
+
+def test_a_tool_offset_moves_the_task_point_along_the_frame() -> None:
+    """``tool_offset``: the task's point is ``p + R d`` of the frame on the same body.
+
+    Its Jacobian against finite differences; the offset kept by the spec.
+    """
+    offset = np.array([0.01, -0.02, 0.1])
+    kw = dict(locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    bare = RobotModel.from_example_robot_data("panda", "panda_hand_tcp", "pose", **kw)
+    probe = RobotModel.from_example_robot_data(
+        "panda", "panda_hand_tcp", "pose", tool_offset=offset, **kw
+    )
+    assert probe.frame == "panda_hand_tcp" and probe.nv == bare.nv == 7
+    assert probe.model.frames[probe.frame_id].name == "panda_hand_tcp_tool_point"
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = bare.reference_configuration + 0.3 * rng.standard_normal(bare.nq)
+        p, R, _ = bare.kinematics(q)
+        p2, R2, J2 = probe.kinematics(q)
+        np.testing.assert_allclose(p2, p + R @ offset, atol=1e-12)
+        np.testing.assert_allclose(R2, R, atol=1e-12)
+        h = 1e-6  # the point's velocity Jacobian against finite differences
+        fd = np.array(
+            [
+                (probe.kinematics(q + h * e)[0] - probe.kinematics(q - h * e)[0]) / (2 * h)
+                for e in np.eye(probe.nq)
+            ]
+        ).T
+        np.testing.assert_allclose(J2[:3], fd, atol=1e-7)
+    again = RobotModel.from_spec(probe.spec())
+    np.testing.assert_allclose(again.tool_offset, offset)
+    q = bare.reference_configuration
+    np.testing.assert_allclose(again.kinematics(q)[0], probe.kinematics(q)[0], atol=1e-12)
+    with pytest.raises(ShapeError, match="tool_offset"):
+        RobotModel.from_example_robot_data("panda", "panda_hand_tcp", tool_offset=[0.1, 0.0])

@@ -45,9 +45,9 @@ SLICE = {
     # MuJoCo's height field does not give the surface's stiffness (its start check)
     Cell("panda", "heightmap", "wrench", "mujoco", "hold"): "does not give its stiffness",
     # the tool touches beside its modelled contact: the ur5's flange 45 deg into the
-    # corner, in the fence; the kinova's open fingertips, 10 cm beside its frame
+    # corner, in the fence
     Cell("ur5", "planes", "wrench", "mujoco", "path"): "'wrist_3_link' is 22.1 mm deeper",
-    Cell("kinova", "plane", "wrist", "mujoco", "path"): "2.44 mm deeper in the table",
+    Cell("kinova", "plane", "wrist", "mujoco", "path"): "ok",  # pressing with its tip
 }
 #: The slice's simulated time [s] (the RMS from the default settle, 1 s).
 DURATION = 1.5
@@ -173,18 +173,27 @@ def test_a_pose_task_holds_still_on_a_curved_surface() -> None:
 def test_a_tool_link_deeper_than_the_tool_point_beside_its_tip_is_through_the_workpiece() -> None:
     """The kinova's fingertips on a table: 2.44 mm deeper than its frame, 10.4 cm across.
 
-    The library's check refuses the task before it runs, naming the fingertip. The panda's
-    rubber pads, 9.5 mm past its tool frame but within 2 cm across its axis, are its tip:
-    no excess, and it builds.
+    Pressing with the frame, the library's check refuses the task before it runs, naming the
+    fingertip; the cell presses with the tool's tip (its ``tool_offset``, 2.44 mm on along
+    x) and builds. The panda's rubber pads, 9.5 mm past its tool frame but within 2 cm
+    across its axis, are its tip: no excess, no offset, and it builds.
     """
     from hybridnn.exceptions import ScenarioError
 
     cell = Cell("kinova", "plane", "force", "pinocchio", "hold")
-    scenario = parse_scenario(cell_scenario(cell, 0.1), cell.label)
+    data = cell_scenario(cell, 0.1)
+    assert data["robot"]["tool_offset"] == pytest.approx([2.44e-3, 0.0, 0.0], abs=2e-5)
+    built = build_scenario(parse_scenario(data, cell.label))
+    assert built.limits.workpiece is not None
+    assert built.limits.workpiece.contact.deepest(built.q0) is None
+    del data["robot"]["tool_offset"]
+    scenario = parse_scenario(data, cell.label)
     with pytest.raises(ScenarioError, match=r"'j2s6s200_link_finger_tip_\d' is 2\.4\d mm deeper"):
         build_scenario(scenario)
     panda = Cell("panda", "plane", "force", "pinocchio", "hold")
-    built = build_scenario(parse_scenario(cell_scenario(panda, 0.1), panda.label))
+    data = cell_scenario(panda, 0.1)
+    assert "tool_offset" not in data["robot"]
+    built = build_scenario(parse_scenario(data, panda.label))
     check = built.limits.workpiece
     assert check is not None and check.tool == ["panda_leftfinger", "panda_rightfinger"]
     assert check.contact.deepest(built.q0) is None
@@ -199,6 +208,7 @@ def _kinova_fingertips():  # type: ignore[no-untyped-def]
     cell = Cell("kinova", "plane", "force", "pinocchio", "hold")
     data = cell_scenario(cell, 0.1)
     data["surface"] = {**data["surface"], "clearance": "none"}
+    del data["robot"]["tool_offset"]  # pressing with the frame
     built = build_scenario(parse_scenario(data, cell.label))
     assert built.workpiece is not None
     from hybridnn.simulation.collisions import LinkClearance

@@ -5,8 +5,10 @@ sample starting from the last one's configuration, from the start ``q0``) and re
 naming the first point and why:
 
 - a point the tool cannot reach (or only past a joint limit);
-- a point where the task Jacobian's smallest singular value is below the damping
-  threshold of ``J+`` (a singularity: the law would hold there only damped);
+- a point where the task Jacobian's smallest singular value is below 5 % of the damping
+  threshold of ``J+`` (a singularity: the law would hold there only damped), or a path
+  that moves from a start below the threshold itself (the damped ``J+`` would not follow
+  it as it starts);
 - a joint whose effort limit is below what the task needs there: gravity ``G(q)``, the
   desired force ``J^T (n Fd)`` (Eq. 2) and the path's motion ``M q'' + C q'`` (with
   ``q' = J+ xd'`` and ``q'' = J+ (xd'' - J' q')``);
@@ -55,6 +57,8 @@ MAX_SAMPLES = 400
 #: A path point is singular where the task Jacobian's smallest singular value is below
 #: this share of the damping threshold of ``J+`` (above it, the damping holds the torques).
 SINGULAR_SHARE = 0.05
+#: A path that moves less than this from its start [m] holds still.
+MOVE_TOLERANCE = 1e-6
 #: A path point counts as reached within this distance [m] (and this angle [rad]).
 REACH_TOLERANCE = 1e-3
 #: A pose task's start may have its tool axis at most this far from where the task puts
@@ -329,6 +333,7 @@ def check_task(
         qs[k] = q
         if k == 0:  # from the real start, q0
             _check_side(robot, start, _at(surface, xd), R, tool_axis)
+    _check_moving_start(robot, times, sv, motion_ref, threshold)
     used = np.zeros(times.size)
     if effort is not None:
         effort = np.asarray(effort, dtype=float)
@@ -367,6 +372,39 @@ def _check_singularity(
             param="motion",
         )
     return smallest
+
+
+def _check_moving_start(
+    robot: RobotModel,
+    times: np.ndarray,
+    sv: np.ndarray,
+    motion_ref: Profile,
+    threshold: float,
+) -> None:
+    """Refuse a path that moves from a start in the damped zone of ``J+``.
+
+    There the damped ``J+`` does not follow the path's rate: the position error it leaves
+    goes into the force (the kinova round a ball, its wrist straight, smallest singular
+    value 0.0087 against the threshold 0.02: the force to 1.5 Fd in 0.11 s). Holding still
+    there is not refused.
+    """
+    if sv[0] >= threshold:
+        return
+    start = np.asarray(motion_ref(float(times[0])).value, dtype=float)
+    moved = max(
+        float(np.linalg.norm(np.asarray(motion_ref(float(t)).value, dtype=float) - start))
+        for t in times
+    )
+    if moved <= MOVE_TOLERANCE:
+        return
+    raise InfeasibleTaskError(
+        f"the path starts where {robot.frame!r} is near a singularity and moves: at t = "
+        f"{times[0]:.3f} s the task Jacobian's smallest singular value is {sv[0]:.3g}, "
+        f"below the damping threshold {threshold:g} of J+ (the damped J+ would not follow "
+        "the path there); start elsewhere ([motion] start, [robot] ik_seed or q0) or hold "
+        "still",
+        param="motion",
+    )
 
 
 def _check_side(

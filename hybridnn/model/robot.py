@@ -103,13 +103,13 @@ class RobotModel:
         self.locked_joints = tuple(locked_joints)
         offset = np.zeros(3) if tool_offset is None else vector(tool_offset, 3, "tool_offset")
         self.tool_offset = offset
-        point = frame
-        if np.any(offset):
-            model, point = with_tool_point(model, frame, offset)
         self.full_model = model
         model, self.locked_configuration = lock_joints(
             model, self.locked_joints, locked_configuration
         )
+        point = frame
+        if np.any(offset):  # on the reduced model (its parent frame's name may be shared)
+            model, point = with_tool_point(model, frame, offset)
         if model.nv == 0:
             raise RobotLoadError("the model has no movable joints (nv = 0): nothing to control")
         if gravity is not None:
@@ -262,6 +262,10 @@ class RobotModel:
             locked_configuration=self.locked_configuration,
             tool_offset=self.tool_offset,
         )
+
+    def with_tool_offset(self, offset: npt.ArrayLike) -> RobotModel:
+        """The same arm (from its source) with its tool point at ``offset`` in its frame's axes."""
+        return RobotModel.from_spec({**self.spec(), "tool_offset": list(np.ravel(offset))})
 
     def copy(
         self, armature: npt.ArrayLike | None = None, payload: tuple[int, pin.Inertia] | None = None

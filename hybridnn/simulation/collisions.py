@@ -51,7 +51,7 @@ import pinocchio as pin
 from hybridnn._checks import positive
 from hybridnn.exceptions import ConfigurationError, RobotLoadError
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.tool_axis import joint_behind_tool
+from hybridnn.model.tool_axis import approach_axis, axis_of, joint_behind_tool
 from hybridnn.model.urdf import erd_robots
 from hybridnn.model.workpiece import Solid, Workpiece
 
@@ -341,10 +341,12 @@ class ToolContact:
     ) -> None:
         """Keep the tool links' points and the solids."""
         self.robot, self.solids = robot, list(workpiece.solids)
-        #: The direction the tool points, in the tool frame's axes: from the joint behind
-        #: the tool to the tool point at the reference posture (the contact region's).
-        joint, behind, rotation = joint_behind_tool(robot, robot.reference_configuration)
-        self.axis = None if joint == 0 else rotation.T @ (-behind / np.linalg.norm(behind))
+        #: The direction the tool points, in the tool frame's axes: the frame's axis
+        #: nearest the direction from the joint behind the tool to the tool point at the
+        #: reference posture ([`approach_axis`][hybridnn.model.tool_axis.approach_axis]).
+        joint, _, _ = joint_behind_tool(robot, robot.reference_configuration)
+        name = approach_axis(robot, robot.reference_configuration)[0]
+        self.axis = None if joint == 0 else axis_of(np.eye(3), name)
         self.radius = positive(radius, "tool_radius")
         self.slack = positive(slack, "tool_slack", allow_zero=True)
         self.model, self.data = robot.model, robot.model.createData()
@@ -390,6 +392,26 @@ class ToolContact:
                 worst = ToolDepth(float(excess[k]), link, solid, float(across[beside][k]))
         return worst
 
+    def reach(self, q: np.ndarray) -> float:
+        """How far the tool's links reach past the tool point along its axis, beside its tip [m].
+
+        0 without an axis or a point beside the tip past the tool point.
+        """
+        if self.axis is None or not self.links:
+            return 0.0
+        pin.forwardKinematics(self.model, self.data, q)
+        tool, rotation, _ = self.robot.kinematics(q)
+        axis = rotation @ self.axis
+        far = 0.0
+        for joint, placement, _, points in self.links:
+            placed = self.data.oMi[joint] * placement
+            rel = points @ placed.rotation.T + placed.translation - tool
+            along = rel @ axis
+            beside = np.linalg.norm(rel - np.outer(along, axis), axis=1) > self.radius
+            if beside.any():
+                far = max(far, float(along[beside].max()))
+        return far
+
     def message(self, d: ToolDepth) -> str:
         """What a refusal or a stopped run says of ``d``."""
         return (
@@ -398,6 +420,26 @@ class ToolContact:
             f"{100 * self.radius:g} cm across, {1e3 * self.slack:g} mm of slack beside it): "
             "the arm touches there, where no contact is modelled"
         )
+
+
+def tip_offset(robot: RobotModel, *, radius: float = TOOL_RADIUS) -> np.ndarray | None:
+    """The ``tool_offset`` that puts the tool point at the tool's tip, in its frame's axes [m].
+
+    Where the tool's links reach past the tool frame beside its tip (more than
+    [`TOOL_SLACK`][] along the direction it points, at the reference posture: the kinova's
+    open fingertips 2.4 mm, the z1's jaw 5 cm), pressing with the frame would touch there
+    first ([`ToolContact`][]); the offset moves the tool point that far along its axis.
+    None: the frame is the tip (the panda's, the ur5's), or the arm has no geometry.
+
+    Raises:
+        RobotLoadError: for an arm whose collision geometry does not load.
+    """
+    geom = collision_model(robot)
+    contact = ToolContact(robot, Workpiece(()), geom, tool_links(robot, geom, radius), radius)
+    reach = contact.reach(robot.reference_configuration)
+    if reach <= TOOL_SLACK or contact.axis is None:
+        return None
+    return np.asarray(reach * contact.axis)
 
 
 @dataclass(frozen=True)

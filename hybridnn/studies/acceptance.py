@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from hybridnn.control.feasibility import InfeasibleTaskError
 from hybridnn.control.tuning import default_rate
-from hybridnn.exceptions import ConfigurationError
+from hybridnn.exceptions import ConfigurationError, RobotLoadError
 from hybridnn.model.arms import robots_dir
 from hybridnn.model.ik import UnreachableStartError, solve_start
 from hybridnn.model.robot import RobotModel
@@ -35,7 +35,7 @@ from hybridnn.model.tool_axis import approach_axis, axis_of, tool_rotation
 from hybridnn.model.workpiece import TABLE_SIZE, workpiece_of
 from hybridnn.scenarios.build import parse_scenario, run_scenario
 from hybridnn.scenarios.keys import default_of
-from hybridnn.simulation.collisions import Clearance, LinkClearance, collision_model
+from hybridnn.simulation.collisions import Clearance, LinkClearance, collision_model, tip_offset
 from hybridnn.simulation.limits import RANGE_TOLERANCE
 from hybridnn.simulation.loop import simulate
 from hybridnn.simulation.metrics import compute_metrics
@@ -241,7 +241,9 @@ def place_cell(
     turned by inverse kinematics so that the tool points along the normal (the tool axis
     nearest the direction from the joint behind the tool to the tool point,
     [`approach_axis`][hybridnn.model.tool_axis.approach_axis]; its other axes nearest the
-    reference posture's, as a scenario takes them), then the largest of [`CELL_TABLES`][]
+    reference posture's, as a scenario takes them; a tool beyond its frame, ``tool_offset``,
+    also with its tip moved the tool's length along the normal, the wrist where the frame
+    was), then the largest of [`CELL_TABLES`][]
     centred at the tool point whose every checked link keeps [`CELL_CLEARANCE`][]
     ([`LinkClearance`][hybridnn.simulation.collisions.LinkClearance]). The first that fits
     is kept.
@@ -263,7 +265,9 @@ def place_cell(
     twist = robot.kinematics(robot.reference_configuration)[1]
     down = np.array([0.0, 0.0, -1.0])
     nearest: Clearance | None = None
-    for q_work in work_postures(robot, postures):
+    length = float(np.linalg.norm(robot.tool_offset))  # a tool beyond the frame (with_tip)
+    shifts = (0.0, length) if length > 0.0 else (0.0,)
+    for q_work, shift in [(q, d) for q in work_postures(robot, postures) for d in shifts]:
         tool = robot.kinematics(q_work)[0]
         if normal is not None:
             n = np.asarray(normal, dtype=float)
@@ -272,6 +276,7 @@ def place_cell(
         else:  # across the tool's axis: where it points at this posture
             n = axis_of(robot.kinematics(q_work)[1], axis)
         n = n / np.linalg.norm(n)
+        tool = tool + shift * n  # the tip a tool's length on, the wrist where it was
         try:
             q = solve_start(robot, tool, tool_rotation(n, axis, twist), seed_configuration=q_work).q
         except UnreachableStartError:
@@ -315,6 +320,20 @@ def plane_normal(plane: str, tool: np.ndarray, down: np.ndarray) -> np.ndarray:
     raise ValueError(f"unknown plane {plane!r}; valid: {', '.join(PLANES)}")
 
 
+def with_tip(robot: RobotModel) -> RobotModel:
+    """``robot`` with its tool point at the tool's tip, where its frame is not.
+
+    The [`tip_offset`][hybridnn.simulation.collisions.tip_offset] as its ``tool_offset``
+    (the kinova's open fingertips, 2.4 mm past its frame; the z1's jaw): a cell presses
+    with what touches. The arm itself where the frame is the tip or it has no geometry.
+    """
+    try:
+        offset = tip_offset(robot)
+    except RobotLoadError:
+        return robot
+    return robot if offset is None else robot.with_tool_offset(offset)
+
+
 def cell_scenario(
     arm: Arm,
     plane: str,
@@ -347,8 +366,10 @@ def cell_scenario(
             "speed": 0.02,
         }
     else:
-        robot = RobotModel.from_example_robot_data(
-            arm.name, arm.frame, "position", locked_joints=list(arm.locked_joints)
+        robot = with_tip(
+            RobotModel.from_example_robot_data(
+                arm.name, arm.frame, "position", locked_joints=list(arm.locked_joints)
+            )
         )
         placed = place_cell(robot, plane) if placed is None else placed
         q, tool, normal = placed.q, placed.tool, placed.normal
@@ -361,6 +382,8 @@ def cell_scenario(
             "locked_joints": list(arm.locked_joints),
             "ik_seed": q.tolist(),
         }
+        if np.any(robot.tool_offset):
+            spec["tool_offset"] = robot.tool_offset.tolist()
         motion = {"type": "circle", "start": tool.tolist(), "radius": 0.03, "period": 4.0}
     J = robot.task_kinematics(q, np.zeros(robot.nv))[0][:3]
     per_newton = np.abs(J.T @ normal[: J.shape[0]])  # joint torque per newton at the tool [N m/N]

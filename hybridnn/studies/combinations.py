@@ -49,7 +49,7 @@ from hybridnn.scenarios.build import (
     run_scenario,
     settle_window,
 )
-from hybridnn.simulation.collisions import TOOL_RADIUS, LinkClearance, ToolContact
+from hybridnn.simulation.collisions import TOOL_RADIUS, LinkClearance, ToolContact, tip_offset
 from hybridnn.simulation.limits import RANGE_TOLERANCE
 from hybridnn.simulation.metrics import compute_metrics
 from hybridnn.simulation.plant import ArmPlant
@@ -194,6 +194,19 @@ def _seed(arm: Arm) -> list[float]:
 
 
 _SEEDS: dict[str, list[float]] = {}
+_TIPS: dict[str, list[float] | None] = {}
+
+
+def arm_tip(name: str) -> list[float] | None:
+    """An arm's ``tool_offset`` to its tool's tip, None where its frame is it (once per process)."""
+    if name not in _TIPS:
+        arm = ARM_PLACEMENT[name]
+        robot = RobotModel.from_example_robot_data(
+            arm.name, arm.frame, "pose", locked_joints=list(arm.locked_joints)
+        )
+        offset = tip_offset(robot)
+        _TIPS[name] = None if offset is None else offset.tolist()
+    return _TIPS[name]
 
 
 def arm_seed(name: str) -> list[float]:
@@ -312,6 +325,9 @@ def cell_scenario(cell: Cell, duration: float = DURATION) -> dict[str, Any]:
     }
     if arm.locked_joints:
         robot["locked_joints"] = list(arm.locked_joints)
+    offset = arm_tip(cell.arm)
+    if offset is not None:
+        robot["tool_offset"] = offset
     data: dict[str, Any] = {
         "name": cell.label,
         "duration": duration,

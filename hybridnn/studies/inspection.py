@@ -26,6 +26,7 @@ from hybridnn.studies.acceptance import (
     CellPlacement,
     cell_scenario,
     place_cell,
+    with_tip,
     work_posture,
 )
 
@@ -58,6 +59,8 @@ class ArmReport:
             grid's) or the direction the tool points there (another URDF's), so the arm
             touches it in that posture, no turn of the wrist needed.
         placed: How the surface was placed (None: a planar arm's, or one not placed).
+        tool_offset: The tool point in the frame's axes where the tool's tip is not the
+            frame ([`with_tip`][hybridnn.studies.acceptance.with_tip]) [m]; None: the frame.
         unplaced: Why a surface of a spatial arm was not placed (its collision geometry does
             not load, or no posture keeps every link off a table): empty if it was.
     """
@@ -77,6 +80,7 @@ class ArmReport:
     work_position: np.ndarray
     work_axis: np.ndarray
     placed: CellPlacement | None = None
+    tool_offset: np.ndarray | None = None
     unplaced: str = ""
 
 
@@ -106,7 +110,7 @@ def _load(arm: str, frame: str | None) -> tuple[RobotModel, str, tuple[str, ...]
         frame = TOOL_FRAMES.get(arm) or next(
             f.name for f in reversed(model.frames) if f.parentJoint == last
         )
-    return load(locked, frame), key, locked
+    return with_tip(load(locked, frame)), key, locked
 
 
 def inspect_arm(arm: str, frame: str | None = None) -> ArmReport:
@@ -153,6 +157,7 @@ def inspect_arm(arm: str, frame: str | None = None) -> ArmReport:
         work_position=work_position,
         work_axis=np.asarray(work_axis, dtype=float).copy(),
         placed=placed,
+        tool_offset=robot.tool_offset.copy() if np.any(robot.tool_offset) else None,
         unplaced=unplaced,
     )
 
@@ -232,7 +237,13 @@ def report_text(r: ArmReport) -> str:
         "",
         f"tool frame {r.frame!r} at the reference posture (joint positions) "
         f"{_posture(r, r.reference)}:",
-        f"  position {_vec(r.tool_position)} m",
+        f"  position {_vec(r.tool_position)} m"
+        + (
+            ""
+            if r.tool_offset is None
+            else f": the tool's tip (what touches), {_vec(r.tool_offset)} m past the frame "
+            "in its axes"
+        ),
         f"  axes x {_vec(r.tool_axes[0])}, y {_vec(r.tool_axes[1])}, z {_vec(r.tool_axes[2])}",
         f"  condition number of the translational Jacobian: {r.condition:.3g}"
         + (
@@ -275,10 +286,11 @@ def _start_scenario(r: ArmReport) -> dict[str, Any]:
     """A scenario that builds on this arm.
 
     The acceptance grid's table cell (a nominal model 30 % light plus the network) where
-    the arm is one of its (example-robot-data's, the shipped planar ones), else a surface
-    across the tool's axis at the comfortable posture, on the table placed there.
+    the arm is one of its (example-robot-data's, placed; the shipped planar ones), else a
+    surface across the tool's axis at the comfortable posture, on the table placed there
+    (none where it was not placed).
     """
-    if r.key == "name" or r.arm in SHIPPED_ARMS:
+    if (r.key == "name" and r.placed is not None) or r.arm in SHIPPED_ARMS:
         arm = Arm(r.arm, r.locked, r.frame, planar=r.arm in SHIPPED_ARMS)
         cell = cell_scenario(arm, "table", "nominal 0.7 + nn", duration=2.0, placed=r.placed)
         return {**cell, "name": f"{r.arm}_start"}
@@ -288,11 +300,13 @@ def _start_scenario(r: ArmReport) -> dict[str, Any]:
     axis = r.placed.tool_axis if r.placed is not None else None
     return {
         "duration": 2.0,
+        "name": f"{Path(r.arm).stem}_start",
         "robot": {
-            "urdf": r.arm,
+            r.key: r.arm,
             "frame": r.frame,
             "task": "pose",
             **({"tool_axis": axis} if axis is not None else {}),
+            **({"tool_offset": r.tool_offset.tolist()} if r.tool_offset is not None else {}),
             "locked_joints": list(r.locked),
             "ik_seed": r.work.tolist(),
         },

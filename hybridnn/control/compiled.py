@@ -127,11 +127,7 @@ def current_core(ctrl: HybridController, core: CoreController) -> CoreController
         bind_network(core, ctrl.network)
     if core.gains is not ctrl.gains:  # a subclass moves K (a stiffness estimate)
         g = ctrl.gains
-        # column-major, as the binding's Eigen matrices are (nanobind 2.0 does not convert)
-        K, K_plus, K_minus, normals = map(
-            np.asfortranarray, (g.K, g.K_plus, g.K_minus, ctrl.force_directions)
-        )
-        core.native.move_gains(K, K_plus, K_minus, normals)
+        core.native.move_gains(g.K, g.K_plus, g.K_minus, ctrl.force_directions)
         core.gains = g
     return core
 

@@ -350,11 +350,16 @@ class ToolContact:
         self.radius = positive(radius, "tool_radius")
         self.slack = positive(slack, "tool_slack", allow_zero=True)
         self.model, self.data = robot.model, robot.model.createData()
+        objects = [go for go in geometry.geometryObjects if _link_name(go.name) in tool]
         self.links = [
             (go.parentJoint, go.placement, _link_name(go.name), _points(go.geometry))
-            for go in geometry.geometryObjects
-            if _link_name(go.name) in tool
+            for go in objects
         ]
+        #: Where each link's points end in their concatenation.
+        self._ends = np.cumsum([len(p) for *_, p in self.links])
+        #: coal's distances of the same links: where none is deeper than the tool point
+        #: (plus slack), no point of theirs is (a height field's box: a lower bound).
+        self._pairs = _Pairs(objects, self.solids, 0.0)
 
     def _depth(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The deepest solid of each point: its depth and its index."""
@@ -370,27 +375,37 @@ class ToolContact:
         if not self.links or not self.solids:
             return None
         pin.forwardKinematics(self.model, self.data, q)
-        tool, rotation, _ = self.robot.kinematics(q)
+        oMf = pin.updateFramePlacement(self.model, self.data, self.robot.frame_id)
+        tool, rotation = oMf.translation, oMf.rotation
         axis = None if self.axis is None else rotation @ self.axis
         own = max(float(self._depth(tool[None])[0][0]), 0.0)
-        worst: ToolDepth | None = None
-        for joint, placement, link, points in self.links:
-            placed = self.data.oMi[joint] * placement
-            world = points @ placed.rotation.T + placed.translation
-            rel = world - tool
-            if axis is not None:
-                rel = rel - np.outer(rel @ axis, axis)
-            across = np.linalg.norm(rel, axis=1)  # without an axis, from the tool point
-            beside = across > self.radius
-            if not beside.any():
-                continue
-            depth, which = self._depth(world[beside])
-            excess = depth - own
-            k = int(np.argmax(excess))
-            if excess[k] > self.slack and (worst is None or excess[k] > worst.excess):
-                solid = self.solids[int(which[k])].name
-                worst = ToolDepth(float(excess[k]), link, solid, float(across[beside][k]))
-        return worst
+        near = self._pairs.nearest(self.model, self.data, q)
+        if near is None or -near.distance <= own + self.slack:
+            return None
+        world = np.concatenate(
+            [
+                points @ placed.rotation.T + placed.translation
+                for placed, points in (
+                    (self.data.oMi[joint] * placement, points)
+                    for joint, placement, _, points in self.links
+                )
+            ]
+        )
+        rel = world - tool
+        if axis is not None:
+            rel = rel - np.outer(rel @ axis, axis)
+        across = np.linalg.norm(rel, axis=1)  # without an axis, from the tool point
+        beside = np.flatnonzero(across > self.radius)
+        if not beside.size:
+            return None
+        depth, which = self._depth(world[beside])
+        k = int(np.argmax(depth))
+        if depth[k] - own <= self.slack:
+            return None
+        i = int(beside[k])
+        link = self.links[int(np.searchsorted(self._ends, i, side="right"))][2]
+        solid = self.solids[int(which[k])].name
+        return ToolDepth(float(depth[k] - own), link, solid, float(across[i]))
 
     def reach(self, q: np.ndarray) -> float:
         """How far the tool's links reach past the tool point along its axis, beside its tip [m].

@@ -32,6 +32,11 @@ ARRAYS = ("t", "q", "v", "x", "x_desired", "position", "force", "force_desired",
 #: its own way, which the compiled loop leaves to Python's.
 FIXED_STIFFNESS = ["controller.stiffness_estimate=false"]
 
+#: Rounding that 1000 periods compound differently in C++ and in NumPy, as a share of an
+#: array's largest entry: 1e-12 with the newest releases, 2.5e-11 seen (the near-zero
+#: entries of r) with the lowest versions allowed (pin 3.3.1, numpy 2.2).
+ROUNDING = 1e-10
+
 
 def _python_loop(*args: object) -> None:
     """A callback: ``simulate`` keeps its Python loop."""
@@ -64,13 +69,15 @@ def test_simulate_in_the_core_gives_the_python_loop_numbers(lib, name: str) -> N
     assert fast.meta["status"] == slow.meta["status"] == "ok"
     for key in ARRAYS:
         a, b = getattr(fast, key), getattr(slow, key)
-        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max(), err_msg=key)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=ROUNDING * np.abs(b).max(), err_msg=key)
     np.testing.assert_array_equal(fast.saturated, slow.saturated)
     assert set(fast.diagnostics) == set(slow.diagnostics)
     for key, b in slow.diagnostics.items():
         if key != "step_time_us":  # the controller's time, measured each way
             a = fast.diagnostics[key]
-            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max(), err_msg=key)
+            np.testing.assert_allclose(
+                a, b, rtol=1e-12, atol=ROUNDING * np.abs(b).max(), err_msg=key
+            )
     assert np.all(fast.diagnostics["step_time_us"] > 0.0)
 
 

@@ -162,8 +162,11 @@ def test_a_sampled_run_is_the_same_with_the_core_and_without(lib, monkeypatch) -
         scenario = load_scenario(EXAMPLES / "panda_table_circle.toml", ["surface.friction=0.2"])
         runs[on] = run_scenario(scenario, duration=0.3)
     for name in ("q", "v", "tau", "force"):
+        b = getattr(runs["0"], name)
+        # 300 periods' rounding, C++ against NumPy: 1e-12 of the scale with the newest
+        # releases, 4.4e-12 N m seen with the lowest versions allowed
         np.testing.assert_allclose(
-            getattr(runs["1"], name), getattr(runs["0"], name), rtol=1e-12, atol=1e-12
+            getattr(runs["1"], name), b, rtol=1e-12, atol=1e-10 * max(np.abs(b).max(), 1.0)
         )
 
 

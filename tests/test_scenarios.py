@@ -475,11 +475,14 @@ def test_the_tool_axis_check_is_made_at_the_real_start() -> None:
 def test_a_kinova_pose_task_presses_a_table_from_above() -> None:
     """Tool axis x (the kinova's hand points along it), seeded pointing down: ok, from above.
 
-    The run holds 10 N: the tool 1 mm into the table (below its top), the table pushing
-    the tool up, the wrist 16 cm above the tool.
+    Pressing with its frame is refused (its open fingertips, 2.4 mm past it, would touch
+    first); with the tool point at the tip (``tool_offset``) the run holds 10 N: the tool
+    1 mm into the table (below its top), the table pushing the tool up, the wrist 16 cm
+    above the tool.
     """
     from hybridnn import RobotModel
     from hybridnn.model.tool_axis import joint_behind_tool, tool_rotation
+    from hybridnn.simulation.collisions import tip_offset
 
     kinova = RobotModel.from_example_robot_data("kinova", "j2s6s200_end_effector", "pose")
     point = [0.4, 0.0, 0.2]
@@ -490,8 +493,13 @@ def test_a_kinova_pose_task_presses_a_table_from_above() -> None:
     data = _table_scenario(
         "kinova", "j2s6s200_end_effector", point, tool_axis="x", ik_seed=seed.tolist()
     )
+    with pytest.raises(ScenarioError, match=r"'j2s6s200_link_finger_tip_\d' is 2\.44 mm deeper"):
+        build_scenario(parse_scenario(data))
+    offset = tip_offset(kinova)
+    assert offset is not None and offset[0] == pytest.approx(2.44e-3, abs=1e-5)
+    data["robot"]["tool_offset"] = offset.tolist()
     scenario = parse_scenario(data)
-    built = build_scenario(scenario)  # every check on: the fingers, 2.4 mm past, are the tool
+    built = build_scenario(scenario)  # every check on: the fingers at the tool point's level
     traj = run_scenario(scenario, built=built)
     assert traj.meta["status"] == "ok"
     robot = built.hybrid.robot
@@ -501,11 +509,13 @@ def test_a_kinova_pose_task_presses_a_table_from_above() -> None:
     assert traj.force[-1, 0] == pytest.approx(1e4 * (0.2 - tool[2]), rel=1e-6)
     assert traj.force[-1, 0] == pytest.approx(10.0, abs=0.5)
     _, behind, _ = joint_behind_tool(robot, traj.q[-1])
-    assert behind[2] == pytest.approx(0.16, abs=1e-3)  # the wrist above the tool
+    assert behind[2] == pytest.approx(0.16 + offset[0], abs=1e-3)  # the wrist above the tool
 
 
 def test_a_pose_tasks_tool_axis_is_chosen_the_z1_approaches_along_x() -> None:
-    """The z1's frame points along x: with z it is refused naming z; tool_axis = "x" builds."""
+    """The z1's frame points along x: with z it is refused naming z; tool_axis = "x" and
+    the tool point at the jaw's tip build.
+    """
     data = _table_scenario("z1", "gripperMover", [0.35, 0.0, 0.05], locked_joints=["jointGripper"])
     with pytest.raises(UnreachableStartError) as info:
         build_scenario(parse_scenario(data))
@@ -515,6 +525,18 @@ def test_a_pose_tasks_tool_axis_is_chosen_the_z1_approaches_along_x() -> None:
         "[robot] tool_axis = 'x'"
     )
     data["robot"]["tool_axis"] = "x"
+    # its jaw reaches 10 cm past the frame: pressing with the frame it would touch first
+    with pytest.raises(ScenarioError, match=r"tool link 'gripperMover' is 49\.9 mm deeper"):
+        build_scenario(parse_scenario(data))
+    from hybridnn import RobotModel
+    from hybridnn.simulation.collisions import tip_offset
+
+    z1 = RobotModel.from_example_robot_data(
+        "z1", "gripperMover", "pose", locked_joints=["jointGripper"]
+    )
+    offset = tip_offset(z1)
+    assert offset is not None and offset[0] > 0.05 and np.allclose(offset[1:], 0.0)
+    data["robot"]["tool_offset"] = offset.tolist()
     built = build_scenario(parse_scenario(data))  # every check on, the links' clearance too
     position, rotation, _ = built.hybrid.robot.kinematics(built.q0)
     assert rotation[:, 0] @ [0.0, 0.0, -1.0] == pytest.approx(1.0, abs=1e-9)

@@ -18,6 +18,7 @@ floor, a tilted line), sliding 2 cm/s.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -261,26 +262,8 @@ def place_cell(
     """
     geometry = collision_model(robot)
     axis, _ = approach_axis(robot, robot.reference_configuration)
-    # the tool's other axes as a scenario takes them: nearest the reference posture's
-    twist = robot.kinematics(robot.reference_configuration)[1]
-    down = np.array([0.0, 0.0, -1.0])
     nearest: Clearance | None = None
-    length = float(np.linalg.norm(robot.tool_offset))  # a tool beyond the frame (with_tip)
-    shifts = (0.0, length) if length > 0.0 else (0.0,)
-    for q_work, shift in [(q, d) for q in work_postures(robot, postures) for d in shifts]:
-        tool = robot.kinematics(q_work)[0]
-        if normal is not None:
-            n = np.asarray(normal, dtype=float)
-        elif plane is not None:
-            n = plane_normal(plane, tool, down)
-        else:  # across the tool's axis: where it points at this posture
-            n = axis_of(robot.kinematics(q_work)[1], axis)
-        n = n / np.linalg.norm(n)
-        tool = tool + shift * n  # the tip a tool's length on, the wrist where it was
-        try:
-            q = solve_start(robot, tool, tool_rotation(n, axis, twist), seed_configuration=q_work).q
-        except UnreachableStartError:
-            continue
+    for q, tool, n in _turned(robot, postures, plane, normal, axis):
         for size in CELL_TABLES:
             table = workpiece_of(PlaneSurface(tool, n, STIFFNESS), size=size, center=tool)
             c = LinkClearance(robot, table, geometry=geometry).nearest(q)
@@ -301,6 +284,41 @@ def place_cell(
         f"{found}",
         param="normal",
     )
+
+
+def _turned(
+    robot: RobotModel,
+    postures: int,
+    plane: str | None,
+    normal: npt.ArrayLike | None,
+    axis: str,
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """[`place_cell`][]'s candidates: each comfortable posture turned onto its normal.
+
+    ``(q, tool point, normal)`` for each posture whose tool inverse kinematics turns along
+    the normal; a tool beyond its frame (``tool_offset``) also with its tip moved the
+    tool's length along the normal, the wrist where the frame was.
+    """
+    # the tool's other axes as a scenario takes them: nearest the reference posture's
+    twist = robot.kinematics(robot.reference_configuration)[1]
+    down = np.array([0.0, 0.0, -1.0])
+    length = float(np.linalg.norm(robot.tool_offset))
+    shifts = (0.0, length) if length > 0.0 else (0.0,)
+    for q_work, shift in [(q, d) for q in work_postures(robot, postures) for d in shifts]:
+        tool, rotation, _ = robot.kinematics(q_work)
+        if normal is not None:
+            n = np.asarray(normal, dtype=float)
+        elif plane is not None:
+            n = plane_normal(plane, tool, down)
+        else:  # across the tool's axis: where it points at this posture
+            n = axis_of(rotation, axis)
+        n = n / np.linalg.norm(n)
+        tool = tool + shift * n
+        try:
+            q = solve_start(robot, tool, tool_rotation(n, axis, twist), seed_configuration=q_work).q
+        except UnreachableStartError:
+            continue
+        yield q, tool, n
 
 
 def plane_normal(plane: str, tool: np.ndarray, down: np.ndarray) -> np.ndarray:

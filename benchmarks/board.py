@@ -541,6 +541,7 @@ STOPS = (
     ("effort limit", "effort"),
     ("aborts", "1 cm abort"),
     ("inside", "collision"),
+    ("where no contact is modelled", "tool contact"),
     ("range", "joint range"),
 )
 

@@ -266,3 +266,21 @@ def test_an_unexpected_exception_is_one_line_exit_5_and_a_log(tmp_path) -> None:
     assert "ZeroDivisionError" in temp.read_text()
     temp.unlink()
     assert not (out / "c").exists()
+
+
+def test_compare_help_lists_every_controller_of_the_library(capsys) -> None:
+    """``hybridnn compare --help`` names each controller the library registers (the anchors
+    too), the continuous row, and the default set.
+    """
+    import re
+
+    from hybridnn.scenarios.registry import CONTINUOUS, CONTROLLERS, DEFAULT_CONTROLLERS
+
+    assert main(["compare", "--help"]) == 0
+    text = re.sub(r"-\s+", "-", " ".join(capsys.readouterr().out.split()))
+    assert {"admittance", "fzi-force", "fzi-compliance", "franka-force", "osc"} <= set(
+        CONTROLLERS.library
+    )
+    for name in (*CONTROLLERS.library, CONTINUOUS):
+        assert re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text), name
+    assert f"(default: {', '.join(DEFAULT_CONTROLLERS)})" in text

@@ -210,13 +210,8 @@ def compare_command(args: argparse.Namespace) -> int:
     """
     from hybridnn.files import check_output_dir
     from hybridnn.scenarios.build import check_duration, load_scenario
-    from hybridnn.studies.compare import (
-        DEFAULT_CONTROLLERS,
-        check_names,
-        compare,
-        compare_table,
-        exit_status,
-    )
+    from hybridnn.scenarios.registry import DEFAULT_CONTROLLERS
+    from hybridnn.studies.compare import check_names, compare, compare_table, exit_status
 
     names = args.controllers.split(",") if args.controllers else list(DEFAULT_CONTROLLERS)
     try:

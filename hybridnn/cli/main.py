@@ -28,7 +28,15 @@ from typing import Any, NoReturn
 from hybridnn.cli import commands
 from hybridnn.cli.failure import report_unexpected
 from hybridnn.exceptions import HybridNNError, Interrupted, PluginError
-from hybridnn.scenarios.registry import PLUGIN_GROUP, PLUGINS_ENV, load_plugin, load_plugins
+from hybridnn.scenarios.registry import (
+    CONTINUOUS,
+    CONTROLLERS,
+    DEFAULT_CONTROLLERS,
+    PLUGIN_GROUP,
+    PLUGINS_ENV,
+    load_plugin,
+    load_plugins,
+)
 from hybridnn.simulation.loop import MODES
 
 #: What ``hybridnn``'s exit codes mean (the package documentation and ``--help`` show it).
@@ -212,9 +220,11 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument(
         "--controllers",
         default=None,
-        help="comma-separated: hybridnn, hybridnn-continuous, raibert-craig, impedance "
-        "(the default), or a registered controller; the first is the one under test, whose "
-        "status is the exit code",
+        help="comma-separated, of: "
+        + ", ".join([CONTROLLERS.library[0], CONTINUOUS, *CONTROLLERS.library[1:]])
+        + " or a controller registered by a plugin (default: "
+        + ", ".join(DEFAULT_CONTROLLERS)
+        + "); the first is the one under test, whose status is the exit code",
     )
     cmp_.add_argument("--out", default="out/compare", help="output folder")
     _add_scenario_options(cmp_, "for every controller")

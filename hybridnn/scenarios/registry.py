@@ -121,6 +121,9 @@ CONTINUOUS = "hybridnn-continuous"
 #: The rows of ``hybridnn compare`` that are not registered controllers, and what each is:
 #: a controller's name may not shadow them.
 COMPARE_ROWS = {CONTINUOUS: "the row of `hybridnn compare` that runs hybridnn in continuous time"}
+#: What ``hybridnn compare`` runs unless told: the paper's controller in both modes and the
+#: two textbook baselines.
+DEFAULT_CONTROLLERS = ("hybridnn", CONTINUOUS, "raibert-craig", "impedance")
 
 
 class Registry(Generic[B]):

@@ -36,13 +36,10 @@ from hybridnn.scenarios.build import (
     check_duration,
     settle_window,
 )
-from hybridnn.scenarios.registry import CONTINUOUS, CONTROLLERS
+from hybridnn.scenarios.registry import CONTINUOUS, CONTROLLERS, DEFAULT_CONTROLLERS
 from hybridnn.simulation.loop import Mode, simulate
 from hybridnn.simulation.metrics import compute_metrics, force_error, position_error
 from hybridnn.simulation.trajectory import Trajectory
-
-#: What ``hybridnn compare`` runs unless told: the library's controllers.
-DEFAULT_CONTROLLERS = ("hybridnn", CONTINUOUS, "raibert-craig", "impedance")
 
 
 def controller_names() -> tuple[str, ...]:

@@ -249,13 +249,14 @@ def test_inertia_scaled_output_keeps_sampled_learning_stable() -> None:
     held = diverging([])
     assert held.meta["status"] == "failed" and "beyond its bound 15 N" in held.meta["reason"]
     assert np.all(np.abs(held.tau) <= effort * (1 + 1e-9))
-    # neither checked, the loop runs it through, held within the efforts, saturated; its
-    # metrics fail it all the same: a joint left its range
+    # neither checked, the loop runs it through to the end, held within the efforts,
+    # saturated; the run fails all the same, and so do its metrics: a joint left its range
     held = diverging(["simulation.max_force='none'"])
-    assert held.meta["status"] != "failed"
+    assert held.t[-1] == pytest.approx(0.499)  # not stopped
     assert np.all(np.abs(held.tau) <= effort * (1 + 1e-9)) and held.saturated.any()
+    assert held.meta["status"] == "failed" and "beyond its limit" in held.meta["reason"]
     metrics = compute_metrics(held)
-    assert metrics["status"] == "failed" and "beyond its limit" in metrics["reason"]
+    assert metrics["status"] == "failed" and metrics["reason"] == held.meta["reason"]
 
 
 def test_missed_cycles_keep_the_last_torque_and_twenty_in_a_row_stop_the_run() -> None:

@@ -33,7 +33,13 @@ from hybridnn.simulation.collisions import workpiece_breach
 from hybridnn.simulation.compiled_loop import compiled_simulation, unsupported
 from hybridnn.simulation.continuous import rk4_closed_loop
 from hybridnn.simulation.faults import ControlLink, LinkRun
-from hybridnn.simulation.limits import SafetyLimits, force_breach, step_breach
+from hybridnn.simulation.limits import (
+    SafetyLimits,
+    force_breach,
+    joint_range_breach,
+    run_joints,
+    step_breach,
+)
 from hybridnn.simulation.plant import Contact, Plant
 from hybridnn.simulation.step_log import StepLog
 from hybridnn.simulation.trajectory import Trajectory
@@ -125,7 +131,8 @@ def simulate(
 
     Returns:
         The trajectory; ``meta["status"]`` is ``"ok"`` or ``"failed"`` with
-        ``meta["reason"]``.
+        ``meta["reason"]`` (a run that left a limit; a joint that went past its URDF range
+        is found after the run, which is not stopped for it).
 
     Raises:
         ConfigurationError: for a bad duration, step, period or mode, or sizes of the
@@ -185,6 +192,12 @@ def simulate(
     traj = log_.trajectory(steps, plant.nq, plant.nv, plant.p)
     traj.meta.update(meta or {})
     traj.meta.update(plant.describe())
+    if status == "ok":  # a joint past its URDF range is a limit left, as in the metrics
+        table = run_joints(traj.meta, plant.nq)
+        beyond = "" if table is None else joint_range_breach(table, traj.t, traj.q)
+        if beyond:
+            status, reason = "failed", beyond
+            log.warning("run failed: %s", reason)
     traj.meta.update(
         status=status,
         reason=reason,

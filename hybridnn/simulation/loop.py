@@ -192,12 +192,7 @@ def simulate(
     traj = log_.trajectory(steps, plant.nq, plant.nv, plant.p)
     traj.meta.update(meta or {})
     traj.meta.update(plant.describe())
-    if status == "ok":  # a joint past its URDF range is a limit left, as in the metrics
-        table = run_joints(traj.meta, plant.nq)
-        beyond = "" if table is None else joint_range_breach(table, traj.t, traj.q)
-        if beyond:
-            status, reason = "failed", beyond
-            log.warning("run failed: %s", reason)
+    status, reason = _range_checked(traj, status, reason)
     traj.meta.update(
         status=status,
         reason=reason,
@@ -215,6 +210,20 @@ def simulate(
         learned=controller.learned(),  # the weights a later run can start from ({}: none)
     )
     return traj
+
+
+def _range_checked(traj: Trajectory, status: str, reason: str) -> tuple[str, str]:
+    """A run that kept its limits while it ran, failed after it for a joint past its range.
+
+    The range is a limit left, as [`compute_metrics`][hybridnn.simulation.metrics.compute_metrics]
+    finds it; ``(status, reason)`` as they were otherwise.
+    """
+    table = run_joints(traj.meta, traj.q.shape[1]) if status == "ok" else None
+    beyond = "" if table is None else joint_range_breach(table, traj.t, traj.q)
+    if not beyond:
+        return status, reason
+    log.warning("run failed: %s", beyond)
+    return "failed", beyond
 
 
 def _sensor(plant: Plant, mode: str) -> Any:

@@ -409,7 +409,7 @@ def cell_scenario(
     effort = np.where(robot.effort_limits > 0, robot.effort_limits, np.inf)
     room = (effort - gravity) / np.maximum(per_newton, 1e-9)  # what gravity leaves
     if force is None:
-        force = round(min(MAX_FORCE, EFFORT_SHARE * float(room.min())), 1)
+        force = _cell_force(robot, room, gravity, effort)
     n = 2 if arm.planar else 3
     offset = STARTS[start]
     speed = default_rate(PERIOD) * force / STIFFNESS  # lambda Fd / k, the default lambda
@@ -431,6 +431,26 @@ def cell_scenario(
         "controller": dict(COMPENSATORS[compensator]),
         **extra,
     }
+
+
+def _cell_force(
+    robot: RobotModel, room: np.ndarray, gravity: np.ndarray, effort: np.ndarray
+) -> float:
+    """A cell's force: ``MAX_FORCE``, or ``EFFORT_SHARE`` of what the efforts leave beside gravity.
+
+    Raises:
+        ConfigurationError: where gravity alone needs more than a joint's effort at the
+            placed posture (no force is left to press with), naming the joint.
+    """
+    j = int(np.argmin(room))
+    if room[j] <= 0.0:
+        raise ConfigurationError(
+            f"{robot.frame!r} at its placed posture: gravity alone needs {gravity[j]:.3g} N m "
+            f"on joint {robot.joint_names[j]!r}, beyond its effort limit {effort[j]:.3g} N m: "
+            "no force is left to press with",
+            param="force",
+        )
+    return round(min(MAX_FORCE, EFFORT_SHARE * float(room[j])), 1)
 
 
 def run_cell(

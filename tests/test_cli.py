@@ -284,3 +284,16 @@ def test_compare_help_lists_every_controller_of_the_library(capsys) -> None:
     for name in (*CONTROLLERS.library, CONTINUOUS):
         assert re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text), name
     assert f"(default: {', '.join(DEFAULT_CONTROLLERS)})" in text
+
+
+def test_inspect_reports_an_arm_whose_gripper_moves_no_mass_and_says_why_no_scenario(
+    capsys,
+) -> None:
+    """bravo7_gripper: its unlocked fingers weigh nothing (the full model is not a RobotModel),
+    its report is printed, and where no cell can be made the report says why, exit 0.
+    """
+    assert main(["inspect", "bravo7_gripper"]) == 0
+    out = capsys.readouterr().out
+    assert "gripper joints locked:" in out and "bravo_finger1_joint" in out
+    assert "```toml" not in out
+    assert "no scenario to start from: " in out and "no force is left to press with" in out

@@ -19,6 +19,7 @@ from hybridnn.exceptions import ConfigurationError, RobotLoadError
 from hybridnn.model.arms import PLANAR_GRAVITY, robots_dir
 from hybridnn.model.joints import Joint, JointTable
 from hybridnn.model.robot import RobotModel
+from hybridnn.model.urdf import load_urdf
 from hybridnn.studies.acceptance import (
     GRIPPER_WORDS,
     TOOL_FRAMES,
@@ -90,22 +91,22 @@ def _load(arm: str, frame: str | None) -> tuple[RobotModel, str, tuple[str, ...]
         path = robots_dir() / f"{arm}.urdf"
         robot = RobotModel.from_urdf(path, frame or "tool", "planar", gravity=PLANAR_GRAVITY)
         return robot, "urdf", ()
+    # the full model as parsed (its gripper unlocked may move no mass: not a RobotModel)
     if not Path(arm).is_file():  # an example-robot-data name (else: its list of names)
-        full = RobotModel.from_example_robot_data(arm, "universe", "position")
+        model = load_urdf("example-robot-data", arm).model
         key = "name"
         load = lambda locked, f: RobotModel.from_example_robot_data(  # noqa: E731
             arm, f, "position", locked_joints=list(locked)
         )
     else:
-        full = RobotModel.from_urdf(Path(arm), "universe", "position")
+        model = load_urdf("urdf", str(Path(arm))).model
         key = "urdf"
         load = lambda locked, f: RobotModel.from_urdf(  # noqa: E731
             Path(arm), f, "position", locked_joints=list(locked)
         )
-    names = full.joint_names
+    names = list(model.names)[1:]
     locked = tuple(n for n in names if any(w in n.lower() for w in GRIPPER_WORDS))
     if frame is None:
-        model = full.model
         last = max(model.getJointId(n) for n in names if n not in locked)
         frame = TOOL_FRAMES.get(arm) or next(
             f.name for f in reversed(model.frames) if f.parentJoint == last
@@ -270,7 +271,10 @@ def report_text(r: ArmReport) -> str:
                 else f"the nearest link {c.link!r} {100 * c.distance:.3g} cm from it"
             )
         )
-    toml = _toml(_start_scenario(r))
+    try:
+        toml = _toml(_start_scenario(r))
+    except ConfigurationError as exc:  # the cell cannot be made: the report says why
+        return "\n".join([*lines, "", f"no scenario to start from: {exc}"]) + "\n"
     if r.joints.nq != r.joints.nv:  # the seed is a configuration, not the joints' positions
         toml = toml.replace(
             "\nik_seed = ",

@@ -51,7 +51,7 @@ import pinocchio as pin
 from hybridnn._checks import positive
 from hybridnn.exceptions import ConfigurationError, RobotLoadError
 from hybridnn.model.robot import RobotModel
-from hybridnn.model.tool_axis import approach_axis, axis_of, joint_behind_tool
+from hybridnn.model.tool_axis import axis_of, joint_behind_tool, nearest_axis
 from hybridnn.model.urdf import erd_robots
 from hybridnn.model.workpiece import Solid, Workpiece
 
@@ -343,9 +343,9 @@ class ToolContact:
         self.robot, self.solids = robot, list(workpiece.solids)
         #: The direction the tool points, in the tool frame's axes: the frame's axis
         #: nearest the direction from the joint behind the tool to the tool point at the
-        #: reference posture ([`approach_axis`][hybridnn.model.tool_axis.approach_axis]).
-        joint, _, _ = joint_behind_tool(robot, robot.reference_configuration)
-        name = approach_axis(robot, robot.reference_configuration)[0]
+        #: reference posture (as [`approach_axis`][hybridnn.model.tool_axis.approach_axis]).
+        joint, behind, rotation = joint_behind_tool(robot, robot.reference_configuration)
+        name = nearest_axis(rotation, -behind)[0]
         self.axis = None if joint == 0 else axis_of(np.eye(3), name)
         self.radius = positive(radius, "tool_radius")
         self.slack = positive(slack, "tool_slack", allow_zero=True)
@@ -374,23 +374,11 @@ class ToolContact:
         """
         if not self.links or not self.solids:
             return None
-        pin.forwardKinematics(self.model, self.data, q)
-        oMf = pin.updateFramePlacement(self.model, self.data, self.robot.frame_id)
-        tool, rotation = oMf.translation, oMf.rotation
-        axis = None if self.axis is None else rotation @ self.axis
+        near = self._pairs.nearest(self.model, self.data, q)  # the joints placed at q
+        tool, axis, world = self._placed(q, moved=True)
         own = max(float(self._depth(tool[None])[0][0]), 0.0)
-        near = self._pairs.nearest(self.model, self.data, q)
         if near is None or -near.distance <= own + self.slack:
             return None
-        world = np.concatenate(
-            [
-                points @ placed.rotation.T + placed.translation
-                for placed, points in (
-                    (self.data.oMi[joint] * placement, points)
-                    for joint, placement, _, points in self.links
-                )
-            ]
-        )
         rel = world - tool
         if axis is not None:
             rel = rel - np.outer(rel @ axis, axis)
@@ -414,18 +402,34 @@ class ToolContact:
         """
         if self.axis is None or not self.links:
             return 0.0
-        pin.forwardKinematics(self.model, self.data, q)
-        tool, rotation, _ = self.robot.kinematics(q)
-        axis = rotation @ self.axis
-        far = 0.0
-        for joint, placement, _, points in self.links:
-            placed = self.data.oMi[joint] * placement
-            rel = points @ placed.rotation.T + placed.translation - tool
-            along = rel @ axis
-            beside = np.linalg.norm(rel - np.outer(along, axis), axis=1) > self.radius
-            if beside.any():
-                far = max(far, float(along[beside].max()))
-        return far
+        tool, axis, world = self._placed(q)
+        assert axis is not None
+        rel = world - tool
+        along = rel @ axis
+        beside = np.linalg.norm(rel - np.outer(along, axis), axis=1) > self.radius
+        return max(float(along[beside].max()), 0.0) if beside.any() else 0.0
+
+    def _placed(
+        self, q: np.ndarray, moved: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """The tool point, the direction it points and the tool links' points, at ``q``.
+
+        ``moved``: the joints are already placed at ``q`` (coal's distances placed them).
+        """
+        if not moved:
+            pin.forwardKinematics(self.model, self.data, q)
+        oMf = pin.updateFramePlacement(self.model, self.data, self.robot.frame_id)
+        axis = None if self.axis is None else oMf.rotation @ self.axis
+        world = np.concatenate(
+            [
+                points @ placed.rotation.T + placed.translation
+                for placed, points in (
+                    (self.data.oMi[joint] * placement, points)
+                    for joint, placement, _, points in self.links
+                )
+            ]
+        )
+        return oMf.translation.copy(), axis, world
 
     def message(self, d: ToolDepth) -> str:
         """What a refusal or a stopped run says of ``d``."""

@@ -185,12 +185,16 @@ def cells() -> list[Cell]:
     ]
 
 
-def _seed(arm: Arm) -> list[float]:
-    """The arm's start posture as a configuration ``q`` (a continuous joint's cos, sin)."""
-    robot = RobotModel.from_example_robot_data(
+def _robot(arm: Arm) -> RobotModel:
+    """The cell's arm: its frame, a pose task, its gripper locked."""
+    return RobotModel.from_example_robot_data(
         arm.name, arm.frame, "pose", locked_joints=list(arm.locked_joints)
     )
-    return robot.joints.configuration(np.asarray(arm.seed)).tolist()
+
+
+def _seed(arm: Arm) -> list[float]:
+    """The arm's start posture as a configuration ``q`` (a continuous joint's cos, sin)."""
+    return _robot(arm).joints.configuration(np.asarray(arm.seed)).tolist()
 
 
 _SEEDS: dict[str, list[float]] = {}
@@ -200,11 +204,7 @@ _TIPS: dict[str, list[float] | None] = {}
 def arm_tip(name: str) -> list[float] | None:
     """An arm's ``tool_offset`` to its tool's tip, None where its frame is it (once per process)."""
     if name not in _TIPS:
-        arm = ARM_PLACEMENT[name]
-        robot = RobotModel.from_example_robot_data(
-            arm.name, arm.frame, "pose", locked_joints=list(arm.locked_joints)
-        )
-        offset = tip_offset(robot)
+        offset = tip_offset(_robot(ARM_PLACEMENT[name]))
         _TIPS[name] = None if offset is None else offset.tolist()
     return _TIPS[name]
 
